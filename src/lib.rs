@@ -1,0 +1,13 @@
+//! vsph: a single video of water turned into a physically simulated 3D water animation
+//! (Wang, Wang, Qin, Zhang, "Video-based fluid reconstruction and its coupling with SPH
+//! simulation"), as a recorded-data toolkit: every intermediate is logged to an MCAP channel
+//! and mirrored to Rerun, and any stage can be replayed from a log.
+
+pub mod artifact;
+pub mod log;
+pub mod pipeline;
+pub mod progress;
+pub mod scene;
+pub mod shading;
+pub mod synth;
+pub mod video;

@@ -1,0 +1,104 @@
+//! `vsph inspect`: what a recording holds — run info, channels with schemas and counts, frame
+//! range, stage timings — after decoding every message of every known channel.
+
+use std::collections::BTreeMap;
+use std::fmt;
+use std::path::Path;
+
+use anyhow::{Context, Result};
+
+use super::codec;
+use super::reader::{ChannelInfo, LogReader, RunInfo};
+use super::topics::{self, RUN_TIMING};
+use crate::artifact::Artifact;
+
+/// One channel's row.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ChannelRow {
+    pub info: ChannelInfo,
+    pub first_frame: Option<u32>,
+    pub last_frame: Option<u32>,
+}
+
+/// The result of inspecting a file.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Inspection {
+    pub run: Option<RunInfo>,
+    pub channels: Vec<ChannelRow>,
+    /// Messages decoded by their codecs (all messages of known channels).
+    pub decoded: u64,
+    /// Mean and total milliseconds per stage from `/run/timing`, if recorded.
+    pub timings: BTreeMap<String, (f64, f64)>,
+}
+
+/// Reads and decodes everything in `path`.
+pub fn inspect(path: &Path) -> Result<Inspection> {
+    let log = LogReader::open(path)?;
+    let run = log.run_info().ok();
+    let mut channels = Vec::new();
+    let mut decoded = 0;
+    let mut timings: BTreeMap<String, (f64, f64)> = BTreeMap::new();
+    let mut counts: BTreeMap<String, f64> = BTreeMap::new();
+    for info in log.channels() {
+        let msgs = log.raw_messages(Some(&[info.topic.as_str()]))?;
+        if let Some(kind) = topics::kind_of(&info.topic) {
+            log.check_channel(&info.topic, &kind)?;
+            for m in &msgs {
+                let a = codec::decode(&kind, &info.schema_name, &m.data)
+                    .with_context(|| format!("{}: {}, frame {}", path.display(), info.topic, m.frame))?;
+                decoded += 1;
+                if info.topic == RUN_TIMING
+                    && let Artifact::Json(v) = &a
+                    && let (Some(stage), Some(ms)) = (v["stage"].as_str(), v["milliseconds"].as_f64())
+                {
+                    timings.entry(stage.to_string()).or_default().1 += ms;
+                    *counts.entry(stage.to_string()).or_default() += 1.0;
+                }
+            }
+        }
+        channels.push(ChannelRow {
+            first_frame: msgs.iter().map(|m| m.frame).min(),
+            last_frame: msgs.iter().map(|m| m.frame).max(),
+            info,
+        });
+    }
+    for (stage, t) in &mut timings {
+        t.0 = t.1 / counts[stage];
+    }
+    Ok(Inspection { run, channels, decoded, timings })
+}
+
+impl fmt::Display for Inspection {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if let Some(r) = &self.run {
+            writeln!(f, "vsph {}  input: {}", r.vsph_version, r.input)?;
+            writeln!(f, "video: {}x{} at {} fps  stages: {}", r.width, r.height, r.fps, r.stages.join(" → "))?;
+        } else {
+            writeln!(f, "(no /run/info: not a vsph recording)")?;
+        }
+        let frames = self.channels.iter().filter_map(|c| c.last_frame).max();
+        if let Some(last) = frames {
+            writeln!(f, "frames: 0..={last}")?;
+        }
+        writeln!(f, "\n{:<24} {:<26} {:<10} {:>8}  frames", "channel", "schema", "encoding", "messages")?;
+        for c in &self.channels {
+            let range = match (c.first_frame, c.last_frame) {
+                (Some(a), Some(b)) => format!("{a}..={b}"),
+                _ => "-".into(),
+            };
+            writeln!(
+                f,
+                "{:<24} {:<26} {:<10} {:>8}  {range}",
+                c.info.topic, c.info.schema_name, c.info.message_encoding, c.info.message_count
+            )?;
+        }
+        writeln!(f, "\nall {} messages of known channels decode", self.decoded)?;
+        if !self.timings.is_empty() {
+            writeln!(f, "\n{:<10} {:>12} {:>12}", "stage", "ms/frame", "total ms")?;
+            for (stage, (mean, total)) in &self.timings {
+                writeln!(f, "{stage:<10} {mean:>12.3} {total:>12.1}")?;
+            }
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,176 @@
+//! The Rerun mirror: every logged artifact also goes to a Rerun recording (an `.rrd` file, a
+//! viewer reached over gRPC, or a spawned viewer) under the entity path equal to its MCAP topic,
+//! on a `frame` sequence timeline and a `video_time` duration timeline. Built only with the cargo
+//! feature `rerun`; without it, asking for a mirror is a clear error.
+
+use std::path::PathBuf;
+
+use anyhow::Result;
+
+use crate::artifact::Artifact;
+
+/// Where the mirror sends its recording.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum MirrorTarget {
+    /// Write an `.rrd` file.
+    Save(PathBuf),
+    /// Stream to a running viewer over gRPC (`None`: the default local address).
+    Connect(Option<String>),
+    /// Start a viewer (`rerun` on PATH) and stream to it.
+    Spawn,
+}
+
+#[cfg(feature = "rerun")]
+pub use imp::Mirror;
+
+#[cfg(not(feature = "rerun"))]
+pub struct Mirror;
+
+#[cfg(not(feature = "rerun"))]
+impl Mirror {
+    pub fn open(target: &MirrorTarget) -> Result<Self> {
+        anyhow::bail!(
+            "cannot mirror to Rerun ({target:?}): this vsph was built without the `rerun` feature \
+             (rebuild with default features)"
+        )
+    }
+    pub fn log(&self, _topic: &str, _frame: u32, _fps: f64, _artifact: &Artifact) -> Result<()> {
+        Ok(())
+    }
+    pub fn finish(self) -> Result<()> {
+        Ok(())
+    }
+}
+
+#[cfg(feature = "rerun")]
+mod imp {
+    use super::*;
+    use crate::artifact::{Field, ParticleKind, ParticleSet, TriMesh};
+    use anyhow::Context;
+
+    /// A Rerun recording stream that mirrors the MCAP log.
+    pub struct Mirror {
+        rec: rerun::RecordingStream,
+    }
+
+    /// Colour of a particle by kind: fluid blue, solid orange, splash white.
+    fn kind_color(k: ParticleKind) -> rerun::Color {
+        match k {
+            ParticleKind::Fluid => rerun::Color::from_rgb(40, 120, 230),
+            ParticleKind::Solid => rerun::Color::from_rgb(240, 140, 40),
+            ParticleKind::Splash => rerun::Color::from_rgb(235, 240, 250),
+        }
+    }
+
+    impl Mirror {
+        pub fn open(target: &MirrorTarget) -> Result<Self> {
+            let builder = rerun::RecordingStreamBuilder::new("vsph").recording_id("vsph").send_properties(false);
+            let rec = match target {
+                MirrorTarget::Save(path) => {
+                    builder.save(path).with_context(|| format!("cannot create Rerun file {}", path.display()))?
+                }
+                MirrorTarget::Connect(None) => builder.connect_grpc().context("cannot connect to a Rerun viewer")?,
+                MirrorTarget::Connect(Some(url)) => builder
+                    .connect_grpc_opts(url.clone())
+                    .with_context(|| format!("cannot connect to a Rerun viewer at {url}"))?,
+                MirrorTarget::Spawn => builder
+                    .spawn()
+                    .context("cannot spawn the Rerun viewer (is `rerun` on PATH? `pip install rerun-sdk==0.35.0`)")?,
+            };
+            rec.set_log_time_enabled(false);
+            rec.log_static("/", &rerun::ViewCoordinates::RIGHT_HAND_Z_UP())?;
+            Ok(Self { rec })
+        }
+
+        /// Mirrors one artifact of `topic` at video frame `frame`.
+        pub fn log(&self, topic: &str, frame: u32, fps: f64, artifact: &Artifact) -> Result<()> {
+            let rec = &self.rec;
+            rec.set_time_sequence("frame", i64::from(frame));
+            rec.set_duration_secs("video_time", f64::from(frame) / fps);
+            match artifact {
+                Artifact::Image(img) => {
+                    rec.log(topic, &rerun::Image::from_rgb24(img.data.clone(), [img.width, img.height]))?
+                }
+                Artifact::Field(f) => self.log_field(topic, f)?,
+                Artifact::Particles(p) => self.log_particles(topic, p)?,
+                Artifact::Transform(t) => {
+                    let [x, y, z] = t.translation.map(|v| v as f32);
+                    let [qx, qy, qz, qw] = t.rotation.map(|v| v as f32);
+                    rec.log(
+                        topic,
+                        &rerun::Transform3D::from_translation_rotation(
+                            [x, y, z],
+                            rerun::Quaternion::from_xyzw([qx, qy, qz, qw]),
+                        ),
+                    )?
+                }
+                Artifact::Mesh(m) => self.log_mesh(topic, m)?,
+                Artifact::Json(v) => self.log_json(topic, v)?,
+            }
+            Ok(())
+        }
+
+        fn log_field(&self, topic: &str, f: &Field) -> Result<()> {
+            for (name, plane) in f.names.iter().zip(&f.planes) {
+                self.rec.log(
+                    format!("{topic}/{name}"),
+                    &rerun::Image::from_elements(plane, [f.width, f.height], rerun::ColorModel::L),
+                )?;
+            }
+            Ok(())
+        }
+
+        fn log_particles(&self, topic: &str, p: &ParticleSet) -> Result<()> {
+            let colors: Vec<rerun::Color> = match &p.kind {
+                Some(k) => k.iter().map(|&k| kind_color(k)).collect(),
+                None => vec![kind_color(ParticleKind::Fluid); p.len()],
+            };
+            self.rec.log(
+                topic,
+                &rerun::Points3D::new(p.position.iter().copied()).with_colors(colors).with_radii([1.5f32]),
+            )?;
+            self.rec.log(
+                format!("{topic}/velocity"),
+                &rerun::Arrows3D::from_vectors(p.velocity.iter().map(|v| v.map(|c| c / 25.0)))
+                    .with_origins(p.position.iter().copied()),
+            )?;
+            Ok(())
+        }
+
+        fn log_mesh(&self, topic: &str, m: &TriMesh) -> Result<()> {
+            let [r, g, b, a] = m.color.map(|c| (c.clamp(0.0, 1.0) * 255.0).round() as u8);
+            self.rec.log(
+                topic,
+                &rerun::Mesh3D::new(m.vertices.iter().copied())
+                    .with_triangle_indices(m.triangles.iter().copied())
+                    .with_vertex_normals(m.vertex_normals())
+                    .with_albedo_factor(rerun::Rgba32::from_unmultiplied_rgba(r, g, b, a)),
+            )?;
+            Ok(())
+        }
+
+        /// Statistics records become Scalars (`topic/<name>`), timings Scalars per stage, the
+        /// run info a text document with the scene.
+        fn log_json(&self, topic: &str, v: &serde_json::Value) -> Result<()> {
+            if let Some(stats) = v.get("stats").and_then(|s| s.as_object()) {
+                for (name, value) in stats {
+                    if let Some(x) = value.as_f64() {
+                        self.rec.log(format!("{topic}/{name}"), &rerun::Scalars::single(x))?;
+                    }
+                }
+            } else if let (Some(stage), Some(ms)) =
+                (v.get("stage").and_then(|s| s.as_str()), v.get("milliseconds").and_then(|m| m.as_f64()))
+            {
+                self.rec.log(format!("{topic}/{stage}"), &rerun::Scalars::single(ms))?;
+            } else if let Some(scene) = v.get("scene_toml").and_then(|s| s.as_str()) {
+                self.rec.log_static(topic, &rerun::TextDocument::new(scene.to_string()))?;
+            }
+            Ok(())
+        }
+
+        pub fn finish(self) -> Result<()> {
+            self.rec.flush_blocking().context("cannot flush the Rerun recording")?;
+            Ok(())
+        }
+    }
+}

@@ -1,0 +1,10 @@
+//! The log layer: MCAP recording and reading, codecs between artifacts and Foxglove
+//! well-known messages, the Rerun mirror, and the `inspect` and `diff` tools over recordings.
+
+pub mod codec;
+pub mod diff;
+pub mod inspect;
+pub mod mirror;
+pub mod reader;
+pub mod recorder;
+pub mod topics;

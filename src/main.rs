@@ -1,0 +1,289 @@
+//! The `vsph` command line: parses arguments and calls the library.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use anyhow::Result;
+use clap::{Args, Parser, Subcommand};
+
+use vsph::log::mirror::MirrorTarget;
+use vsph::pipeline::{self, Input, Output, ReplayMode};
+use vsph::scene::{DEFAULT_SCENE_TOML, Scene};
+use vsph::shading::LightGradient;
+use vsph::synth::{Preset, SynthSpec};
+
+#[derive(Parser)]
+#[command(name = "vsph", version, about = "Video of water → SPH simulation with solids, logged to MCAP and Rerun")]
+struct Cli {
+    /// Log progress details to stderr (repeat for more).
+    #[arg(short, long, global = true, action = clap::ArgAction::Count)]
+    verbose: u8,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run the pipeline on a video (the built-in demo without --input) and record every stage.
+    Record(RecordArgs),
+    /// Re-run stages of a recording on its logged inputs.
+    Replay(ReplayArgs),
+    /// Compare two recordings channel by channel (exit 0 equal, 1 different, 2 error).
+    Diff(DiffArgs),
+    /// Show what a recording holds: channels, schemas, counts, frames, scene, timings.
+    Inspect(InspectArgs),
+    /// Write a synthetic water video with ground truth.
+    Synth(SynthArgs),
+    /// Print the scene configuration.
+    Scene(SceneArgs),
+}
+
+#[derive(Args)]
+struct MirrorArgs {
+    /// Mirror everything to a Rerun .rrd file.
+    #[arg(long, value_name = "FILE.rrd")]
+    rerun: Option<PathBuf>,
+    /// Stream to a running Rerun viewer (default address if none given).
+    #[arg(long, value_name = "URL", num_args = 0..=1, default_missing_value = "")]
+    rerun_connect: Option<String>,
+    /// Start a Rerun viewer and stream to it (`rerun` on PATH).
+    #[arg(long)]
+    rerun_spawn: bool,
+    /// Record wall-clock stage timings on /run/timing (the file is then no longer
+    /// byte-identical run to run).
+    #[arg(long)]
+    timing: bool,
+}
+
+impl MirrorArgs {
+    fn output(&self, path: PathBuf) -> Result<Output> {
+        let targets = [
+            self.rerun.clone().map(MirrorTarget::Save),
+            self.rerun_connect.clone().map(|a| MirrorTarget::Connect((!a.is_empty()).then_some(a))),
+            self.rerun_spawn.then_some(MirrorTarget::Spawn),
+        ];
+        let mut chosen = targets.into_iter().flatten();
+        let mirror = chosen.next();
+        anyhow::ensure!(chosen.next().is_none(), "choose one of --rerun, --rerun-connect, --rerun-spawn");
+        Ok(Output { path, mirror, timing: self.timing, progress: true })
+    }
+}
+
+#[derive(Args)]
+struct RecordArgs {
+    /// Video: image directory, .y4m, .gif, .mcap, or anything ffmpeg reads. Default: the demo.
+    #[arg(long, short)]
+    input: Option<PathBuf>,
+    /// Image topic when the input is an MCAP file.
+    #[arg(long)]
+    topic: Option<String>,
+    /// Scene configuration (TOML); default: the built-in scene.
+    #[arg(long, short)]
+    scene: Option<PathBuf>,
+    /// Output MCAP file (default: vsph-demo.mcap, or <input name>.mcap).
+    #[arg(long, short)]
+    out: Option<PathBuf>,
+    /// Stop after this stage.
+    #[arg(long, value_name = "STAGE")]
+    until: Option<String>,
+    /// First input frame (overrides video.first_frame).
+    #[arg(long)]
+    first: Option<u32>,
+    /// Number of frames (overrides video.frame_count; 0 = all).
+    #[arg(long)]
+    count: Option<u32>,
+    /// Use every N-th frame (overrides video.stride).
+    #[arg(long)]
+    stride: Option<u32>,
+    #[command(flatten)]
+    mirror: MirrorArgs,
+}
+
+#[derive(Args)]
+struct ReplayArgs {
+    /// Recording to replay.
+    log: PathBuf,
+    /// Re-run this stage and all after it.
+    #[arg(long, value_name = "STAGE", conflicts_with = "only", required_unless_present = "only")]
+    from: Option<String>,
+    /// Re-run only this stage.
+    #[arg(long, value_name = "STAGE")]
+    only: Option<String>,
+    /// Scene overriding the recorded one.
+    #[arg(long, short)]
+    scene: Option<PathBuf>,
+    /// Output MCAP file (default: <log>-replay.mcap).
+    #[arg(long, short)]
+    out: Option<PathBuf>,
+    #[command(flatten)]
+    mirror: MirrorArgs,
+}
+
+#[derive(Args)]
+struct DiffArgs {
+    a: PathBuf,
+    b: PathBuf,
+    /// Only channels matching this glob (`*`, `?`), e.g. '/sph/*'.
+    #[arg(long)]
+    channels: Option<String>,
+    /// Largest absolute difference still equal.
+    #[arg(long, default_value_t = 0.0)]
+    tol: f64,
+    /// Also compare /run/timing (wall-clock, different on every run).
+    #[arg(long)]
+    include_timing: bool,
+}
+
+#[derive(Args)]
+struct InspectArgs {
+    file: PathBuf,
+    /// Also print the recorded scene.
+    #[arg(long)]
+    scene: bool,
+}
+
+#[derive(Args)]
+struct SynthArgs {
+    /// Output: a directory (PNG frames plus truth.mcap) or a .mcap file.
+    #[arg(long, short)]
+    out: PathBuf,
+    #[arg(long, value_enum, default_value_t = Preset::Waves)]
+    preset: Preset,
+    /// Number of frames (default: the preset's).
+    #[arg(long)]
+    frames: Option<u32>,
+    /// Frame size WxH (default: the preset's).
+    #[arg(long, value_parser = parse_size)]
+    size: Option<(u32, u32)>,
+    /// Light slant in degrees (with --tilt; default: the preset's light).
+    #[arg(long, requires = "tilt")]
+    slant: Option<f64>,
+    /// Light tilt in degrees.
+    #[arg(long, requires = "slant")]
+    tilt: Option<f64>,
+    /// Gaussian sensor noise, standard deviation in grey levels.
+    #[arg(long, default_value_t = 0.0)]
+    noise: f64,
+    /// Relative amplitude of a global luminance drift.
+    #[arg(long, default_value_t = 0.0)]
+    drift: f64,
+    /// Seed of the waves and the noise.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+}
+
+#[derive(Args)]
+struct SceneArgs {
+    /// Print the complete annotated default scene.
+    #[arg(long)]
+    default: bool,
+    /// Check a scene file and print it complete.
+    #[arg(long, conflicts_with = "default")]
+    check: Option<PathBuf>,
+}
+
+fn parse_size(s: &str) -> Result<(u32, u32), String> {
+    let (w, h) = s.split_once('x').ok_or("size is WxH, e.g. 176x144")?;
+    let (w, h): (u32, u32) = (w.parse().map_err(|_| "bad width")?, h.parse().map_err(|_| "bad height")?);
+    if w == 0 || h == 0 {
+        return Err("width and height must be >= 1".into());
+    }
+    Ok((w, h))
+}
+
+fn load_scene(path: Option<&Path>) -> Result<Scene> {
+    path.map_or_else(|| Ok(Scene::default()), Scene::from_file)
+}
+
+fn default_out(input: &Option<PathBuf>) -> PathBuf {
+    match input.as_ref().and_then(|p| p.file_stem()) {
+        Some(stem) => PathBuf::from(stem).with_extension("mcap"),
+        None => PathBuf::from("vsph-demo.mcap"),
+    }
+}
+
+fn run(cli: Cli) -> Result<ExitCode> {
+    match cli.command {
+        Command::Record(a) => {
+            let mut scene = load_scene(a.scene.as_deref())?;
+            a.first.inspect(|v| scene.video.first_frame = *v);
+            a.count.inspect(|v| scene.video.frame_count = *v);
+            a.stride.inspect(|v| scene.video.stride = *v);
+            scene.validate()?;
+            let input = match &a.input {
+                Some(p) => Input::Path { path: p.clone(), topic: a.topic.clone() },
+                None => Input::Demo,
+            };
+            let out = a.mirror.output(a.out.clone().unwrap_or_else(|| default_out(&a.input)))?;
+            let s = pipeline::record(&input, &scene, a.until.as_deref(), &out)?;
+            eprintln!("recorded {} frames ({}) to {}", s.frames, s.stages.join(" → "), s.path.display());
+        }
+        Command::Replay(a) => {
+            let scene = a.scene.as_deref().map(Scene::from_file).transpose()?;
+            let mode = match (&a.from, &a.only) {
+                (Some(f), _) => ReplayMode::From(f),
+                (None, Some(o)) => ReplayMode::Only(o),
+                (None, None) => unreachable!("clap requires --from or --only"),
+            };
+            let default = a
+                .log
+                .with_file_name(format!("{}-replay.mcap", a.log.file_stem().and_then(|s| s.to_str()).unwrap_or("run")));
+            let out = a.mirror.output(a.out.clone().unwrap_or(default))?;
+            let s = pipeline::replay(&a.log, mode, scene.as_ref(), &out)?;
+            eprintln!("replayed {} ({} frames) to {}", s.stages.join(" → "), s.frames, s.path.display());
+        }
+        Command::Diff(a) => {
+            let report = vsph::log::diff::diff(&a.a, &a.b, a.channels.as_deref(), a.tol, a.include_timing)?;
+            print!("{report}");
+            return Ok(if report.equal() { ExitCode::SUCCESS } else { ExitCode::from(1) });
+        }
+        Command::Inspect(a) => {
+            let i = vsph::log::inspect::inspect(&a.file)?;
+            print!("{i}");
+            if a.scene
+                && let Some(r) = &i.run
+            {
+                println!("\n{}", r.scene_toml);
+            }
+        }
+        Command::Synth(a) => {
+            let mut spec = SynthSpec::preset(a.preset).with_seed(a.seed);
+            a.frames.inspect(|n| spec.frames = *n);
+            if let Some((w, h)) = a.size {
+                (spec.width, spec.height) = (w, h);
+            }
+            if let (Some(s), Some(t)) = (a.slant, a.tilt) {
+                anyhow::ensure!((0.0..90.0).contains(&s), "--slant {s}: must be in [0, 90)");
+                spec.light = LightGradient::from_angles(s.to_radians(), t.to_radians());
+            }
+            anyhow::ensure!(a.noise >= 0.0 && a.noise.is_finite(), "--noise {}: must be >= 0", a.noise);
+            anyhow::ensure!(a.drift.is_finite(), "--drift {}: must be a number", a.drift);
+            (spec.noise, spec.drift) = (a.noise, a.drift);
+            let n = vsph::synth::write(&spec, &a.out)?;
+            eprintln!("wrote {n} synthetic frames ({}) to {}", spec.describe(), a.out.display());
+        }
+        Command::Scene(a) => match a.check {
+            Some(path) => print!("{}", Scene::from_file(&path)?.to_toml()),
+            None => print!("{DEFAULT_SCENE_TOML}"),
+        },
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let level = match cli.verbose {
+        0 => "warn",
+        1 => "info",
+        _ => "debug",
+    };
+    env_logger::Builder::from_env(env_logger::Env::default().default_filter_or(format!("vsph={level}"))).init();
+    vsph::pipeline::interrupt::install();
+    match run(cli) {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("vsph: error: {e:#}");
+            ExitCode::from(2)
+        }
+    }
+}

@@ -1,0 +1,336 @@
+//! The pipeline runner (paper Algorithm 1 as a log-centred dataflow): `record` reads the input
+//! frame by frame and pushes every message through the stages in order; `replay` takes its
+//! input from a recording, copies the channels of the stages it does not re-run byte for byte,
+//! and re-runs the others on exactly the logged inputs.
+//!
+//! Each input frame is one round: every message of the round is logged, delivered to the stages
+//! that consume it, and committed to the file together. Ctrl-C, a stage error or a panic ends
+//! the run after the last completed round; the file is finished and the error reported.
+
+pub mod interrupt;
+pub mod stage;
+
+use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{Context, Result, anyhow, bail};
+
+use crate::artifact::Artifact;
+use crate::log::codec::ChannelKind;
+use crate::log::mirror::{Mirror, MirrorTarget};
+use crate::log::reader::{LogReader, RunInfo};
+use crate::log::recorder::Recorder;
+use crate::log::topics::{self, RUN_INFO, VIDEO_FRAME};
+use crate::progress::Progress;
+use crate::scene::Scene;
+use crate::synth::{Preset, SynthSpec};
+use crate::video::{self, FrameSource, Selected, SynthSource};
+use stage::{Outbox, STAGES, Stage};
+
+/// Where the frames come from.
+#[derive(Clone, Debug)]
+pub enum Input {
+    /// The built-in demo: synthetic travelling waves (with their truth channels).
+    Demo,
+    /// A synthetic clip.
+    Synth(SynthSpec),
+    /// A file or directory; for MCAP input, optionally the image topic.
+    Path { path: PathBuf, topic: Option<String> },
+}
+
+/// Options shared by `record` and `replay`.
+#[derive(Clone, Debug, Default)]
+pub struct Output {
+    pub path: PathBuf,
+    pub mirror: Option<MirrorTarget>,
+    /// Record wall-clock stage timings on `/run/timing`.
+    pub timing: bool,
+    /// Show a progress bar (only drawn on a terminal).
+    pub progress: bool,
+}
+
+/// What a run wrote.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunSummary {
+    pub path: PathBuf,
+    pub frames: u32,
+    pub stages: Vec<String>,
+}
+
+/// The built-in demo's clip.
+pub fn demo_spec() -> SynthSpec {
+    SynthSpec::preset(Preset::Waves)
+}
+
+fn open_recorder(out: &Output, fps: f64) -> Result<Recorder> {
+    let mirror = out.mirror.as_ref().map(Mirror::open).transpose()?;
+    let mut rec = Recorder::create(&out.path, fps, mirror)?;
+    rec.set_record_timing(out.timing);
+    Ok(rec)
+}
+
+/// Runs the stages in `stages` over the rounds `next_round` yields and records everything.
+struct Runner {
+    rec: Recorder,
+    stages: Vec<Box<dyn Stage>>,
+    frame: u32,
+}
+
+impl Runner {
+    /// Logs one message and delivers it to every later stage that consumes it.
+    fn publish(&mut self, from: usize, topic: &str, frame: u32, artifact: &Artifact) -> Result<()> {
+        self.rec.log(topic, frame, artifact)?;
+        self.deliver(from, topic, frame, artifact)
+    }
+
+    fn deliver(&mut self, from: usize, topic: &str, frame: u32, artifact: &Artifact) -> Result<()> {
+        for i in from..self.stages.len() {
+            if !self.stages[i].consumes(topic) {
+                continue;
+            }
+            let mut out = Outbox::default();
+            let start = Instant::now();
+            let name = self.stages[i].name();
+            self.stages[i]
+                .on_message(topic, frame, artifact, &mut out)
+                .with_context(|| format!("stage {name}, frame {frame}"))?;
+            self.rec.log_timing(frame, name, start.elapsed().as_secs_f64() * 1e3)?;
+            for (t, f, a) in out.messages {
+                self.publish(i + 1, &t, f, &a)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Runs `round` as one atomic frame of the recording.
+    fn round(&mut self, round: impl FnOnce(&mut Self) -> Result<()>) -> Result<()> {
+        if interrupt::requested() {
+            bail!("interrupted (Ctrl-C)");
+        }
+        match catch_unwind(AssertUnwindSafe(|| round(self))) {
+            Ok(r) => r?,
+            Err(panic) => {
+                let msg = panic
+                    .downcast_ref::<&str>()
+                    .map(|s| s.to_string())
+                    .or_else(|| panic.downcast_ref::<String>().cloned())
+                    .unwrap_or_else(|| "unknown panic".into());
+                bail!("internal error (panic) at frame {}: {msg}", self.frame);
+            }
+        }
+        self.rec.commit_frame()?;
+        self.frame += 1;
+        Ok(())
+    }
+
+    /// Lets every stage emit what it still holds, then finishes the file.
+    fn finish(mut self) -> Result<u32> {
+        let mut outs = Vec::new();
+        for i in 0..self.stages.len() {
+            let mut out = Outbox::default();
+            self.stages[i].finish(&mut out)?;
+            outs.push((i, out));
+        }
+        self.round(|r| {
+            for (i, out) in outs {
+                for (t, f, a) in out.messages {
+                    r.publish(i + 1, &t, f, &a)?;
+                }
+            }
+            Ok(())
+        })?;
+        let frames = self.frame - 1;
+        self.rec.finish()?;
+        Ok(frames)
+    }
+
+    /// On an error, keeps what was recorded and says so.
+    fn fail(self, e: anyhow::Error) -> anyhow::Error {
+        let (frames, path) = (self.rec.frames_committed(), self.rec.path().display().to_string());
+        drop(self);
+        e.context(format!("stopped; {path} holds the {frames} completed frames"))
+    }
+}
+
+fn build_stages(names: &[&str], scene: &Scene) -> Result<Vec<Box<dyn Stage>>> {
+    names
+        .iter()
+        .filter(|n| **n != "frames")
+        .map(|n| stage::build(n, scene).ok_or_else(|| anyhow!("stage `{n}` is not implemented yet")))
+        .collect()
+}
+
+/// Stages `record` runs: all available ones up to `until` (inclusive).
+fn stages_until(until: Option<&str>, scene: &Scene) -> Result<Vec<&'static str>> {
+    let last = match until {
+        Some(u) => stage::index_of(u, scene)?,
+        None => STAGES.len() - 1,
+    };
+    let avail = stage::available(scene);
+    Ok(STAGES[..=last].iter().copied().filter(|s| avail.contains(s)).collect())
+}
+
+fn open_source(input: &Input, scene: &Scene) -> Result<(Selected, String)> {
+    let (src, label): (Box<dyn FrameSource>, String) = match input {
+        Input::Demo => (Box::new(SynthSource::new(demo_spec())), "demo".into()),
+        Input::Synth(spec) => (Box::new(SynthSource::new(spec.clone())), spec.describe()),
+        Input::Path { path, topic } => {
+            let src = video::open(path, topic.as_deref())?;
+            let label = src.describe();
+            (src, label)
+        }
+    };
+    let v = &scene.video;
+    Ok((Selected::new(src, v.first_frame, v.frame_count, v.stride), label))
+}
+
+/// `vsph record`: frames from `input` through the stages up to `until`, into `out`.
+pub fn record(input: &Input, scene: &Scene, until: Option<&str>, out: &Output) -> Result<RunSummary> {
+    let names = stages_until(until, scene)?;
+    let stages = build_stages(&names, scene)?;
+    let (mut source, label) = open_source(input, scene)?;
+    let fps = source.fps().unwrap_or(scene.video.fps);
+    let rec = open_recorder(out, fps)?;
+    log::info!("recording {label} at {fps} fps through {} into {}", names.join(", "), out.path.display());
+    let mut runner = Runner { rec, stages, frame: 0 };
+    let progress = Progress::new(out.progress, None, "recording");
+    let mut info = RunInfo {
+        vsph_version: env!("CARGO_PKG_VERSION").into(),
+        input: label,
+        fps,
+        width: 0,
+        height: 0,
+        stages: names.iter().map(|s| s.to_string()).collect(),
+        scene_toml: scene.to_toml(),
+    };
+    loop {
+        let result = runner.round(|r| {
+            let start = Instant::now();
+            let Some(frame) = source.next_frame()? else {
+                return Err(EndOfInput.into());
+            };
+            let k = r.frame;
+            if k == 0 {
+                info.width = frame.image.width;
+                info.height = frame.image.height;
+                r.publish(0, RUN_INFO, 0, &Artifact::Json(serde_json::to_value(&info)?))?;
+            }
+            r.rec.log_timing(k, "frames", start.elapsed().as_secs_f64() * 1e3)?;
+            for (topic, artifact) in &frame.truth {
+                r.publish(0, topic, k, artifact)?;
+            }
+            r.publish(0, VIDEO_FRAME, k, &Artifact::Image(frame.image))
+        });
+        match result {
+            Ok(()) => progress.tick(),
+            Err(e) if e.is::<EndOfInput>() => break,
+            Err(e) => return Err(runner.fail(e)),
+        }
+    }
+    progress.done();
+    if runner.frame == 0 {
+        let e = anyhow!("{} yielded no frames (check video.first_frame / frame_count / stride)", info.input);
+        return Err(runner.fail(e));
+    }
+    let frames = runner.finish()?;
+    Ok(RunSummary { path: out.path.clone(), frames, stages: info.stages })
+}
+
+/// The end of the input, ending the loop of rounds.
+#[derive(Debug, thiserror::Error)]
+#[error("end of input")]
+struct EndOfInput;
+
+/// Which stages a replay re-runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ReplayMode<'a> {
+    /// Re-run this stage and every stage after it.
+    From(&'a str),
+    /// Re-run only this stage.
+    Only(&'a str),
+}
+
+/// `vsph replay`: re-runs stages of the recording `log` on its logged inputs, into `out`.
+/// `scene` overrides the recorded scene when given.
+pub fn replay(log: &std::path::Path, mode: ReplayMode, scene: Option<&Scene>, out: &Output) -> Result<RunSummary> {
+    let reader = LogReader::open(log)?;
+    let mut info = reader.run_info()?;
+    let scene = match scene {
+        Some(s) => s.clone(),
+        None => Scene::from_toml_str(&info.scene_toml)
+            .with_context(|| format!("the scene recorded in {}", log.display()))?,
+    };
+    let recorded: Vec<&str> = info.stages.iter().map(String::as_str).collect();
+    let (name, only) = match mode {
+        ReplayMode::From(n) => (n, false),
+        ReplayMode::Only(n) => (n, true),
+    };
+    let first = stage::index_of(name, &scene)?;
+    let rerun: Vec<&'static str> = STAGES
+        .iter()
+        .enumerate()
+        .filter(|(i, s)| recorded.contains(s) && (*i == first || (!only && *i > first)))
+        .map(|(_, s)| *s)
+        .collect();
+    if !rerun.contains(&name) {
+        bail!("{} did not record stage `{name}` (recorded: {})", log.display(), info.stages.join(", "));
+    }
+    let stages = build_stages(&rerun, &scene)?;
+    info.scene_toml = scene.to_toml();
+    let mut runner = Runner { rec: open_recorder(out, info.fps)?, stages, frame: 0 };
+    let frames_rerun = rerun.contains(&"frames");
+    let messages = reader.raw_messages(None)?;
+    let schemas: std::collections::BTreeMap<String, _> =
+        reader.channels().into_iter().filter_map(|c| reader.channel_schema(&c.topic).map(|s| (c.topic, s))).collect();
+    let progress =
+        Progress::new(out.progress, Some(u64::from(messages.last().map_or(0, |m| m.frame + 1))), "replaying");
+    let mut it = messages.into_iter().peekable();
+    while let Some(first_msg) = it.peek() {
+        let frame = first_msg.frame;
+        let mut group = Vec::new();
+        while it.peek().is_some_and(|m| m.frame == frame) {
+            group.push(it.next().expect("peeked"));
+        }
+        let result = runner.round(|r| {
+            for m in &group {
+                let producer = topics::producer(&m.topic);
+                if m.topic == topics::RUN_TIMING || producer.is_some_and(|p| rerun.contains(&p) && p != "frames") {
+                    continue; // recomputed by the stages that run (timings too)
+                }
+                if m.topic == RUN_INFO {
+                    r.publish(0, RUN_INFO, m.frame, &Artifact::Json(serde_json::to_value(&info)?))?;
+                    continue;
+                }
+                let decode = |kind: &ChannelKind| -> Result<Artifact> {
+                    let (schema, _) = &schemas[&m.topic];
+                    crate::log::codec::decode(kind, &schema.name, &m.data)
+                        .with_context(|| format!("{}: {}, frame {}", log.display(), m.topic, m.frame))
+                };
+                let kind = topics::kind_of(&m.topic);
+                let consumed = r.stages.iter().any(|s| s.consumes(&m.topic));
+                match kind {
+                    Some(kind) if frames_rerun && producer == Some("frames") => {
+                        reader.check_channel(&m.topic, &kind)?;
+                        r.publish(0, &m.topic, m.frame, &decode(&kind)?)?;
+                    }
+                    _ => {
+                        let (schema, encoding) = &schemas[&m.topic];
+                        r.rec.log_encoded(&m.topic, schema, encoding, m.frame, m.log_time, &m.data)?;
+                        if let (Some(kind), true) = (kind, consumed) {
+                            r.deliver(0, &m.topic, m.frame, &decode(&kind)?)?;
+                        }
+                    }
+                }
+            }
+            Ok(())
+        });
+        match result {
+            Ok(()) => progress.tick(),
+            Err(e) => return Err(runner.fail(e)),
+        }
+    }
+    progress.done();
+    let frames = runner.finish()?;
+    Ok(RunSummary { path: out.path.clone(), frames, stages: rerun.iter().map(|s| s.to_string()).collect() })
+}

@@ -1,0 +1,507 @@
+//! The scene configuration: one TOML table per stage and `[[solid]]` entries.
+//!
+//! The annotated default scene (`src/scene_default.toml`, printed by `vsph scene --default`) is
+//! the single source of every default: a user's file is laid over it key by key, unknown keys
+//! are refused by name, and [`Scene::validate`] names the key, the value and the allowed range
+//! of anything out of range ("sph.dt = -1: must be > 0").
+
+use std::path::Path;
+
+use anyhow::{Context, Result, bail};
+use serde::{Deserialize, Serialize};
+
+/// The annotated default scene.
+pub const DEFAULT_SCENE_TOML: &str = include_str!("scene_default.toml");
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scene {
+    pub video: Video,
+    pub sfs: Sfs,
+    pub clean: Clean,
+    pub remap: Remap,
+    pub velocity: Velocity,
+    pub volume: Volume,
+    pub sph: Sph,
+    pub correct: Correct,
+    pub mesh: Mesh,
+    pub render: Render,
+    #[serde(default, rename = "solid", skip_serializing_if = "Vec::is_empty")]
+    pub solids: Vec<Solid>,
+}
+
+/// `[video]`: frame rate, scale and frame range of the input.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Video {
+    /// Frames per second when the input carries no rate [Hz].
+    pub fps: f64,
+    /// Physical size of one pixel [m/px].
+    pub metres_per_pixel: f64,
+    /// First input frame used.
+    pub first_frame: u32,
+    /// Frames used after the stride; 0 = all.
+    pub frame_count: u32,
+    /// Use every stride-th frame.
+    pub stride: u32,
+}
+
+/// Shape-from-shading method of `[sfs]`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SfsMethod {
+    /// Tsai & Shah's linear SFS (the paper's).
+    TsaiShah,
+    /// Least-squares height field over the whole frame.
+    Global,
+}
+
+/// Light direction: gradients (P_s, Q_s) or slant and tilt in degrees.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(untagged, deny_unknown_fields)]
+pub enum Light {
+    Gradient { ps: f64, qs: f64 },
+    Angles { slant_deg: f64, tilt_deg: f64 },
+}
+
+impl Light {
+    /// (P_s, Q_s) = (cos τ tan σ, sin τ tan σ) for slant σ and tilt τ (paper eq. 1).
+    pub fn gradient(&self) -> (f64, f64) {
+        match *self {
+            Light::Gradient { ps, qs } => (ps, qs),
+            Light::Angles { slant_deg, tilt_deg } => {
+                let (s, t) = (slant_deg.to_radians(), tilt_deg.to_radians());
+                (t.cos() * s.tan(), t.sin() * s.tan())
+            }
+        }
+    }
+}
+
+/// `[sfs]`: paper §4.1.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Sfs {
+    pub method: SfsMethod,
+    pub light: Light,
+    /// Jacobi sweeps of the Tsai–Shah update.
+    pub iterations: u32,
+    /// Initial variance S⁰.
+    pub s0: f64,
+    /// Process noise W_n.
+    pub wn: f64,
+    /// Initial depth Z⁰ [px].
+    pub z0: f64,
+    /// Subtract the frame mean.
+    pub remove_drift: bool,
+    /// Smoothness weight λ of the global method.
+    pub global_lambda: f64,
+    /// Gauss–Newton refinements of the global method.
+    pub global_gauss_newton: u32,
+}
+
+/// Neighbour search of `[clean]`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum NeighbourSearch {
+    Grid,
+    Kdtree,
+}
+
+/// `[clean]`: paper §4.2.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Clean {
+    pub k: u32,
+    pub eps_d: f64,
+    pub search: NeighbourSearch,
+    pub fill_window: u32,
+    pub smooth_window: u32,
+    pub normalise_mean: bool,
+}
+
+/// `[remap]`: paper §4.2, eq. 2–3.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Remap {
+    pub enabled: bool,
+}
+
+/// `[velocity]`: paper §4.3.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Velocity {
+    pub alpha: f64,
+    pub tolerance: f64,
+    pub max_iterations: u32,
+}
+
+/// `[volume]`: paper §4.4.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Volume {
+    /// Particle radius R [px].
+    pub radius: f64,
+    /// Bed depth below the lowest surface point [px].
+    pub bed_depth: f64,
+    /// Support of the smoothing kernel of eq. 8 [px].
+    pub smoothing_radius: f64,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Boundary {
+    Spring,
+    Particles,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum OnCflViolation {
+    Substep,
+    Error,
+}
+
+/// `[sph]`: paper §5.1–5.2.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Sph {
+    pub rest_density: f64,
+    pub support_factor: f64,
+    pub dt: f64,
+    pub speed_of_sound: f64,
+    pub gamma: f64,
+    pub viscosity: f64,
+    pub gravity: [f64; 3],
+    pub boundary: Boundary,
+    pub wall_stiffness: f64,
+    pub wall_damping: f64,
+    pub on_cfl_violation: OnCflViolation,
+    pub max_speed: f64,
+}
+
+/// `[correct]`: paper §5.3.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Correct {
+    pub enabled: bool,
+    pub icp_max_iterations: u32,
+    pub icp_tolerance: f64,
+    pub normal_neighbours: u32,
+    pub max_correspondence: f64,
+    pub trim_fraction: f64,
+    pub match_radius: f64,
+    pub splash_threshold: f64,
+}
+
+/// `[mesh]`: paper §5.4.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Mesh {
+    pub enabled: bool,
+    pub cell_size: f64,
+    pub iso: f64,
+    pub smoothing_length: f64,
+}
+
+/// `[render]`: paper §5.4.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Render {
+    pub enabled: bool,
+    pub scale: f64,
+    pub eye: [f64; 3],
+    pub target: [f64; 3],
+    pub fov_deg: f64,
+    pub mp4: bool,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SolidShape {
+    Box,
+    Sphere,
+    Mesh,
+}
+
+/// One `[[solid]]`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Solid {
+    pub name: String,
+    pub shape: SolidShape,
+    /// Box edge lengths [px].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub size: Option<[f64; 3]>,
+    /// Sphere radius [px].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub radius: Option<f64>,
+    /// OBJ file of a mesh solid.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub path: Option<String>,
+    /// Density relative to `sph.rest_density`.
+    pub relative_density: f64,
+    /// Centre [px].
+    pub position: [f64; 3],
+    /// Roll, pitch, yaw [degrees].
+    #[serde(default)]
+    pub orientation_deg: [f64; 3],
+    /// [px/s].
+    #[serde(default)]
+    pub velocity: [f64; 3],
+    /// [rad/s].
+    #[serde(default)]
+    pub angular_velocity: [f64; 3],
+}
+
+/// Keys whose table value replaces the default whole instead of being merged into it.
+const REPLACED_WHOLE: &[&str] = &["sfs.light"];
+
+/// Lays `user` over `base`, refusing keys `base` does not have and values of another type.
+fn merge(base: &mut toml::Table, user: toml::Table, prefix: &str) -> Result<()> {
+    for (key, value) in user {
+        let path = if prefix.is_empty() { key.clone() } else { format!("{prefix}.{key}") };
+        if prefix.is_empty() && key == "solid" {
+            base.insert(key, value);
+            continue;
+        }
+        let Some(slot) = base.get_mut(&key) else {
+            let known: Vec<&str> = base.keys().map(String::as_str).collect();
+            bail!("unknown key `{path}` (known here: {})", known.join(", "));
+        };
+        match (slot, value) {
+            (toml::Value::Table(b), toml::Value::Table(u)) if !REPLACED_WHOLE.contains(&path.as_str()) => {
+                merge(b, u, &path)?
+            }
+            (slot @ toml::Value::Float(_), toml::Value::Integer(i)) => *slot = toml::Value::Float(i as f64),
+            (slot, value) if slot.same_type(&value) => *slot = value,
+            (slot, value) => bail!("{path} = {value}: expected a {}", slot.type_str()),
+        }
+    }
+    Ok(())
+}
+
+impl Default for Scene {
+    fn default() -> Self {
+        Scene::from_toml_str("").expect("the default scene is valid")
+    }
+}
+
+impl Scene {
+    /// Parses a scene from TOML laid over the defaults, and validates it.
+    pub fn from_toml_str(text: &str) -> Result<Self> {
+        let mut base: toml::Table = DEFAULT_SCENE_TOML.parse().expect("default scene parses");
+        let user: toml::Table = text.parse().map_err(|e: toml::de::Error| {
+            anyhow::anyhow!("{}", e.to_string().lines().next().unwrap_or("invalid TOML").trim())
+        })?;
+        merge(&mut base, user, "")?;
+        let de = toml::Value::Table(base);
+        let scene: Scene = serde_path_to_error::deserialize(de).map_err(|e| {
+            let path = e.path().to_string();
+            anyhow::anyhow!("{path}: {}", e.into_inner().message())
+        })?;
+        scene.validate()?;
+        Ok(scene)
+    }
+
+    /// Reads and validates a scene file.
+    pub fn from_file(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path).with_context(|| format!("cannot read scene {}", path.display()))?;
+        Self::from_toml_str(&text).with_context(|| format!("scene {}", path.display()))
+    }
+
+    /// The complete scene as TOML (every key, defaults included).
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).expect("scenes serialise")
+    }
+
+    /// Checks every value against its allowed range.
+    pub fn validate(&self) -> Result<()> {
+        let mut c = Checks::default();
+        let v = &self.video;
+        c.positive("video.fps", v.fps);
+        c.positive("video.metres_per_pixel", v.metres_per_pixel);
+        c.at_least("video.stride", v.stride.into(), 1.0);
+        let s = &self.sfs;
+        let (ps, qs) = s.light.gradient();
+        c.finite("sfs.light (P_s)", ps);
+        c.finite("sfs.light (Q_s)", qs);
+        if let Light::Angles { slant_deg, .. } = s.light {
+            c.range("sfs.light.slant_deg", slant_deg, 0.0, 89.999);
+        }
+        c.at_least("sfs.iterations", s.iterations.into(), 1.0);
+        c.positive("sfs.s0", s.s0);
+        c.at_least("sfs.wn", s.wn, 0.0);
+        c.finite("sfs.z0", s.z0);
+        c.positive("sfs.global_lambda", s.global_lambda);
+        let cl = &self.clean;
+        c.at_least("clean.k", cl.k.into(), 1.0);
+        c.positive("clean.eps_d", cl.eps_d);
+        c.odd("clean.fill_window", cl.fill_window);
+        c.odd("clean.smooth_window", cl.smooth_window);
+        let ve = &self.velocity;
+        c.positive("velocity.alpha", ve.alpha);
+        c.positive("velocity.tolerance", ve.tolerance);
+        c.at_least("velocity.max_iterations", ve.max_iterations.into(), 1.0);
+        let vo = &self.volume;
+        c.positive("volume.radius", vo.radius);
+        c.positive("volume.bed_depth", vo.bed_depth);
+        c.at_least("volume.smoothing_radius", vo.smoothing_radius, 0.0);
+        let p = &self.sph;
+        c.positive("sph.rest_density", p.rest_density);
+        c.positive("sph.support_factor", p.support_factor);
+        c.positive("sph.dt", p.dt);
+        c.positive("sph.speed_of_sound", p.speed_of_sound);
+        c.at_least("sph.gamma", p.gamma, 1.0);
+        c.at_least("sph.viscosity", p.viscosity, 0.0);
+        for (i, g) in p.gravity.iter().enumerate() {
+            c.finite(&format!("sph.gravity[{i}]"), *g);
+        }
+        c.at_least("sph.wall_stiffness", p.wall_stiffness, 0.0);
+        c.at_least("sph.wall_damping", p.wall_damping, 0.0);
+        c.positive("sph.max_speed", p.max_speed);
+        if self.video.fps.is_finite() && p.dt.is_finite() && p.dt > 1.0 / self.video.fps {
+            c.fail(format!("sph.dt = {}: must not exceed one frame (1/video.fps = {})", p.dt, 1.0 / self.video.fps));
+        }
+        let co = &self.correct;
+        c.at_least("correct.icp_max_iterations", co.icp_max_iterations.into(), 1.0);
+        c.positive("correct.icp_tolerance", co.icp_tolerance);
+        c.at_least("correct.normal_neighbours", co.normal_neighbours.into(), 3.0);
+        c.positive("correct.max_correspondence", co.max_correspondence);
+        c.range("correct.trim_fraction", co.trim_fraction, 0.0, 0.999);
+        c.positive("correct.match_radius", co.match_radius);
+        c.positive("correct.splash_threshold", co.splash_threshold);
+        let m = &self.mesh;
+        c.positive("mesh.cell_size", m.cell_size);
+        c.range("mesh.iso", m.iso, 1e-6, 1e6);
+        c.positive("mesh.smoothing_length", m.smoothing_length);
+        let r = &self.render;
+        c.range("render.scale", r.scale, 0.01, 16.0);
+        c.range("render.fov_deg", r.fov_deg, 1.0, 179.0);
+        for (i, solid) in self.solids.iter().enumerate() {
+            let key = |k: &str| format!("solid[{i}].{k}");
+            if solid.name.is_empty()
+                || !solid.name.chars().all(|ch| ch.is_ascii_alphanumeric() || ch == '_' || ch == '-')
+            {
+                c.fail(format!(
+                    "{} = {:?}: must be a non-empty name of letters, digits, _ or -",
+                    key("name"),
+                    solid.name
+                ));
+            }
+            c.positive(&key("relative_density"), solid.relative_density);
+            match solid.shape {
+                SolidShape::Box => match solid.size {
+                    Some(size) => size.iter().for_each(|&e| c.positive(&key("size"), e)),
+                    None => c.fail(format!("{}: a box needs size = [x, y, z]", key("size"))),
+                },
+                SolidShape::Sphere => match solid.radius {
+                    Some(radius) => c.positive(&key("radius"), radius),
+                    None => c.fail(format!("{}: a sphere needs radius", key("radius"))),
+                },
+                SolidShape::Mesh => {
+                    if solid.path.is_none() {
+                        c.fail(format!("{}: a mesh solid needs path = \"file.obj\"", key("path")));
+                    }
+                }
+            }
+            for (k, values) in [("position", solid.position), ("velocity", solid.velocity)] {
+                values.iter().for_each(|&x| c.finite(&key(k), x));
+            }
+        }
+        for (i, a) in self.solids.iter().enumerate() {
+            if self.solids[..i].iter().any(|b| b.name == a.name) {
+                c.fail(format!("solid[{i}].name = {:?}: two solids have this name", a.name));
+            }
+        }
+        c.finish()
+    }
+}
+
+/// Collects range violations; the first one becomes the error.
+#[derive(Default)]
+struct Checks {
+    errors: Vec<String>,
+}
+
+impl Checks {
+    fn fail(&mut self, msg: String) {
+        self.errors.push(msg);
+    }
+    fn finite(&mut self, key: &str, v: f64) {
+        if !v.is_finite() {
+            self.fail(format!("{key} = {v}: must be a finite number"));
+        }
+    }
+    fn positive(&mut self, key: &str, v: f64) {
+        if !(v.is_finite() && v > 0.0) {
+            self.fail(format!("{key} = {v}: must be > 0"));
+        }
+    }
+    fn at_least(&mut self, key: &str, v: f64, min: f64) {
+        if !(v.is_finite() && v >= min) {
+            self.fail(format!("{key} = {v}: must be >= {min}"));
+        }
+    }
+    fn range(&mut self, key: &str, v: f64, lo: f64, hi: f64) {
+        if !(v.is_finite() && v >= lo && v <= hi) {
+            self.fail(format!("{key} = {v}: must be in [{lo}, {hi}]"));
+        }
+    }
+    fn odd(&mut self, key: &str, v: u32) {
+        if v.is_multiple_of(2) {
+            self.fail(format!("{key} = {v}: must be an odd number >= 1"));
+        }
+    }
+    fn finish(self) -> Result<()> {
+        match self.errors.into_iter().next() {
+            Some(e) => bail!("{e}"),
+            None => Ok(()),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_scene_is_complete_and_valid() {
+        let s = Scene::default();
+        assert_eq!(s.sph.dt, 0.001);
+        assert_eq!(s.sfs.light.gradient(), (0.01, 0.01));
+        assert_eq!(s.clean.k, 30);
+        // The printed complete scene reads back to the same scene.
+        assert_eq!(Scene::from_toml_str(&s.to_toml()).unwrap(), s);
+    }
+
+    #[test]
+    fn user_keys_override_and_integers_widen() {
+        let s = Scene::from_toml_str("[sph]\ndt = 1\n[video]\nfps = 0.5\n").unwrap();
+        assert_eq!(s.sph.dt, 1.0);
+        let s = Scene::from_toml_str("[sfs]\nlight = { slant_deg = 45.0, tilt_deg = 0.0 }\n").unwrap();
+        let (ps, qs) = s.sfs.light.gradient();
+        assert!((ps - 1.0).abs() < 1e-12 && qs.abs() < 1e-12);
+    }
+
+    #[test]
+    fn errors_name_the_key_value_and_range() {
+        let e = Scene::from_toml_str("[sph]\ndt = -1.0\n").unwrap_err().to_string();
+        assert_eq!(e, "sph.dt = -1: must be > 0");
+        let e = Scene::from_toml_str("[sph]\nbogus = 3\n").unwrap_err().to_string();
+        assert!(e.starts_with("unknown key `sph.bogus`"), "{e}");
+        let e = Scene::from_toml_str("[sfs]\nmethod = \"magic\"\n").unwrap_err().to_string();
+        assert!(e.starts_with("sfs.method: unknown variant `magic`"), "{e}");
+        let e = Scene::from_toml_str("[clean]\nk = \"many\"\n").unwrap_err().to_string();
+        assert!(e.starts_with("clean.k = \"many\": expected a integer"), "{e}");
+        let e = Scene::from_toml_str(
+            "[[solid]]\nname = \"b\"\nshape = \"box\"\nrelative_density = 0.5\nposition = [0.0, 0.0, 0.0]\n",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("solid[0].size"), "{e}");
+        let e = Scene::from_toml_str("[[solid]]\nname = \"b\"\nshape = \"sphere\"\nradius = 2.0\nrelative_density = 0.5\nposition = [0.0, 0.0, 0.0]\ncolour = 1\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("unknown field `colour`"), "{e}");
+    }
+}

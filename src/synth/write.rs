@@ -1,0 +1,40 @@
+//! `vsph synth --out`: a synthetic clip as a PNG directory (frames plus `truth.mcap` with the
+//! truth channels) or as one MCAP recording of the `frames` stage.
+
+use std::path::Path;
+
+use anyhow::{Context, Result};
+
+use super::SynthSpec;
+use crate::artifact::Artifact;
+use crate::log::recorder::Recorder;
+use crate::log::topics::{TRUTH_HEIGHT, TRUTH_VELOCITY};
+use crate::pipeline::{self, Input, Output};
+use crate::scene::Scene;
+
+/// Writes `spec` to `out` and returns the number of frames.
+pub fn write(spec: &SynthSpec, out: &Path) -> Result<u32> {
+    if out.extension().is_some_and(|e| e.eq_ignore_ascii_case("mcap")) {
+        let mut scene = Scene::default();
+        scene.video.fps = spec.fps;
+        let output = Output { path: out.to_path_buf(), progress: true, ..Output::default() };
+        return Ok(pipeline::record(&Input::Synth(spec.clone()), &scene, Some("frames"), &output)?.frames);
+    }
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    let mut truth = Recorder::create(&out.join("truth.mcap"), spec.fps, None)?;
+    for k in 0..spec.frames {
+        let f = spec.render(k);
+        let path = out.join(format!("frame_{k:05}.png"));
+        image::RgbImage::from_raw(f.image.width, f.image.height, f.image.data)
+            .context("frame buffer size")?
+            .save(&path)
+            .with_context(|| format!("cannot write {}", path.display()))?;
+        truth.log(TRUTH_HEIGHT, k, &Artifact::Field(f.height))?;
+        if let Some(v) = f.velocity {
+            truth.log(TRUTH_VELOCITY, k, &Artifact::Field(v))?;
+        }
+        truth.commit_frame()?;
+    }
+    truth.finish()?;
+    Ok(spec.frames)
+}

@@ -1,0 +1,154 @@
+//! The demo recording: what `inspect` lists, `diff` on equal and changed files, byte-identical
+//! recordings at any thread count, replay equality and an independent golden recording.
+
+mod common;
+
+use std::path::Path;
+
+use common::{assert_clean_error, scratch, stdout, vsph, vsph_env};
+use vsph::artifact::Artifact;
+use vsph::log::inspect::inspect;
+use vsph::log::reader::LogReader;
+use vsph::log::recorder::Recorder;
+use vsph::log::topics::{VIDEO_FRAME, kind_of};
+
+fn record_demo(dir: &Path, name: &str, extra: &[&str], env: &[(&str, &str)]) -> std::path::PathBuf {
+    let mut args = vec!["record", "--count", "6", "--out", name];
+    args.extend_from_slice(extra);
+    let o = vsph_env(dir, &args, env);
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    dir.join(name)
+}
+
+#[test]
+fn inspect_lists_the_demo_channels_and_every_message_decodes() {
+    let dir = scratch("inspect_demo");
+    let path = record_demo(&dir, "demo.mcap", &[], &[]);
+    let i = inspect(&path).unwrap();
+    let rows: Vec<(&str, &str, u64)> =
+        i.channels.iter().map(|c| (c.info.topic.as_str(), c.info.schema_name.as_str(), c.info.message_count)).collect();
+    assert_eq!(
+        rows,
+        vec![
+            ("/run/info", "vsph.RunInfo", 1),
+            ("/truth/height", "foxglove.Grid", 6),
+            ("/truth/velocity", "foxglove.Grid", 6),
+            ("/video/frame", "foxglove.RawImage", 6),
+        ]
+    );
+    assert_eq!(i.decoded, 19);
+    assert!(
+        i.channels
+            .iter()
+            .all(|c| c.info.message_encoding == if c.info.topic == "/run/info" { "json" } else { "protobuf" })
+    );
+    let run = i.run.unwrap();
+    assert_eq!((run.width, run.height, run.fps), (176, 144, 25.0));
+    assert!(run.scene_toml.contains("[sph]"));
+    let text = stdout(&vsph(&dir, &["inspect", "demo.mcap"]));
+    assert!(
+        text.contains("/video/frame") && text.contains("foxglove.RawImage") && text.contains("frames: 0..=5"),
+        "{text}"
+    );
+    // Frames sit at video time k/fps.
+    let log = LogReader::open(&path).unwrap();
+    let times: Vec<u64> = log.raw_messages(Some(&[VIDEO_FRAME])).unwrap().iter().map(|m| m.log_time).collect();
+    assert_eq!(times, (0..6).map(|k| k * 40_000_000).collect::<Vec<u64>>());
+}
+
+#[test]
+fn same_demo_is_byte_identical_at_any_thread_count() {
+    let dir = scratch("determinism");
+    let a = std::fs::read(record_demo(&dir, "a.mcap", &[], &[("RAYON_NUM_THREADS", "1")])).unwrap();
+    let b = std::fs::read(record_demo(&dir, "b.mcap", &[], &[("RAYON_NUM_THREADS", "2")])).unwrap();
+    let c = std::fs::read(record_demo(&dir, "c.mcap", &[], &[])).unwrap();
+    assert!(a == b && b == c, "recordings differ");
+}
+
+/// Copies `src` to `dst`, changing one value of one message of `topic`.
+fn copy_with_change(src: &Path, dst: &Path, topic: &str, message: usize) {
+    let log = LogReader::open(src).unwrap();
+    let info = log.run_info().unwrap();
+    let mut rec = Recorder::create(dst, info.fps, None).unwrap();
+    let msgs = log.raw_messages(None).unwrap();
+    let mut seen = 0;
+    let mut frame = 0;
+    for m in msgs {
+        if m.frame != frame {
+            rec.commit_frame().unwrap();
+            frame = m.frame;
+        }
+        let kind = kind_of(&m.topic).unwrap();
+        let mut a = vsph::log::codec::decode(&kind, &kind.schema_name(), &m.data).unwrap();
+        if m.topic == topic {
+            if seen == message
+                && let Artifact::Field(f) = &mut a
+            {
+                f.planes[0][100] += 0.25;
+            }
+            seen += 1;
+        }
+        rec.log(&m.topic, m.frame, &a).unwrap();
+    }
+    rec.commit_frame().unwrap();
+    rec.finish().unwrap();
+}
+
+#[test]
+fn diff_is_equal_on_itself_and_names_a_changed_value() {
+    let dir = scratch("diff");
+    let a = record_demo(&dir, "a.mcap", &[], &[]);
+    let o = vsph(&dir, &["diff", "a.mcap", "a.mcap"]);
+    assert!(o.status.success(), "{}", stdout(&o));
+    // A decode-and-re-encode copy is equal too: the codecs are exact.
+    copy_with_change(&a, &dir.join("same.mcap"), "/none", 0);
+    assert!(vsph(&dir, &["diff", "a.mcap", "same.mcap"]).status.success());
+
+    copy_with_change(&a, &dir.join("b.mcap"), "/truth/height", 3);
+    let o = vsph(&dir, &["diff", "a.mcap", "b.mcap"]);
+    assert_eq!(o.status.code(), Some(1));
+    let text = stdout(&o);
+    let line = text.lines().find(|l| l.starts_with("/truth/height")).unwrap();
+    assert!(line.contains("DIFFERENT: message 3 (frame 3), field `h`: value 100"), "{line}");
+    assert!(text.lines().filter(|l| l.contains("DIFFERENT")).count() == 1, "{text}");
+    // A tolerance above the change, or a channel filter that leaves it out, is equal.
+    assert!(vsph(&dir, &["diff", "a.mcap", "b.mcap", "--tol", "0.5"]).status.success());
+    assert!(vsph(&dir, &["diff", "a.mcap", "b.mcap", "--channels", "/video/*"]).status.success());
+}
+
+#[test]
+fn replay_from_frames_reproduces_the_recording() {
+    let dir = scratch("replay_frames");
+    record_demo(&dir, "a.mcap", &[], &[]);
+    let o = vsph(&dir, &["replay", "a.mcap", "--from", "frames", "--out", "b.mcap"]);
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    assert_eq!(std::fs::read(dir.join("a.mcap")).unwrap(), std::fs::read(dir.join("b.mcap")).unwrap());
+    assert_clean_error(&vsph(&dir, &["replay", "a.mcap", "--from", "sph"]), "stage `sph` is not implemented yet");
+    assert_clean_error(&vsph(&dir, &["replay", "a.mcap", "--only", "warp"]), "unknown stage `warp`");
+}
+
+#[test]
+fn timing_is_opt_in_and_ignored_by_diff() {
+    let dir = scratch("timing");
+    record_demo(&dir, "a.mcap", &[], &[]);
+    record_demo(&dir, "t.mcap", &["--timing"], &[]);
+    let i = inspect(&dir.join("t.mcap")).unwrap();
+    assert!(i.channels.iter().any(|c| c.info.topic == "/run/timing" && c.info.message_count == 6));
+    assert!(i.timings.contains_key("frames"));
+    assert!(vsph(&dir, &["diff", "a.mcap", "t.mcap"]).status.success());
+    assert_eq!(vsph(&dir, &["diff", "a.mcap", "t.mcap", "--include-timing"]).status.code(), Some(1));
+}
+
+/// The golden recording in fixtures/ was made by `tools/regen-golden.sh`; any change in what
+/// the demo records shows here, value by value.
+#[test]
+fn demo_matches_the_golden_recording() {
+    let dir = scratch("golden");
+    let golden = Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/demo-frames-2.mcap");
+    let o = vsph(&dir, &["record", "--count", "2", "--until", "frames", "--out", "now.mcap"]);
+    assert!(o.status.success());
+    let o = vsph(&dir, &["diff", golden.to_str().unwrap(), "now.mcap", "--channels", "/video/*"]);
+    assert!(o.status.success(), "{}", stdout(&o));
+    let o = vsph(&dir, &["diff", golden.to_str().unwrap(), "now.mcap", "--channels", "/truth/*"]);
+    assert!(o.status.success(), "{}", stdout(&o));
+}

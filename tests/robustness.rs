@@ -1,0 +1,120 @@
+//! Bad input gets a one-line error naming the problem and a non-zero exit, never a panic; a
+//! recording cut short keeps every completed frame.
+
+mod common;
+
+use common::{assert_clean_error, scratch, vsph};
+use vsph::artifact::{Artifact, RgbImage};
+use vsph::log::reader::LogReader;
+use vsph::log::recorder::Recorder;
+use vsph::log::topics::VIDEO_FRAME;
+
+fn write_png(path: &std::path::Path, w: u32, h: u32) {
+    image::RgbImage::from_pixel(w, h, image::Rgb([90, 120, 200])).save(path).unwrap();
+}
+
+#[test]
+fn bad_files_get_one_line_errors() {
+    let dir = scratch("bad_files");
+    assert_clean_error(&vsph(&dir, &["inspect", "missing.mcap"]), "cannot read missing.mcap");
+    assert_clean_error(&vsph(&dir, &["record", "--input", "nothing/here"]), "input nothing/here does not exist");
+
+    std::fs::write(dir.join("text.mcap"), "this is not a recording").unwrap();
+    assert_clean_error(&vsph(&dir, &["inspect", "text.mcap"]), "text.mcap is not an MCAP file");
+
+    let o = vsph(&dir, &["record", "--count", "2", "--out", "good.mcap"]);
+    assert!(o.status.success());
+    let bytes = std::fs::read(dir.join("good.mcap")).unwrap();
+    std::fs::write(dir.join("cut.mcap"), &bytes[..bytes.len() / 2]).unwrap();
+    assert_clean_error(&vsph(&dir, &["inspect", "cut.mcap"]), "cut.mcap is a truncated MCAP file");
+    assert_clean_error(&vsph(&dir, &["replay", "cut.mcap", "--from", "frames"]), "truncated");
+    assert_clean_error(&vsph(&dir, &["diff", "good.mcap", "cut.mcap"]), "truncated");
+    let mut corrupt = bytes.clone();
+    let mid = corrupt.len() / 2;
+    corrupt[mid..mid + 64].iter_mut().for_each(|b| *b ^= 0x5a);
+    std::fs::write(dir.join("corrupt.mcap"), &corrupt).unwrap();
+    let o = vsph(&dir, &["inspect", "corrupt.mcap"]);
+    assert_clean_error(&o, "corrupt.mcap");
+}
+
+#[test]
+fn mixed_size_image_directory_is_refused_by_name() {
+    let dir = scratch("mixed_sizes");
+    std::fs::create_dir(dir.join("clip")).unwrap();
+    write_png(&dir.join("clip/f0.png"), 16, 12);
+    write_png(&dir.join("clip/f1.png"), 16, 12);
+    write_png(&dir.join("clip/f2.png"), 20, 12);
+    let o = vsph(&dir, &["record", "--input", "clip", "--out", "mixed.mcap"]);
+    assert_clean_error(&o, "f2.png is 20x12 but clip/f0.png is 16x12");
+    // The two good frames before it are in the file.
+    let frames = LogReader::open(&dir.join("mixed.mcap")).unwrap().raw_messages(Some(&[VIDEO_FRAME])).unwrap();
+    assert_eq!(frames.len(), 2);
+    std::fs::create_dir(dir.join("empty")).unwrap();
+    assert_clean_error(&vsph(&dir, &["record", "--input", "empty"]), "holds no images");
+}
+
+#[test]
+fn bad_scenes_are_refused_naming_key_and_range() {
+    let dir = scratch("bad_scenes");
+    std::fs::write(dir.join("unknown.toml"), "[sph]\ndt = 0.001\nstifness = 3\n").unwrap();
+    assert_clean_error(&vsph(&dir, &["record", "--scene", "unknown.toml"]), "unknown key `sph.stifness`");
+    std::fs::write(dir.join("range.toml"), "[sph]\ndt = -1\n").unwrap();
+    assert_clean_error(&vsph(&dir, &["record", "--scene", "range.toml"]), "sph.dt = -1: must be > 0");
+    std::fs::write(dir.join("syntax.toml"), "[sph\n").unwrap();
+    assert_clean_error(&vsph(&dir, &["record", "--scene", "syntax.toml"]), "syntax.toml");
+    assert_clean_error(&vsph(&dir, &["scene", "--check", "range.toml"]), "sph.dt = -1");
+    assert_clean_error(&vsph(&dir, &["record", "--until", "nope"]), "unknown stage `nope`");
+    // The printed default scene is a valid scene file.
+    let o = vsph(&dir, &["scene", "--default"]);
+    std::fs::write(dir.join("default.toml"), &o.stdout).unwrap();
+    assert!(vsph(&dir, &["scene", "--check", "default.toml"]).status.success());
+}
+
+#[test]
+fn corrupt_frame_stops_the_recording_after_the_completed_frames() {
+    let dir = scratch("corrupt_frame");
+    std::fs::create_dir(dir.join("clip")).unwrap();
+    for k in 0..4 {
+        write_png(&dir.join(format!("clip/f{k}.png")), 8, 8);
+    }
+    std::fs::write(dir.join("clip/f4.png"), b"\x89PNG broken").unwrap();
+    write_png(&dir.join("clip/f5.png"), 8, 8);
+    let o = vsph(&dir, &["record", "--input", "clip", "--out", "cut.mcap"]);
+    assert_clean_error(&o, "holds the 4 completed frames");
+    let log = LogReader::open(&dir.join("cut.mcap")).unwrap();
+    let frames: Vec<u32> = log.raw_messages(Some(&[VIDEO_FRAME])).unwrap().iter().map(|m| m.frame).collect();
+    assert_eq!(frames, vec![0, 1, 2, 3]);
+}
+
+#[test]
+fn a_panic_mid_frame_leaves_a_file_with_the_completed_frames() {
+    let dir = scratch("panic");
+    let path = dir.join("p.mcap");
+    let result = std::panic::catch_unwind(|| {
+        let mut rec = Recorder::create(&path, 25.0, None).unwrap();
+        for k in 0..5u32 {
+            rec.log(VIDEO_FRAME, k, &Artifact::Image(RgbImage::from_grey(4, 4, &[k as u8; 16]))).unwrap();
+            if k == 3 {
+                panic!("stage failed in frame 3");
+            }
+            rec.commit_frame().unwrap();
+        }
+    });
+    assert!(result.is_err());
+    let log = LogReader::open(&path).unwrap();
+    let frames: Vec<u32> = log.raw_messages(Some(&[VIDEO_FRAME])).unwrap().iter().map(|m| m.frame).collect();
+    assert_eq!(frames, vec![0, 1, 2]);
+}
+
+#[test]
+fn missing_ffmpeg_is_explained() {
+    let dir = scratch("ffmpeg");
+    std::fs::write(dir.join("clip.mp4"), b"not really").unwrap();
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_vsph"))
+        .args(["record", "--input", "clip.mp4"])
+        .current_dir(&dir)
+        .env("PATH", "")
+        .output()
+        .unwrap();
+    assert_clean_error(&o, "needs ffmpeg on PATH");
+}
