@@ -118,3 +118,36 @@ fn missing_ffmpeg_is_explained() {
         .unwrap();
     assert_clean_error(&o, "needs ffmpeg on PATH");
 }
+
+#[test]
+fn ctrl_c_finishes_the_file_with_the_completed_frames() {
+    use std::io::Write;
+    let dir = scratch("ctrl_c");
+    let fifo = dir.join("live.y4m");
+    assert!(std::process::Command::new("mkfifo").arg(&fifo).status().unwrap().success());
+    let child = std::process::Command::new(env!("CARGO_BIN_EXE_vsph"))
+        .args(["record", "--input", "live.y4m", "--out", "live.mcap"])
+        .current_dir(&dir)
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let frame = |v: u8| [b"FRAME\n".to_vec(), vec![v; 16], vec![128; 32]].concat();
+    let mut pipe = std::fs::OpenOptions::new().write(true).open(&fifo).unwrap();
+    pipe.write_all(b"YUV4MPEG2 W4 H4 F25:1 C444\n").unwrap();
+    for v in 0..3 {
+        pipe.write_all(&frame(40 + v)).unwrap();
+    }
+    pipe.flush().unwrap();
+    // vsph now waits for the fourth frame; Ctrl-C arrives, then the frame.
+    std::thread::sleep(std::time::Duration::from_millis(500));
+    let pid = child.id().to_string();
+    assert!(std::process::Command::new("kill").args(["-INT", &pid]).status().unwrap().success());
+    std::thread::sleep(std::time::Duration::from_millis(200));
+    let _ = pipe.write_all(&frame(50));
+    drop(pipe);
+    let out = child.wait_with_output().unwrap();
+    assert_clean_error(&out, "interrupted (Ctrl-C)");
+    assert!(common::stderr(&out).contains("holds the 4 completed frames"), "{}", common::stderr(&out));
+    let log = LogReader::open(&dir.join("live.mcap")).unwrap();
+    assert_eq!(log.raw_messages(Some(&[VIDEO_FRAME])).unwrap().len(), 4);
+}
