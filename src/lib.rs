@@ -7,6 +7,7 @@ pub mod artifact;
 pub mod log;
 pub mod pipeline;
 pub mod progress;
+pub mod recon;
 pub mod scene;
 pub mod shading;
 pub mod synth;

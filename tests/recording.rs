@@ -30,18 +30,27 @@ fn inspect_lists_the_demo_channels_and_every_message_decodes() {
     assert_eq!(
         rows,
         vec![
+            ("/recon/height", "foxglove.Grid", 6),
+            ("/recon/height/stats", "vsph.FrameStats", 6),
+            ("/recon/height_raw", "foxglove.Grid", 6),
+            ("/recon/height_raw/stats", "vsph.FrameStats", 6),
+            ("/recon/remap", "foxglove.RawImage", 6),
+            ("/recon/remap/stats", "vsph.FrameStats", 6),
+            ("/recon/velocity", "foxglove.Grid", 6),
+            ("/recon/velocity/stats", "vsph.FrameStats", 6),
+            ("/recon/volume", "foxglove.PointCloud", 6),
+            ("/recon/volume/stats", "vsph.FrameStats", 6),
             ("/run/info", "vsph.RunInfo", 1),
             ("/truth/height", "foxglove.Grid", 6),
             ("/truth/velocity", "foxglove.Grid", 6),
             ("/video/frame", "foxglove.RawImage", 6),
         ]
     );
-    assert_eq!(i.decoded, 19);
-    assert!(
-        i.channels
-            .iter()
-            .all(|c| c.info.message_encoding == if c.info.topic == "/run/info" { "json" } else { "protobuf" })
-    );
+    assert_eq!(i.decoded, 6 * 13 + 1);
+    for c in &i.channels {
+        let json = c.info.schema_name.starts_with("vsph.");
+        assert_eq!(c.info.message_encoding, if json { "json" } else { "protobuf" }, "{}", c.info.topic);
+    }
     let run = i.run.unwrap();
     assert_eq!((run.width, run.height, run.fps), (176, 144, 25.0));
     assert!(run.scene_toml.contains("[sph]"));
@@ -116,14 +125,38 @@ fn diff_is_equal_on_itself_and_names_a_changed_value() {
     assert!(vsph(&dir, &["diff", "a.mcap", "b.mcap", "--channels", "/video/*"]).status.success());
 }
 
+/// Every channel of `a` and `b` holds the same payloads, byte for byte, at the same frames.
+fn assert_same_channels(a: &Path, b: &Path) {
+    let (la, lb) = (LogReader::open(a).unwrap(), LogReader::open(b).unwrap());
+    let topics: Vec<String> = la.channels().into_iter().map(|c| c.topic).collect();
+    assert_eq!(topics, lb.channels().into_iter().map(|c| c.topic).collect::<Vec<_>>());
+    for t in &topics {
+        let ma = la.raw_messages(Some(&[t.as_str()])).unwrap();
+        let mb = lb.raw_messages(Some(&[t.as_str()])).unwrap();
+        assert_eq!(ma.len(), mb.len(), "{t} in {}", b.display());
+        for (x, y) in ma.iter().zip(&mb) {
+            assert!(x.frame == y.frame && x.data == y.data, "{t} frame {} differs in {}", x.frame, b.display());
+        }
+    }
+}
+
 #[test]
-fn replay_from_frames_reproduces_the_recording() {
+fn replay_reproduces_every_stage_byte_for_byte() {
     let dir = scratch("replay_frames");
     record_demo(&dir, "a.mcap", &[], &[]);
     let o = vsph(&dir, &["replay", "a.mcap", "--from", "frames", "--out", "b.mcap"]);
     assert!(o.status.success(), "{}", common::stderr(&o));
     assert_eq!(std::fs::read(dir.join("a.mcap")).unwrap(), std::fs::read(dir.join("b.mcap")).unwrap());
     assert_clean_error(&vsph(&dir, &["replay", "a.mcap", "--from", "sph"]), "stage `sph` is not implemented yet");
+    for stage in ["sfs", "clean", "remap", "velocity", "volume"] {
+        let out = format!("only-{stage}.mcap");
+        let o = vsph(&dir, &["replay", "a.mcap", "--only", stage, "--out", &out]);
+        assert!(o.status.success(), "{}", common::stderr(&o));
+        assert_same_channels(&dir.join("a.mcap"), &dir.join(&out));
+    }
+    let o = vsph(&dir, &["replay", "a.mcap", "--from", "clean", "--out", "from-clean.mcap"]);
+    assert!(o.status.success());
+    assert_same_channels(&dir.join("a.mcap"), &dir.join("from-clean.mcap"));
     assert_clean_error(&vsph(&dir, &["replay", "a.mcap", "--only", "warp"]), "unknown stage `warp`");
 }
 
@@ -133,7 +166,7 @@ fn timing_is_opt_in_and_ignored_by_diff() {
     record_demo(&dir, "a.mcap", &[], &[]);
     record_demo(&dir, "t.mcap", &["--timing"], &[]);
     let i = inspect(&dir.join("t.mcap")).unwrap();
-    assert!(i.channels.iter().any(|c| c.info.topic == "/run/timing" && c.info.message_count == 6));
+    assert!(i.channels.iter().any(|c| c.info.topic == "/run/timing" && c.info.message_count > 6));
     assert!(i.timings.contains_key("frames"));
     assert!(vsph(&dir, &["diff", "a.mcap", "t.mcap"]).status.success());
     assert_eq!(vsph(&dir, &["diff", "a.mcap", "t.mcap", "--include-timing"]).status.code(), Some(1));

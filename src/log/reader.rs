@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use anyhow::{Context, Result, bail};
+use mcap::sans_io::indexed_reader::ReadOrder;
 use mcap::sans_io::{IndexedReadEvent, IndexedReader, IndexedReaderOptions};
 
 use super::codec::{self, ChannelKind, SchemaRecord};
@@ -29,6 +30,8 @@ pub struct RawMessage {
     /// Video frame index (the MCAP `sequence` field).
     pub frame: u32,
     pub log_time: u64,
+    /// Video time of the recording round that produced the message.
+    pub publish_time: u64,
     pub data: Vec<u8>,
 }
 
@@ -133,7 +136,23 @@ impl LogReader {
     /// All messages of the given topics (all topics if `None`) in log-time order, equal
     /// times in file order.
     pub fn raw_messages(&self, topics: Option<&[&str]>) -> Result<Vec<RawMessage>> {
-        let mut opts = IndexedReaderOptions::new();
+        self.messages(topics, ReadOrder::LogTime)
+    }
+
+    /// Every message in file order, grouped by recording round (equal publish time).
+    pub fn rounds(&self) -> Result<Vec<Vec<RawMessage>>> {
+        let mut rounds: Vec<Vec<RawMessage>> = Vec::new();
+        for m in self.messages(None, ReadOrder::File)? {
+            match rounds.last_mut() {
+                Some(r) if r[0].publish_time == m.publish_time => r.push(m),
+                _ => rounds.push(vec![m]),
+            }
+        }
+        Ok(rounds)
+    }
+
+    fn messages(&self, topics: Option<&[&str]>, order: ReadOrder) -> Result<Vec<RawMessage>> {
+        let mut opts = IndexedReaderOptions::new().with_order(order);
         if let Some(t) = topics {
             opts = opts.include_topics(t.iter().map(|s| s.to_string()));
         }
@@ -156,6 +175,7 @@ impl LogReader {
                         topic: channel.topic.clone(),
                         frame: header.sequence,
                         log_time: header.log_time,
+                        publish_time: header.publish_time,
                         data: data.to_vec(),
                     });
                 }

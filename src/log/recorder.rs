@@ -3,7 +3,9 @@
 //! Messages of one video frame are buffered and written together by [`Recorder::commit_frame`],
 //! which also closes the current chunk, so a file cut short by an error, a panic or Ctrl-C holds
 //! every completed frame and nothing of an incomplete one. Message log time is video time (frame
-//! k at k/fps) and the MCAP `sequence` field holds the frame index. Payloads hold no wall-clock
+//! k at k/fps), the MCAP `sequence` field holds the frame index and `publish_time` the video
+//! time of the round (input frame) during which the message was produced: a stage that waits
+//! for later frames publishes frame k's result in a later round, and replay keeps those rounds. Payloads hold no wall-clock
 //! value; compression runs single-threaded, so the bytes do not depend on the machine.
 
 use std::collections::BTreeMap;
@@ -22,6 +24,7 @@ struct Pending {
     channel_id: u16,
     frame: u32,
     log_time: u64,
+    publish_time: u64,
     data: Vec<u8>,
 }
 
@@ -88,6 +91,11 @@ impl Recorder {
         self.frames_committed
     }
 
+    /// Video time of the round being recorded.
+    fn round_time(&self) -> u64 {
+        frame_time_ns(self.frames_committed, self.fps)
+    }
+
     fn writer(&mut self) -> Result<&mut mcap::Writer<BufWriter<File>>> {
         self.writer.as_mut().context("recorder already finished")
     }
@@ -115,7 +123,8 @@ impl Recorder {
         let log_time = frame_time_ns(frame, self.fps);
         let data = codec::encode(&kind, artifact, log_time).with_context(|| format!("{topic}, frame {frame}"))?;
         let channel_id = self.channel(topic, Some(kind), &kind.schema(), kind.message_encoding())?;
-        self.pending.push(Pending { channel_id, frame, log_time, data });
+        let publish_time = self.round_time();
+        self.pending.push(Pending { channel_id, frame, log_time, publish_time, data });
         if let Some(m) = &self.mirror {
             m.log(topic, frame, self.fps, artifact)?;
         }
@@ -133,7 +142,8 @@ impl Recorder {
         data: &[u8],
     ) -> Result<()> {
         let channel_id = self.channel(topic, topics::kind_of(topic), schema, encoding)?;
-        self.pending.push(Pending { channel_id, frame, log_time, data: data.to_vec() });
+        let publish_time = self.round_time();
+        self.pending.push(Pending { channel_id, frame, log_time, publish_time, data: data.to_vec() });
         Ok(())
     }
 
@@ -155,7 +165,7 @@ impl Recorder {
                 channel_id: p.channel_id,
                 sequence: p.frame,
                 log_time: p.log_time,
-                publish_time: p.log_time,
+                publish_time: p.publish_time,
             };
             w.write_to_known_channel(&header, &p.data)?;
         }

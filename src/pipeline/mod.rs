@@ -124,25 +124,26 @@ impl Runner {
         Ok(())
     }
 
-    /// Lets every stage emit what it still holds, then finishes the file.
-    fn finish(mut self) -> Result<u32> {
-        let mut outs = Vec::new();
-        for i in 0..self.stages.len() {
-            let mut out = Outbox::default();
-            self.stages[i].finish(&mut out)?;
-            outs.push((i, out));
-        }
-        self.round(|r| {
-            for (i, out) in outs {
+    /// The last round: `last` (replay's copy of the recorded last round), then each stage in
+    /// order emits what it still holds, delivered downstream before the next stage finishes.
+    /// Then the file is finished.
+    fn finish(mut self, last: impl FnOnce(&mut Self) -> Result<()>) -> Result<()> {
+        let result = self.round(|r| {
+            last(r)?;
+            for i in 0..r.stages.len() {
+                let mut out = Outbox::default();
+                let name = r.stages[i].name();
+                r.stages[i].finish(&mut out).with_context(|| format!("stage {name}, end of input"))?;
                 for (t, f, a) in out.messages {
                     r.publish(i + 1, &t, f, &a)?;
                 }
             }
             Ok(())
-        })?;
-        let frames = self.frame - 1;
-        self.rec.finish()?;
-        Ok(frames)
+        });
+        match result {
+            Ok(()) => self.rec.finish(),
+            Err(e) => Err(self.fail(e)),
+        }
     }
 
     /// On an error, keeps what was recorded and says so.
@@ -164,7 +165,7 @@ fn build_stages(names: &[&str], scene: &Scene) -> Result<Vec<Box<dyn Stage>>> {
 /// Stages `record` runs: all available ones up to `until` (inclusive).
 fn stages_until(until: Option<&str>, scene: &Scene) -> Result<Vec<&'static str>> {
     let last = match until {
-        Some(u) => stage::index_of(u, scene)?,
+        Some(u) => stage::index_of(u)?,
         None => STAGES.len() - 1,
     };
     let avail = stage::available(scene);
@@ -187,10 +188,14 @@ fn open_source(input: &Input, scene: &Scene) -> Result<(Selected, String)> {
 
 /// `vsph record`: frames from `input` through the stages up to `until`, into `out`.
 pub fn record(input: &Input, scene: &Scene, until: Option<&str>, out: &Output) -> Result<RunSummary> {
-    let names = stages_until(until, scene)?;
-    let stages = build_stages(&names, scene)?;
     let (mut source, label) = open_source(input, scene)?;
-    let fps = source.fps().unwrap_or(scene.video.fps);
+    // Stages and the recorded scene see the frame rate the frames actually have.
+    let mut scene = scene.clone();
+    scene.video.fps = source.fps().unwrap_or(scene.video.fps);
+    scene.validate()?;
+    let fps = scene.video.fps;
+    let names = stages_until(until, &scene)?;
+    let stages = build_stages(&names, &scene)?;
     let rec = open_recorder(out, fps)?;
     log::info!("recording {label} at {fps} fps through {} into {}", names.join(", "), out.path.display());
     let mut runner = Runner { rec, stages, frame: 0 };
@@ -233,7 +238,8 @@ pub fn record(input: &Input, scene: &Scene, until: Option<&str>, out: &Output) -
         let e = anyhow!("{} yielded no frames (check video.first_frame / frame_count / stride)", info.input);
         return Err(runner.fail(e));
     }
-    let frames = runner.finish()?;
+    let frames = runner.frame;
+    runner.finish(|_| Ok(()))?;
     Ok(RunSummary { path: out.path.clone(), frames, stages: info.stages })
 }
 
@@ -266,7 +272,7 @@ pub fn replay(log: &std::path::Path, mode: ReplayMode, scene: Option<&Scene>, ou
         ReplayMode::From(n) => (n, false),
         ReplayMode::Only(n) => (n, true),
     };
-    let first = stage::index_of(name, &scene)?;
+    let first = stage::index_of(name)?;
     let rerun: Vec<&'static str> = STAGES
         .iter()
         .enumerate()
@@ -280,57 +286,57 @@ pub fn replay(log: &std::path::Path, mode: ReplayMode, scene: Option<&Scene>, ou
     info.scene_toml = scene.to_toml();
     let mut runner = Runner { rec: open_recorder(out, info.fps)?, stages, frame: 0 };
     let frames_rerun = rerun.contains(&"frames");
-    let messages = reader.raw_messages(None)?;
+    let mut rounds = reader.rounds()?;
+    let frames = reader.raw_messages(Some(&[VIDEO_FRAME]))?.len() as u32;
+    // The recording's last round (after the last input frame) is replayed with the stages' own.
+    let finish_time = crate::log::recorder::frame_time_ns(frames, info.fps);
+    let last = rounds.pop_if(|r| r[0].publish_time == finish_time).unwrap_or_default();
     let schemas: std::collections::BTreeMap<String, _> =
         reader.channels().into_iter().filter_map(|c| reader.channel_schema(&c.topic).map(|s| (c.topic, s))).collect();
-    let progress =
-        Progress::new(out.progress, Some(u64::from(messages.last().map_or(0, |m| m.frame + 1))), "replaying");
-    let mut it = messages.into_iter().peekable();
-    while let Some(first_msg) = it.peek() {
-        let frame = first_msg.frame;
-        let mut group = Vec::new();
-        while it.peek().is_some_and(|m| m.frame == frame) {
-            group.push(it.next().expect("peeked"));
-        }
-        let result = runner.round(|r| {
-            for m in &group {
-                let producer = topics::producer(&m.topic);
-                if m.topic == topics::RUN_TIMING || producer.is_some_and(|p| rerun.contains(&p) && p != "frames") {
-                    continue; // recomputed by the stages that run (timings too)
+    // One recorded round: copy what is not re-run (byte for byte), re-publish the frames
+    // stage's messages when it re-runs, and deliver inputs to the stages that re-run.
+    let copy_round = |r: &mut Runner, group: &[crate::log::reader::RawMessage]| -> Result<()> {
+        for m in group {
+            let producer = topics::producer(&m.topic);
+            if m.topic == topics::RUN_TIMING || producer.is_some_and(|p| rerun.contains(&p) && p != "frames") {
+                continue; // recomputed by the stages that run (timings too)
+            }
+            if m.topic == RUN_INFO {
+                r.publish(0, RUN_INFO, m.frame, &Artifact::Json(serde_json::to_value(&info)?))?;
+                continue;
+            }
+            let decode = |kind: &ChannelKind| -> Result<Artifact> {
+                let (schema, _) = &schemas[&m.topic];
+                crate::log::codec::decode(kind, &schema.name, &m.data)
+                    .with_context(|| format!("{}: {}, frame {}", log.display(), m.topic, m.frame))
+            };
+            let kind = topics::kind_of(&m.topic);
+            let consumed = r.stages.iter().any(|s| s.consumes(&m.topic));
+            match kind {
+                Some(kind) if frames_rerun && producer == Some("frames") => {
+                    reader.check_channel(&m.topic, &kind)?;
+                    r.publish(0, &m.topic, m.frame, &decode(&kind)?)?;
                 }
-                if m.topic == RUN_INFO {
-                    r.publish(0, RUN_INFO, m.frame, &Artifact::Json(serde_json::to_value(&info)?))?;
-                    continue;
-                }
-                let decode = |kind: &ChannelKind| -> Result<Artifact> {
-                    let (schema, _) = &schemas[&m.topic];
-                    crate::log::codec::decode(kind, &schema.name, &m.data)
-                        .with_context(|| format!("{}: {}, frame {}", log.display(), m.topic, m.frame))
-                };
-                let kind = topics::kind_of(&m.topic);
-                let consumed = r.stages.iter().any(|s| s.consumes(&m.topic));
-                match kind {
-                    Some(kind) if frames_rerun && producer == Some("frames") => {
-                        reader.check_channel(&m.topic, &kind)?;
-                        r.publish(0, &m.topic, m.frame, &decode(&kind)?)?;
-                    }
-                    _ => {
-                        let (schema, encoding) = &schemas[&m.topic];
-                        r.rec.log_encoded(&m.topic, schema, encoding, m.frame, m.log_time, &m.data)?;
-                        if let (Some(kind), true) = (kind, consumed) {
-                            r.deliver(0, &m.topic, m.frame, &decode(&kind)?)?;
-                        }
+                _ => {
+                    let (schema, encoding) = &schemas[&m.topic];
+                    r.rec.log_encoded(&m.topic, schema, encoding, m.frame, m.log_time, &m.data)?;
+                    if let (Some(kind), true) = (kind, consumed) {
+                        r.deliver(0, &m.topic, m.frame, &decode(&kind)?)?;
                     }
                 }
             }
-            Ok(())
-        });
+        }
+        Ok(())
+    };
+    let progress = Progress::new(out.progress, Some(rounds.len() as u64), "replaying");
+    for group in rounds {
+        let result = runner.round(|r| copy_round(r, &group));
         match result {
             Ok(()) => progress.tick(),
             Err(e) => return Err(runner.fail(e)),
         }
     }
     progress.done();
-    let frames = runner.finish()?;
+    runner.finish(|r| copy_round(r, &last))?;
     Ok(RunSummary { path: out.path.clone(), frames, stages: rerun.iter().map(|s| s.to_string()).collect() })
 }

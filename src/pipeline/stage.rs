@@ -34,26 +34,50 @@ pub trait Stage {
     fn finish(&mut self, out: &mut Outbox) -> Result<()>;
 }
 
-/// Builds the processing stage `name` for `scene`; `None` for a stage that is not available.
-/// `frames` is the runner's source and never built here.
+/// Whether the stage `name` exists in this version of vsph.
+pub fn implemented(name: &str) -> bool {
+    matches!(name, "frames" | "sfs" | "clean" | "remap" | "velocity" | "volume")
+}
+
+/// Whether `scene` asks for stage `name` (stages a scene can switch off: remap, correct, mesh,
+/// render).
+pub fn enabled(name: &str, scene: &Scene) -> bool {
+    match name {
+        "remap" => scene.remap.enabled,
+        "correct" => scene.correct.enabled,
+        "mesh" => scene.mesh.enabled,
+        "render" => scene.render.enabled,
+        _ => true,
+    }
+}
+
+/// Builds the processing stage `name` for `scene`; `None` for a stage that is not
+/// implemented. `frames` is the runner's source and never built here.
 pub fn build(name: &str, scene: &Scene) -> Option<Box<dyn Stage>> {
-    // Processing stages register here as they arrive; none is available yet.
-    let _ = (name, scene);
-    None
+    use crate::recon::stages::{CleanStage, RemapStage, SfsStage, VelocityStage, VolumeStage};
+    Some(match name {
+        "sfs" => Box::new(SfsStage::new(scene)),
+        "clean" => Box::new(CleanStage::new(scene)),
+        "remap" => Box::new(RemapStage::default()),
+        "velocity" => Box::new(VelocityStage::new(scene)),
+        "volume" => Box::new(VolumeStage::new(scene)),
+        _ => return None,
+    })
 }
 
-/// Stages that can run now: the source and every stage `build` knows.
+/// Stages that can run for `scene`: implemented and enabled, in pipeline order.
 pub fn available(scene: &Scene) -> Vec<&'static str> {
-    STAGES.iter().copied().filter(|s| *s == "frames" || build(s, scene).is_some()).collect()
+    STAGES.iter().copied().filter(|s| implemented(s) && enabled(s, scene)).collect()
 }
 
-/// Position of `name` in [`STAGES`], refusing unknown and unavailable stages by name.
-pub fn index_of(name: &str, scene: &Scene) -> Result<usize> {
+/// Position of `name` in [`STAGES`], refusing unknown and unimplemented stages by name.
+pub fn index_of(name: &str) -> Result<usize> {
     let Some(i) = STAGES.iter().position(|s| *s == name) else {
         bail!("unknown stage `{name}` (stages: {})", STAGES.join(", "));
     };
-    if !available(scene).contains(&name) {
-        bail!("stage `{name}` is not implemented yet (available: {})", available(scene).join(", "));
+    if !implemented(name) {
+        let have: Vec<&str> = STAGES.iter().copied().filter(|s| implemented(s)).collect();
+        bail!("stage `{name}` is not implemented yet (available: {})", have.join(", "));
     }
     Ok(i)
 }

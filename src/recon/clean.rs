@@ -1,0 +1,176 @@
+//! Height-field cleaning (paper §4.2): statistical outlier removal, hole filling, box
+//! smoothing and per-frame mean normalisation.
+//!
+//! Each pixel is the point (column, row, h). Its mean distance d̄ to its k nearest neighbours
+//! (itself excluded) is found; with μ and σ the mean and standard deviation of d̄ over the
+//! frame, pixels with d̄ > μ + ε_d·σ are outliers. `grid` search is exact on the pixel grid: the
+//! candidates are the pixels of a window of radius ρ, and the window grows until the k-th
+//! distance is at most ρ + 1, the smallest distance any pixel outside it can have. `kdtree`
+//! searches a k-d tree (kiddo) over the same points and is the reference. Removed pixels are
+//! filled with the mean of the valid values in a k×k window (growing while it holds none), the
+//! field is box-smoothed over k×k (in-bounds pixels only) and its mean subtracted. Output:
+//! `/recon/height` (Grid `h`, `removed` = 1 for removed pixels) and `/recon/height/stats`.
+
+use std::num::NonZeroUsize;
+
+use rayon::prelude::*;
+
+use crate::scene::{Clean, NeighbourSearch};
+
+/// Mean distance from pixel `i` to its `k` nearest neighbours by the growing-window search.
+fn grid_mean_distance(h: &[f32], w: usize, hh: usize, i: usize, k: usize, buf: &mut Vec<f32>) -> f32 {
+    let (r, c) = ((i / w) as i64, (i % w) as i64);
+    let z = h[i];
+    let mut rho = ((k as f64 + 1.0).sqrt() / 2.0).ceil() as i64;
+    loop {
+        buf.clear();
+        let (r0, r1) = ((r - rho).max(0), (r + rho).min(hh as i64 - 1));
+        let (c0, c1) = ((c - rho).max(0), (c + rho).min(w as i64 - 1));
+        for rr in r0..=r1 {
+            for cc in c0..=c1 {
+                if rr == r && cc == c {
+                    continue;
+                }
+                let (dx, dy) = ((cc - c) as f32, (rr - r) as f32);
+                let dz = h[rr as usize * w + cc as usize] - z;
+                buf.push(dx * dx + dy * dy + dz * dz);
+            }
+        }
+        let covers_all = r0 == 0 && c0 == 0 && r1 == hh as i64 - 1 && c1 == w as i64 - 1;
+        let kk = k.min(buf.len());
+        if kk == 0 {
+            return 0.0;
+        }
+        buf.select_nth_unstable_by(kk - 1, f32::total_cmp);
+        let kth = buf[kk - 1];
+        let bound = (rho + 1) as f32;
+        if covers_all || (buf.len() >= k && kth <= bound * bound) {
+            let sum: f32 = buf[..kk].iter().map(|d| d.sqrt()).sum();
+            return sum / kk as f32;
+        }
+        rho *= 2;
+    }
+}
+
+/// Mean distance of every pixel to its `k` nearest neighbours.
+pub fn mean_knn_distances(h: &[f32], w: usize, hh: usize, k: usize, search: NeighbourSearch) -> Vec<f32> {
+    match search {
+        NeighbourSearch::Grid => {
+            (0..h.len()).into_par_iter().map_init(Vec::new, |buf, i| grid_mean_distance(h, w, hh, i, k, buf)).collect()
+        }
+        NeighbourSearch::Kdtree => {
+            let pts: Vec<[f32; 3]> = (0..h.len()).map(|i| [(i % w) as f32, (i / w) as f32, h[i]]).collect();
+            let kk = k.min(pts.len().saturating_sub(1));
+            let Some(want) = NonZeroUsize::new(kk + 1) else {
+                return vec![0.0; h.len()];
+            };
+            let tree = kiddo::ImmutableKdTree::<f32, 3>::new_from_slice(&pts).expect("points build a tree");
+            pts.par_iter()
+                .enumerate()
+                .map(|(i, q)| {
+                    let nn = tree.query(q).nearest_n::<kiddo::SquaredEuclidean<f32>>(want).execute();
+                    let mut d: Vec<f32> =
+                        nn.iter().filter(|n| n.item as usize != i).map(|n| n.distance.sqrt()).collect();
+                    d.truncate(kk);
+                    d.iter().sum::<f32>() / kk as f32
+                })
+                .collect()
+        }
+    }
+}
+
+/// Outlier mask: d̄ > μ + ε_d·σ (sequential f64 sums), and the threshold.
+pub fn outliers(mean_d: &[f32], eps_d: f64) -> (Vec<bool>, f64) {
+    let n = mean_d.len().max(1) as f64;
+    let mu = mean_d.iter().map(|&d| f64::from(d)).sum::<f64>() / n;
+    let var = mean_d.iter().map(|&d| (f64::from(d) - mu).powi(2)).sum::<f64>() / n;
+    let threshold = mu + eps_d * var.sqrt();
+    (mean_d.iter().map(|&d| f64::from(d) > threshold).collect(), threshold)
+}
+
+/// Fills removed pixels from the valid values of a `window`×`window` neighbourhood, growing it
+/// by 2 while it holds no valid value; 0 when no pixel is valid.
+pub fn fill_holes(h: &[f32], removed: &[bool], w: usize, hh: usize, window: usize) -> Vec<f32> {
+    let any_valid = removed.iter().any(|r| !r);
+    (0..h.len())
+        .into_par_iter()
+        .map(|i| {
+            if !removed[i] {
+                return h[i];
+            }
+            if !any_valid {
+                return 0.0;
+            }
+            let (r, c) = ((i / w) as i64, (i % w) as i64);
+            let mut half = (window / 2).max(1) as i64;
+            loop {
+                let (mut sum, mut count) = (0.0f64, 0u32);
+                for rr in (r - half).max(0)..=(r + half).min(hh as i64 - 1) {
+                    for cc in (c - half).max(0)..=(c + half).min(w as i64 - 1) {
+                        let j = rr as usize * w + cc as usize;
+                        if !removed[j] {
+                            sum += f64::from(h[j]);
+                            count += 1;
+                        }
+                    }
+                }
+                if count > 0 {
+                    return (sum / f64::from(count)) as f32;
+                }
+                half += 1;
+            }
+        })
+        .collect()
+}
+
+/// Mean over the in-bounds part of a `window`×`window` box, by separable running sums.
+pub fn box_smooth(h: &[f32], w: usize, hh: usize, window: usize) -> Vec<f32> {
+    let half = window / 2;
+    if half == 0 {
+        return h.to_vec();
+    }
+    let mean_1d = |line: &[f64], out: &mut [f64]| {
+        let mut prefix = vec![0.0; line.len() + 1];
+        for (i, v) in line.iter().enumerate() {
+            prefix[i + 1] = prefix[i] + v;
+        }
+        for (i, o) in out.iter_mut().enumerate() {
+            let (a, b) = (i.saturating_sub(half), (i + half + 1).min(line.len()));
+            *o = (prefix[b] - prefix[a]) / (b - a) as f64;
+        }
+    };
+    let mut rows = vec![0.0f64; h.len()];
+    rows.par_chunks_mut(w).enumerate().for_each(|(r, out)| {
+        let line: Vec<f64> = h[r * w..(r + 1) * w].iter().map(|&v| f64::from(v)).collect();
+        mean_1d(&line, out);
+    });
+    let mut cols = vec![0.0f32; h.len()];
+    let columns: Vec<Vec<f64>> = (0..w)
+        .into_par_iter()
+        .map(|c| {
+            let line: Vec<f64> = (0..hh).map(|r| rows[r * w + c]).collect();
+            let mut out = vec![0.0; hh];
+            mean_1d(&line, &mut out);
+            out
+        })
+        .collect();
+    for (c, col) in columns.iter().enumerate() {
+        for (r, v) in col.iter().enumerate() {
+            cols[r * w + c] = *v as f32;
+        }
+    }
+    cols
+}
+
+/// The cleaned field: (h, removed mask, outlier threshold).
+pub fn clean(h: &[f32], w: usize, hh: usize, p: &Clean) -> (Vec<f32>, Vec<bool>, f64) {
+    let d = mean_knn_distances(h, w, hh, p.k as usize, p.search);
+    let (removed, threshold) = outliers(&d, p.eps_d);
+    let filled = fill_holes(h, &removed, w, hh, p.fill_window as usize);
+    let mut smooth = box_smooth(&filled, w, hh, p.smooth_window as usize);
+    if p.normalise_mean && !smooth.is_empty() {
+        let mean = smooth.iter().map(|&v| f64::from(v)).sum::<f64>() / smooth.len() as f64;
+        smooth.iter_mut().for_each(|v| *v = (f64::from(*v) - mean) as f32);
+    }
+    (smooth, removed, threshold)
+}

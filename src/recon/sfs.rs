@@ -1,0 +1,205 @@
+//! Height field from shading (paper §4.1, eq. 1).
+//!
+//! `tsai-shah`: Tsai & Shah's linear SFS (Image and Vision Computing 12(8), 1994). With p, q the
+//! backward differences of the depth Z (0 on the first row and column), R(p, q) of eq. 1 clamped
+//! at 0 and f = E − R, each Jacobi sweep (reading only the previous iterate) applies per pixel
+//!
+//!   K = S·df / (W_n + S·df²),  S ← (1 − K·df)·S,  Z ← Z − K·f,   df = ∂f/∂Z(i, j),
+//!
+//! from Z⁰ = z0, S⁰ = s0. A pixel whose R is clamped (df = 0) is left as it is.
+//!
+//! `global`: the height field minimising Σ (E − R(p, q))² + λ|∇z|² over the whole frame, with
+//! central differences for p, q and forward differences for ∇z: a linearised solve about the
+//! flat surface, then Gauss–Newton steps on the full eq. 1, each step by conjugate gradients.
+//!
+//! Both end with h = z − z_b (z_b the lowest depth) and, with `remove_drift`, the subtraction of
+//! the frame mean that removes global luminance drift. Output: `/recon/height_raw` (Grid `h`),
+//! and `/recon/height_raw/stats` (photometric error mean |R(p, q) − E| by backward differences).
+
+use rayon::prelude::*;
+
+use super::cg;
+use super::stencil::Grid2;
+use crate::scene::{Sfs, SfsMethod};
+use crate::shading::{LightGradient, reflectance};
+
+/// The parameters of one SFS solve.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SfsParams {
+    pub method: SfsMethod,
+    pub light: LightGradient,
+    pub iterations: u32,
+    pub s0: f64,
+    pub wn: f64,
+    pub z0: f64,
+    pub remove_drift: bool,
+    pub lambda: f64,
+    pub gauss_newton: u32,
+}
+
+impl From<&Sfs> for SfsParams {
+    fn from(s: &Sfs) -> Self {
+        let (ps, qs) = s.light.gradient();
+        Self {
+            method: s.method,
+            light: LightGradient { ps, qs },
+            iterations: s.iterations,
+            s0: s.s0,
+            wn: s.wn,
+            z0: s.z0,
+            remove_drift: s.remove_drift,
+            lambda: s.global_lambda,
+            gauss_newton: s.global_gauss_newton,
+        }
+    }
+}
+
+/// Backward differences (p, q) of `z` at pixel (r, c); 0 on the first column / row.
+fn backward(z: &[f64], w: usize, r: usize, c: usize) -> (f64, f64) {
+    let i = r * w + c;
+    let p = if c > 0 { z[i] - z[i - 1] } else { 0.0 };
+    let q = if r > 0 { z[i] - z[i - w] } else { 0.0 };
+    (p, q)
+}
+
+/// One Tsai–Shah update of a pixel: the new (Z, S).
+fn tsai_shah_pixel(z: f64, s: f64, e: f64, p: f64, q: f64, light: LightGradient, wn: f64) -> (f64, f64) {
+    let (ps, qs) = (light.ps, light.qs);
+    let pq = 1.0 + p * p + q * q;
+    let (sqrt_pq, norm_s) = (pq.sqrt(), light.norm());
+    let num = 1.0 + p * ps + q * qs;
+    let r = num / (sqrt_pq * norm_s);
+    if r <= 0.0 {
+        return (z, s); // self-shadowed: R is clamped, ∂R/∂Z = 0
+    }
+    let f = e - r;
+    let df = -((ps + qs) / (sqrt_pq * norm_s) - (p + q) * num / (pq * sqrt_pq * norm_s));
+    let denom = wn + s * df * df;
+    if denom == 0.0 || !denom.is_finite() {
+        return (z, s);
+    }
+    let k = s * df / denom;
+    let z_next = z - k * f;
+    if !z_next.is_finite() {
+        return (z, s);
+    }
+    (z_next, (1.0 - k * df) * s)
+}
+
+/// Tsai–Shah depth of the grey image `e` (values in [0, 1], row-major `w`×`h`).
+pub fn tsai_shah(e: &[f32], w: usize, h: usize, p: &SfsParams) -> Vec<f64> {
+    let mut z = vec![p.z0; w * h];
+    let mut s = vec![p.s0; w * h];
+    let mut z_next = z.clone();
+    for _ in 0..p.iterations {
+        z_next.par_chunks_mut(w).zip(s.par_chunks_mut(w)).enumerate().for_each(|(r, (zrow, srow))| {
+            for c in 0..w {
+                let (pp, qq) = backward(&z, w, r, c);
+                let i = r * w + c;
+                (zrow[c], srow[c]) = tsai_shah_pixel(z[i], srow[c], f64::from(e[i]), pp, qq, p.light, p.wn);
+            }
+        });
+        std::mem::swap(&mut z, &mut z_next);
+    }
+    z
+}
+
+/// The global least-squares height field (see the module doc).
+pub fn global(e: &[f32], w: usize, h: usize, p: &SfsParams) -> Vec<f64> {
+    let g = Grid2::new(w, h);
+    let n = g.len();
+    let light = p.light;
+    let mut z = vec![0.0; n];
+    let (mut pz, mut qz) = (vec![0.0; n], vec![0.0; n]);
+    for _ in 0..=p.gauss_newton {
+        g.dx(&z, &mut pz);
+        g.dy(&z, &mut qz);
+        // Residual and Jacobian of R at the current gradients.
+        let (mut res, mut a, mut b) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+        for i in 0..n {
+            let (pp, qq) = (pz[i], qz[i]);
+            let eps = 1e-6;
+            let r0 = reflectance(pp, qq, light);
+            res[i] = f64::from(e[i]) - r0;
+            a[i] = (reflectance(pp + eps, qq, light) - reflectance(pp - eps, qq, light)) / (2.0 * eps);
+            b[i] = (reflectance(pp, qq + eps, light) - reflectance(pp, qq - eps, light)) / (2.0 * eps);
+        }
+        // (LᵀL + λ GᵀG + ε) δ = Lᵀ res − λ GᵀG z, with L δ = a·Dx δ + b·Dy δ.
+        let ridge = 1e-9;
+        let (mut dxv, mut dyv, mut la, mut lb, mut t1, mut t2, mut lap) =
+            (vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+        let apply = |v: &[f64], out: &mut [f64]| {
+            g.dx(v, &mut dxv);
+            g.dy(v, &mut dyv);
+            for i in 0..n {
+                let l = a[i] * dxv[i] + b[i] * dyv[i];
+                la[i] = l * a[i];
+                lb[i] = l * b[i];
+            }
+            g.dxt(&la, &mut t1);
+            g.dyt(&lb, &mut t2);
+            g.neumann_laplacian(v, &mut lap);
+            for i in 0..n {
+                out[i] = t1[i] + t2[i] + p.lambda * lap[i] + ridge * v[i];
+            }
+        };
+        let (mut rhs, mut r1, mut r2, mut rl) = (vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+        let ra: Vec<f64> = res.iter().zip(&a).map(|(r, a)| r * a).collect();
+        let rb: Vec<f64> = res.iter().zip(&b).map(|(r, b)| r * b).collect();
+        g.dxt(&ra, &mut r1);
+        g.dyt(&rb, &mut r2);
+        g.neumann_laplacian(&z, &mut rl);
+        for i in 0..n {
+            rhs[i] = r1[i] + r2[i] - p.lambda * rl[i];
+        }
+        let diag: Vec<f64> = (0..n)
+            .map(|i| {
+                let (dxx, dyy) = g.diff_diagonals(i);
+                a[i] * a[i] * dxx + b[i] * b[i] * dyy + p.lambda * g.degree(i) + ridge
+            })
+            .collect();
+        let mut delta = vec![0.0; n];
+        cg::solve(apply, &diag, &rhs, &mut delta, 1e-6, 2000);
+        for (z, d) in z.iter_mut().zip(&delta) {
+            *z += d;
+        }
+    }
+    z
+}
+
+/// Mean |R(p, q) − E| with backward differences of `z`.
+pub fn photometric_error(z: &[f64], e: &[f32], w: usize, h: usize, light: LightGradient) -> f64 {
+    if z.is_empty() {
+        return 0.0;
+    }
+    let sum: f64 = (0..h)
+        .into_par_iter()
+        .map(|r| {
+            (0..w)
+                .map(|c| {
+                    let (p, q) = backward(z, w, r, c);
+                    (reflectance(p, q, light) - f64::from(e[r * w + c])).abs()
+                })
+                .sum::<f64>()
+        })
+        .collect::<Vec<f64>>()
+        .iter()
+        .sum();
+    sum / z.len() as f64
+}
+
+/// The height field h of grey image `e`: depth by the chosen method, z − z_b, and the drift
+/// removal. Returns h and the photometric error of the depth.
+pub fn height_field(e: &[f32], w: usize, h: usize, p: &SfsParams) -> (Vec<f32>, f64) {
+    let z = match p.method {
+        SfsMethod::TsaiShah => tsai_shah(e, w, h, p),
+        SfsMethod::Global => global(e, w, h, p),
+    };
+    let err = photometric_error(&z, e, w, h, p.light);
+    let offset = if p.remove_drift {
+        z.iter().sum::<f64>() / z.len().max(1) as f64
+    } else {
+        z.iter().copied().fold(f64::INFINITY, f64::min)
+    };
+    (z.iter().map(|&v| (v - offset) as f32).collect(), err)
+}

@@ -1,0 +1,391 @@
+//! The reconstruction stages as pipeline stages: each takes the logged artifacts of its input
+//! channels, checks them, runs its numerics and emits its channel and a statistics record.
+
+use std::collections::BTreeMap;
+
+use anyhow::{Result, bail};
+
+use super::stencil::Grid2;
+use super::{clean, remap, sfs, velocity, volume};
+use crate::artifact::{Artifact, Field, RgbImage};
+use crate::log::topics::{RECON_HEIGHT, RECON_HEIGHT_RAW, RECON_REMAP, RECON_VELOCITY, RECON_VOLUME, VIDEO_FRAME};
+use crate::pipeline::stage::{Outbox, Stage};
+use crate::scene::Scene;
+
+/// A statistics record for `/<topic>/stats`.
+fn stats(frame: u32, values: &[(&str, f64)]) -> Artifact {
+    let map: serde_json::Map<String, serde_json::Value> =
+        values.iter().map(|(k, v)| (k.to_string(), serde_json::json!(v))).collect();
+    Artifact::Json(serde_json::json!({ "frame": frame, "stats": map }))
+}
+
+fn stats_topic(topic: &str) -> String {
+    format!("{topic}/stats")
+}
+
+/// The plane `name` of a field from `topic`, refusing a missing plane or NaN by name.
+fn plane<'a>(f: &'a Field, name: &str, topic: &str, frame: u32) -> Result<&'a [f32]> {
+    let Some(p) = f.plane(name) else {
+        bail!("{topic} frame {frame} has no field `{name}` (fields: {})", f.names.join(", "));
+    };
+    if let Some(i) = p.iter().position(|v| v.is_nan()) {
+        let w = f.width as usize;
+        bail!("{topic} frame {frame}: NaN in field `{name}` at row {}, column {}", i / w, i % w);
+    }
+    Ok(p)
+}
+
+fn as_field<'a>(a: &'a Artifact, topic: &str) -> Result<&'a Field> {
+    match a {
+        Artifact::Field(f) => Ok(f),
+        _ => bail!("{topic} does not carry a field"),
+    }
+}
+
+fn as_image<'a>(a: &'a Artifact, topic: &str) -> Result<&'a RgbImage> {
+    match a {
+        Artifact::Image(i) => Ok(i),
+        _ => bail!("{topic} does not carry an image"),
+    }
+}
+
+fn single_plane(w: u32, h: u32, name: &str, data: Vec<f32>) -> Field {
+    Field { width: w, height: h, names: vec![name.into()], planes: vec![data] }
+}
+
+/// `sfs`: `/video/frame` → `/recon/height_raw`.
+pub struct SfsStage(sfs::SfsParams);
+
+impl SfsStage {
+    pub fn new(scene: &Scene) -> Self {
+        Self((&scene.sfs).into())
+    }
+}
+
+impl Stage for SfsStage {
+    fn name(&self) -> &'static str {
+        "sfs"
+    }
+    fn consumes(&self, topic: &str) -> bool {
+        topic == VIDEO_FRAME
+    }
+    fn on_message(&mut self, topic: &str, frame: u32, artifact: &Artifact, out: &mut Outbox) -> Result<()> {
+        let img = as_image(artifact, topic)?;
+        let (w, h) = (img.width as usize, img.height as usize);
+        let (z, err) = sfs::height_field(&img.luma(), w, h, &self.0);
+        out.push(RECON_HEIGHT_RAW, frame, Artifact::Field(single_plane(img.width, img.height, "h", z)));
+        out.push(stats_topic(RECON_HEIGHT_RAW), frame, stats(frame, &[("photometric_error", err)]));
+        Ok(())
+    }
+    fn finish(&mut self, _out: &mut Outbox) -> Result<()> {
+        Ok(())
+    }
+}
+
+/// `clean`: `/recon/height_raw` → `/recon/height` (fields `h`, `removed`).
+pub struct CleanStage(crate::scene::Clean);
+
+impl CleanStage {
+    pub fn new(scene: &Scene) -> Self {
+        Self(scene.clean.clone())
+    }
+}
+
+impl Stage for CleanStage {
+    fn name(&self) -> &'static str {
+        "clean"
+    }
+    fn consumes(&self, topic: &str) -> bool {
+        topic == RECON_HEIGHT_RAW
+    }
+    fn on_message(&mut self, topic: &str, frame: u32, artifact: &Artifact, out: &mut Outbox) -> Result<()> {
+        let f = as_field(artifact, topic)?;
+        let raw = plane(f, "h", topic, frame)?;
+        let (h, removed, threshold) = clean::clean(raw, f.width as usize, f.height as usize, &self.0);
+        let count = removed.iter().filter(|&&r| r).count();
+        let field = Field {
+            width: f.width,
+            height: f.height,
+            names: vec!["h".into(), "removed".into()],
+            planes: vec![h, removed.iter().map(|&r| f32::from(u8::from(r))).collect()],
+        };
+        out.push(RECON_HEIGHT, frame, Artifact::Field(field));
+        out.push(
+            stats_topic(RECON_HEIGHT),
+            frame,
+            stats(frame, &[("removed", count as f64), ("outlier_threshold", threshold)]),
+        );
+        Ok(())
+    }
+    fn finish(&mut self, _out: &mut Outbox) -> Result<()> {
+        Ok(())
+    }
+}
+
+/// Pairs two channels' messages of one frame, whichever comes first.
+struct Join<A, B> {
+    left: BTreeMap<u32, A>,
+    right: BTreeMap<u32, B>,
+}
+
+impl<A, B> Join<A, B> {
+    fn new() -> Self {
+        Self { left: BTreeMap::new(), right: BTreeMap::new() }
+    }
+    fn take(&mut self, frame: u32) -> Option<(A, B)> {
+        if self.left.contains_key(&frame) && self.right.contains_key(&frame) {
+            Some((self.left.remove(&frame)?, self.right.remove(&frame)?))
+        } else {
+            None
+        }
+    }
+}
+
+/// `remap`: `/recon/height` with `/video/frame` → `/recon/remap`.
+pub struct RemapStage(Join<RgbImage, Vec<f32>>);
+
+impl Default for RemapStage {
+    fn default() -> Self {
+        Self(Join::new())
+    }
+}
+
+impl Stage for RemapStage {
+    fn name(&self) -> &'static str {
+        "remap"
+    }
+    fn consumes(&self, topic: &str) -> bool {
+        topic == VIDEO_FRAME || topic == RECON_HEIGHT
+    }
+    fn on_message(&mut self, topic: &str, frame: u32, artifact: &Artifact, out: &mut Outbox) -> Result<()> {
+        if topic == VIDEO_FRAME {
+            self.0.left.insert(frame, as_image(artifact, topic)?.clone());
+        } else {
+            let f = as_field(artifact, topic)?;
+            self.0.right.insert(frame, plane(f, "h", topic, frame)?.to_vec());
+        }
+        if let Some((img, h)) = self.0.take(frame) {
+            if h.len() != img.data.len() / 3 {
+                bail!("{RECON_HEIGHT} frame {frame} does not have the size of the video frame");
+            }
+            let (remapped, mad, corr) = remap::remap(&h, &img);
+            out.push(RECON_REMAP, frame, Artifact::Image(remapped));
+            out.push(
+                stats_topic(RECON_REMAP),
+                frame,
+                stats(frame, &[("mean_abs_difference", mad), ("luma_correlation", corr)]),
+            );
+        }
+        Ok(())
+    }
+    fn finish(&mut self, _out: &mut Outbox) -> Result<()> {
+        Ok(())
+    }
+}
+
+/// One frame's solved flow in f64, image axes.
+struct Solved {
+    u: Vec<f64>,
+    v: Vec<f64>,
+    w: Vec<f64>,
+}
+
+/// `velocity`: consecutive `/recon/height` fields → `/recon/velocity`. Frame k is emitted once
+/// frame k + 2 has arrived (its acceleration needs the flow of k + 1), the last two at the end.
+pub struct VelocityStage {
+    fps: f64,
+    solver: velocity::SolverSettings,
+    bed_depth: f64,
+    size: (u32, u32),
+    heights: BTreeMap<u32, Vec<f32>>,
+    flows: BTreeMap<u32, Solved>,
+    next_emit: u32,
+}
+
+impl VelocityStage {
+    pub fn new(scene: &Scene) -> Self {
+        Self {
+            fps: scene.video.fps,
+            solver: velocity::SolverSettings {
+                alpha: scene.velocity.alpha,
+                tolerance: scene.velocity.tolerance,
+                max_iterations: scene.velocity.max_iterations,
+            },
+            bed_depth: scene.volume.bed_depth,
+            size: (0, 0),
+            heights: BTreeMap::new(),
+            flows: BTreeMap::new(),
+            next_emit: 0,
+        }
+    }
+
+    /// Depth above the bed of frame `a`'s bed level, at the mean of `a` and `b` [px].
+    fn depth(&self, a: &[f32], b: &[f32]) -> Vec<f64> {
+        let bed = velocity::bed_level(a, self.bed_depth);
+        a.iter().zip(b).map(|(&x, &y)| (f64::from(x) + f64::from(y)) / 2.0 - bed).collect()
+    }
+
+    /// h_t = (later − earlier)·fps [px/s].
+    fn ht(&self, earlier: &[f32], later: &[f32]) -> Vec<f64> {
+        earlier.iter().zip(later).map(|(&x, &y)| (f64::from(y) - f64::from(x)) * self.fps).collect()
+    }
+
+    /// Solves the flow of frame `k`, warm-started from frame k − 1.
+    fn solve(&mut self, k: u32, depth: &[f64], ht: &[f64], out: &mut Outbox) {
+        let (w, h) = (self.size.0 as usize, self.size.1 as usize);
+        let warm = k.checked_sub(1).and_then(|p| self.flows.get(&p)).map(|s| (s.u.as_slice(), s.v.as_slice()));
+        let f = velocity::solve(depth, ht, Grid2::new(w, h), &self.solver, warm);
+        out.push(
+            stats_topic(RECON_VELOCITY),
+            k,
+            stats(
+                k,
+                &[
+                    ("cg_iterations", f64::from(f.report.iterations)),
+                    ("cg_relative_residual", f.report.relative_residual),
+                    ("converged", f64::from(u8::from(f.report.converged))),
+                    ("eq4_residual_rms", f.residual_rms),
+                ],
+            ),
+        );
+        self.flows.insert(k, Solved { u: f.u, v: f.v, w: f.w });
+    }
+
+    /// Emits frame `k` with accelerations from its neighbours in time: central differences,
+    /// one-sided at the ends (zero for a clip of one frame).
+    fn emit(&mut self, k: u32, out: &mut Outbox) {
+        let cur = &self.flows[&k];
+        let prev = k.checked_sub(1).and_then(|p| self.flows.get(&p));
+        let next = self.flows.get(&(k + 1));
+        let (a, b, dt) = match (prev, next) {
+            (Some(p), Some(n)) => (p, n, 2.0 / self.fps),
+            (None, Some(n)) => (cur, n, 1.0 / self.fps),
+            (Some(p), None) => (p, cur, 1.0 / self.fps),
+            (None, None) => (cur, cur, 1.0 / self.fps),
+        };
+        let f32s = |v: &[f64]| v.iter().map(|&x| x as f32).collect::<Vec<f32>>();
+        let rate = |x: &[f64], y: &[f64]| x.iter().zip(y).map(|(x, y)| ((y - x) / dt) as f32).collect::<Vec<f32>>();
+        let field = Field {
+            width: self.size.0,
+            height: self.size.1,
+            names: ["u", "v", "w", "ax", "ay", "az"].map(String::from).to_vec(),
+            planes: vec![
+                f32s(&cur.u),
+                f32s(&cur.v),
+                f32s(&cur.w),
+                rate(&a.u, &b.u),
+                rate(&a.v, &b.v),
+                rate(&a.w, &b.w),
+            ],
+        };
+        out.push(RECON_VELOCITY, k, Artifact::Field(field));
+        self.flows.retain(|&f, _| f + 1 >= k);
+        self.next_emit = k + 1;
+    }
+}
+
+impl Stage for VelocityStage {
+    fn name(&self) -> &'static str {
+        "velocity"
+    }
+    fn consumes(&self, topic: &str) -> bool {
+        topic == RECON_HEIGHT
+    }
+    fn on_message(&mut self, topic: &str, frame: u32, artifact: &Artifact, out: &mut Outbox) -> Result<()> {
+        let f = as_field(artifact, topic)?;
+        let h = plane(f, "h", topic, frame)?.to_vec();
+        if self.heights.is_empty() && self.flows.is_empty() {
+            self.size = (f.width, f.height);
+        } else if self.size != (f.width, f.height) {
+            bail!("{topic} frame {frame} is {}x{}, earlier frames {}x{}", f.width, f.height, self.size.0, self.size.1);
+        }
+        self.heights.insert(frame, h);
+        if let Some(k) = frame.checked_sub(1) {
+            let (a, b) = (&self.heights[&k], &self.heights[&frame]);
+            let (depth, ht) = (self.depth(a, b), self.ht(a, b));
+            self.solve(k, &depth, &ht, out);
+            self.heights.retain(|&f, _| f + 1 >= frame);
+        }
+        if let Some(k) = frame.checked_sub(2) {
+            self.emit(k, out);
+        }
+        Ok(())
+    }
+    fn finish(&mut self, out: &mut Outbox) -> Result<()> {
+        let Some((&last, b)) = self.heights.last_key_value() else {
+            return Ok(());
+        };
+        // The last frame: h_t by the backward difference, depth at the frame itself.
+        let (depth, ht) = match last.checked_sub(1).and_then(|p| self.heights.get(&p)) {
+            Some(a) => (self.depth(b, b), self.ht(a, b)),
+            None => (self.depth(b, b), vec![0.0; b.len()]),
+        };
+        self.heights.clear();
+        self.solve(last, &depth, &ht, out);
+        for k in self.next_emit..=last {
+            self.emit(k, out);
+        }
+        Ok(())
+    }
+}
+
+/// `volume`: `/recon/height` with `/recon/velocity` → `/recon/volume`.
+pub struct VolumeStage {
+    radius: f64,
+    bed_depth: f64,
+    sigma: f64,
+    join: Join<Field, Field>,
+}
+
+impl VolumeStage {
+    pub fn new(scene: &Scene) -> Self {
+        let v = &scene.volume;
+        Self { radius: v.radius, bed_depth: v.bed_depth, sigma: v.smoothing_radius, join: Join::new() }
+    }
+}
+
+impl Stage for VolumeStage {
+    fn name(&self) -> &'static str {
+        "volume"
+    }
+    fn consumes(&self, topic: &str) -> bool {
+        topic == RECON_HEIGHT || topic == RECON_VELOCITY
+    }
+    fn on_message(&mut self, topic: &str, frame: u32, artifact: &Artifact, out: &mut Outbox) -> Result<()> {
+        let f = as_field(artifact, topic)?.clone();
+        if topic == RECON_HEIGHT {
+            self.join.left.insert(frame, f);
+        } else {
+            self.join.right.insert(frame, f);
+        }
+        let Some((hf, vf)) = self.join.take(frame) else {
+            return Ok(());
+        };
+        if (hf.width, hf.height) != (vf.width, vf.height) {
+            bail!("{RECON_VELOCITY} frame {frame} does not have the size of {RECON_HEIGHT}");
+        }
+        let h = plane(&hf, "h", RECON_HEIGHT, frame)?;
+        let mut planes = Vec::with_capacity(6);
+        for name in ["u", "v", "w", "ax", "ay", "az"] {
+            planes.push(plane(&vf, name, RECON_VELOCITY, frame)?);
+        }
+        let planes: [&[f32]; 6] = planes.try_into().expect("six planes");
+        let (w, hh) = (hf.width as usize, hf.height as usize);
+        let spacing = 2.0 * self.radius;
+        let tops = volume::column_tops(h, planes, w, hh, spacing);
+        let columns_x = ((w as f64 / spacing).floor() as usize).max(1);
+        let bed = velocity::bed_level(h, self.bed_depth);
+        let particles = volume::fill(&tops, columns_x, bed, self.radius, self.sigma);
+        let count = particles.len() as f64;
+        out.push(RECON_VOLUME, frame, Artifact::Particles(particles));
+        out.push(
+            stats_topic(RECON_VOLUME),
+            frame,
+            stats(frame, &[("particles", count), ("columns", tops.len() as f64), ("bed_z", bed)]),
+        );
+        Ok(())
+    }
+    fn finish(&mut self, _out: &mut Outbox) -> Result<()> {
+        Ok(())
+    }
+}

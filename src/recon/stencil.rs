@@ -1,0 +1,227 @@
+//! Finite differences on a W×H pixel grid (f64, row-major) and their adjoints, for the least
+//! squares of the global SFS and of the velocity field (eq. 7).
+//!
+//! `dx`, `dy`: central differences in the interior, one-sided on the border (0 on a line of one
+//! pixel). `dxt`, `dyt`: their exact transposes. `neumann_laplacian`: GᵀG for the forward-
+//! difference gradient G with natural (Neumann) boundaries, i.e. Σ over the 4-neighbours of
+//! (zᵢ − zⱼ). Differences are divided by the grid spacing (1 px on the image grid, more on the
+//! coarse grids of the velocity solver). All are parallel over rows and write every output
+//! element once.
+
+use rayon::prelude::*;
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Grid2 {
+    pub width: usize,
+    pub height: usize,
+    /// Distance between neighbouring nodes [px].
+    pub spacing: f64,
+}
+
+/// Coefficient of element `i` in the difference at `k` along a line of `n` elements.
+fn coef(k: usize, i: usize, n: usize) -> f64 {
+    if n < 2 {
+        0.0
+    } else if k == 0 {
+        match i {
+            0 => -1.0,
+            1 => 1.0,
+            _ => 0.0,
+        }
+    } else if k == n - 1 {
+        if i == n - 2 {
+            -1.0
+        } else if i == n - 1 {
+            1.0
+        } else {
+            0.0
+        }
+    } else if i + 1 == k {
+        -0.5
+    } else if i == k + 1 {
+        0.5
+    } else {
+        0.0
+    }
+}
+
+/// The difference along a line: out[k] = Σᵢ coef(k, i) v[i], reading v at `at(i)`.
+fn line_diff(k: usize, n: usize, at: impl Fn(usize) -> f64) -> f64 {
+    if n < 2 {
+        return 0.0;
+    }
+    let lo = k.saturating_sub(1);
+    let hi = (k + 1).min(n - 1);
+    (lo..=hi).map(|i| coef(k, i, n) * at(i)).sum()
+}
+
+/// The transposed difference: out[i] = Σₖ coef(k, i) r[k].
+fn line_diff_t(i: usize, n: usize, at: impl Fn(usize) -> f64) -> f64 {
+    if n < 2 {
+        return 0.0;
+    }
+    let lo = i.saturating_sub(1);
+    let hi = (i + 1).min(n - 1);
+    (lo..=hi).map(|k| coef(k, i, n) * at(k)).sum()
+}
+
+impl Grid2 {
+    /// The image grid (spacing 1 px).
+    pub fn new(width: usize, height: usize) -> Self {
+        Self { width, height, spacing: 1.0 }
+    }
+
+    /// A grid whose nodes are `spacing` pixels apart.
+    pub fn with_spacing(width: usize, height: usize, spacing: f64) -> Self {
+        Self { width, height, spacing }
+    }
+
+    pub fn len(&self) -> usize {
+        self.width * self.height
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Rows of `out` in parallel, in tasks of at least 8192 elements (small grids stay on one
+    /// thread: their work is less than a task's overhead).
+    fn rows<'a>(&self, out: &'a mut [f64]) -> impl IndexedParallelIterator<Item = (usize, &'a mut [f64])> {
+        let min_rows = (8192 / self.width.max(1)).max(1);
+        out.par_chunks_mut(self.width).enumerate().with_min_len(min_rows)
+    }
+
+    /// ∂/∂x (along columns).
+    pub fn dx(&self, v: &[f64], out: &mut [f64]) {
+        let (w, s) = (self.width, 1.0 / self.spacing);
+        self.rows(out).for_each(|(r, row)| {
+            let line = &v[r * w..(r + 1) * w];
+            for (k, o) in row.iter_mut().enumerate() {
+                *o = s * line_diff(k, w, |i| line[i]);
+            }
+        });
+    }
+
+    /// Transpose of [`Grid2::dx`].
+    pub fn dxt(&self, v: &[f64], out: &mut [f64]) {
+        let (w, s) = (self.width, 1.0 / self.spacing);
+        self.rows(out).for_each(|(r, row)| {
+            let line = &v[r * w..(r + 1) * w];
+            for (i, o) in row.iter_mut().enumerate() {
+                *o = s * line_diff_t(i, w, |k| line[k]);
+            }
+        });
+    }
+
+    /// ∂/∂y (along rows, downward).
+    pub fn dy(&self, v: &[f64], out: &mut [f64]) {
+        let (w, h, s) = (self.width, self.height, 1.0 / self.spacing);
+        self.rows(out).for_each(|(r, row)| {
+            for (c, o) in row.iter_mut().enumerate() {
+                *o = s * line_diff(r, h, |i| v[i * w + c]);
+            }
+        });
+    }
+
+    /// Transpose of [`Grid2::dy`].
+    pub fn dyt(&self, v: &[f64], out: &mut [f64]) {
+        let (w, h, s) = (self.width, self.height, 1.0 / self.spacing);
+        self.rows(out).for_each(|(r, row)| {
+            for (c, o) in row.iter_mut().enumerate() {
+                *o = s * line_diff_t(r, h, |k| v[k * w + c]);
+            }
+        });
+    }
+
+    /// GᵀG v: Σ over the 4-neighbours j of (vᵢ − vⱼ).
+    pub fn neumann_laplacian(&self, v: &[f64], out: &mut [f64]) {
+        let (w, h, s2) = (self.width, self.height, 1.0 / (self.spacing * self.spacing));
+        self.rows(out).for_each(|(r, row)| {
+            for (c, o) in row.iter_mut().enumerate() {
+                let i = r * w + c;
+                let mut s = 0.0;
+                if c > 0 {
+                    s += v[i] - v[i - 1];
+                }
+                if c + 1 < w {
+                    s += v[i] - v[i + 1];
+                }
+                if r > 0 {
+                    s += v[i] - v[i - w];
+                }
+                if r + 1 < h {
+                    s += v[i] - v[i + w];
+                }
+                *o = s * s2;
+            }
+        });
+    }
+
+    /// The diagonal of GᵀG at node i: its number of 4-neighbours over spacing².
+    pub fn degree(&self, i: usize) -> f64 {
+        let (r, c) = (i / self.width, i % self.width);
+        let n = [c > 0, c + 1 < self.width, r > 0, r + 1 < self.height].iter().filter(|&&b| b).count() as f64;
+        n / (self.spacing * self.spacing)
+    }
+
+    /// Σₖ coef(k, i)² along x and along y: the diagonals of DxᵀDx and DyᵀDy at pixel i.
+    pub fn diff_diagonals(&self, i: usize) -> (f64, f64) {
+        let (r, c) = (i / self.width, i % self.width);
+        let sq = |i: usize, n: usize| -> f64 {
+            let lo = i.saturating_sub(1);
+            let hi = (i + 1).min(n.saturating_sub(1));
+            (lo..=hi).map(|k| coef(k, i, n).powi(2)).sum()
+        };
+        let s2 = 1.0 / (self.spacing * self.spacing);
+        (s2 * sq(c, self.width), s2 * sq(r, self.height))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::synth::Rng;
+
+    #[test]
+    fn transposes_are_exact_adjoints() {
+        let mut rng = Rng::new(3);
+        for (w, h) in [(1, 1), (1, 5), (2, 3), (7, 4), (16, 9)] {
+            let g = Grid2::new(w, h);
+            let a: Vec<f64> = (0..g.len()).map(|_| rng.normal()).collect();
+            let b: Vec<f64> = (0..g.len()).map(|_| rng.normal()).collect();
+            let (mut da, mut dtb) = (vec![0.0; g.len()], vec![0.0; g.len()]);
+            for (d, dt) in [
+                (Grid2::dx as fn(&Grid2, &[f64], &mut [f64]), Grid2::dxt as fn(&Grid2, &[f64], &mut [f64])),
+                (Grid2::dy, Grid2::dyt),
+            ] {
+                d(&g, &a, &mut da);
+                dt(&g, &b, &mut dtb);
+                let lhs: f64 = da.iter().zip(&b).map(|(x, y)| x * y).sum();
+                let rhs: f64 = a.iter().zip(&dtb).map(|(x, y)| x * y).sum();
+                assert!((lhs - rhs).abs() < 1e-12, "{w}x{h}");
+            }
+        }
+    }
+
+    #[test]
+    fn coarse_grids_scale_by_their_spacing() {
+        let g = Grid2::with_spacing(4, 3, 2.0);
+        let v: Vec<f64> = (0..12).map(|i| 6.0 * (i % 4) as f64).collect();
+        let mut d = vec![0.0; 12];
+        g.dx(&v, &mut d);
+        assert!(d.iter().all(|&x| x == 3.0));
+        assert_eq!(g.degree(5), 1.0);
+    }
+
+    #[test]
+    fn differences_of_a_plane_are_its_slope() {
+        let g = Grid2::new(5, 4);
+        let v: Vec<f64> = (0..20).map(|i| 2.0 * (i % 5) as f64 - 3.0 * (i / 5) as f64).collect();
+        let (mut dx, mut dy, mut lap) = (vec![0.0; 20], vec![0.0; 20], vec![0.0; 20]);
+        g.dx(&v, &mut dx);
+        g.dy(&v, &mut dy);
+        g.neumann_laplacian(&[1.0; 20], &mut lap);
+        assert!(dx.iter().all(|&d| d == 2.0) && dy.iter().all(|&d| d == -3.0));
+        assert!(lap.iter().all(|&l| l == 0.0));
+    }
+}

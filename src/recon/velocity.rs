@@ -1,0 +1,255 @@
+//! Velocity field from two height fields (paper §4.3, eq. 4–7).
+//!
+//! With D the water depth above the river bed (the bed lies `volume.bed_depth` below the
+//! frame's lowest surface point; D is taken at the midpoint of frames k and k+1) and the
+//! held-fixed h_t = (h^{k+1} − h^k)·fps, the discrete residual of eq. 4 is
+//! r = h_t + D_x u + D_y v + D (u_x + v_y) (central differences, one-sided on the border), and
+//! (u, v) minimises Σ r² + α²(|∇u|² + |∇v|²) (eq. 7): the symmetric positive definite system
+//! (AᵀA + α² GᵀG) w = −Aᵀ h_t, solved matrix-free by Jacobi-preconditioned conjugate gradients
+//! to a relative residual, warm-started from the previous frame. The vertical velocity is the
+//! kinematic surface condition w = h_t + u·h_x + v·h_y; accelerations are central differences
+//! of consecutive fields over time (one-sided at the ends). Velocities are in image axes
+//! (u along columns, v along rows) in px/s. Output: `/recon/velocity` (Grid u, v, w, ax, ay, az)
+//! and `/recon/velocity/stats` (CG iterations and relative residual, RMS of eq. 4).
+
+use super::cg::{self, CgReport};
+use super::stencil::Grid2;
+
+/// A solved frame.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Flow {
+    pub u: Vec<f64>,
+    pub v: Vec<f64>,
+    pub w: Vec<f64>,
+    pub report: CgReport,
+    /// RMS of the eq. 4 residual [px/s].
+    pub residual_rms: f64,
+}
+
+/// The operator A of eq. 4 at depth D: (u, v) ↦ D_x u + D_y v + D (u_x + v_y).
+struct Continuity<'a> {
+    g: Grid2,
+    depth: &'a [f64],
+    depth_x: Vec<f64>,
+    depth_y: Vec<f64>,
+}
+
+impl<'a> Continuity<'a> {
+    fn new(g: Grid2, depth: &'a [f64]) -> Self {
+        let (mut depth_x, mut depth_y) = (vec![0.0; g.len()], vec![0.0; g.len()]);
+        g.dx(depth, &mut depth_x);
+        g.dy(depth, &mut depth_y);
+        Self { g, depth, depth_x, depth_y }
+    }
+
+    /// out = A (u, v).
+    fn apply(&self, u: &[f64], v: &[f64], out: &mut [f64], scratch: &mut [f64]) {
+        self.g.dx(u, out);
+        self.g.dy(v, scratch);
+        for i in 0..out.len() {
+            out[i] = self.depth_x[i] * u[i] + self.depth_y[i] * v[i] + self.depth[i] * (out[i] + scratch[i]);
+        }
+    }
+
+    /// (out_u, out_v) = Aᵀ r.
+    fn apply_t(&self, r: &[f64], out_u: &mut [f64], out_v: &mut [f64], scratch: &mut [f64]) {
+        for i in 0..r.len() {
+            scratch[i] = self.depth[i] * r[i];
+        }
+        self.g.dxt(scratch, out_u);
+        self.g.dyt(scratch, out_v);
+        for i in 0..r.len() {
+            out_u[i] += self.depth_x[i] * r[i];
+            out_v[i] += self.depth_y[i] * r[i];
+        }
+    }
+}
+
+/// How the linear system is solved.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SolverSettings {
+    pub alpha: f64,
+    /// Relative residual at which CG stops on the image grid.
+    pub tolerance: f64,
+    /// CG iteration cap per grid level.
+    pub max_iterations: u32,
+}
+
+/// Conjugate gradients on one grid level from the guess `x` (u then v).
+fn solve_level(
+    depth: &[f64],
+    ht: &[f64],
+    g: Grid2,
+    s: &SolverSettings,
+    x: &mut [f64],
+    max_iterations: u32,
+) -> CgReport {
+    let n = g.len();
+    let a = Continuity::new(g, depth);
+    let alpha2 = s.alpha * s.alpha;
+    let (mut r, mut t) = (vec![0.0; n], vec![0.0; n]);
+    let apply = |x: &[f64], out: &mut [f64]| {
+        let (u, v) = x.split_at(n);
+        a.apply(u, v, &mut r, &mut t);
+        let (ou, ov) = out.split_at_mut(n);
+        a.apply_t(&r, ou, ov, &mut t);
+        for (part, o) in [(u, ou), (v, ov)] {
+            g.neumann_laplacian(part, &mut t);
+            o.iter_mut().zip(&t).for_each(|(o, l)| *o += alpha2 * l);
+        }
+    };
+    let mut b = vec![0.0; 2 * n];
+    {
+        let (bu, bv) = b.split_at_mut(n);
+        let mut t = vec![0.0; n];
+        a.apply_t(ht, bu, bv, &mut t);
+        b.iter_mut().for_each(|x| *x = -*x);
+    }
+    let diag: Vec<f64> = (0..2 * n)
+        .map(|j| {
+            let i = j % n;
+            let (dxx, dyy) = g.diff_diagonals(i);
+            let d2 = depth[i] * depth[i];
+            let own = if j < n { a.depth_x[i].powi(2) + d2 * dxx } else { a.depth_y[i].powi(2) + d2 * dyy };
+            own + alpha2 * g.degree(i)
+        })
+        .collect();
+    cg::solve(apply, &diag, &b, x, s.tolerance, max_iterations)
+}
+
+/// 2×2 block means: the next coarser grid.
+fn coarsen(v: &[f64], g: Grid2) -> (Vec<f64>, Grid2) {
+    let c = Grid2::with_spacing(g.width.div_ceil(2), g.height.div_ceil(2), 2.0 * g.spacing);
+    let mut out = vec![0.0; c.len()];
+    for (k, o) in out.iter_mut().enumerate() {
+        let (r, col) = (k / c.width, k % c.width);
+        let (mut sum, mut count) = (0.0, 0.0);
+        for rr in 2 * r..(2 * r + 2).min(g.height) {
+            for cc in 2 * col..(2 * col + 2).min(g.width) {
+                sum += v[rr * g.width + cc];
+                count += 1.0;
+            }
+        }
+        *o = sum / count;
+    }
+    (out, c)
+}
+
+/// Bilinear interpolation of a coarse-grid field onto the finer grid `fine`.
+fn refine(v: &[f64], coarse: Grid2, fine: Grid2) -> Vec<f64> {
+    let at = |r: usize, c: usize| v[r * coarse.width + c];
+    let coord = |i: usize, n: usize| -> (usize, usize, f64) {
+        let x = ((i as f64 - 0.5) / 2.0).clamp(0.0, (n - 1) as f64);
+        let i0 = x.floor() as usize;
+        (i0, (i0 + 1).min(n - 1), x - i0 as f64)
+    };
+    (0..fine.len())
+        .map(|k| {
+            let (r0, r1, fr) = coord(k / fine.width, coarse.height);
+            let (c0, c1, fc) = coord(k % fine.width, coarse.width);
+            let top = at(r0, c0) * (1.0 - fc) + at(r0, c1) * fc;
+            let bottom = at(r1, c0) * (1.0 - fc) + at(r1, c1) * fc;
+            top * (1.0 - fr) + bottom * fr
+        })
+        .collect()
+}
+
+/// Smallest grid side the coarse-to-fine cascade coarsens to.
+const COARSEST_SIDE: usize = 12;
+
+/// Solves eq. 7 for depth `depth` and h_t `ht` (both row-major on `g`). Eq. 4 barely sees
+/// divergence-free flow (only through D_x u + D_y v), which leaves CG on the image grid with
+/// very slow modes; so the problem is first solved on a pyramid of 2× coarser grids (block
+/// means of D and h_t), each solution interpolated as the next finer grid's starting point
+/// (a cascadic multigrid). `warm`, the previous frame's flow, starts the coarsest grid.
+pub fn solve(depth: &[f64], ht: &[f64], g: Grid2, s: &SolverSettings, warm: Option<(&[f64], &[f64])>) -> Flow {
+    let n = g.len();
+    let mut levels = vec![(g, depth.to_vec(), ht.to_vec())];
+    while let Some((lg, d, h)) = levels.last()
+        && lg.width.min(lg.height) >= 2 * COARSEST_SIDE
+    {
+        let (dc, cg) = coarsen(d, *lg);
+        let (hc, _) = coarsen(h, *lg);
+        levels.push((cg, dc, hc));
+    }
+    let (coarsest, _, _) = levels.last().expect("one level");
+    let mut x: Vec<f64> = match warm {
+        Some((u0, v0)) => {
+            let (mut uc, mut vc, mut lg) = (u0.to_vec(), v0.to_vec(), g);
+            while lg.len() > coarsest.len() {
+                let (u1, next) = coarsen(&uc, lg);
+                (vc, _) = coarsen(&vc, lg);
+                (uc, lg) = (u1, next);
+            }
+            [uc, vc].concat()
+        }
+        None => vec![0.0; 2 * coarsest.len()],
+    };
+    let mut report = CgReport { iterations: 0, relative_residual: 0.0, converged: true };
+    for li in (0..levels.len()).rev() {
+        let (lg, d, h) = &levels[li];
+        // The small coarse grids are solved hard; the image grid up to the cap.
+        let cap = if li == levels.len() - 1 && li > 0 { 20 * s.max_iterations } else { s.max_iterations };
+        report = solve_level(d, h, *lg, s, &mut x, cap);
+        if li > 0 {
+            let fine = levels[li - 1].0;
+            let (u, v) = x.split_at(lg.len());
+            x = [refine(u, *lg, fine), refine(v, *lg, fine)].concat();
+        }
+    }
+    let a = Continuity::new(g, depth);
+    let (u, v) = x.split_at(n);
+    let (mut r, mut t) = (vec![0.0; n], vec![0.0; n]);
+    a.apply(u, v, &mut r, &mut t);
+    let residual_rms = (r.iter().zip(ht).map(|(r, h)| (r + h).powi(2)).sum::<f64>() / n.max(1) as f64).sqrt();
+    // Kinematic surface condition, with the gradient of the surface (= of the depth).
+    let w: Vec<f64> = (0..n).map(|i| ht[i] + u[i] * a.depth_x[i] + v[i] * a.depth_y[i]).collect();
+    Flow { u: u.to_vec(), v: v.to_vec(), w, report, residual_rms }
+}
+
+/// Level of the river bed under height field `h`: `bed_depth` below its lowest point.
+pub fn bed_level(h: &[f32], bed_depth: f64) -> f64 {
+    f64::from(h.iter().copied().fold(f32::INFINITY, f32::min)) - bed_depth
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn pattern(x: f64, y: f64) -> f64 {
+        2.0 * (x / 9.0).sin() * (y / 13.0).cos() + 1.2 * ((x + 2.0 * y) / 17.0).sin()
+    }
+
+    /// A pattern translating at (cx, cy) satisfies eq. 4 with the uniform velocity (cx, cy),
+    /// the smoothest exact solution, which the solver must find.
+    #[test]
+    fn recovers_a_translating_pattern() {
+        let (w, h) = (64, 48);
+        let g = Grid2::new(w, h);
+        let (cx, cy) = (12.0, -7.0);
+        let (d0, e) = (60.0, 1e-4);
+        let mut depth = vec![0.0; g.len()];
+        let mut ht = vec![0.0; g.len()];
+        for r in 0..h {
+            for c in 0..w {
+                let (x, y) = (c as f64, r as f64);
+                depth[r * w + c] = d0 + pattern(x, y);
+                // h_t = −c·∇η, exactly.
+                let px = (pattern(x + e, y) - pattern(x - e, y)) / (2.0 * e);
+                let py = (pattern(x, y + e) - pattern(x, y - e)) / (2.0 * e);
+                ht[r * w + c] = -(cx * px + cy * py);
+            }
+        }
+        let f = solve(&depth, &ht, g, &SolverSettings { alpha: 1.0, tolerance: 1e-6, max_iterations: 500 }, None);
+        let (mut err, mut norm) = (0.0, 0.0);
+        for r in 4..h - 4 {
+            for c in 4..w - 4 {
+                let i = r * w + c;
+                err += (f.u[i] - cx).powi(2) + (f.v[i] - cy).powi(2);
+                norm += cx * cx + cy * cy;
+            }
+        }
+        let rel = (err / norm).sqrt();
+        assert!(rel < 0.05, "relative L2 error {rel}");
+    }
+}

@@ -1,0 +1,167 @@
+//! Volume particles under the surface (paper §4.4, eq. 8).
+//!
+//! A river bed lies `bed_depth` below the frame's lowest surface point. The surface is
+//! resampled on blocks of 2R×2R pixels (block means of height and velocity; one particle column
+//! per block, at the block centre), and each column is filled from the bed up at spacing 2R:
+//! particles at z_b + 2R·m while they stay at least R below the surface, and a top particle
+//! exactly on it. A particle's velocity and acceleration are the surface values times
+//! (z − z_b)/(s − z_b), 1 at the surface and 0 at the bed, then averaged over the neighbours
+//! within the smoothing radius σ with the weights of eq. 8, W(d) = 1 − 3d/(2σ) + d³/(2σ³); the
+//! bed layer stays at rest (no slip). Positions are in the world frame (x = column, y = height −
+//! 1 − row, z up); velocities likewise (v_y = −v). Output: `/recon/volume` (PointCloud: id,
+//! position, velocity, acceleration) and `/recon/volume/stats`.
+
+use rayon::prelude::*;
+
+use crate::artifact::ParticleSet;
+
+/// Surface values of one particle column.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ColumnTop {
+    pub x: f64,
+    pub y: f64,
+    pub z: f64,
+    pub vel: [f64; 3],
+    pub acc: [f64; 3],
+}
+
+/// Column ranges of pixels for blocks of `spacing` along a line of `n` pixels (at least one).
+fn blocks(n: usize, spacing: f64) -> Vec<(usize, usize)> {
+    let count = ((n as f64 / spacing).floor() as usize).max(1);
+    (0..count)
+        .map(|b| {
+            let a = ((b as f64 * spacing).floor() as usize).min(n - 1);
+            let e = (((b + 1) as f64 * spacing).floor() as usize).clamp(a + 1, n);
+            (a, e)
+        })
+        .collect()
+}
+
+/// Block means of height `h` and the image-axes velocity and acceleration planes.
+pub fn column_tops(h: &[f32], planes: [&[f32]; 6], w: usize, hh: usize, spacing: f64) -> Vec<ColumnTop> {
+    let (cols, rows) = (blocks(w, spacing), blocks(hh, spacing));
+    let mut tops = Vec::with_capacity(cols.len() * rows.len());
+    for &(r0, r1) in &rows {
+        for &(c0, c1) in &cols {
+            let n = ((r1 - r0) * (c1 - c0)) as f64;
+            let mean = |p: &[f32]| -> f64 {
+                let mut s = 0.0;
+                for r in r0..r1 {
+                    s += p[r * w + c0..r * w + c1].iter().map(|&v| f64::from(v)).sum::<f64>();
+                }
+                s / n
+            };
+            let m: Vec<f64> = planes.iter().map(|p| mean(p)).collect();
+            tops.push(ColumnTop {
+                x: (c0 + c1 - 1) as f64 / 2.0,
+                y: hh as f64 - 1.0 - (r0 + r1 - 1) as f64 / 2.0,
+                z: mean(h),
+                vel: [m[0], -m[1], m[2]],
+                acc: [m[3], -m[4], m[5]],
+            });
+        }
+    }
+    tops
+}
+
+/// Particles per column for a surface `depth` above the bed at radius R: the layers
+/// z_b + 2R·m ≤ s − R, and the top.
+pub fn column_count(depth: f64, radius: f64) -> usize {
+    if depth < radius { 1 } else { ((depth - radius) / (2.0 * radius)).floor() as usize + 2 }
+}
+
+/// Eq. 8.
+pub fn kernel(d: f64, sigma: f64) -> f64 {
+    if d > sigma {
+        0.0
+    } else {
+        let x = d / sigma;
+        1.0 - 1.5 * x + 0.5 * x * x * x
+    }
+}
+
+/// The volume particles under `tops` with the bed at `bed` (see the module doc).
+pub fn fill(tops: &[ColumnTop], columns_x: usize, bed: f64, radius: f64, sigma: f64) -> ParticleSet {
+    let spacing = 2.0 * radius;
+    let mut start = Vec::with_capacity(tops.len() + 1);
+    let (mut pos, mut vel, mut acc) = (Vec::new(), Vec::new(), Vec::new());
+    for t in tops {
+        start.push(pos.len());
+        let depth = t.z - bed;
+        let n = column_count(depth, radius);
+        for m in 0..n {
+            let z = if m + 1 == n { t.z } else { bed + spacing * m as f64 };
+            let f = if depth > 0.0 { ((z - bed) / depth).clamp(0.0, 1.0) } else { 1.0 };
+            pos.push([t.x, t.y, z]);
+            vel.push(t.vel.map(|v| v * f));
+            acc.push(t.acc.map(|a| a * f));
+        }
+    }
+    start.push(pos.len());
+    let (vel, acc) =
+        if sigma > 0.0 { smooth(&pos, &vel, &acc, &start, columns_x, bed, spacing, sigma) } else { (vel, acc) };
+    let f32s = |v: &[[f64; 3]]| v.iter().map(|a| a.map(|x| x as f32)).collect::<Vec<[f32; 3]>>();
+    ParticleSet {
+        id: (0..pos.len() as u32).collect(),
+        position: f32s(&pos),
+        velocity: f32s(&vel),
+        acceleration: Some(f32s(&acc)),
+        ..Default::default()
+    }
+}
+
+/// Eq. 8-weighted neighbour averages of velocity and acceleration; bed particles stay at rest.
+#[allow(clippy::too_many_arguments)]
+fn smooth(
+    pos: &[[f64; 3]],
+    vel: &[[f64; 3]],
+    acc: &[[f64; 3]],
+    start: &[usize],
+    columns_x: usize,
+    bed: f64,
+    spacing: f64,
+    sigma: f64,
+) -> (Vec<[f64; 3]>, Vec<[f64; 3]>) {
+    let columns = start.len() - 1;
+    let rows = columns / columns_x.max(1);
+    let reach = (sigma / spacing).ceil() as i64;
+    let out: Vec<([f64; 3], [f64; 3])> = (0..columns)
+        .into_par_iter()
+        .flat_map_iter(|col| {
+            let (cr, cc) = ((col / columns_x) as i64, (col % columns_x) as i64);
+            (start[col]..start[col + 1]).map(move |i| {
+                let p = pos[i];
+                if i == start[col] && start[col + 1] - start[col] > 1 {
+                    return ([0.0; 3], [0.0; 3]); // the bed layer: no slip
+                }
+                let (mut wsum, mut v, mut a) = (0.0, [0.0; 3], [0.0; 3]);
+                for nr in (cr - reach).max(0)..=(cr + reach).min(rows as i64 - 1) {
+                    for nc in (cc - reach).max(0)..=(cc + reach).min(columns_x as i64 - 1) {
+                        let nb = (nr * columns_x as i64 + nc) as usize;
+                        let (s, e) = (start[nb], start[nb + 1]);
+                        // Layers are at bed + spacing·m, sorted up to the top: start at the
+                        // first that can lie within σ and stop past p's height + σ.
+                        let lo = (((p[2] - sigma - bed) / spacing).floor().max(0.0) as usize).min(e - s - 1);
+                        for j in s + lo..e {
+                            let q = pos[j];
+                            if q[2] > p[2] + sigma {
+                                break;
+                            }
+                            let d = ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt();
+                            let wgt = kernel(d, sigma);
+                            if wgt > 0.0 {
+                                wsum += wgt;
+                                for k in 0..3 {
+                                    v[k] += wgt * vel[j][k];
+                                    a[k] += wgt * acc[j][k];
+                                }
+                            }
+                        }
+                    }
+                }
+                (v.map(|x| x / wsum), a.map(|x| x / wsum))
+            })
+        })
+        .collect();
+    out.into_iter().unzip()
+}
