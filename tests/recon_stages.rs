@@ -1,0 +1,205 @@
+//! Cleaning, velocity and volume against ground truth (paper §4.2–4.4), and the stages at the
+//! extremes of input.
+
+mod common;
+
+use common::{scratch, vsph};
+use vsph::artifact::{Artifact, Field};
+use vsph::pipeline::stage::{Outbox, Stage};
+use vsph::recon::clean::{self, mean_knn_distances, outliers};
+use vsph::recon::stages::{CleanStage, VolumeStage};
+use vsph::recon::stencil::Grid2;
+use vsph::recon::velocity::{SolverSettings, solve};
+use vsph::recon::volume::{self, column_count};
+use vsph::scene::{NeighbourSearch, Scene};
+use vsph::synth::{Preset, Rng, SynthSpec};
+
+fn rms(a: &[f32], b: &[f32]) -> f64 {
+    let (ma, mb) = (
+        a.iter().map(|&x| f64::from(x)).sum::<f64>() / a.len() as f64,
+        b.iter().map(|&x| f64::from(x)).sum::<f64>() / b.len() as f64,
+    );
+    (a.iter().zip(b).map(|(&x, &y)| (f64::from(x) - ma - f64::from(y) + mb).powi(2)).sum::<f64>() / a.len() as f64)
+        .sqrt()
+}
+
+#[test]
+fn outlier_removal_finds_planted_spikes() {
+    let truth = SynthSpec::preset(Preset::Waves).render(0).height.planes.remove(0);
+    let (w, h) = (176usize, 144usize);
+    let sigma = (truth.iter().map(|&v| f64::from(v).powi(2)).sum::<f64>() / truth.len() as f64).sqrt();
+    let mut rng = Rng::new(11);
+    let mut raw = truth.clone();
+    let mut planted = vec![false; raw.len()];
+    let mut n = 0;
+    while n < raw.len() / 100 {
+        let i = (rng.next_u64() % raw.len() as u64) as usize;
+        if !planted[i] {
+            planted[i] = true;
+            raw[i] += (if rng.unit() < 0.5 { 10.0 } else { -10.0 } * sigma) as f32;
+            n += 1;
+        }
+    }
+    let p = Scene::default().clean;
+    let grid = outliers(&mean_knn_distances(&raw, w, h, 30, NeighbourSearch::Grid), p.eps_d).0;
+    let tree = outliers(&mean_knn_distances(&raw, w, h, 30, NeighbourSearch::Kdtree), p.eps_d).0;
+    assert_eq!(grid, tree, "grid search and k-d tree disagree");
+    let tp = grid.iter().zip(&planted).filter(|(a, b)| **a && **b).count() as f64;
+    let (precision, recall) = (tp / grid.iter().filter(|&&a| a).count() as f64, tp / n as f64);
+    eprintln!("spikes: precision {precision:.3}, recall {recall:.3}");
+    assert!(precision >= 0.95 && recall >= 0.95, "precision {precision}, recall {recall}");
+    let (cleaned, _, _) = clean::clean(&raw, w, h, &p);
+    let (before, after) = (rms(&raw, &truth), rms(&cleaned, &truth));
+    eprintln!("RMS height error: raw {before:.3} px, cleaned {after:.3} px");
+    assert!(after < before / 5.0);
+}
+
+fn pattern(x: f64, y: f64) -> f64 {
+    2.0 * (x / 9.0).sin() * (y / 13.0).cos() + 1.2 * ((x + 2.0 * y) / 17.0).sin()
+}
+
+/// Depth 60 + pattern translating at (cx, cy): eq. 4 holds exactly with u = (cx, cy).
+fn translating(w: usize, h: usize, cx: f64, cy: f64) -> (Vec<f64>, Vec<f64>) {
+    let e = 1e-4;
+    let mut depth = vec![0.0; w * h];
+    let mut ht = vec![0.0; w * h];
+    for r in 0..h {
+        for c in 0..w {
+            let (x, y) = (c as f64, r as f64);
+            depth[r * w + c] = 60.0 + pattern(x, y);
+            let px = (pattern(x + e, y) - pattern(x - e, y)) / (2.0 * e);
+            let py = (pattern(x, y + e) - pattern(x, y - e)) / (2.0 * e);
+            ht[r * w + c] = -(cx * px + cy * py);
+        }
+    }
+    (depth, ht)
+}
+
+#[test]
+fn velocity_recovers_an_exact_shallow_water_flow() {
+    let (w, h, cx, cy) = (96, 72, 12.0, -7.0);
+    let (depth, ht) = translating(w, h, cx, cy);
+    let mut last = f64::INFINITY;
+    for iterations in [2, 10, 50, 300] {
+        let s = SolverSettings { alpha: 1.0, tolerance: 1e-6, max_iterations: iterations };
+        let f = solve(&depth, &ht, Grid2::new(w, h), &s, None);
+        let (mut err, mut norm) = (0.0, 0.0);
+        for r in 4..h - 4 {
+            for c in 4..w - 4 {
+                let i = r * w + c;
+                err += (f.u[i] - cx).powi(2) + (f.v[i] - cy).powi(2);
+                norm += cx * cx + cy * cy;
+            }
+        }
+        let rel = (err / norm).sqrt();
+        eprintln!(
+            "{iterations:>4} CG iterations: eq. 4 residual RMS {:.5} px/s, relative L2 error {rel:.4}",
+            f.residual_rms
+        );
+        assert!(f.residual_rms < last, "the residual must fall with iterations");
+        last = f.residual_rms;
+        if iterations == 300 {
+            assert!(rel <= 0.2, "relative error {rel}");
+        }
+    }
+}
+
+#[test]
+fn velocity_is_finite_and_converges_at_extreme_alpha() {
+    let (w, h) = (48, 40);
+    let (depth, ht) = translating(w, h, 5.0, 3.0);
+    for alpha in [1e-6, 1e6] {
+        let s = SolverSettings { alpha, tolerance: 1e-4, max_iterations: 2000 };
+        let f = solve(&depth, &ht, Grid2::new(w, h), &s, None);
+        eprintln!("alpha {alpha:e}: {:?}, residual RMS {:.4}", f.report, f.residual_rms);
+        assert!(f.u.iter().chain(&f.v).chain(&f.w).all(|x| x.is_finite()));
+        assert!(f.report.converged, "alpha {alpha}: {:?}", f.report);
+    }
+}
+
+#[test]
+fn volume_of_a_flat_surface_matches_the_closed_form() {
+    for smoothing in [0.0, 6.0] {
+        let mut scene = Scene::default();
+        scene.volume.smoothing_radius = smoothing;
+        check_flat_volume(&scene);
+    }
+}
+
+fn check_flat_volume(scene: &Scene) {
+    let (w, h) = (30u32, 21u32);
+    let (r, bed_depth) = (scene.volume.radius, scene.volume.bed_depth);
+    let mut stage = VolumeStage::new(scene);
+    let height = Field { width: w, height: h, names: vec!["h".into()], planes: vec![vec![4.0; (w * h) as usize]] };
+    let mut vel = Field::zeros(w, h, &["u", "v", "w", "ax", "ay", "az"]);
+    vel.planes[0].fill(10.0);
+    vel.planes[1].fill(-4.0);
+    vel.planes[3].fill(2.0);
+    let mut out = Outbox::default();
+    stage.on_message("/recon/height", 0, &Artifact::Field(height), &mut out).unwrap();
+    stage.on_message("/recon/velocity", 0, &Artifact::Field(vel), &mut out).unwrap();
+    let Artifact::Particles(p) = &out.messages[0].2 else { panic!("particles expected") };
+    let per_column = column_count(bed_depth, r);
+    assert_eq!(per_column, 21);
+    assert_eq!(p.len(), 10 * 7 * per_column, "closed-form count");
+    let bed = 4.0 - bed_depth;
+    for col in p.position.chunks(per_column).zip(p.velocity.chunks(per_column)) {
+        let (pos, v) = col;
+        assert!((f64::from(pos[per_column - 1][2]) - 4.0).abs() < 1e-4, "top on the surface");
+        for k in 1..per_column - 1 {
+            assert!((f64::from(pos[k][2] - pos[k - 1][2]) - 2.0 * r).abs() < 1e-4, "spacing 2R");
+        }
+        assert!(pos.iter().all(|q| f64::from(q[2]) >= bed - 1e-4), "none below the bed");
+        assert!((f64::from(pos[0][2]) - bed).abs() < 1e-4);
+        assert_eq!(v[0], [0.0, 0.0, 0.0], "at rest on the bed");
+        // World axes: v_y = −v; the top moves with the surface (less what smoothing with the
+        // layers below takes), and speed falls toward the bed.
+        let top = v[per_column - 1];
+        if scene.volume.smoothing_radius == 0.0 {
+            assert!((top[0] - 10.0).abs() < 1e-5 && (top[1] - 4.0).abs() < 1e-5, "{top:?}");
+        } else {
+            assert!(top[0] > 9.0 && top[0] <= 10.0 && (top[1] / top[0] - 0.4).abs() < 1e-5, "{top:?}");
+        }
+        assert!(v.windows(2).all(|p| p[0][0] <= p[1][0] + 1e-6), "speed rises from the bed up");
+    }
+    // Horizontal spacing 2R between neighbouring columns.
+    assert!((p.position[per_column][0] - p.position[0][0] - 3.0).abs() < 1e-6);
+    assert_eq!(volume::kernel(0.0, 6.0), 1.0);
+    assert_eq!(volume::kernel(6.0, 6.0), 0.0);
+}
+
+#[test]
+fn a_field_with_nan_is_refused_by_name() {
+    let mut f = Field::zeros(5, 4, &["h"]);
+    f.planes[0][7] = f32::NAN;
+    let mut stage = CleanStage::new(&Scene::default());
+    let e = stage.on_message("/recon/height_raw", 3, &Artifact::Field(f), &mut Outbox::default()).unwrap_err();
+    assert_eq!(e.to_string(), "/recon/height_raw frame 3: NaN in field `h` at row 1, column 2");
+}
+
+#[test]
+fn tiny_and_flat_clips_run_through_every_stage() {
+    let dir = scratch("tiny_clips");
+    for (name, w, h, grey) in [("black1", 1, 1, 0u8), ("white2", 2, 2, 255), ("grey5", 5, 4, 128), ("black9", 9, 7, 0)]
+    {
+        let clip = dir.join(name);
+        std::fs::create_dir(&clip).unwrap();
+        for k in 0..3 {
+            image::RgbImage::from_pixel(w, h, image::Rgb([grey; 3])).save(clip.join(format!("{k}.png"))).unwrap();
+        }
+        for method in ["tsai-shah", "global"] {
+            let scene = dir.join(format!("{method}.toml"));
+            std::fs::write(
+                &scene,
+                format!("[sfs]\nmethod = \"{method}\"\nlight = {{ slant_deg = 89.0, tilt_deg = 10.0 }}\n"),
+            )
+            .unwrap();
+            let out = format!("{name}-{method}.mcap");
+            let o = vsph(&dir, &["record", "--input", name, "--scene", scene.to_str().unwrap(), "--out", &out]);
+            assert!(o.status.success(), "{name} {method}: {}", common::stderr(&o));
+            // Every message decodes, and the codecs refuse NaN, so every value is a number.
+            let i = vsph::log::inspect::inspect(&dir.join(&out)).unwrap();
+            assert!(i.channels.iter().any(|c| c.info.topic == "/recon/volume" && c.info.message_count == 3));
+        }
+    }
+}
