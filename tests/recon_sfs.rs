@@ -79,7 +79,13 @@ fn global_sfs_recovers_gentle_waves_under_oblique_light() {
         assert!(r >= 0.85, "global r = {r}");
     }
     // Any direction: a component running across the light leaves little trace in the shading.
-    let mix = WaveMix { count: 5, amplitude: (1.0, 3.0), wavelength: (40.0, 200.0), direction: 0.0, spread: 3.1416 };
+    let mix = WaveMix {
+        count: 5,
+        amplitude: (1.0, 3.0),
+        wavelength: (40.0, 200.0),
+        direction: 0.0,
+        spread: std::f64::consts::PI,
+    };
     let waves = WaveField::seeded(9, &mix, 60.0, DEFAULT_GRAVITY_PX);
     let (r, r_ts) =
         (correlation(waves.clone(), 45.0, 0.0, SfsMethod::Global), correlation(waves, 45.0, 0.0, SfsMethod::TsaiShah));
