@@ -4,6 +4,7 @@
 //! and mirrored to Rerun, and any stage can be replayed from a log.
 
 pub mod artifact;
+pub mod bench;
 pub mod log;
 pub mod pipeline;
 pub mod progress;

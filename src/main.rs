@@ -36,6 +36,21 @@ enum Command {
     Synth(SynthArgs),
     /// Print the scene configuration.
     Scene(SceneArgs),
+    /// Time the reconstruction stages on synthetic waves (ms per frame).
+    Bench(BenchArgs),
+}
+
+#[derive(Args)]
+struct BenchArgs {
+    /// Frame size WxH.
+    #[arg(long, value_parser = parse_size, default_value = "352x288")]
+    size: (u32, u32),
+    /// Frames timed (after two warm-up frames).
+    #[arg(long, default_value_t = 5)]
+    frames: u32,
+    /// Scene to benchmark (default: the built-in scene).
+    #[arg(long, short)]
+    scene: Option<PathBuf>,
 }
 
 #[derive(Args)]
@@ -261,6 +276,10 @@ fn run(cli: Cli) -> Result<ExitCode> {
             (spec.noise, spec.drift) = (a.noise, a.drift);
             let n = vsph::synth::write(&spec, &a.out)?;
             eprintln!("wrote {n} synthetic frames ({}) to {}", spec.describe(), a.out.display());
+        }
+        Command::Bench(a) => {
+            let scene = load_scene(a.scene.as_deref())?;
+            print!("{}", vsph::bench::reconstruction(&scene, a.size.0, a.size.1, a.frames)?);
         }
         Command::Scene(a) => match a.check {
             Some(path) => print!("{}", Scene::from_file(&path)?.to_toml()),

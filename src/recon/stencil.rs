@@ -45,14 +45,31 @@ fn coef(k: usize, i: usize, n: usize) -> f64 {
     }
 }
 
-/// The difference along a line: out[k] = Σᵢ coef(k, i) v[i], reading v at `at(i)`.
-fn line_diff(k: usize, n: usize, at: impl Fn(usize) -> f64) -> f64 {
+/// The difference along one contiguous line, scaled by `s`.
+fn diff_line(line: &[f64], out: &mut [f64], s: f64) {
+    let n = line.len();
     if n < 2 {
-        return 0.0;
+        out.fill(0.0);
+        return;
     }
-    let lo = k.saturating_sub(1);
-    let hi = (k + 1).min(n - 1);
-    (lo..=hi).map(|i| coef(k, i, n) * at(i)).sum()
+    out[0] = s * (line[1] - line[0]);
+    out[n - 1] = s * (line[n - 1] - line[n - 2]);
+    for k in 1..n - 1 {
+        out[k] = 0.5 * s * (line[k + 1] - line[k - 1]);
+    }
+}
+
+/// The transposed difference along one contiguous line, scaled by `s`: in the interior
+/// (2 ≤ i ≤ n − 3) out[i] = (r[i−1] − r[i+1])/2; near the ends by the coefficients.
+fn diff_t_line(line: &[f64], out: &mut [f64], s: f64) {
+    let n = line.len();
+    for (i, o) in out.iter_mut().enumerate() {
+        *o = if i >= 2 && i + 2 < n {
+            0.5 * s * (line[i - 1] - line[i + 1])
+        } else {
+            s * line_diff_t(i, n, |k| line[k])
+        };
+    }
 }
 
 /// The transposed difference: out[i] = Σₖ coef(k, i) r[k].
@@ -96,9 +113,7 @@ impl Grid2 {
         let (w, s) = (self.width, 1.0 / self.spacing);
         self.rows(out).for_each(|(r, row)| {
             let line = &v[r * w..(r + 1) * w];
-            for (k, o) in row.iter_mut().enumerate() {
-                *o = s * line_diff(k, w, |i| line[i]);
-            }
+            diff_line(line, row, s);
         });
     }
 
@@ -107,9 +122,7 @@ impl Grid2 {
         let (w, s) = (self.width, 1.0 / self.spacing);
         self.rows(out).for_each(|(r, row)| {
             let line = &v[r * w..(r + 1) * w];
-            for (i, o) in row.iter_mut().enumerate() {
-                *o = s * line_diff_t(i, w, |k| line[k]);
-            }
+            diff_t_line(line, row, s);
         });
     }
 
@@ -117,8 +130,15 @@ impl Grid2 {
     pub fn dy(&self, v: &[f64], out: &mut [f64]) {
         let (w, h, s) = (self.width, self.height, 1.0 / self.spacing);
         self.rows(out).for_each(|(r, row)| {
-            for (c, o) in row.iter_mut().enumerate() {
-                *o = s * line_diff(r, h, |i| v[i * w + c]);
+            if h < 2 {
+                row.fill(0.0);
+            } else if r == 0 {
+                row.iter_mut().enumerate().for_each(|(c, o)| *o = s * (v[w + c] - v[c]));
+            } else if r == h - 1 {
+                row.iter_mut().enumerate().for_each(|(c, o)| *o = s * (v[r * w + c] - v[(r - 1) * w + c]));
+            } else {
+                let (up, down) = (&v[(r - 1) * w..r * w], &v[(r + 1) * w..(r + 2) * w]);
+                row.iter_mut().zip(up.iter().zip(down)).for_each(|(o, (a, b))| *o = 0.5 * s * (b - a));
             }
         });
     }
@@ -127,8 +147,13 @@ impl Grid2 {
     pub fn dyt(&self, v: &[f64], out: &mut [f64]) {
         let (w, h, s) = (self.width, self.height, 1.0 / self.spacing);
         self.rows(out).for_each(|(r, row)| {
-            for (c, o) in row.iter_mut().enumerate() {
-                *o = s * line_diff_t(r, h, |k| v[k * w + c]);
+            if r >= 2 && r + 2 < h {
+                let (up, down) = (&v[(r - 1) * w..r * w], &v[(r + 1) * w..(r + 2) * w]);
+                row.iter_mut().zip(up.iter().zip(down)).for_each(|(o, (a, b))| *o = 0.5 * s * (a - b));
+            } else {
+                for (c, o) in row.iter_mut().enumerate() {
+                    *o = s * line_diff_t(r, h, |k| v[k * w + c]);
+                }
             }
         });
     }
