@@ -27,7 +27,8 @@ pub struct Inspection {
     pub channels: Vec<ChannelRow>,
     /// Messages decoded by their codecs (all messages of known channels).
     pub decoded: u64,
-    /// Mean and total milliseconds per stage from `/run/timing`, if recorded.
+    /// Milliseconds per frame (total over the frames it handled) and in total per stage, from
+    /// `/run/timing` if recorded.
     pub timings: BTreeMap<String, (f64, f64)>,
 }
 
@@ -38,7 +39,7 @@ pub fn inspect(path: &Path) -> Result<Inspection> {
     let mut channels = Vec::new();
     let mut decoded = 0;
     let mut timings: BTreeMap<String, (f64, f64)> = BTreeMap::new();
-    let mut counts: BTreeMap<String, f64> = BTreeMap::new();
+    let mut frames_timed: BTreeMap<String, std::collections::BTreeSet<u32>> = BTreeMap::new();
     for info in log.channels() {
         let msgs = log.raw_messages(Some(&[info.topic.as_str()]))?;
         if let Some(kind) = topics::kind_of(&info.topic) {
@@ -52,7 +53,7 @@ pub fn inspect(path: &Path) -> Result<Inspection> {
                     && let (Some(stage), Some(ms)) = (v["stage"].as_str(), v["milliseconds"].as_f64())
                 {
                     timings.entry(stage.to_string()).or_default().1 += ms;
-                    *counts.entry(stage.to_string()).or_default() += 1.0;
+                    frames_timed.entry(stage.to_string()).or_default().insert(m.frame);
                 }
             }
         }
@@ -63,7 +64,7 @@ pub fn inspect(path: &Path) -> Result<Inspection> {
         });
     }
     for (stage, t) in &mut timings {
-        t.0 = t.1 / counts[stage];
+        t.0 = t.1 / frames_timed[stage].len() as f64;
     }
     Ok(Inspection { run, channels, decoded, timings })
 }
