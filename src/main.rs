@@ -220,7 +220,10 @@ fn default_out(input: &Option<PathBuf>) -> PathBuf {
 fn run(cli: Cli) -> Result<ExitCode> {
     match cli.command {
         Command::Record(a) => {
-            let mut scene = load_scene(a.scene.as_deref())?;
+            let mut scene = match (&a.input, &a.scene) {
+                (None, None) => pipeline::demo_scene(),
+                _ => load_scene(a.scene.as_deref())?,
+            };
             a.first.inspect(|v| scene.video.first_frame = *v);
             a.count.inspect(|v| scene.video.frame_count = *v);
             a.stride.inspect(|v| scene.video.stride = *v);

@@ -185,3 +185,17 @@ fn demo_matches_the_golden_recording() {
     let o = vsph(&dir, &["diff", golden.to_str().unwrap(), "now.mcap", "--channels", "/truth/*"]);
     assert!(o.status.success(), "{}", stdout(&o));
 }
+
+/// The reconstruction stages on a small noisy synthetic clip, against the golden recording
+/// made by `tools/regen-golden.sh`: every value of every `/recon/*` channel, exactly.
+#[test]
+fn reconstruction_matches_the_golden_recording() {
+    let dir = scratch("golden_recon");
+    let golden = Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/recon-48x40.mcap");
+    let o = vsph(&dir, &["synth", "--out", "clip", "--size", "48x40", "--frames", "4", "--noise", "1"]);
+    assert!(o.status.success());
+    let o = vsph(&dir, &["record", "--input", "clip", "--scene", "clip/scene.toml", "--out", "now.mcap"]);
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    let o = vsph(&dir, &["diff", golden.to_str().unwrap(), "now.mcap", "--channels", "/recon/*"]);
+    assert!(o.status.success(), "{}", stdout(&o));
+}

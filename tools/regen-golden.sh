@@ -1,7 +1,11 @@
 #!/usr/bin/env bash
-# Re-makes the golden recording in fixtures/ from the current build. Run it only when a change
-# to what the demo records is intended, and say so in the commit.
+# Re-makes the golden recordings in fixtures/ from the current build. Run it only when a change
+# to what vsph records is intended, and say so in the commit.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+tmp=$(mktemp -d)
 cargo run --quiet -- record --count 2 --until frames --out fixtures/demo-frames-2.mcap
+cargo run --quiet -- synth --out "$tmp/clip" --size 48x40 --frames 4 --noise 1
+cargo run --quiet -- record --input "$tmp/clip" --scene "$tmp/clip/scene.toml" --out fixtures/recon-48x40.mcap
+rm -rf "$tmp"
 ls -l fixtures/

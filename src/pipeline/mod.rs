@@ -63,6 +63,15 @@ pub fn demo_spec() -> SynthSpec {
     SynthSpec::preset(Preset::Waves)
 }
 
+/// The scene of the built-in demo: the defaults with the demo's light, and the global SFS
+/// method (Tsai–Shah recovers little of a wave's height: r ≈ 0.1 against 0.99, tests/recon_sfs.rs).
+pub fn demo_scene() -> Scene {
+    let mut scene = Scene::default();
+    scene.sfs.light = crate::synth::scene_light(&demo_spec());
+    scene.sfs.method = crate::scene::SfsMethod::Global;
+    scene
+}
+
 fn open_recorder(out: &Output, fps: f64) -> Result<Recorder> {
     let mirror = out.mirror.as_ref().map(Mirror::open).transpose()?;
     let mut rec = Recorder::create(&out.path, fps, mirror)?;

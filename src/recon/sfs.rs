@@ -10,7 +10,8 @@
 //!
 //! `global`: the height field minimising Σ (E − R(p, q))² + λ|∇z|² over the whole frame, with
 //! central differences for p, q and forward differences for ∇z: a linearised solve about the
-//! flat surface, then Gauss–Newton steps on the full eq. 1, each step by conjugate gradients.
+//! flat surface, then Gauss–Newton steps on the full eq. 1, each step by conjugate gradients,
+//! coarse to fine over a pyramid of 2× coarser grids.
 //!
 //! Both end with h = z − z_b (z_b the lowest depth) and, with `remove_drift`, the subtraction of
 //! the frame mean that removes global luminance drift. Output: `/recon/height_raw` (Grid `h`),
@@ -19,7 +20,7 @@
 use rayon::prelude::*;
 
 use super::cg;
-use super::stencil::Grid2;
+use super::stencil::{Grid2, coarsen, pyramid_sizes, refine};
 use crate::scene::{Sfs, SfsMethod};
 use crate::shading::{LightGradient, reflectance};
 
@@ -104,23 +105,48 @@ pub fn tsai_shah(e: &[f32], w: usize, h: usize, p: &SfsParams) -> Vec<f64> {
     z
 }
 
+/// Relative residual at which each Gauss–Newton step's CG stops.
+const GLOBAL_TOLERANCE: f64 = 1e-3;
+/// CG iteration cap of each Gauss–Newton step.
+const GLOBAL_MAX_ITERATIONS: u32 = 300;
+
 /// The global least-squares height field (see the module doc).
+/// Solved coarse to fine: on a pyramid of 2× coarser grids (block means of E), each grid's
+/// height field, interpolated, starts the next finer grid's Gauss–Newton steps.
 pub fn global(e: &[f32], w: usize, h: usize, p: &SfsParams) -> Vec<f64> {
     let g = Grid2::new(w, h);
+    let mut levels = vec![(g, e.iter().map(|&v| f64::from(v)).collect::<Vec<f64>>())];
+    for _ in 1..pyramid_sizes(g) {
+        let (lg, le) = levels.last().expect("one level");
+        let (ce, cg) = coarsen(le, *lg);
+        levels.push((cg, ce));
+    }
+    let mut z = vec![0.0; levels.last().expect("one level").0.len()];
+    for li in (0..levels.len()).rev() {
+        let (lg, le) = &levels[li];
+        gauss_newton(le, *lg, p, &mut z);
+        if li > 0 {
+            z = refine(&z, *lg, levels[li - 1].0);
+        }
+    }
+    z
+}
+
+/// A linearised solve and `p.gauss_newton` refinements of the global objective from `z`.
+fn gauss_newton(e: &[f64], g: Grid2, p: &SfsParams, z: &mut [f64]) {
     let n = g.len();
     let light = p.light;
-    let mut z = vec![0.0; n];
     let (mut pz, mut qz) = (vec![0.0; n], vec![0.0; n]);
     for _ in 0..=p.gauss_newton {
-        g.dx(&z, &mut pz);
-        g.dy(&z, &mut qz);
+        g.dx(z, &mut pz);
+        g.dy(z, &mut qz);
         // Residual and Jacobian of R at the current gradients.
         let (mut res, mut a, mut b) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
         for i in 0..n {
             let (pp, qq) = (pz[i], qz[i]);
             let eps = 1e-6;
             let r0 = reflectance(pp, qq, light);
-            res[i] = f64::from(e[i]) - r0;
+            res[i] = e[i] - r0;
             a[i] = (reflectance(pp + eps, qq, light) - reflectance(pp - eps, qq, light)) / (2.0 * eps);
             b[i] = (reflectance(pp, qq + eps, light) - reflectance(pp, qq - eps, light)) / (2.0 * eps);
         }
@@ -148,7 +174,7 @@ pub fn global(e: &[f32], w: usize, h: usize, p: &SfsParams) -> Vec<f64> {
         let rb: Vec<f64> = res.iter().zip(&b).map(|(r, b)| r * b).collect();
         g.dxt(&ra, &mut r1);
         g.dyt(&rb, &mut r2);
-        g.neumann_laplacian(&z, &mut rl);
+        g.neumann_laplacian(z, &mut rl);
         for i in 0..n {
             rhs[i] = r1[i] + r2[i] - p.lambda * rl[i];
         }
@@ -159,12 +185,11 @@ pub fn global(e: &[f32], w: usize, h: usize, p: &SfsParams) -> Vec<f64> {
             })
             .collect();
         let mut delta = vec![0.0; n];
-        cg::solve(apply, &diag, &rhs, &mut delta, 1e-6, 2000);
+        cg::solve(apply, &diag, &rhs, &mut delta, GLOBAL_TOLERANCE, GLOBAL_MAX_ITERATIONS);
         for (z, d) in z.iter_mut().zip(&delta) {
             *z += d;
         }
     }
-    z
 }
 
 /// Mean |R(p, q) − E| with backward differences of `z`.

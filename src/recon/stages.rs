@@ -73,8 +73,13 @@ impl Stage for SfsStage {
         let img = as_image(artifact, topic)?;
         let (w, h) = (img.width as usize, img.height as usize);
         let (z, err) = sfs::height_field(&img.luma(), w, h, &self.0);
+        let (lo, hi) = z.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
         out.push(RECON_HEIGHT_RAW, frame, Artifact::Field(single_plane(img.width, img.height, "h", z)));
-        out.push(stats_topic(RECON_HEIGHT_RAW), frame, stats(frame, &[("photometric_error", err)]));
+        out.push(
+            stats_topic(RECON_HEIGHT_RAW),
+            frame,
+            stats(frame, &[("photometric_error", err), ("h_min", lo.into()), ("h_max", hi.into())]),
+        );
         Ok(())
     }
     fn finish(&mut self, _out: &mut Outbox) -> Result<()> {

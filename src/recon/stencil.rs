@@ -202,6 +202,56 @@ impl Grid2 {
     }
 }
 
+/// 2×2 block means: the next coarser grid.
+pub fn coarsen(v: &[f64], g: Grid2) -> (Vec<f64>, Grid2) {
+    let c = Grid2::with_spacing(g.width.div_ceil(2), g.height.div_ceil(2), 2.0 * g.spacing);
+    let mut out = vec![0.0; c.len()];
+    for (k, o) in out.iter_mut().enumerate() {
+        let (r, col) = (k / c.width, k % c.width);
+        let (mut sum, mut count) = (0.0, 0.0);
+        for rr in 2 * r..(2 * r + 2).min(g.height) {
+            for cc in 2 * col..(2 * col + 2).min(g.width) {
+                sum += v[rr * g.width + cc];
+                count += 1.0;
+            }
+        }
+        *o = sum / count;
+    }
+    (out, c)
+}
+
+/// Bilinear interpolation of a coarse-grid field onto the finer grid `fine`.
+pub fn refine(v: &[f64], coarse: Grid2, fine: Grid2) -> Vec<f64> {
+    let at = |r: usize, c: usize| v[r * coarse.width + c];
+    let coord = |i: usize, n: usize| -> (usize, usize, f64) {
+        let x = ((i as f64 - 0.5) / 2.0).clamp(0.0, (n - 1) as f64);
+        let i0 = x.floor() as usize;
+        (i0, (i0 + 1).min(n - 1), x - i0 as f64)
+    };
+    (0..fine.len())
+        .map(|k| {
+            let (r0, r1, fr) = coord(k / fine.width, coarse.height);
+            let (c0, c1, fc) = coord(k % fine.width, coarse.width);
+            let top = at(r0, c0) * (1.0 - fc) + at(r0, c1) * fc;
+            let bottom = at(r1, c0) * (1.0 - fc) + at(r1, c1) * fc;
+            top * (1.0 - fr) + bottom * fr
+        })
+        .collect()
+}
+
+/// Smallest grid side the coarse-to-fine cascades coarsen to.
+const COARSEST_SIDE: usize = 12;
+
+/// Number of grids in a coarse-to-fine pyramid over `g` (1 = `g` alone): halve while the
+/// smaller side stays at least 2 × 12 nodes.
+pub fn pyramid_sizes(g: Grid2) -> usize {
+    let (mut w, mut h, mut n) = (g.width, g.height, 1);
+    while w.min(h) >= 2 * COARSEST_SIDE {
+        (w, h, n) = (w.div_ceil(2), h.div_ceil(2), n + 1);
+    }
+    n
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

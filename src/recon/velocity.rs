@@ -6,14 +6,17 @@
 //! r = h_t + D_x u + D_y v + D (u_x + v_y) (central differences, one-sided on the border), and
 //! (u, v) minimises Σ r² + α²(|∇u|² + |∇v|²) (eq. 7): the symmetric positive definite system
 //! (AᵀA + α² GᵀG) w = −Aᵀ h_t, solved matrix-free by Jacobi-preconditioned conjugate gradients
-//! to a relative residual, warm-started from the previous frame. The vertical velocity is the
+//! to a relative residual, warm-started from the previous frame. The residual is weighed in
+//! units of divergence, r/D̄ with D̄ the mean depth, so that α = 1 balances smoothness against
+//! divergence in any unit of depth (pixels here; with r itself a depth of 60 px would make
+//! α = 1 a 3600× weaker prior and the system that much worse conditioned). The vertical velocity is the
 //! kinematic surface condition w = h_t + u·h_x + v·h_y; accelerations are central differences
 //! of consecutive fields over time (one-sided at the ends). Velocities are in image axes
 //! (u along columns, v along rows) in px/s. Output: `/recon/velocity` (Grid u, v, w, ax, ay, az)
 //! and `/recon/velocity/stats` (CG iterations and relative residual, RMS of eq. 4).
 
 use super::cg::{self, CgReport};
-use super::stencil::Grid2;
+use super::stencil::{Grid2, coarsen, pyramid_sizes, refine};
 
 /// A solved frame.
 #[derive(Clone, Debug, PartialEq)]
@@ -117,46 +120,6 @@ fn solve_level(
     cg::solve(apply, &diag, &b, x, s.tolerance, max_iterations)
 }
 
-/// 2×2 block means: the next coarser grid.
-fn coarsen(v: &[f64], g: Grid2) -> (Vec<f64>, Grid2) {
-    let c = Grid2::with_spacing(g.width.div_ceil(2), g.height.div_ceil(2), 2.0 * g.spacing);
-    let mut out = vec![0.0; c.len()];
-    for (k, o) in out.iter_mut().enumerate() {
-        let (r, col) = (k / c.width, k % c.width);
-        let (mut sum, mut count) = (0.0, 0.0);
-        for rr in 2 * r..(2 * r + 2).min(g.height) {
-            for cc in 2 * col..(2 * col + 2).min(g.width) {
-                sum += v[rr * g.width + cc];
-                count += 1.0;
-            }
-        }
-        *o = sum / count;
-    }
-    (out, c)
-}
-
-/// Bilinear interpolation of a coarse-grid field onto the finer grid `fine`.
-fn refine(v: &[f64], coarse: Grid2, fine: Grid2) -> Vec<f64> {
-    let at = |r: usize, c: usize| v[r * coarse.width + c];
-    let coord = |i: usize, n: usize| -> (usize, usize, f64) {
-        let x = ((i as f64 - 0.5) / 2.0).clamp(0.0, (n - 1) as f64);
-        let i0 = x.floor() as usize;
-        (i0, (i0 + 1).min(n - 1), x - i0 as f64)
-    };
-    (0..fine.len())
-        .map(|k| {
-            let (r0, r1, fr) = coord(k / fine.width, coarse.height);
-            let (c0, c1, fc) = coord(k % fine.width, coarse.width);
-            let top = at(r0, c0) * (1.0 - fc) + at(r0, c1) * fc;
-            let bottom = at(r1, c0) * (1.0 - fc) + at(r1, c1) * fc;
-            top * (1.0 - fr) + bottom * fr
-        })
-        .collect()
-}
-
-/// Smallest grid side the coarse-to-fine cascade coarsens to.
-const COARSEST_SIDE: usize = 12;
-
 /// Solves eq. 7 for depth `depth` and h_t `ht` (both row-major on `g`). Eq. 4 barely sees
 /// divergence-free flow (only through D_x u + D_y v), which leaves CG on the image grid with
 /// very slow modes; so the problem is first solved on a pyramid of 2× coarser grids (block
@@ -164,10 +127,13 @@ const COARSEST_SIDE: usize = 12;
 /// (a cascadic multigrid). `warm`, the previous frame's flow, starts the coarsest grid.
 pub fn solve(depth: &[f64], ht: &[f64], g: Grid2, s: &SolverSettings, warm: Option<(&[f64], &[f64])>) -> Flow {
     let n = g.len();
+    // Eq. 4 is weighed in units of the divergence it implies (divided by the mean depth D̄),
+    // so α compares smoothness with divergence whatever the depth's unit: α_eff = α·D̄.
+    let mean_depth = depth.iter().sum::<f64>() / n.max(1) as f64;
+    let s = &SolverSettings { alpha: s.alpha * mean_depth.abs().max(1e-12), ..*s };
     let mut levels = vec![(g, depth.to_vec(), ht.to_vec())];
-    while let Some((lg, d, h)) = levels.last()
-        && lg.width.min(lg.height) >= 2 * COARSEST_SIDE
-    {
+    for _ in 1..pyramid_sizes(g) {
+        let (lg, d, h) = levels.last().expect("one level");
         let (dc, cg) = coarsen(d, *lg);
         let (hc, _) = coarsen(h, *lg);
         levels.push((cg, dc, hc));

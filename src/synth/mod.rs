@@ -202,6 +202,11 @@ impl SynthSpec {
     }
 }
 
+/// The scene light that matches `spec`'s light.
+pub fn scene_light(spec: &SynthSpec) -> crate::scene::Light {
+    crate::scene::Light::Gradient { ps: spec.light.ps, qs: spec.light.qs }
+}
+
 /// One rendered frame with its truth.
 pub struct SynthFrame {
     /// The 8-bit frame as a camera would record it.

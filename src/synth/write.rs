@@ -1,5 +1,6 @@
-//! `vsph synth --out`: a synthetic clip as a PNG directory (frames plus `truth.mcap` with the
-//! truth channels) or as one MCAP recording of the `frames` stage.
+//! `vsph synth --out`: a synthetic clip as a PNG directory (frames, `truth.mcap` with the truth
+//! channels and `scene.toml` with the light the frames were shaded with) or as one MCAP
+//! recording of the `frames` stage (its recorded scene has that light).
 
 use std::path::Path;
 
@@ -17,10 +18,17 @@ pub fn write(spec: &SynthSpec, out: &Path) -> Result<u32> {
     if out.extension().is_some_and(|e| e.eq_ignore_ascii_case("mcap")) {
         let mut scene = Scene::default();
         scene.video.fps = spec.fps;
+        scene.sfs.light = super::scene_light(spec);
         let output = Output { path: out.to_path_buf(), progress: true, ..Output::default() };
         return Ok(pipeline::record(&Input::Synth(spec.clone()), &scene, Some("frames"), &output)?.frames);
     }
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    // A scene beside the frames with the light they were shaded with.
+    let mut scene = Scene::default();
+    scene.sfs.light = super::scene_light(spec);
+    scene.video.fps = spec.fps;
+    let scene_path = out.join("scene.toml");
+    std::fs::write(&scene_path, scene.to_toml()).with_context(|| format!("cannot write {}", scene_path.display()))?;
     let mut truth = Recorder::create(&out.join("truth.mcap"), spec.fps, None)?;
     for k in 0..spec.frames {
         let f = spec.render(k);
