@@ -86,3 +86,97 @@ impl fmt::Display for BenchReport {
         writeln!(f, "volume particles per frame: {}", self.volume_particles)
     }
 }
+
+/// Reads a little-endian `.npy` array of `f8` (float64) or `|b1` (bool) values, flattened.
+pub fn read_npy(path: &std::path::Path) -> anyhow::Result<(String, Vec<f64>)> {
+    use anyhow::Context;
+    let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
+    anyhow::ensure!(bytes.len() > 10 && &bytes[..6] == b"\x93NUMPY", "{} is not a .npy file", path.display());
+    let header_len = usize::from(u16::from_le_bytes([bytes[8], bytes[9]]));
+    let header = String::from_utf8_lossy(&bytes[10..10 + header_len]).into_owned();
+    let data = &bytes[10 + header_len..];
+    let values = if header.contains("'<f8'") {
+        data.chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes"))).collect()
+    } else if header.contains("'|b1'") {
+        data.iter().map(|&b| f64::from(b)).collect()
+    } else {
+        anyhow::bail!("{}: only float64 and bool arrays are read ({header})", path.display());
+    };
+    Ok((header, values))
+}
+
+/// Statistical outlier removal on the peers' data set (`sor_cloud.npy`: one (x, y, h) point
+/// per pixel, `sor_spikes.npy`: the planted spikes), by grid and k-d tree search.
+#[derive(Clone, Debug)]
+pub struct SorReport {
+    pub points: usize,
+    pub grid_ms: f64,
+    pub kdtree_ms: f64,
+    pub removed: usize,
+    pub same_set: bool,
+    pub precision: f64,
+    pub recall: f64,
+}
+
+pub fn outlier_removal(dir: &std::path::Path, repeats: u32) -> anyhow::Result<SorReport> {
+    use crate::recon::clean::{mean_knn_distances, outliers};
+    use crate::scene::NeighbourSearch;
+    let (_, cloud) = read_npy(&dir.join("sor_cloud.npy"))?;
+    let (_, spikes) = read_npy(&dir.join("sor_spikes.npy"))?;
+    let pts: Vec<[f64; 3]> = cloud.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
+    let w = pts.iter().map(|p| p[0] as usize).max().unwrap_or(0) + 1;
+    let h = pts.iter().map(|p| p[1] as usize).max().unwrap_or(0) + 1;
+    anyhow::ensure!(w * h == pts.len(), "the points are not one per pixel of a {w}x{h} grid");
+    let mut field = vec![0f32; w * h];
+    let mut truth = vec![false; w * h];
+    for (p, s) in pts.iter().zip(&spikes) {
+        let i = p[1] as usize * w + p[0] as usize;
+        field[i] = p[2] as f32;
+        truth[i] = *s != 0.0;
+    }
+    let time = |search: NeighbourSearch| {
+        let mut ms = Vec::new();
+        let mut mask = Vec::new();
+        for _ in 0..repeats.max(1) {
+            let start = Instant::now();
+            mask = outliers(&mean_knn_distances(&field, w, h, 30, search), 2.0).0;
+            ms.push(start.elapsed().as_secs_f64() * 1e3);
+        }
+        ms.sort_by(f64::total_cmp);
+        (ms[ms.len() / 2], mask)
+    };
+    let (grid_ms, grid) = time(NeighbourSearch::Grid);
+    let (kdtree_ms, tree) = time(NeighbourSearch::Kdtree);
+    let removed = grid.iter().filter(|&&r| r).count();
+    let tp = grid.iter().zip(&truth).filter(|(a, b)| **a && **b).count() as f64;
+    Ok(SorReport {
+        points: field.len(),
+        grid_ms,
+        kdtree_ms,
+        removed,
+        same_set: grid == tree,
+        precision: tp / removed.max(1) as f64,
+        recall: tp / truth.iter().filter(|&&t| t).count().max(1) as f64,
+    })
+}
+
+impl fmt::Display for SorReport {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        writeln!(
+            f,
+            "statistical outlier removal, k = 30, 2σ, {} points, {} threads",
+            self.points,
+            rayon::current_num_threads()
+        )?;
+        writeln!(f, "grid search   {:>9.2} ms", self.grid_ms)?;
+        writeln!(f, "k-d tree      {:>9.2} ms", self.kdtree_ms)?;
+        writeln!(
+            f,
+            "removed {} (precision {:.3}, recall {:.3} against the planted spikes); grid and k-d tree sets {}",
+            self.removed,
+            self.precision,
+            self.recall,
+            if self.same_set { "equal" } else { "DIFFER" }
+        )
+    }
+}

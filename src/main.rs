@@ -8,7 +8,7 @@ use clap::{Args, Parser, Subcommand};
 
 use vsph::log::mirror::MirrorTarget;
 use vsph::pipeline::{self, Input, Output, ReplayMode};
-use vsph::scene::{DEFAULT_SCENE_TOML, Scene};
+use vsph::scene::{DEFAULT_SCENE_TOML, Scene, SfsMethod};
 use vsph::shading::LightGradient;
 use vsph::synth::{Preset, SynthSpec};
 
@@ -48,9 +48,13 @@ struct BenchArgs {
     /// Frames timed (after two warm-up frames).
     #[arg(long, default_value_t = 5)]
     frames: u32,
-    /// Scene to benchmark (default: the built-in scene).
+    /// Scene to benchmark (default: the demo's scene, once with each SFS method).
     #[arg(long, short)]
     scene: Option<PathBuf>,
+    /// Instead, time outlier removal on the peers' data (a directory with sor_cloud.npy and
+    /// sor_spikes.npy from ../shared/peers/pointcloud/gen_data.py).
+    #[arg(long, value_name = "DIR")]
+    sor_data: Option<PathBuf>,
 }
 
 #[derive(Args)]
@@ -280,9 +284,24 @@ fn run(cli: Cli) -> Result<ExitCode> {
             let n = vsph::synth::write(&spec, &a.out)?;
             eprintln!("wrote {n} synthetic frames ({}) to {}", spec.describe(), a.out.display());
         }
+        Command::Bench(a) if a.sor_data.is_some() => {
+            print!("{}", vsph::bench::outlier_removal(a.sor_data.as_deref().expect("checked"), a.frames.max(3))?);
+        }
         Command::Bench(a) => {
-            let scene = load_scene(a.scene.as_deref())?;
-            print!("{}", vsph::bench::reconstruction(&scene, a.size.0, a.size.1, a.frames)?);
+            let scenes = match &a.scene {
+                Some(path) => vec![Scene::from_file(path)?],
+                None => [SfsMethod::TsaiShah, SfsMethod::Global]
+                    .map(|m| {
+                        let mut s = pipeline::demo_scene();
+                        s.sfs.method = m;
+                        s
+                    })
+                    .to_vec(),
+            };
+            for scene in &scenes {
+                println!("sfs.method = {:?}", scene.sfs.method);
+                println!("{}", vsph::bench::reconstruction(scene, a.size.0, a.size.1, a.frames)?);
+            }
         }
         Command::Scene(a) => match a.check {
             Some(path) => print!("{}", Scene::from_file(&path)?.to_toml()),

@@ -111,6 +111,8 @@ pub fn fill(tops: &[ColumnTop], columns_x: usize, bed: f64, radius: f64, sigma: 
 }
 
 /// Eq. 8-weighted neighbour averages of velocity and acceleration; bed particles stay at rest.
+/// Neighbours are looked up by column and layer: particle m of a column sits at
+/// bed + spacing·m, so only the layers within σ of a particle's height are visited.
 #[allow(clippy::too_many_arguments)]
 fn smooth(
     pos: &[[f64; 3]],
@@ -125,43 +127,48 @@ fn smooth(
     let columns = start.len() - 1;
     let rows = columns / columns_x.max(1);
     let reach = (sigma / spacing).ceil() as i64;
-    let out: Vec<([f64; 3], [f64; 3])> = (0..columns)
+    let sigma2 = sigma * sigma;
+    let per_column: Vec<Vec<([f64; 3], [f64; 3])>> = (0..columns)
         .into_par_iter()
-        .flat_map_iter(|col| {
+        .map(|col| {
             let (cr, cc) = ((col / columns_x) as i64, (col % columns_x) as i64);
-            (start[col]..start[col + 1]).map(move |i| {
-                let p = pos[i];
-                if i == start[col] && start[col + 1] - start[col] > 1 {
-                    return ([0.0; 3], [0.0; 3]); // the bed layer: no slip
-                }
-                let (mut wsum, mut v, mut a) = (0.0, [0.0; 3], [0.0; 3]);
-                for nr in (cr - reach).max(0)..=(cr + reach).min(rows as i64 - 1) {
-                    for nc in (cc - reach).max(0)..=(cc + reach).min(columns_x as i64 - 1) {
-                        let nb = (nr * columns_x as i64 + nc) as usize;
+            let neighbours: Vec<usize> = ((cr - reach).max(0)..=(cr + reach).min(rows as i64 - 1))
+                .flat_map(|nr| {
+                    ((cc - reach).max(0)..=(cc + reach).min(columns_x as i64 - 1))
+                        .map(move |nc| (nr * columns_x as i64 + nc) as usize)
+                })
+                .collect();
+            (start[col]..start[col + 1])
+                .map(|i| {
+                    if i == start[col] && start[col + 1] - start[col] > 1 {
+                        return ([0.0; 3], [0.0; 3]); // the bed layer: no slip
+                    }
+                    let p = pos[i];
+                    let (mut wsum, mut v, mut a) = (0.0, [0.0; 3], [0.0; 3]);
+                    for &nb in &neighbours {
                         let (s, e) = (start[nb], start[nb + 1]);
-                        // Layers are at bed + spacing·m, sorted up to the top: start at the
-                        // first that can lie within σ and stop past p's height + σ.
                         let lo = (((p[2] - sigma - bed) / spacing).floor().max(0.0) as usize).min(e - s - 1);
                         for j in s + lo..e {
                             let q = pos[j];
                             if q[2] > p[2] + sigma {
                                 break;
                             }
-                            let d = ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt();
-                            let wgt = kernel(d, sigma);
-                            if wgt > 0.0 {
-                                wsum += wgt;
-                                for k in 0..3 {
-                                    v[k] += wgt * vel[j][k];
-                                    a[k] += wgt * acc[j][k];
-                                }
+                            let d2 = (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2);
+                            if d2 >= sigma2 {
+                                continue;
+                            }
+                            let wgt = kernel(d2.sqrt(), sigma);
+                            wsum += wgt;
+                            for k in 0..3 {
+                                v[k] += wgt * vel[j][k];
+                                a[k] += wgt * acc[j][k];
                             }
                         }
                     }
-                }
-                (v.map(|x| x / wsum), a.map(|x| x / wsum))
-            })
+                    (v.map(|x| x / wsum), a.map(|x| x / wsum))
+                })
+                .collect()
         })
         .collect();
-    out.into_iter().unzip()
+    per_column.into_iter().flatten().unzip()
 }
