@@ -11,5 +11,6 @@ pub mod progress;
 pub mod recon;
 pub mod scene;
 pub mod shading;
+pub mod sim;
 pub mod synth;
 pub mod video;

@@ -1,0 +1,283 @@
+//! Weakly compressible SPH fluid (paper §5.1, eq. 9–12; Becker & Teschner 2007).
+//!
+//! Density ρᵢ = Σⱼ m W_poly6(rᵢⱼ) (eq. 9–10); pressure by the Tait equation
+//! pᵢ = B((ρᵢ/ρ₀)^γ − 1), B = ρ₀c_s²/γ, clamped at 0 (a free surface pulls nothing);
+//! acceleration (eq. 12)
+//!
+//!   aᵢ = g + Σⱼ m (pᵢ + pⱼ)/(2ρᵢρⱼ) · 45/(πh⁶)(h − r)² r̂ᵢⱼ + μ Σⱼ m (vⱼ − vᵢ)/(ρᵢρⱼ) · 45/(πh⁶)(h − r),
+//!
+//! with r̂ᵢⱼ pointing from j to i. Eq. 12 as printed has a minus before the pressure sum, which
+//! with (xᵢ − xⱼ) would pull neighbours together; the physically consistent reading, taken here,
+//! is −Σ m (pᵢ+pⱼ)/(2ρᵢρⱼ) ∇W_spiky, which pushes them apart. μ is the kinematic viscosity ν
+//! times ρ₀. Walls are the paper's stationary spring–damper boundary: a particle closer than
+//! R to a wall of the domain box gets a = (k_s·δ − k_d·(v·n))·n, δ its penetration and n the wall's
+//! inward normal. Springs alone leave the particles next to a wall with half their neighbours,
+//! so with no pressure there the fluid collapses onto the wall; each wall therefore also acts
+//! as a frozen half-lattice of particles continuing the fluid's rest lattice behind it (as
+//! boundary particles do, Akinci et al. 2012, generated on the fly where a particle is within h
+//! of a wall, each point behind a corner counted once): it adds its density m·Σ_b W(r_b) and,
+//! mirroring the particle's own pressure, the force m·pᵢ/ρᵢ²·Σ_b ∇W_spiky. Time integration is symplectic Euler. Every per-particle loop is parallel
+//! and reads only the previous state, so results do not depend on the thread count.
+
+use rayon::prelude::*;
+
+use super::grid::NeighbourGrid;
+use super::kernels::Kernels;
+
+/// Constants of one fluid simulation, in pixels, seconds and kg/px³.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FluidParams {
+    /// Particle spacing 2R [px].
+    pub spacing: f32,
+    /// Particle radius R [px].
+    pub radius: f32,
+    pub kernels: Kernels,
+    pub rest_density: f32,
+    /// Particle mass, calibrated so that a rest lattice has density ρ₀.
+    pub mass: f32,
+    pub speed_of_sound: f32,
+    pub gamma: f32,
+    /// Kinematic viscosity ν [px²/s].
+    pub viscosity: f32,
+    pub gravity: [f32; 3],
+    /// The domain box [px]; its top is open.
+    pub domain_lo: [f32; 3],
+    pub domain_hi: [f32; 3],
+    pub wall_stiffness: f32,
+    pub wall_damping: f32,
+}
+
+impl FluidParams {
+    /// Parameters for particles `spacing` apart with kernel support `support_factor × spacing`;
+    /// the mass makes the density of a cubic lattice ρ₀.
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        spacing: f32,
+        support_factor: f32,
+        rest_density: f32,
+        speed_of_sound: f32,
+        gamma: f32,
+        viscosity: f32,
+        gravity: [f32; 3],
+        domain: ([f32; 3], [f32; 3]),
+        walls: (f32, f32),
+    ) -> Self {
+        let kernels = Kernels::new(support_factor * spacing);
+        let reach = support_factor.ceil() as i32;
+        let mut lattice_sum = 0.0f64;
+        for i in -reach..=reach {
+            for j in -reach..=reach {
+                for k in -reach..=reach {
+                    let r2 = ((i * i + j * j + k * k) as f32) * spacing * spacing;
+                    lattice_sum += f64::from(kernels.poly6(r2));
+                }
+            }
+        }
+        let mass = (f64::from(rest_density) / lattice_sum) as f32;
+        Self {
+            spacing,
+            radius: spacing / 2.0,
+            kernels,
+            rest_density,
+            mass,
+            speed_of_sound,
+            gamma,
+            viscosity,
+            gravity,
+            domain_lo: domain.0,
+            domain_hi: domain.1,
+            wall_stiffness: walls.0,
+            wall_damping: walls.1,
+        }
+    }
+
+    /// The five closed walls as (axis, sign of the inward normal, wall coordinate).
+    fn walls(&self) -> [(usize, f32, f32); 5] {
+        [
+            (0, 1.0, self.domain_lo[0]),
+            (0, -1.0, self.domain_hi[0]),
+            (1, 1.0, self.domain_lo[1]),
+            (1, -1.0, self.domain_hi[1]),
+            (2, 1.0, self.domain_lo[2]),
+        ]
+    }
+
+    /// Calls `f(x − x_b)` for every frozen boundary point b within the support of `x`: each
+    /// wall continues the rest lattice behind it (layers at s/2 + k·s behind the wall, laterally
+    /// aligned with x), and a point behind an earlier wall of [`FluidParams::walls`] belongs to
+    /// that wall alone.
+    fn for_each_wall_point(&self, x: [f32; 3], mut f: impl FnMut([f32; 3])) {
+        let (h, s) = (self.kernels.h, self.spacing);
+        let walls = self.walls();
+        let reach = (h / s).ceil() as i32;
+        let behind = |w: &(usize, f32, f32), p: &[f32; 3]| (p[w.0] - w.2) * w.1 < 0.0;
+        for (wi, &(axis, sign, at)) in walls.iter().enumerate() {
+            let z = (x[axis] - at) * sign;
+            if z >= h || z < -s {
+                continue;
+            }
+            let (a, b) = ((axis + 1) % 3, (axis + 2) % 3);
+            for k in 0..=reach {
+                let dn = z + s / 2.0 + k as f32 * s;
+                if dn >= h {
+                    break;
+                }
+                for i in -reach..=reach {
+                    for j in -reach..=reach {
+                        let mut d = [0.0f32; 3];
+                        d[axis] = sign * dn;
+                        d[a] = i as f32 * s;
+                        d[b] = j as f32 * s;
+                        if d[0] * d[0] + d[1] * d[1] + d[2] * d[2] >= h * h {
+                            continue;
+                        }
+                        let point = [x[0] - d[0], x[1] - d[1], x[2] - d[2]];
+                        if walls[..wi].iter().any(|w| behind(w, &point)) {
+                            continue;
+                        }
+                        f(d);
+                    }
+                }
+            }
+        }
+    }
+
+    /// Tait stiffness B = ρ₀c_s²/γ.
+    pub fn stiffness(&self) -> f32 {
+        self.rest_density * self.speed_of_sound * self.speed_of_sound / self.gamma
+    }
+}
+
+/// The fluid's particles, attribute by attribute.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct FluidState {
+    pub position: Vec<[f32; 3]>,
+    pub velocity: Vec<[f32; 3]>,
+    pub density: Vec<f32>,
+    pub pressure: Vec<f32>,
+    pub acceleration: Vec<[f32; 3]>,
+}
+
+impl FluidState {
+    pub fn new(position: Vec<[f32; 3]>, velocity: Vec<[f32; 3]>) -> Self {
+        let n = position.len();
+        Self { position, velocity, density: vec![0.0; n], pressure: vec![0.0; n], acceleration: vec![[0.0; 3]; n] }
+    }
+
+    pub fn len(&self) -> usize {
+        self.position.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.position.is_empty()
+    }
+}
+
+/// A fluid simulation: state, constants and the neighbour grid.
+pub struct Fluid {
+    pub params: FluidParams,
+    pub state: FluidState,
+    grid: NeighbourGrid,
+}
+
+fn sub(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+impl Fluid {
+    pub fn new(params: FluidParams, state: FluidState) -> Self {
+        let grid = NeighbourGrid::new(params.kernels.h, params.domain_lo, params.domain_hi);
+        Self { params, state, grid }
+    }
+
+    /// Densities and pressures from the current positions.
+    pub fn update_density(&mut self) {
+        self.grid.build(&self.state.position);
+        let (p, grid, pos) = (&self.params, &self.grid, &self.state.position);
+        let (b, inv_rho0) = (p.stiffness(), 1.0 / p.rest_density);
+        self.state.density.par_iter_mut().zip(self.state.pressure.par_iter_mut()).enumerate().for_each(
+            |(i, (rho, pr))| {
+                let xi = pos[i];
+                let mut sum = 0.0;
+                grid.for_each_near(xi, |j| {
+                    let d = sub(xi, pos[j]);
+                    sum += p.kernels.poly6(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+                });
+                p.for_each_wall_point(xi, |d| sum += p.kernels.poly6(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]));
+                *rho = p.mass * sum;
+                *pr = (b * ((*rho * inv_rho0).powf(p.gamma) - 1.0)).max(0.0);
+            },
+        );
+    }
+
+    /// Accelerations (pressure, viscosity, gravity, walls) from the current state.
+    pub fn update_acceleration(&mut self) {
+        let (p, grid) = (&self.params, &self.grid);
+        let (pos, vel, rho, pr) =
+            (&self.state.position, &self.state.velocity, &self.state.density, &self.state.pressure);
+        let mu = p.viscosity * p.rest_density;
+        self.state.acceleration.par_iter_mut().enumerate().for_each(|(i, acc)| {
+            let (xi, vi) = (pos[i], vel[i]);
+            let mut a = p.gravity;
+            grid.for_each_near(xi, |j| {
+                if j == i {
+                    return;
+                }
+                let d = sub(xi, pos[j]);
+                let r = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+                if r >= p.kernels.h || r == 0.0 {
+                    return;
+                }
+                let inv = 1.0 / (rho[i] * rho[j]);
+                let fp = p.mass * (pr[i] + pr[j]) * 0.5 * inv * p.kernels.spiky_grad_over_r(r);
+                let fv = mu * p.mass * inv * p.kernels.visc_laplacian(r);
+                for k in 0..3 {
+                    a[k] += fp * d[k] + fv * (vel[j][k] - vi[k]);
+                }
+            });
+            wall_acceleration(p, xi, vi, &mut a);
+            let push = p.mass * pr[i] / (rho[i] * rho[i]);
+            p.for_each_wall_point(xi, |d| {
+                let g = push * p.kernels.spiky_grad_over_r((d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt());
+                for k in 0..3 {
+                    a[k] += g * d[k];
+                }
+            });
+            *acc = a;
+        });
+    }
+
+    /// One symplectic Euler step of `dt` seconds.
+    pub fn step(&mut self, dt: f32) {
+        self.update_density();
+        self.update_acceleration();
+        let s = &mut self.state;
+        s.velocity.par_iter_mut().zip(s.position.par_iter_mut()).zip(&s.acceleration).for_each(|((v, x), a)| {
+            for k in 0..3 {
+                v[k] += a[k] * dt;
+                x[k] += v[k] * dt;
+            }
+        });
+    }
+
+    /// Largest particle speed.
+    pub fn max_speed(&self) -> f32 {
+        self.state.velocity.iter().map(|v| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()).fold(0.0, f32::max)
+    }
+}
+
+/// Spring–damper walls on the five closed faces of the domain (the top is open).
+fn wall_acceleration(p: &FluidParams, x: [f32; 3], v: [f32; 3], a: &mut [f32; 3]) {
+    for k in 0..3 {
+        let below = p.domain_lo[k] + p.radius - x[k];
+        if below > 0.0 {
+            a[k] += p.wall_stiffness * below - p.wall_damping * v[k].min(0.0);
+        }
+        if k < 2 {
+            let above = x[k] - (p.domain_hi[k] - p.radius);
+            if above > 0.0 {
+                a[k] -= p.wall_stiffness * above + p.wall_damping * v[k].max(0.0);
+            }
+        }
+    }
+}

@@ -1,0 +1,107 @@
+//! Uniform-grid neighbour search (paper §5.1; Ihmsen et al.): cells of edge = kernel support,
+//! particles counting-sorted by cell (stable, so the order depends only on the positions), and a
+//! query visits the 27 cells around a point. Particles outside the grid's box are clamped into
+//! its border cells, so no particle is ever lost from a query.
+
+/// Particles sorted by cell.
+#[derive(Clone, Debug, Default)]
+pub struct NeighbourGrid {
+    cell: f32,
+    origin: [f32; 3],
+    dims: [usize; 3],
+    /// `cell_start[c]..cell_start[c + 1]` indexes `order` for cell c.
+    cell_start: Vec<u32>,
+    /// Particle indices sorted by cell, ascending within a cell.
+    order: Vec<u32>,
+    cell_of: Vec<u32>,
+}
+
+impl NeighbourGrid {
+    /// A grid of cells of edge `cell` over the box [lo, hi].
+    pub fn new(cell: f32, lo: [f32; 3], hi: [f32; 3]) -> Self {
+        let dims = [0, 1, 2].map(|k| (((hi[k] - lo[k]) / cell).ceil() as usize).max(1));
+        Self {
+            cell,
+            origin: lo,
+            dims,
+            cell_start: vec![0; dims[0] * dims[1] * dims[2] + 1],
+            order: Vec::new(),
+            cell_of: Vec::new(),
+        }
+    }
+
+    fn coords(&self, p: [f32; 3]) -> [usize; 3] {
+        [0, 1, 2].map(|k| (((p[k] - self.origin[k]) / self.cell).floor().max(0.0) as usize).min(self.dims[k] - 1))
+    }
+
+    fn index(&self, c: [usize; 3]) -> usize {
+        (c[2] * self.dims[1] + c[1]) * self.dims[0] + c[0]
+    }
+
+    /// Sorts `positions` into the cells (counting sort, no allocation once sized).
+    pub fn build(&mut self, positions: &[[f32; 3]]) {
+        let mut cell_of = std::mem::take(&mut self.cell_of);
+        cell_of.clear();
+        cell_of.extend(positions.iter().map(|&p| self.index(self.coords(p)) as u32));
+        self.cell_of = cell_of;
+        self.cell_start.fill(0);
+        for &c in &self.cell_of {
+            self.cell_start[c as usize + 1] += 1;
+        }
+        for i in 1..self.cell_start.len() {
+            self.cell_start[i] += self.cell_start[i - 1];
+        }
+        self.order.resize(positions.len(), 0);
+        let mut next = self.cell_start.clone();
+        for (i, &c) in self.cell_of.iter().enumerate() {
+            self.order[next[c as usize] as usize] = i as u32;
+            next[c as usize] += 1;
+        }
+    }
+
+    /// Calls `f(j)` for every particle j in the 27 cells around `p` (a superset of those
+    /// within one cell edge), in a fixed order.
+    #[inline]
+    pub fn for_each_near(&self, p: [f32; 3], mut f: impl FnMut(usize)) {
+        let c = self.coords(p);
+        let range = |k: usize| c[k].saturating_sub(1)..=(c[k] + 1).min(self.dims[k] - 1);
+        for z in range(2) {
+            for y in range(1) {
+                let row = (z * self.dims[1] + y) * self.dims[0];
+                let xs = range(0);
+                let (a, b) = (self.cell_start[row + xs.start()] as usize, self.cell_start[row + xs.end() + 1] as usize);
+                for &j in &self.order[a..b] {
+                    f(j as usize);
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::synth::Rng;
+
+    #[test]
+    fn finds_exactly_the_brute_force_neighbours() {
+        let mut rng = Rng::new(5);
+        let pts: Vec<[f32; 3]> = (0..2000).map(|_| [0, 1, 2].map(|_| rng.uniform(-3.0, 40.0) as f32)).collect();
+        let h = 4.0f32;
+        let mut grid = NeighbourGrid::new(h, [0.0; 3], [37.0; 3]);
+        grid.build(&pts);
+        for (i, p) in pts.iter().enumerate().step_by(37) {
+            let mut found = Vec::new();
+            grid.for_each_near(*p, |j| {
+                let d2: f32 = (0..3).map(|k| (p[k] - pts[j][k]).powi(2)).sum();
+                if d2 < h * h {
+                    found.push(j);
+                }
+            });
+            found.sort_unstable();
+            let brute: Vec<usize> =
+                (0..pts.len()).filter(|&j| (0..3).map(|k| (p[k] - pts[j][k]).powi(2)).sum::<f32>() < h * h).collect();
+            assert_eq!(found, brute, "particle {i}");
+        }
+    }
+}
