@@ -2,22 +2,31 @@
 //!
 //! Density ρᵢ = Σⱼ m W_poly6(rᵢⱼ) (eq. 9–10); pressure by the Tait equation
 //! pᵢ = B((ρᵢ/ρ₀)^γ − 1), B = ρ₀c_s²/γ, clamped at 0 (a free surface pulls nothing);
-//! acceleration (eq. 12)
+//! acceleration
 //!
-//!   aᵢ = g + Σⱼ m (pᵢ + pⱼ)/(2ρᵢρⱼ) · 45/(πh⁶)(h − r)² r̂ᵢⱼ + μ Σⱼ m (vⱼ − vᵢ)/(ρᵢρⱼ) · 45/(πh⁶)(h − r),
+//!   aᵢ = g − Σⱼ m (pᵢ/ρᵢ² + pⱼ/ρⱼ²) ∇W_spiky(xᵢ − xⱼ) + μ Σⱼ m (vⱼ − vᵢ)/(ρᵢρⱼ) ∇²W_visc(rᵢⱼ).
 //!
-//! with r̂ᵢⱼ pointing from j to i. Eq. 12 as printed has a minus before the pressure sum, which
-//! with (xᵢ − xⱼ) would pull neighbours together; the physically consistent reading, taken here,
-//! is −Σ m (pᵢ+pⱼ)/(2ρᵢρⱼ) ∇W_spiky, which pushes them apart. μ is the kinematic viscosity ν
-//! times ρ₀. Walls are the paper's stationary spring–damper boundary: a particle closer than
-//! R to a wall of the domain box gets a = (k_s·δ − k_d·(v·n))·n, δ its penetration and n the wall's
-//! inward normal. Springs alone leave the particles next to a wall with half their neighbours,
-//! so with no pressure there the fluid collapses onto the wall; each wall therefore also acts
-//! as a frozen half-lattice of particles continuing the fluid's rest lattice behind it (as
-//! boundary particles do, Akinci et al. 2012, generated on the fly where a particle is within h
-//! of a wall, each point behind a corner counted once): it adds its density m·Σ_b W(r_b) and,
-//! mirroring the particle's own pressure, the force m·pᵢ/ρᵢ²·Σ_b ∇W_spiky. Time integration is symplectic Euler. Every per-particle loop is parallel
-//! and reads only the previous state, so results do not depend on the thread count.
+//! Eq. 12 as printed differs in two places. Its pressure sum has a minus with (xᵢ − xⱼ), which
+//! would pull neighbours together; and its weight (pᵢ + pⱼ)/(2ρᵢρⱼ) estimates half the pressure
+//! gradient (Σⱼ Vⱼ pᵢ ∇W vanishes inside the fluid and Σⱼ Vⱼ (pⱼ − pᵢ)/2 ∇W is ∇p/2), so a column
+//! at rest settled at 2.2 × ρ₀·g·d (measured). The momentum-conserving symmetric form of Monaghan
+//! (1992) above is the consistent reading, and the one used. On the particle lattice
+//! (support 2 × spacing) the discrete kernel gradient recovers 0.9 of a linear field's gradient
+//! (Σⱼ Vⱼ (xⱼ − xᵢ) ⊗ ∇Wᵢⱼ ≠ I), which the pressure force divides out (`pressure_scale`, the
+//! scalar form of Bonet & Lok's gradient correction, for the rest lattice). μ is the kinematic
+//! viscosity ν times ρ₀.
+//!
+//! Walls are the paper's stationary spring–damper boundary: a particle closer than R to a wall
+//! of the domain box gets a = (k_s·δ − k_d·(v·n))·n, δ its penetration and n the wall's inward
+//! normal. Springs alone leave the particles next to a wall with half their neighbours, so with
+//! no pressure there the fluid collapses onto the wall; each wall therefore also acts as a frozen
+//! half-lattice of particles continuing the fluid's rest lattice behind it (as boundary
+//! particles do, Akinci et al. 2012, generated on the fly where a particle is within h of a wall,
+//! each point behind a corner counted once): it adds its density m·Σ_b W(r_b) and, mirroring
+//! the particle's own pressure (p_b = pᵢ, ρ_b = ρᵢ), the force −2m·pᵢ/ρᵢ²·Σ_b ∇W_spiky.
+//!
+//! Time integration is symplectic Euler. Every per-particle loop is parallel and reads only the
+//! previous state, so results do not depend on the thread count.
 
 use rayon::prelude::*;
 
@@ -35,6 +44,9 @@ pub struct FluidParams {
     pub rest_density: f32,
     /// Particle mass, calibrated so that a rest lattice has density ρ₀.
     pub mass: f32,
+    /// 1 / (Σⱼ Vⱼ (xⱼ − xᵢ)_z ∂_z Wᵢⱼ) on the rest lattice: the discrete kernel gradient's
+    /// normalisation, divided out of the pressure force.
+    pub pressure_scale: f32,
     pub speed_of_sound: f32,
     pub gamma: f32,
     /// Kinematic viscosity ν [px²/s].
@@ -64,22 +76,28 @@ impl FluidParams {
     ) -> Self {
         let kernels = Kernels::new(support_factor * spacing);
         let reach = support_factor.ceil() as i32;
-        let mut lattice_sum = 0.0f64;
+        let (mut lattice_sum, mut gradient_sum) = (0.0f64, 0.0f64);
         for i in -reach..=reach {
             for j in -reach..=reach {
                 for k in -reach..=reach {
                     let r2 = ((i * i + j * j + k * k) as f32) * spacing * spacing;
                     lattice_sum += f64::from(kernels.poly6(r2));
+                    let dz = k as f32 * spacing;
+                    gradient_sum += f64::from(kernels.spiky_grad_over_r(r2.sqrt()) * dz * dz);
                 }
             }
         }
         let mass = (f64::from(rest_density) / lattice_sum) as f32;
+        // Σⱼ Vⱼ (xⱼ − xᵢ) ⊗ ∇Wᵢⱼ is the identity in the continuum; on the rest lattice it is
+        // this multiple of it, which the pressure force divides out.
+        let gradient_norm = (gradient_sum * f64::from(mass) / f64::from(rest_density)) as f32;
         Self {
             spacing,
             radius: spacing / 2.0,
             kernels,
             rest_density,
             mass,
+            pressure_scale: 1.0 / gradient_norm,
             speed_of_sound,
             gamma,
             viscosity,
@@ -229,14 +247,17 @@ impl Fluid {
                     return;
                 }
                 let inv = 1.0 / (rho[i] * rho[j]);
-                let fp = p.mass * (pr[i] + pr[j]) * 0.5 * inv * p.kernels.spiky_grad_over_r(r);
+                let fp = p.pressure_scale
+                    * p.mass
+                    * (pr[i] / (rho[i] * rho[i]) + pr[j] / (rho[j] * rho[j]))
+                    * p.kernels.spiky_grad_over_r(r);
                 let fv = mu * p.mass * inv * p.kernels.visc_laplacian(r);
                 for k in 0..3 {
                     a[k] += fp * d[k] + fv * (vel[j][k] - vi[k]);
                 }
             });
             wall_acceleration(p, xi, vi, &mut a);
-            let push = p.mass * pr[i] / (rho[i] * rho[i]);
+            let push = p.pressure_scale * 2.0 * p.mass * pr[i] / (rho[i] * rho[i]);
             p.for_each_wall_point(xi, |d| {
                 let g = push * p.kernels.spiky_grad_over_r((d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt());
                 for k in 0..3 {
