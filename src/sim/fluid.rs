@@ -23,7 +23,8 @@
 //! half-lattice of particles continuing the fluid's rest lattice behind it (as boundary
 //! particles do, Akinci et al. 2012, generated on the fly where a particle is within h of a wall,
 //! each point behind a corner counted once): it adds its density m·Σ_b W(r_b) and, mirroring
-//! the particle's own pressure (p_b = pᵢ, ρ_b = ρᵢ), the force −2m·pᵢ/ρᵢ²·Σ_b ∇W_spiky.
+//! the particle's own pressure (p_b = pᵢ, ρ_b = ρᵢ), the force −2m·pᵢ/ρᵢ²·Σ_b ∇W_spiky, and,
+//! at rest (v_b = 0, ρ_b = ρ₀), the viscous drag of eq. 12: a no-slip wall.
 //!
 //! Time integration is symplectic Euler. Every per-particle loop is parallel and reads only the
 //! previous state, so results do not depend on the thread count.
@@ -258,10 +259,12 @@ impl Fluid {
             });
             wall_acceleration(p, xi, vi, &mut a);
             let push = p.pressure_scale * 2.0 * p.mass * pr[i] / (rho[i] * rho[i]);
+            let drag = mu * p.mass / (rho[i] * p.rest_density);
             p.for_each_wall_point(xi, |d| {
-                let g = push * p.kernels.spiky_grad_over_r((d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt());
+                let r = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+                let (g, v) = (push * p.kernels.spiky_grad_over_r(r), drag * p.kernels.visc_laplacian(r));
                 for k in 0..3 {
-                    a[k] += g * d[k];
+                    a[k] += g * d[k] - v * vi[k];
                 }
             });
             *acc = a;
