@@ -12,10 +12,20 @@ use vsph::log::reader::LogReader;
 use vsph::log::recorder::Recorder;
 use vsph::log::topics::{VIDEO_FRAME, kind_of};
 
+/// Records 6 frames of the demo through the reconstruction (`--until volume`).
 fn record_demo(dir: &Path, name: &str, extra: &[&str], env: &[(&str, &str)]) -> std::path::PathBuf {
-    let mut args = vec!["record", "--count", "6", "--out", name];
+    let mut args = vec!["record", "--count", "6", "--until", "volume", "--out", name];
     args.extend_from_slice(extra);
-    let o = vsph_env(dir, &args, env);
+    run_record(dir, name, &args, env)
+}
+
+/// Records 3 frames of the demo through every implemented stage.
+fn record_demo_all(dir: &Path, name: &str, env: &[(&str, &str)]) -> std::path::PathBuf {
+    run_record(dir, name, &["record", "--count", "3", "--out", name], env)
+}
+
+fn run_record(dir: &Path, name: &str, args: &[&str], env: &[(&str, &str)]) -> std::path::PathBuf {
+    let o = vsph_env(dir, args, env);
     assert!(o.status.success(), "{}", common::stderr(&o));
     dir.join(name)
 }
@@ -68,9 +78,10 @@ fn inspect_lists_the_demo_channels_and_every_message_decodes() {
 #[test]
 fn same_demo_is_byte_identical_at_any_thread_count() {
     let dir = scratch("determinism");
-    let a = std::fs::read(record_demo(&dir, "a.mcap", &[], &[("RAYON_NUM_THREADS", "1")])).unwrap();
-    let b = std::fs::read(record_demo(&dir, "b.mcap", &[], &[("RAYON_NUM_THREADS", "2")])).unwrap();
-    let c = std::fs::read(record_demo(&dir, "c.mcap", &[], &[])).unwrap();
+    let a = std::fs::read(record_demo_all(&dir, "a.mcap", &[("RAYON_NUM_THREADS", "1")])).unwrap();
+    let b = std::fs::read(record_demo_all(&dir, "b.mcap", &[("RAYON_NUM_THREADS", "2")])).unwrap();
+    let c = std::fs::read(record_demo_all(&dir, "c.mcap", &[])).unwrap();
+    assert!(inspect(&dir.join("a.mcap")).unwrap().channels.iter().any(|c| c.info.topic == "/sph/state"));
     assert!(a == b && b == c, "recordings differ");
 }
 
@@ -143,12 +154,18 @@ fn assert_same_channels(a: &Path, b: &Path) {
 #[test]
 fn replay_reproduces_every_stage_byte_for_byte() {
     let dir = scratch("replay_frames");
-    record_demo(&dir, "a.mcap", &[], &[]);
+    record_demo_all(&dir, "a.mcap", &[]);
     let o = vsph(&dir, &["replay", "a.mcap", "--from", "frames", "--out", "b.mcap"]);
     assert!(o.status.success(), "{}", common::stderr(&o));
     assert_eq!(std::fs::read(dir.join("a.mcap")).unwrap(), std::fs::read(dir.join("b.mcap")).unwrap());
-    assert_clean_error(&vsph(&dir, &["replay", "a.mcap", "--from", "sph"]), "stage `sph` is not implemented yet");
-    for stage in ["sfs", "clean", "remap", "velocity", "volume"] {
+    assert_clean_error(
+        &vsph(&dir, &["replay", "a.mcap", "--from", "correct"]),
+        "stage `correct` is not implemented yet",
+    );
+    let o = vsph(&dir, &["replay", "a.mcap", "--from", "sph", "--out", "from-sph.mcap"]);
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    assert_same_channels(&dir.join("a.mcap"), &dir.join("from-sph.mcap"));
+    for stage in ["sfs", "clean", "remap", "velocity", "volume", "sph"] {
         let out = format!("only-{stage}.mcap");
         let o = vsph(&dir, &["replay", "a.mcap", "--only", stage, "--out", &out]);
         assert!(o.status.success(), "{}", common::stderr(&o));

@@ -36,7 +36,7 @@ pub trait Stage {
 
 /// Whether the stage `name` exists in this version of vsph.
 pub fn implemented(name: &str) -> bool {
-    matches!(name, "frames" | "sfs" | "clean" | "remap" | "velocity" | "volume")
+    matches!(name, "frames" | "sfs" | "clean" | "remap" | "velocity" | "volume" | "sph")
 }
 
 /// Whether `scene` asks for stage `name` (stages a scene can switch off: remap, correct, mesh,
@@ -61,6 +61,7 @@ pub fn build(name: &str, scene: &Scene) -> Option<Box<dyn Stage>> {
         "remap" => Box::new(RemapStage::default()),
         "velocity" => Box::new(VelocityStage::new(scene)),
         "volume" => Box::new(VolumeStage::new(scene)),
+        "sph" => Box::new(crate::sim::stage::SphStage::new(scene)),
         _ => return None,
     })
 }

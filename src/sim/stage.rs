@@ -1,0 +1,194 @@
+//! The `sph` pipeline stage (paper §5.1, Algorithm 1 lines 1–11): the simulation starts from the
+//! first frame's volume particles, and every later volume message advances it by one video
+//! frame, 1/(fps·dt) substeps, after which the state is logged (`/sph/state`, PointCloud: id,
+//! position, velocity, density, pressure, kind) with statistics (`/sph/state/stats`).
+//!
+//! The domain is the box around the first volume (its columns R inside the walls, the bed R
+//! below the lowest particle; the top is open). Every frame the time step is checked against
+//! the acoustic bound 0.4·h/(c_s + |v|max) and the viscous bound 0.125·h²/ν: with
+//! `sph.on_cfl_violation = "substep"` the frame is split into more, equal substeps so frame
+//! boundaries stay on video time; with `"error"` the run stops naming the bound. A NaN or a
+//! particle faster than `sph.max_speed` stops the run with the frame and the particle id.
+
+use anyhow::{Result, bail};
+
+use super::fluid::{Fluid, FluidParams, FluidState};
+use crate::artifact::{Artifact, ParticleKind, ParticleSet};
+use crate::log::topics::{RECON_VOLUME, SPH_STATE};
+use crate::pipeline::stage::{Outbox, Stage};
+use crate::scene::{OnCflViolation, Scene};
+
+pub struct SphStage {
+    scene: Scene,
+    fluid: Option<(Fluid, Vec<u32>)>,
+    last_frame: u32,
+}
+
+impl SphStage {
+    pub fn new(scene: &Scene) -> Self {
+        Self { scene: scene.clone(), fluid: None, last_frame: 0 }
+    }
+
+    fn start(&self, p: &ParticleSet) -> Result<(Fluid, Vec<u32>)> {
+        if p.is_empty() {
+            bail!("{RECON_VOLUME}: no particles to start the simulation from");
+        }
+        let sph = &self.scene.sph;
+        let radius = self.scene.volume.radius as f32;
+        let mut lo = [f32::MAX; 3];
+        let mut hi = [f32::MIN; 3];
+        for x in &p.position {
+            for k in 0..3 {
+                lo[k] = lo[k].min(x[k]);
+                hi[k] = hi[k].max(x[k]);
+            }
+        }
+        let domain =
+            ([lo[0] - radius, lo[1] - radius, lo[2] - radius], [hi[0] + radius, hi[1] + radius, hi[2] + radius]);
+        let mpp = self.scene.video.metres_per_pixel;
+        let gravity = sph.gravity.map(|g| (g / mpp) as f32);
+        let params = FluidParams::new(
+            2.0 * radius,
+            sph.support_factor as f32,
+            sph.rest_density as f32,
+            sph.speed_of_sound as f32,
+            sph.gamma as f32,
+            sph.viscosity as f32,
+            gravity,
+            domain,
+            (sph.wall_stiffness as f32, sph.wall_damping as f32),
+        );
+        let state = FluidState::new(p.position.clone(), p.velocity.clone());
+        let mut fluid = Fluid::new(params, state);
+        fluid.update_density();
+        Ok((fluid, p.id.clone()))
+    }
+
+    /// Substeps for one frame: 1/(fps·dt), more if the time step breaks a stability bound.
+    fn substeps(&self, fluid: &Fluid, frame: u32) -> Result<u32> {
+        let sph = &self.scene.sph;
+        let frame_time = 1.0 / self.scene.video.fps;
+        let h = f64::from(fluid.params.kernels.h);
+        let vmax = f64::from(fluid.max_speed());
+        let acoustic = 0.4 * h / (sph.speed_of_sound + vmax);
+        let viscous = if sph.viscosity > 0.0 { 0.125 * h * h / sph.viscosity } else { f64::INFINITY };
+        let bound = acoustic.min(viscous);
+        let n = (frame_time / sph.dt).round().max(1.0);
+        if sph.dt <= bound {
+            return Ok(n as u32);
+        }
+        let which = if acoustic <= viscous {
+            format!("the acoustic bound 0.4·h/(c_s + |v|max) = {acoustic:.3e} s")
+        } else {
+            format!("the viscous bound 0.125·h²/ν = {viscous:.3e} s")
+        };
+        match sph.on_cfl_violation {
+            OnCflViolation::Error => bail!("frame {frame}: sph.dt = {} exceeds {which}", sph.dt),
+            OnCflViolation::Substep => Ok((frame_time / bound).ceil().max(n) as u32),
+        }
+    }
+
+    fn emit(&self, frame: u32, out: &mut Outbox) -> Result<()> {
+        let (fluid, ids) = self.fluid.as_ref().expect("started");
+        let st = &fluid.state;
+        let rho0 = fluid.params.rest_density;
+        let (mut ke, mut err_sum, mut err_max) = (0.0f64, 0.0f64, 0.0f64);
+        // Kinetic energy in joules: mass ρ₀-calibrated per px³, lengths in px.
+        let mpp = self.scene.video.metres_per_pixel;
+        let joules_per_unit = mpp.powi(5);
+        for i in 0..st.len() {
+            let v = st.velocity[i];
+            ke += 0.5
+                * f64::from(fluid.params.mass)
+                * f64::from(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+                * joules_per_unit;
+            let e = f64::from((st.density[i] - rho0).abs() / rho0);
+            err_sum += e;
+            err_max = err_max.max(e);
+        }
+        let vmax = fluid.max_speed();
+        let cfl = f64::from(vmax + fluid.params.speed_of_sound) * self.scene.sph.dt / f64::from(fluid.params.kernels.h);
+        out.push(
+            SPH_STATE,
+            frame,
+            Artifact::Particles(ParticleSet {
+                id: ids.clone(),
+                position: st.position.clone(),
+                velocity: st.velocity.clone(),
+                acceleration: None,
+                density: Some(st.density.clone()),
+                pressure: Some(st.pressure.clone()),
+                kind: Some(vec![ParticleKind::Fluid; st.len()]),
+            }),
+        );
+        let stats: serde_json::Map<String, serde_json::Value> = [
+            ("particles", st.len() as f64),
+            ("max_speed", f64::from(vmax)),
+            ("mean_density_error", err_sum / st.len().max(1) as f64),
+            ("max_density_error", err_max),
+            ("kinetic_energy_j", ke),
+            ("cfl", cfl),
+        ]
+        .into_iter()
+        .map(|(k, v)| (k.to_string(), serde_json::json!(v)))
+        .collect();
+        out.push(
+            format!("{SPH_STATE}/stats"),
+            frame,
+            Artifact::Json(serde_json::json!({ "frame": frame, "stats": stats })),
+        );
+        Ok(())
+    }
+
+    /// Advances the simulation by one video frame, checking for blow-up after every substep.
+    fn advance(&mut self, frame: u32) -> Result<()> {
+        let n = {
+            let (fluid, _) = self.fluid.as_ref().expect("started");
+            self.substeps(fluid, frame)?
+        };
+        let dt = (1.0 / (self.scene.video.fps * f64::from(n))) as f32;
+        let max_speed = self.scene.sph.max_speed as f32;
+        let (fluid, ids) = self.fluid.as_mut().expect("started");
+        for _ in 0..n {
+            fluid.step(dt);
+            let bad = fluid.state.velocity.iter().position(|v| {
+                let s2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
+                !s2.is_finite() || s2 > max_speed * max_speed
+            });
+            if let Some(i) = bad {
+                let v = fluid.state.velocity[i];
+                bail!(
+                    "frame {frame}: the simulation blew up: particle id {} has velocity {v:?} (sph.max_speed = {max_speed} px/s)",
+                    ids[i]
+                );
+            }
+        }
+        Ok(())
+    }
+}
+
+impl Stage for SphStage {
+    fn name(&self) -> &'static str {
+        "sph"
+    }
+    fn consumes(&self, topic: &str) -> bool {
+        topic == RECON_VOLUME
+    }
+    fn on_message(&mut self, topic: &str, frame: u32, artifact: &Artifact, out: &mut Outbox) -> Result<()> {
+        let Artifact::Particles(p) = artifact else {
+            bail!("{topic} does not carry particles");
+        };
+        if self.fluid.is_none() {
+            self.fluid = Some(self.start(p)?);
+        } else {
+            for _ in self.last_frame..frame {
+                self.advance(frame)?;
+            }
+        }
+        self.last_frame = frame;
+        self.emit(frame, out)
+    }
+    fn finish(&mut self, _out: &mut Outbox) -> Result<()> {
+        Ok(())
+    }
+}
