@@ -1,0 +1,89 @@
+//! The SPH stage at the extremes: a time step beyond the CFL bound is detected (substepped or
+//! refused by name), and one particle, particles piled in one cell, zero viscosity and zero
+//! gravity give finite states or a named blow-up, never a panic or a silent NaN.
+
+use vsph::artifact::{Artifact, ParticleSet};
+use vsph::pipeline::stage::{Outbox, Stage};
+use vsph::scene::{OnCflViolation, Scene};
+use vsph::sim::stage::SphStage;
+
+fn volume(positions: Vec<[f32; 3]>) -> Artifact {
+    let n = positions.len();
+    Artifact::Particles(ParticleSet {
+        id: (0..n as u32).collect(),
+        position: positions,
+        velocity: vec![[0.0; 3]; n],
+        acceleration: Some(vec![[0.0; 3]; n]),
+        ..Default::default()
+    })
+}
+
+fn lattice(n: usize) -> Vec<[f32; 3]> {
+    let mut out = Vec::new();
+    for k in 0..n {
+        for j in 0..n {
+            for i in 0..n {
+                out.push([1.5 + 3.0 * i as f32, 1.5 + 3.0 * j as f32, -20.0 + 3.0 * k as f32]);
+            }
+        }
+    }
+    out
+}
+
+/// Runs `frames` frames from `start`; the states it logged, or the error.
+fn run(scene: &Scene, start: Vec<[f32; 3]>, frames: u32) -> anyhow::Result<Vec<ParticleSet>> {
+    let mut stage = SphStage::new(scene);
+    let v = volume(start);
+    let mut states = Vec::new();
+    for k in 0..frames {
+        let mut out = Outbox::default();
+        stage.on_message("/recon/volume", k, &v, &mut out)?;
+        for (t, _, a) in out.messages {
+            if let (true, Artifact::Particles(p)) = (t == "/sph/state", a) {
+                states.push(p);
+            }
+        }
+    }
+    Ok(states)
+}
+
+fn finite(states: &[ParticleSet]) -> bool {
+    states.iter().all(|p| {
+        p.position.iter().chain(&p.velocity).flatten().all(|v| v.is_finite())
+            && p.density.iter().flatten().chain(p.pressure.iter().flatten()).all(|v| v.is_finite())
+    })
+}
+
+#[test]
+fn a_time_step_beyond_the_cfl_bound_is_detected() {
+    let mut scene = Scene::default();
+    scene.sph.dt = 0.004; // the acoustic bound at c_s = 2000 px/s, h = 6 px is 1.2 ms
+    scene.sph.on_cfl_violation = OnCflViolation::Error;
+    let e = run(&scene, lattice(6), 2).unwrap_err().to_string();
+    assert!(e.contains("sph.dt = 0.004 exceeds the acoustic bound"), "{e}");
+    scene.sph.on_cfl_violation = OnCflViolation::Substep;
+    let states = run(&scene, lattice(6), 3).unwrap();
+    assert!(finite(&states));
+    // At the bound itself the frame runs as configured.
+    scene.sph.dt = 0.0012;
+    assert!(finite(&run(&scene, lattice(6), 2).unwrap()));
+}
+
+#[test]
+fn degenerate_scenes_stay_finite_or_fail_by_name() {
+    let scene = Scene::default();
+    assert!(finite(&run(&scene, vec![[5.0, 5.0, 5.0]], 3).unwrap()), "one particle");
+    let mut free = Scene::default();
+    free.sph.viscosity = 0.0;
+    free.sph.gravity = [0.0; 3];
+    assert!(finite(&run(&free, lattice(5), 3).unwrap()), "no viscosity, no gravity");
+    // 64 particles inside one cell, 8 of them on the same spot.
+    let mut pile: Vec<[f32; 3]> = (0..56)
+        .map(|i| [3.0 + 0.05 * (i % 4) as f32, 3.0 + 0.05 * (i / 4 % 4) as f32, 3.0 + 0.05 * (i / 16) as f32])
+        .collect();
+    pile.extend(std::iter::repeat_n([3.1, 3.1, 3.1], 8));
+    match run(&scene, pile, 3) {
+        Ok(states) => assert!(finite(&states)),
+        Err(e) => assert!(e.to_string().contains("blew up: particle id"), "{e}"),
+    }
+}
