@@ -180,3 +180,65 @@ impl fmt::Display for SorReport {
         )
     }
 }
+
+/// SPH throughput on the paper's layout: a water slab of `columns.0 × columns.1` columns of
+/// `layers` particles at spacing 2R (117 × 96 × 20 = 224,640 for 352×288), `steps` steps.
+#[derive(Clone, Debug)]
+pub struct SphReport {
+    pub particles: usize,
+    pub steps: u32,
+    pub seconds: f64,
+    pub threads: usize,
+}
+
+pub fn sph(scene: &Scene, columns: (usize, usize), layers: usize, steps: u32) -> SphReport {
+    use crate::sim::fluid::{Fluid, FluidParams, FluidState};
+    let s = 2.0 * scene.volume.radius as f32;
+    let mut pos = Vec::with_capacity(columns.0 * columns.1 * layers);
+    for k in 0..layers {
+        for j in 0..columns.1 {
+            for i in 0..columns.0 {
+                pos.push([s / 2.0 + i as f32 * s, s / 2.0 + j as f32 * s, s / 2.0 + k as f32 * s]);
+            }
+        }
+    }
+    let n = pos.len();
+    let sp = &scene.sph;
+    let gravity = sp.gravity.map(|g| (g / scene.video.metres_per_pixel) as f32);
+    let hi = [columns.0 as f32 * s, columns.1 as f32 * s, 4.0 * layers as f32 * s];
+    let params = FluidParams::new(
+        s,
+        sp.support_factor as f32,
+        sp.rest_density as f32,
+        sp.speed_of_sound as f32,
+        sp.gamma as f32,
+        sp.viscosity as f32,
+        gravity,
+        ([0.0; 3], hi),
+        (sp.wall_stiffness as f32, sp.wall_damping as f32),
+    );
+    let mut fluid = Fluid::new(params, FluidState::new(pos, vec![[0.0; 3]; n]));
+    fluid.step(sp.dt as f32);
+    let start = Instant::now();
+    for _ in 0..steps {
+        fluid.step(sp.dt as f32);
+    }
+    SphReport { particles: n, steps, seconds: start.elapsed().as_secs_f64(), threads: rayon::current_num_threads() }
+}
+
+impl fmt::Display for SphReport {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let rate = self.particles as f64 * f64::from(self.steps) / self.seconds;
+        writeln!(
+            f,
+            "sph: {} particles, {} steps in {:.2} s on {} threads",
+            self.particles, self.steps, self.seconds, self.threads
+        )?;
+        writeln!(
+            f,
+            "{:.3e} particle-steps/s; {:.0} ms per video frame of 40 steps",
+            rate,
+            40.0 * self.seconds / f64::from(self.steps) * 1e3
+        )
+    }
+}

@@ -55,6 +55,9 @@ struct BenchArgs {
     /// sor_spikes.npy from ../shared/peers/pointcloud/gen_data.py).
     #[arg(long, value_name = "DIR")]
     sor_data: Option<PathBuf>,
+    /// Instead, time the SPH fluid on the paper's layout (117 × 96 columns × 20 layers).
+    #[arg(long)]
+    sph: bool,
 }
 
 #[derive(Args)]
@@ -283,6 +286,10 @@ fn run(cli: Cli) -> Result<ExitCode> {
             (spec.noise, spec.drift) = (a.noise, a.drift);
             let n = vsph::synth::write(&spec, &a.out)?;
             eprintln!("wrote {n} synthetic frames ({}) to {}", spec.describe(), a.out.display());
+        }
+        Command::Bench(a) if a.sph => {
+            let scene = load_scene(a.scene.as_deref())?;
+            print!("{}", vsph::bench::sph(&scene, (117, 96), 20, a.frames.max(1) * 8));
         }
         Command::Bench(a) if a.sor_data.is_some() => {
             print!("{}", vsph::bench::outlier_removal(a.sor_data.as_deref().expect("checked"), a.frames.max(3))?);

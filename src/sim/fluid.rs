@@ -170,6 +170,8 @@ impl FluidParams {
 /// The fluid's particles, attribute by attribute.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct FluidState {
+    /// Particle ids (the order of the particles changes as they are sorted by cell).
+    pub id: Vec<u32>,
     pub position: Vec<[f32; 3]>,
     pub velocity: Vec<[f32; 3]>,
     pub density: Vec<f32>,
@@ -178,9 +180,29 @@ pub struct FluidState {
 }
 
 impl FluidState {
+    /// Particles with ids 0, 1, ...
     pub fn new(position: Vec<[f32; 3]>, velocity: Vec<[f32; 3]>) -> Self {
+        let id = (0..position.len() as u32).collect();
+        Self::with_ids(id, position, velocity)
+    }
+
+    pub fn with_ids(id: Vec<u32>, position: Vec<[f32; 3]>, velocity: Vec<[f32; 3]>) -> Self {
         let n = position.len();
-        Self { position, velocity, density: vec![0.0; n], pressure: vec![0.0; n], acceleration: vec![[0.0; 3]; n] }
+        Self { id, position, velocity, density: vec![0.0; n], pressure: vec![0.0; n], acceleration: vec![[0.0; 3]; n] }
+    }
+
+    /// Reorders every attribute so that new particle k is old particle `order[k]`.
+    fn permute(&mut self, order: &[u32]) {
+        fn apply<T: Copy + Send + Sync>(v: &mut Vec<T>, order: &[u32]) {
+            let sorted: Vec<T> = order.par_iter().map(|&i| v[i as usize]).collect();
+            *v = sorted;
+        }
+        apply(&mut self.id, order);
+        apply(&mut self.position, order);
+        apply(&mut self.velocity, order);
+        apply(&mut self.density, order);
+        apply(&mut self.pressure, order);
+        apply(&mut self.acceleration, order);
     }
 
     pub fn len(&self) -> usize {
@@ -209,9 +231,11 @@ impl Fluid {
         Self { params, state, grid }
     }
 
-    /// Densities and pressures from the current positions.
+    /// Sorts the particles by cell (the state is permuted into slot order), then densities and
+    /// pressures from the current positions.
     pub fn update_density(&mut self) {
         self.grid.build(&self.state.position);
+        self.state.permute(self.grid.order());
         let (p, grid, pos) = (&self.params, &self.grid, &self.state.position);
         let (b, inv_rho0) = (p.stiffness(), 1.0 / p.rest_density);
         self.state.density.par_iter_mut().zip(self.state.pressure.par_iter_mut()).enumerate().for_each(
@@ -235,6 +259,7 @@ impl Fluid {
         let (pos, vel, rho, pr) =
             (&self.state.position, &self.state.velocity, &self.state.density, &self.state.pressure);
         let mu = p.viscosity * p.rest_density;
+        let h2 = p.kernels.h * p.kernels.h;
         self.state.acceleration.par_iter_mut().enumerate().for_each(|(i, acc)| {
             let (xi, vi) = (pos[i], vel[i]);
             let mut a = p.gravity;
@@ -243,10 +268,11 @@ impl Fluid {
                     return;
                 }
                 let d = sub(xi, pos[j]);
-                let r = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
-                if r >= p.kernels.h || r == 0.0 {
+                let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+                if r2 >= h2 || r2 == 0.0 {
                     return;
                 }
+                let r = r2.sqrt();
                 let inv = 1.0 / (rho[i] * rho[j]);
                 let fp = p.pressure_scale
                     * p.mass

@@ -1,6 +1,7 @@
 //! Uniform-grid neighbour search (paper §5.1; Ihmsen et al.): cells of edge = kernel support,
 //! particles counting-sorted by cell (stable, so the order depends only on the positions), and a
-//! query visits the 27 cells around a point. Particles outside the grid's box are clamped into
+//! query visits the 27 cells around a point as 9 runs of consecutive slots. The fluid permutes
+//! its particles into slot order after each sort, so neighbour loops walk contiguous memory. Particles outside the grid's box are clamped into
 //! its border cells, so no particle is ever lost from a query.
 
 /// Particles sorted by cell.
@@ -59,8 +60,19 @@ impl NeighbourGrid {
         }
     }
 
-    /// Calls `f(j)` for every particle j in the 27 cells around `p` (a superset of those
-    /// within one cell edge), in a fixed order.
+    /// The particle sorted into slot `k` (slots run through the cells in order).
+    pub fn particle(&self, k: usize) -> usize {
+        self.order[k] as usize
+    }
+
+    /// The particles in slot order: a state permuted by this makes slot k particle k.
+    pub fn order(&self) -> &[u32] {
+        &self.order
+    }
+
+    /// Calls `f(k)` for every slot k in the 27 cells around `p` (a superset of the particles
+    /// within one cell edge), in a fixed order; [`NeighbourGrid::particle`] maps a slot to its
+    /// particle.
     #[inline]
     pub fn for_each_near(&self, p: [f32; 3], mut f: impl FnMut(usize)) {
         let c = self.coords(p);
@@ -70,8 +82,8 @@ impl NeighbourGrid {
                 let row = (z * self.dims[1] + y) * self.dims[0];
                 let xs = range(0);
                 let (a, b) = (self.cell_start[row + xs.start()] as usize, self.cell_start[row + xs.end() + 1] as usize);
-                for &j in &self.order[a..b] {
-                    f(j as usize);
+                for k in a..b {
+                    f(k);
                 }
             }
         }
@@ -92,7 +104,8 @@ mod tests {
         grid.build(&pts);
         for (i, p) in pts.iter().enumerate().step_by(37) {
             let mut found = Vec::new();
-            grid.for_each_near(*p, |j| {
+            grid.for_each_near(*p, |slot| {
+                let j = grid.particle(slot);
                 let d2: f32 = (0..3).map(|k| (p[k] - pts[j][k]).powi(2)).sum();
                 if d2 < h * h {
                     found.push(j);

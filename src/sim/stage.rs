@@ -20,7 +20,7 @@ use crate::scene::{OnCflViolation, Scene};
 
 pub struct SphStage {
     scene: Scene,
-    fluid: Option<(Fluid, Vec<u32>)>,
+    fluid: Option<Fluid>,
     last_frame: u32,
 }
 
@@ -29,7 +29,7 @@ impl SphStage {
         Self { scene: scene.clone(), fluid: None, last_frame: 0 }
     }
 
-    fn start(&self, p: &ParticleSet) -> Result<(Fluid, Vec<u32>)> {
+    fn start(&self, p: &ParticleSet) -> Result<Fluid> {
         if p.is_empty() {
             bail!("{RECON_VOLUME}: no particles to start the simulation from");
         }
@@ -58,10 +58,10 @@ impl SphStage {
             domain,
             (sph.wall_stiffness as f32, sph.wall_damping as f32),
         );
-        let state = FluidState::new(p.position.clone(), p.velocity.clone());
+        let state = FluidState::with_ids(p.id.clone(), p.position.clone(), p.velocity.clone());
         let mut fluid = Fluid::new(params, state);
         fluid.update_density();
-        Ok((fluid, p.id.clone()))
+        Ok(fluid)
     }
 
     /// Substeps for one frame: 1/(fps·dt), more if the time step breaks a stability bound.
@@ -89,7 +89,7 @@ impl SphStage {
     }
 
     fn emit(&self, frame: u32, out: &mut Outbox) -> Result<()> {
-        let (fluid, ids) = self.fluid.as_ref().expect("started");
+        let fluid = self.fluid.as_ref().expect("started");
         let st = &fluid.state;
         let rho0 = fluid.params.rest_density;
         let (mut ke, mut err_sum, mut err_max) = (0.0f64, 0.0f64, 0.0f64);
@@ -112,7 +112,7 @@ impl SphStage {
             SPH_STATE,
             frame,
             Artifact::Particles(ParticleSet {
-                id: ids.clone(),
+                id: st.id.clone(),
                 position: st.position.clone(),
                 velocity: st.velocity.clone(),
                 acceleration: None,
@@ -142,13 +142,10 @@ impl SphStage {
 
     /// Advances the simulation by one video frame, checking for blow-up after every substep.
     fn advance(&mut self, frame: u32) -> Result<()> {
-        let n = {
-            let (fluid, _) = self.fluid.as_ref().expect("started");
-            self.substeps(fluid, frame)?
-        };
+        let n = self.substeps(self.fluid.as_ref().expect("started"), frame)?;
         let dt = (1.0 / (self.scene.video.fps * f64::from(n))) as f32;
         let max_speed = self.scene.sph.max_speed as f32;
-        let (fluid, ids) = self.fluid.as_mut().expect("started");
+        let fluid = self.fluid.as_mut().expect("started");
         for _ in 0..n {
             fluid.step(dt);
             let bad = fluid.state.velocity.iter().position(|v| {
@@ -159,7 +156,7 @@ impl SphStage {
                 let v = fluid.state.velocity[i];
                 bail!(
                     "frame {frame}: the simulation blew up: particle id {} has velocity {v:?} (sph.max_speed = {max_speed} px/s)",
-                    ids[i]
+                    fluid.state.id[i]
                 );
             }
         }
