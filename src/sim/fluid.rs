@@ -214,11 +214,19 @@ impl FluidState {
     }
 }
 
-/// A fluid simulation: state, constants and the neighbour grid.
+/// Neighbours kept per particle by the density pass for the force pass.
+const NEIGHBOUR_CAPACITY: usize = 64;
+/// A neighbour count marking a list that overflowed (the force pass searches the grid again).
+const OVERFLOW: u16 = u16::MAX;
+
+/// A fluid simulation: state, constants, the neighbour grid and the neighbour lists.
 pub struct Fluid {
     pub params: FluidParams,
     pub state: FluidState,
     grid: NeighbourGrid,
+    /// `NEIGHBOUR_CAPACITY` slots per particle, filled by `update_density`.
+    neighbours: Vec<u32>,
+    neighbour_count: Vec<u16>,
 }
 
 fn sub(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
@@ -228,7 +236,7 @@ fn sub(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
 impl Fluid {
     pub fn new(params: FluidParams, state: FluidState) -> Self {
         let grid = NeighbourGrid::new(params.kernels.h, params.domain_lo, params.domain_hi);
-        Self { params, state, grid }
+        Self { params, state, grid, neighbours: Vec::new(), neighbour_count: Vec::new() }
     }
 
     /// Sorts the particles by cell (the state is permuted into slot order), then densities and
@@ -238,19 +246,36 @@ impl Fluid {
         self.state.permute(self.grid.order());
         let (p, grid, pos) = (&self.params, &self.grid, &self.state.position);
         let (b, inv_rho0) = (p.stiffness(), 1.0 / p.rest_density);
-        self.state.density.par_iter_mut().zip(self.state.pressure.par_iter_mut()).enumerate().for_each(
-            |(i, (rho, pr))| {
+        let h2 = p.kernels.h * p.kernels.h;
+        self.neighbours.resize(pos.len() * NEIGHBOUR_CAPACITY, 0);
+        self.neighbour_count.resize(pos.len(), 0);
+        self.state
+            .density
+            .par_iter_mut()
+            .zip(self.state.pressure.par_iter_mut())
+            .zip(self.neighbours.par_chunks_mut(NEIGHBOUR_CAPACITY).zip(self.neighbour_count.par_iter_mut()))
+            .enumerate()
+            .for_each(|(i, ((rho, pr), (list, count)))| {
                 let xi = pos[i];
-                let mut sum = 0.0;
+                let (mut sum, mut n) = (0.0, 0usize);
                 grid.for_each_near(xi, |j| {
                     let d = sub(xi, pos[j]);
-                    sum += p.kernels.poly6(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+                    let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+                    if r2 < h2 {
+                        sum += p.kernels.poly6(r2);
+                        if j != i {
+                            if n < NEIGHBOUR_CAPACITY {
+                                list[n] = j as u32;
+                            }
+                            n += 1;
+                        }
+                    }
                 });
+                *count = if n <= NEIGHBOUR_CAPACITY { n as u16 } else { OVERFLOW };
                 p.for_each_wall_point(xi, |d| sum += p.kernels.poly6(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]));
                 *rho = p.mass * sum;
                 *pr = (b * ((*rho * inv_rho0).powf(p.gamma) - 1.0)).max(0.0);
-            },
-        );
+            });
     }
 
     /// Accelerations (pressure, viscosity, gravity, walls) from the current state.
@@ -260,10 +285,11 @@ impl Fluid {
             (&self.state.position, &self.state.velocity, &self.state.density, &self.state.pressure);
         let mu = p.viscosity * p.rest_density;
         let h2 = p.kernels.h * p.kernels.h;
+        let (lists, counts) = (&self.neighbours, &self.neighbour_count);
         self.state.acceleration.par_iter_mut().enumerate().for_each(|(i, acc)| {
             let (xi, vi) = (pos[i], vel[i]);
             let mut a = p.gravity;
-            grid.for_each_near(xi, |j| {
+            let mut pair = |j: usize| {
                 if j == i {
                     return;
                 }
@@ -282,7 +308,14 @@ impl Fluid {
                 for k in 0..3 {
                     a[k] += fp * d[k] + fv * (vel[j][k] - vi[k]);
                 }
-            });
+            };
+            // The density pass's neighbour list, or the grid where it overflowed.
+            match counts[i] {
+                OVERFLOW => grid.for_each_near(xi, pair),
+                n => lists[i * NEIGHBOUR_CAPACITY..i * NEIGHBOUR_CAPACITY + n as usize]
+                    .iter()
+                    .for_each(|&j| pair(j as usize)),
+            }
             wall_acceleration(p, xi, vi, &mut a);
             let push = p.pressure_scale * 2.0 * p.mass * pr[i] / (rho[i] * rho[i]);
             let drag = mu * p.mass / (rho[i] * p.rest_density);
