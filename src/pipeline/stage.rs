@@ -23,6 +23,13 @@ impl Outbox {
     }
 }
 
+/// A `vsph.FrameStats` record of named per-frame statistics, for `/<topic>/stats`.
+pub fn stats_record(frame: u32, values: &[(&str, f64)]) -> Artifact {
+    let map: serde_json::Map<String, serde_json::Value> =
+        values.iter().map(|(k, v)| (k.to_string(), serde_json::json!(v))).collect();
+    Artifact::Json(serde_json::json!({ "frame": frame, "stats": map }))
+}
+
 /// A processing stage.
 pub trait Stage {
     fn name(&self) -> &'static str;

@@ -9,15 +9,8 @@ use super::stencil::Grid2;
 use super::{clean, remap, sfs, velocity, volume};
 use crate::artifact::{Artifact, Field, RgbImage};
 use crate::log::topics::{RECON_HEIGHT, RECON_HEIGHT_RAW, RECON_REMAP, RECON_VELOCITY, RECON_VOLUME, VIDEO_FRAME};
-use crate::pipeline::stage::{Outbox, Stage};
+use crate::pipeline::stage::{Outbox, Stage, stats_record as stats};
 use crate::scene::Scene;
-
-/// A statistics record for `/<topic>/stats`.
-fn stats(frame: u32, values: &[(&str, f64)]) -> Artifact {
-    let map: serde_json::Map<String, serde_json::Value> =
-        values.iter().map(|(k, v)| (k.to_string(), serde_json::json!(v))).collect();
-    Artifact::Json(serde_json::json!({ "frame": frame, "stats": map }))
-}
 
 fn stats_topic(topic: &str) -> String {
     format!("{topic}/stats")

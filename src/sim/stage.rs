@@ -15,7 +15,7 @@ use anyhow::{Result, bail};
 use super::fluid::{Fluid, FluidParams, FluidState};
 use crate::artifact::{Artifact, ParticleKind, ParticleSet};
 use crate::log::topics::{RECON_VOLUME, SPH_STATE};
-use crate::pipeline::stage::{Outbox, Stage};
+use crate::pipeline::stage::{Outbox, Stage, stats_record};
 use crate::scene::{OnCflViolation, Scene};
 
 pub struct SphStage {
@@ -121,22 +121,18 @@ impl SphStage {
                 kind: Some(vec![ParticleKind::Fluid; st.len()]),
             }),
         );
-        let stats: serde_json::Map<String, serde_json::Value> = [
-            ("particles", st.len() as f64),
-            ("max_speed", f64::from(vmax)),
-            ("mean_density_error", err_sum / st.len().max(1) as f64),
-            ("max_density_error", err_max),
-            ("kinetic_energy_j", ke),
-            ("cfl", cfl),
-        ]
-        .into_iter()
-        .map(|(k, v)| (k.to_string(), serde_json::json!(v)))
-        .collect();
-        out.push(
-            format!("{SPH_STATE}/stats"),
+        let stats = stats_record(
             frame,
-            Artifact::Json(serde_json::json!({ "frame": frame, "stats": stats })),
+            &[
+                ("particles", st.len() as f64),
+                ("max_speed", f64::from(vmax)),
+                ("mean_density_error", err_sum / st.len().max(1) as f64),
+                ("max_density_error", err_max),
+                ("kinetic_energy_j", ke),
+                ("cfl", cfl),
+            ],
         );
+        out.push(format!("{SPH_STATE}/stats"), frame, stats);
         Ok(())
     }
 
