@@ -87,3 +87,22 @@ fn degenerate_scenes_stay_finite_or_fail_by_name() {
         Err(e) => assert!(e.to_string().contains("blew up: particle id"), "{e}"),
     }
 }
+
+#[test]
+fn what_is_not_simulated_yet_is_refused_by_name() {
+    let mut scene = Scene::default();
+    scene.sph.boundary = vsph::scene::Boundary::Particles;
+    assert!(
+        run(&scene, lattice(3), 1)
+            .unwrap_err()
+            .to_string()
+            .contains("sph.boundary = \"particles\" is not implemented yet")
+    );
+    let scene = Scene::from_toml_str(
+        "[[solid]]\nname = \"box\"\nshape = \"box\"\nsize = [9.0, 9.0, 9.0]\nrelative_density = 0.5\nposition = [5.0, 5.0, 0.0]\n",
+    )
+    .unwrap();
+    assert!(
+        run(&scene, lattice(3), 1).unwrap_err().to_string().contains("solid `box`: rigid solids are not simulated yet")
+    );
+}

@@ -16,7 +16,7 @@ use super::fluid::{Fluid, FluidParams, FluidState};
 use crate::artifact::{Artifact, ParticleKind, ParticleSet};
 use crate::log::topics::{RECON_VOLUME, SPH_STATE};
 use crate::pipeline::stage::{Outbox, Stage, stats_record};
-use crate::scene::{OnCflViolation, Scene};
+use crate::scene::{Boundary, OnCflViolation, Scene};
 
 pub struct SphStage {
     scene: Scene,
@@ -34,6 +34,15 @@ impl SphStage {
             bail!("{RECON_VOLUME}: no particles to start the simulation from");
         }
         let sph = &self.scene.sph;
+        if sph.boundary == Boundary::Particles {
+            bail!("sph.boundary = \"particles\" is not implemented yet (use \"spring\")");
+        }
+        if let Some(solid) = self.scene.solids.first() {
+            bail!(
+                "solid `{}`: rigid solids are not simulated yet (run with --until volume, or without [[solid]])",
+                solid.name
+            );
+        }
         let radius = self.scene.volume.radius as f32;
         let mut lo = [f32::MAX; 3];
         let mut hi = [f32::MIN; 3];
