@@ -48,6 +48,9 @@ mod imp {
     use crate::artifact::{Field, ParticleKind, ParticleSet, TriMesh};
     use anyhow::Context;
 
+    /// Most velocity arrows drawn for one particle set.
+    const MAX_ARROWS: usize = 5000;
+
     /// A Rerun recording stream that mirrors the MCAP log.
     pub struct Mirror {
         rec: rerun::RecordingStream,
@@ -92,7 +95,7 @@ mod imp {
                     rec.log(topic, &rerun::Image::from_rgb24(img.data.clone(), [img.width, img.height]))?
                 }
                 Artifact::Field(f) => self.log_field(topic, f)?,
-                Artifact::Particles(p) => self.log_particles(topic, p)?,
+                Artifact::Particles(p) => self.log_particles(topic, p, fps)?,
                 Artifact::Transform(t) => {
                     let [x, y, z] = t.translation.map(|v| v as f32);
                     let [qx, qy, qz, qw] = t.rotation.map(|v| v as f32);
@@ -120,7 +123,7 @@ mod imp {
             Ok(())
         }
 
-        fn log_particles(&self, topic: &str, p: &ParticleSet) -> Result<()> {
+        fn log_particles(&self, topic: &str, p: &ParticleSet, fps: f64) -> Result<()> {
             let colors: Vec<rerun::Color> = match &p.kind {
                 Some(k) => k.iter().map(|&k| kind_color(k)).collect(),
                 None => vec![kind_color(ParticleKind::Fluid); p.len()],
@@ -129,10 +132,12 @@ mod imp {
                 topic,
                 &rerun::Points3D::new(p.position.iter().copied()).with_colors(colors).with_radii([1.5f32]),
             )?;
+            // Velocity arrows (one video frame's travel) for at most ~5000 particles.
+            let stride = p.len().div_ceil(MAX_ARROWS).max(1);
             self.rec.log(
                 format!("{topic}/velocity"),
-                &rerun::Arrows3D::from_vectors(p.velocity.iter().map(|v| v.map(|c| c / 25.0)))
-                    .with_origins(p.position.iter().copied()),
+                &rerun::Arrows3D::from_vectors(p.velocity.iter().step_by(stride).map(|v| v.map(|c| c / fps as f32)))
+                    .with_origins(p.position.iter().step_by(stride).copied()),
             )?;
             Ok(())
         }
