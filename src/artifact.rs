@@ -70,12 +70,6 @@ impl Field {
         Some(&self.planes[i])
     }
 
-    /// The plane called `name` for writing, if present.
-    pub fn plane_mut(&mut self, name: &str) -> Option<&mut Vec<f32>> {
-        let i = self.names.iter().position(|n| n == name)?;
-        Some(&mut self.planes[i])
-    }
-
     pub fn len(&self) -> usize {
         self.width as usize * self.height as usize
     }

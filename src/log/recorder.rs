@@ -74,10 +74,6 @@ impl Recorder {
         self.record_timing = on;
     }
 
-    pub fn records_timing(&self) -> bool {
-        self.record_timing
-    }
-
     pub fn fps(&self) -> f64 {
         self.fps
     }
