@@ -99,10 +99,9 @@ fn what_is_not_simulated_yet_is_refused_by_name() {
             .contains("sph.boundary = \"particles\" is not implemented yet")
     );
     let scene = Scene::from_toml_str(
-        "[[solid]]\nname = \"box\"\nshape = \"box\"\nsize = [9.0, 9.0, 9.0]\nrelative_density = 0.5\nposition = [5.0, 5.0, 0.0]\n",
+        "[[solid]]\nname = \"duck\"\nshape = \"mesh\"\npath = \"duck.obj\"\nrelative_density = 0.5\nposition = [5.0, 5.0, 0.0]\n",
     )
     .unwrap();
-    assert!(
-        run(&scene, lattice(3), 1).unwrap_err().to_string().contains("solid `box`: rigid solids are not simulated yet")
-    );
+    let e = run(&scene, lattice(3), 1).unwrap_err().to_string();
+    assert!(e.contains("solid `duck`: mesh solids are not sampled yet"), "{e}");
 }

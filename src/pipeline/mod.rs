@@ -63,12 +63,26 @@ pub fn demo_spec() -> SynthSpec {
     SynthSpec::preset(Preset::Waves)
 }
 
-/// The scene of the built-in demo: the defaults with the demo's light, and the global SFS
-/// method (Tsai–Shah recovers little of a wave's height: r ≈ 0.1 against 0.99, tests/recon_sfs.rs).
+/// The scene of the built-in demo: the defaults with the demo's light, the global SFS method
+/// (Tsai–Shah recovers little of a wave's height: r ≈ 0.1 against 0.99, tests/recon_sfs.rs),
+/// and a box of half the water's density floating in the middle.
 pub fn demo_scene() -> Scene {
     let mut scene = Scene::default();
     scene.sfs.light = crate::synth::scene_light(&demo_spec());
     scene.sfs.method = crate::scene::SfsMethod::Global;
+    let spec = demo_spec();
+    scene.solids.push(crate::scene::Solid {
+        name: "box".into(),
+        shape: crate::scene::SolidShape::Box,
+        size: Some([30.0, 30.0, 18.0]),
+        radius: None,
+        path: None,
+        relative_density: 0.5,
+        position: [f64::from(spec.width) / 2.0, f64::from(spec.height) / 2.0, 0.0],
+        orientation_deg: [0.0, 0.0, 10.0],
+        velocity: [0.0; 3],
+        angular_velocity: [0.0; 3],
+    });
     scene
 }
 

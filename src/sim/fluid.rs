@@ -31,8 +31,11 @@
 
 use rayon::prelude::*;
 
+use nalgebra::Vector3;
+
 use super::grid::NeighbourGrid;
 use super::kernels::Kernels;
+use super::solid::RigidBody;
 
 /// Constants of one fluid simulation, in pixels, seconds and kg/px³.
 #[derive(Clone, Debug, PartialEq)]
@@ -223,10 +226,41 @@ const OVERFLOW: u16 = u16::MAX;
 pub struct Fluid {
     pub params: FluidParams,
     pub state: FluidState,
+    /// Rigid solids coupled to the fluid (none: no coupling work at all).
+    pub bodies: Vec<RigidBody>,
     grid: NeighbourGrid,
     /// `NEIGHBOUR_CAPACITY` slots per particle, filled by `update_density`.
     neighbours: Vec<u32>,
     neighbour_count: Vec<u16>,
+    samples: Samples,
+}
+
+/// The solids' sample particles of the current step, sorted by cell.
+#[derive(Default)]
+struct Samples {
+    grid: NeighbourGrid,
+    position: Vec<[f32; 3]>,
+    psi: Vec<f32>,
+    body: Vec<u32>,
+}
+
+impl Samples {
+    fn gather(&mut self, bodies: &[RigidBody], params: &FluidParams) {
+        let (mut position, mut psi, mut body) = (Vec::new(), Vec::new(), Vec::new());
+        for (bi, b) in bodies.iter().enumerate() {
+            position.extend(b.points());
+            psi.extend_from_slice(&b.psi);
+            body.extend(std::iter::repeat_n(bi as u32, b.psi.len()));
+        }
+        if self.grid.order().is_empty() && !position.is_empty() {
+            self.grid = NeighbourGrid::new(params.kernels.h, params.domain_lo, params.domain_hi);
+        }
+        self.grid.build(&position);
+        let order = self.grid.order();
+        self.position = order.iter().map(|&i| position[i as usize]).collect();
+        self.psi = order.iter().map(|&i| psi[i as usize]).collect();
+        self.body = order.iter().map(|&i| body[i as usize]).collect();
+    }
 }
 
 fn sub(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
@@ -236,7 +270,15 @@ fn sub(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
 impl Fluid {
     pub fn new(params: FluidParams, state: FluidState) -> Self {
         let grid = NeighbourGrid::new(params.kernels.h, params.domain_lo, params.domain_hi);
-        Self { params, state, grid, neighbours: Vec::new(), neighbour_count: Vec::new() }
+        Self {
+            params,
+            state,
+            bodies: Vec::new(),
+            grid,
+            neighbours: Vec::new(),
+            neighbour_count: Vec::new(),
+            samples: Samples::default(),
+        }
     }
 
     /// Sorts the particles by cell (the state is permuted into slot order), then densities and
@@ -244,7 +286,8 @@ impl Fluid {
     pub fn update_density(&mut self) {
         self.grid.build(&self.state.position);
         self.state.permute(self.grid.order());
-        let (p, grid, pos) = (&self.params, &self.grid, &self.state.position);
+        self.samples.gather(&self.bodies, &self.params);
+        let (p, grid, pos, samples) = (&self.params, &self.grid, &self.state.position, &self.samples);
         let (b, inv_rho0) = (p.stiffness(), 1.0 / p.rest_density);
         let h2 = p.kernels.h * p.kernels.h;
         self.neighbours.resize(pos.len() * NEIGHBOUR_CAPACITY, 0);
@@ -273,7 +316,14 @@ impl Fluid {
                 });
                 *count = if n <= NEIGHBOUR_CAPACITY { n as u16 } else { OVERFLOW };
                 p.for_each_wall_point(xi, |d| sum += p.kernels.poly6(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]));
-                *rho = p.mass * sum;
+                let mut solid = 0.0;
+                if !samples.position.is_empty() {
+                    samples.grid.for_each_near(xi, |b| {
+                        let d = sub(xi, samples.position[b]);
+                        solid += samples.psi[b] * p.kernels.poly6(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+                    });
+                }
+                *rho = p.mass * sum + solid;
                 *pr = (b * ((*rho * inv_rho0).powf(p.gamma) - 1.0)).max(0.0);
             });
     }
@@ -285,7 +335,7 @@ impl Fluid {
             (&self.state.position, &self.state.velocity, &self.state.density, &self.state.pressure);
         let mu = p.viscosity * p.rest_density;
         let h2 = p.kernels.h * p.kernels.h;
-        let (lists, counts) = (&self.neighbours, &self.neighbour_count);
+        let (lists, counts, samples) = (&self.neighbours, &self.neighbour_count, &self.samples);
         self.state.acceleration.par_iter_mut().enumerate().for_each(|(i, acc)| {
             let (xi, vi) = (pos[i], vel[i]);
             let mut a = p.gravity;
@@ -326,14 +376,74 @@ impl Fluid {
                     a[k] += g * d[k] - v * vi[k];
                 }
             });
+            if !samples.position.is_empty() {
+                let push = p.pressure_scale * 2.0 * pr[i] / (rho[i] * rho[i]);
+                samples.grid.for_each_near(xi, |b| {
+                    let d = sub(xi, samples.position[b]);
+                    let r = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+                    let g = push * samples.psi[b] * p.kernels.spiky_grad_over_r(r);
+                    for k in 0..3 {
+                        a[k] += g * d[k];
+                    }
+                });
+            }
             *acc = a;
         });
+    }
+
+    /// The force on each solid sample from the fluid: the opposite of what it gives the fluid.
+    fn sample_forces(&self) -> Vec<[f64; 3]> {
+        let (p, samples, st) = (&self.params, &self.samples, &self.state);
+        (0..samples.position.len())
+            .into_par_iter()
+            .map(|b| {
+                let xb = samples.position[b];
+                let mut f = [0.0f64; 3];
+                self.grid.for_each_near(xb, |i| {
+                    let d = sub(st.position[i], xb);
+                    let r = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+                    let push = p.pressure_scale * 2.0 * st.pressure[i] / (st.density[i] * st.density[i]);
+                    let g = f64::from(p.mass * push * samples.psi[b] * p.kernels.spiky_grad_over_r(r));
+                    for k in 0..3 {
+                        f[k] -= g * f64::from(d[k]);
+                    }
+                });
+                // The walls push a sample that comes within R like a fluid particle.
+                let mut w = [0.0f32; 3];
+                wall_acceleration(p, xb, [0.0; 3], &mut w);
+                for k in 0..3 {
+                    f[k] += f64::from(w[k] * p.mass);
+                }
+                f
+            })
+            .collect()
+    }
+
+    /// Moves the solids one step under gravity, the fluid's forces and the walls.
+    fn move_bodies(&mut self, dt: f32) {
+        if self.bodies.is_empty() {
+            return;
+        }
+        let forces = self.sample_forces();
+        let mut totals = vec![(Vector3::<f64>::zeros(), Vector3::<f64>::zeros()); self.bodies.len()];
+        for (b, f) in forces.iter().enumerate() {
+            let bi = self.samples.body[b] as usize;
+            let f = Vector3::from(*f);
+            let r = Vector3::from(self.samples.position[b].map(f64::from)) - self.bodies[bi].position;
+            totals[bi].0 += f;
+            totals[bi].1 += r.cross(&f);
+        }
+        let g = Vector3::from(self.params.gravity.map(f64::from));
+        for (body, (force, torque)) in self.bodies.iter_mut().zip(totals) {
+            body.integrate(force + g * body.mass, torque, f64::from(dt));
+        }
     }
 
     /// One symplectic Euler step of `dt` seconds.
     pub fn step(&mut self, dt: f32) {
         self.update_density();
         self.update_acceleration();
+        self.move_bodies(dt);
         let s = &mut self.state;
         s.velocity.par_iter_mut().zip(s.position.par_iter_mut()).zip(&s.acceleration).for_each(|((v, x), a)| {
             for k in 0..3 {

@@ -1,8 +1,9 @@
 //! The SPH simulation (paper §5.1–5.2): kernels (`kernels`), the uniform-grid neighbour
-//! search (`grid`), the weakly compressible fluid with its walls (`fluid`) and the pipeline
-//! stage (`stage`). Rigid solids (eq. 13–18) are not simulated yet.
+//! search (`grid`), the weakly compressible fluid with its walls (`fluid`), rigid solids coupled
+//! to it two ways (`solid`) and the pipeline stage (`stage`).
 
 pub mod fluid;
 pub mod grid;
 pub mod kernels;
+pub mod solid;
 pub mod stage;

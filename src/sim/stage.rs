@@ -13,8 +13,10 @@
 use anyhow::{Result, bail};
 
 use super::fluid::{Fluid, FluidParams, FluidState};
-use crate::artifact::{Artifact, ParticleKind, ParticleSet};
-use crate::log::topics::{RECON_VOLUME, SPH_STATE};
+use super::grid::NeighbourGrid;
+use super::solid::RigidBody;
+use crate::artifact::{Artifact, ParticleKind, ParticleSet, RigidTransform};
+use crate::log::topics::{RECON_VOLUME, SPH_SOLID_PREFIX, SPH_STATE};
 use crate::pipeline::stage::{Outbox, Stage, stats_record};
 use crate::scene::{Boundary, OnCflViolation, Scene};
 
@@ -36,12 +38,6 @@ impl SphStage {
         let sph = &self.scene.sph;
         if sph.boundary == Boundary::Particles {
             bail!("sph.boundary = \"particles\" is not implemented yet (use \"spring\")");
-        }
-        if let Some(solid) = self.scene.solids.first() {
-            bail!(
-                "solid `{}`: rigid solids are not simulated yet (run with --until volume, or without [[solid]])",
-                solid.name
-            );
         }
         let radius = self.scene.volume.radius as f32;
         let mut lo = [f32::MAX; 3];
@@ -67,8 +63,30 @@ impl SphStage {
             domain,
             (sph.wall_stiffness as f32, sph.wall_damping as f32),
         );
-        let state = FluidState::with_ids(p.id.clone(), p.position.clone(), p.velocity.clone());
+        let (spacing, rho0, mass) = (f64::from(params.spacing), f64::from(params.rest_density), params.mass);
+        let bodies =
+            self.scene.solids.iter().map(|s| RigidBody::sample(s, spacing, rho0, mass)).collect::<Result<Vec<_>>>()?;
+        // The solids displace the water: fluid particles closer than the spacing to a sample go.
+        let samples: Vec<[f32; 3]> = bodies.iter().flat_map(RigidBody::points).collect();
+        let mut near = NeighbourGrid::new(params.spacing, domain.0, domain.1);
+        near.build(&samples);
+        let s2 = params.spacing * params.spacing;
+        let keep: Vec<usize> = (0..p.len())
+            .filter(|&i| {
+                let x = p.position[i];
+                let mut clear = true;
+                near.for_each_near(x, |k| {
+                    let q = samples[near.particle(k)];
+                    clear &= (0..3).map(|a| (x[a] - q[a]).powi(2)).sum::<f32>() >= s2;
+                });
+                clear
+            })
+            .collect();
+        let pick = |v: &[[f32; 3]]| keep.iter().map(|&i| v[i]).collect::<Vec<_>>();
+        let ids = keep.iter().map(|&i| p.id[i]).collect();
+        let state = FluidState::with_ids(ids, pick(&p.position), pick(&p.velocity));
         let mut fluid = Fluid::new(params, state);
+        fluid.bodies = bodies;
         fluid.update_density();
         Ok(fluid)
     }
@@ -117,19 +135,26 @@ impl SphStage {
         }
         let vmax = fluid.max_speed();
         let cfl = f64::from(vmax + fluid.params.speed_of_sound) * self.scene.sph.dt / f64::from(fluid.params.kernels.h);
-        out.push(
-            SPH_STATE,
-            frame,
-            Artifact::Particles(ParticleSet {
-                id: st.id.clone(),
-                position: st.position.clone(),
-                velocity: st.velocity.clone(),
-                acceleration: None,
-                density: Some(st.density.clone()),
-                pressure: Some(st.pressure.clone()),
-                kind: Some(vec![ParticleKind::Fluid; st.len()]),
-            }),
-        );
+        let mut set = ParticleSet {
+            id: st.id.clone(),
+            position: st.position.clone(),
+            velocity: st.velocity.clone(),
+            acceleration: None,
+            density: Some(st.density.clone()),
+            pressure: Some(st.pressure.clone()),
+            kind: Some(vec![ParticleKind::Fluid; st.len()]),
+        };
+        // The solids' samples follow, with ids 2³¹ + 2²⁰·body + sample.
+        for (bi, body) in fluid.bodies.iter().enumerate() {
+            let n = body.offsets.len();
+            set.id.extend((0..n as u32).map(|k| (1 << 31) | ((bi as u32) << 20) | k));
+            set.position.extend(body.points());
+            set.velocity.extend(body.point_velocities());
+            set.density.as_mut().expect("set").extend(std::iter::repeat_n(rho0, n));
+            set.pressure.as_mut().expect("set").extend(std::iter::repeat_n(0.0, n));
+            set.kind.as_mut().expect("set").extend(std::iter::repeat_n(ParticleKind::Solid, n));
+        }
+        out.push(SPH_STATE, frame, Artifact::Particles(set));
         let stats = stats_record(
             frame,
             &[
@@ -142,6 +167,39 @@ impl SphStage {
             ],
         );
         out.push(format!("{SPH_STATE}/stats"), frame, stats);
+        for body in &fluid.bodies {
+            let topic = format!("{SPH_SOLID_PREFIX}{}", body.name);
+            let q = body.orientation.coords;
+            out.push(
+                topic.clone(),
+                frame,
+                Artifact::Transform(RigidTransform {
+                    parent: "world".into(),
+                    child: body.name.clone(),
+                    translation: body.position.into(),
+                    rotation: [q.x, q.y, q.z, q.w],
+                }),
+            );
+            // Force in newtons and torque in N·m (masses are ρ₀ per px³ times px³, lengths px).
+            let mpp = self.scene.video.metres_per_pixel;
+            let (v, w, f, t) =
+                (body.velocity, body.angular_velocity, body.force * mpp.powi(4), body.torque * mpp.powi(5));
+            let values = [
+                ("vx", v.x),
+                ("vy", v.y),
+                ("vz", v.z),
+                ("wx", w.x),
+                ("wy", w.y),
+                ("wz", w.z),
+                ("fx_n", f.x),
+                ("fy_n", f.y),
+                ("fz_n", f.z),
+                ("tx_nm", t.x),
+                ("ty_nm", t.y),
+                ("tz_nm", t.z),
+            ];
+            out.push(format!("{topic}/stats"), frame, stats_record(frame, &values));
+        }
         Ok(())
     }
 
