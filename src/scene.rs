@@ -175,6 +175,8 @@ pub struct Sph {
     pub boundary: Boundary,
     pub wall_stiffness: f64,
     pub wall_damping: f64,
+    /// β of the contact impulses (eq. 17).
+    pub contact_beta: f64,
     pub on_cfl_violation: OnCflViolation,
     pub max_speed: f64,
 }
@@ -359,6 +361,7 @@ impl Scene {
         c.at_least("sph.wall_stiffness", p.wall_stiffness, 0.0);
         c.at_least("sph.wall_damping", p.wall_damping, 0.0);
         c.positive("sph.max_speed", p.max_speed);
+        c.range("sph.contact_beta", p.contact_beta, 0.0, 1.0);
         if self.video.fps.is_finite() && p.dt.is_finite() && p.dt > 1.0 / self.video.fps {
             c.fail(format!("sph.dt = {}: must not exceed one frame (1/video.fps = {})", p.dt, 1.0 / self.video.fps));
         }

@@ -19,8 +19,9 @@
 //! Walls are the paper's stationary spring–damper boundary: a particle closer than R to a wall
 //! of the domain box gets a = (k_s·δ − k_d·(v·n))·n, δ its penetration and n the wall's inward
 //! normal. Springs alone leave the particles next to a wall with half their neighbours, so with
-//! no pressure there the fluid collapses onto the wall; each wall therefore also acts as a frozen
-//! half-lattice of particles continuing the fluid's rest lattice behind it (as boundary
+//! no pressure there the fluid collapses onto the wall (a 60 px column at rest settles 6.2 px
+//! lower, measured); with `wall_particles` (scene `sph.boundary = "particles"`, the default)
+//! each wall therefore also acts as a frozen half-lattice of particles continuing the fluid's rest lattice behind it (as boundary
 //! particles do, Akinci et al. 2012, generated on the fly where a particle is within h of a wall,
 //! each point behind a corner counted once): it adds its density m·Σ_b W(r_b) and, mirroring
 //! the particle's own pressure (p_b = pᵢ, ρ_b = ρᵢ), the force −2m·pᵢ/ρᵢ²·Σ_b ∇W_spiky, and,
@@ -61,6 +62,9 @@ pub struct FluidParams {
     pub domain_hi: [f32; 3],
     pub wall_stiffness: f32,
     pub wall_damping: f32,
+    /// Whether each wall is backed by its frozen half-lattice of particles (`sph.boundary =
+    /// "particles"`); without it only the paper's springs act (`"spring"`).
+    pub wall_particles: bool,
 }
 
 impl FluidParams {
@@ -110,6 +114,7 @@ impl FluidParams {
             domain_hi: domain.1,
             wall_stiffness: walls.0,
             wall_damping: walls.1,
+            wall_particles: true,
         }
     }
 
@@ -129,6 +134,9 @@ impl FluidParams {
     /// aligned with x), and a point behind an earlier wall of [`FluidParams::walls`] belongs to
     /// that wall alone.
     fn for_each_wall_point(&self, x: [f32; 3], mut f: impl FnMut([f32; 3])) {
+        if !self.wall_particles {
+            return;
+        }
         let (h, s) = (self.kernels.h, self.spacing);
         let walls = self.walls();
         let reach = (h / s).ceil() as i32;
@@ -228,6 +236,8 @@ pub struct Fluid {
     pub state: FluidState,
     /// Rigid solids coupled to the fluid (none: no coupling work at all).
     pub bodies: Vec<RigidBody>,
+    /// β of the contact impulses (eq. 17): the share of tangential relative velocity kept.
+    pub contact_beta: f32,
     grid: NeighbourGrid,
     /// `NEIGHBOUR_CAPACITY` slots per particle, filled by `update_density`.
     neighbours: Vec<u32>,
@@ -274,6 +284,7 @@ impl Fluid {
             params,
             state,
             bodies: Vec::new(),
+            contact_beta: 0.5,
             grid,
             neighbours: Vec::new(),
             neighbour_count: Vec::new(),
@@ -439,15 +450,60 @@ impl Fluid {
         }
     }
 
-    /// One symplectic Euler step of `dt` seconds.
+    /// Contact impulses (eq. 15–17) for fluid particles closer than 2R to a solid sample,
+    /// applied one after another in particle order, nearest sample first.
+    fn contacts(&mut self) {
+        if self.bodies.is_empty() {
+            return;
+        }
+        let (s2, samples, pos) = (self.params.spacing * self.params.spacing, &self.samples, &self.state.position);
+        let touching: Vec<(usize, usize)> = (0..pos.len())
+            .into_par_iter()
+            .filter_map(|i| {
+                let mut best: Option<(f32, usize)> = None;
+                samples.grid.for_each_near(pos[i], |b| {
+                    let d = sub(pos[i], samples.position[b]);
+                    let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+                    if r2 < s2 && r2 > 0.0 && best.is_none_or(|(r, _)| r2 < r) {
+                        best = Some((r2, b));
+                    }
+                });
+                best.map(|(_, b)| (i, b))
+            })
+            .collect();
+        let (radius, mass, beta) =
+            (f64::from(self.params.radius), f64::from(self.params.mass), f64::from(self.contact_beta));
+        for (i, b) in touching {
+            let xs = Vector3::from(self.samples.position[b].map(f64::from));
+            let xf = Vector3::from(self.state.position[i].map(f64::from));
+            let n = (xf - xs).normalize();
+            let v_f = Vector3::from(self.state.velocity[i].map(f64::from));
+            let body = &mut self.bodies[self.samples.body[b] as usize];
+            if let Some(dv) = body.contact(xs + n * radius, n, v_f, mass, beta) {
+                let v = &mut self.state.velocity[i];
+                for k in 0..3 {
+                    v[k] += dv[k] as f32;
+                }
+            }
+        }
+    }
+
+    /// One symplectic Euler step of `dt` seconds: forces, solids, fluid velocities, contacts,
+    /// positions.
     pub fn step(&mut self, dt: f32) {
         self.update_density();
         self.update_acceleration();
         self.move_bodies(dt);
         let s = &mut self.state;
-        s.velocity.par_iter_mut().zip(s.position.par_iter_mut()).zip(&s.acceleration).for_each(|((v, x), a)| {
+        s.velocity.par_iter_mut().zip(&s.acceleration).for_each(|(v, a)| {
             for k in 0..3 {
                 v[k] += a[k] * dt;
+            }
+        });
+        self.contacts();
+        let s = &mut self.state;
+        s.position.par_iter_mut().zip(&s.velocity).for_each(|(x, v)| {
+            for k in 0..3 {
                 x[k] += v[k] * dt;
             }
         });

@@ -7,7 +7,9 @@
 //! Coupling follows Akinci et al. (2012): each sample b is a boundary particle with a
 //! fluid-equivalent mass ψ_b; it adds ψ_b·W to the density of the fluid around it and pushes
 //! fluid particle i with the mirrored pressure, −2·ψ_b·pᵢ/ρᵢ²·∇W_ib, and the fluid pushes back
-//! on b with the opposite force, so momentum is conserved. Akinci's ψ_b = ρ₀/Σ_k W_bk is made
+//! on b with the opposite force, so momentum is conserved. On top of that pressure coupling,
+//! a fluid particle closer than 2R to a sample and moving into it gets the paper's contact
+//! impulse (eq. 15–17, [`RigidBody::contact`]), which keeps it out of the solid. Akinci's ψ_b = ρ₀/Σ_k W_bk is made
 //! for a single layer of boundary samples; a solid sampled full at the fluid's spacing continues
 //! the fluid's rest lattice, so ψ_b is the fluid particle's mass (with Akinci's ψ, which doubles
 //! on the surface layer, a box of density 0.5 floated only 0.375 submerged: measured). The paper's contact
@@ -116,6 +118,40 @@ impl RigidBody {
             .iter()
             .map(|q| (self.velocity + self.angular_velocity.cross(&(self.orientation * q))).map(|v| v as f32).into())
             .collect()
+    }
+
+    /// The paper's contact impulse (eq. 15–17) between this body and a fluid particle of mass
+    /// `fluid_mass` and velocity `v_f` touching it at `x_c` with normal `n` (from the solid to
+    /// the fluid). The relative velocity v_r = v_f − v_c, v_c = v_o + ω × r, r = x_c − x_o, is set
+    /// to its tangential part times β (eq. 17's v_i = β(v_r − (v_r·n)n) − v_r is the change) by
+    /// the impulse P = K⁻¹ v_i with K = (1/m_f + 1/M)·E − [r]× I⁻¹ [r]× — the physically
+    /// consistent reading of eq. 15, whose printed sum of a scalar and a matrix is this
+    /// effective-mass matrix, and whose 1/Δt turns the impulse into a force. P goes to the fluid
+    /// particle and −P to the body, so momentum is conserved. Returns the fluid particle's velocity
+    /// change, or `None` when they are separating.
+    pub fn contact(
+        &mut self,
+        x_c: Vector3<f64>,
+        n: Vector3<f64>,
+        v_f: Vector3<f64>,
+        fluid_mass: f64,
+        beta: f64,
+    ) -> Option<Vector3<f64>> {
+        let r = x_c - self.position;
+        let v_r = v_f - (self.velocity + self.angular_velocity.cross(&r));
+        let vn = v_r.dot(&n);
+        if vn >= 0.0 {
+            return None;
+        }
+        let v_i = beta * (v_r - vn * n) - v_r;
+        let rot = self.orientation.to_rotation_matrix();
+        let inv_inertia = (rot.matrix() * self.inertia_body * rot.matrix().transpose()).try_inverse()?;
+        let rx = r.cross_matrix();
+        let k = Matrix3::identity() * (1.0 / fluid_mass + 1.0 / self.mass) - rx * inv_inertia * rx;
+        let impulse = k.try_inverse()? * v_i;
+        self.velocity -= impulse / self.mass;
+        self.angular_velocity -= inv_inertia * r.cross(&impulse);
+        Some(impulse / fluid_mass)
     }
 
     /// One semi-implicit Euler step under `force` and `torque` (world frame, about x_o).

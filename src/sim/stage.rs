@@ -36,9 +36,6 @@ impl SphStage {
             bail!("{RECON_VOLUME}: no particles to start the simulation from");
         }
         let sph = &self.scene.sph;
-        if sph.boundary == Boundary::Particles {
-            bail!("sph.boundary = \"particles\" is not implemented yet (use \"spring\")");
-        }
         let radius = self.scene.volume.radius as f32;
         let mut lo = [f32::MAX; 3];
         let mut hi = [f32::MIN; 3];
@@ -63,6 +60,8 @@ impl SphStage {
             domain,
             (sph.wall_stiffness as f32, sph.wall_damping as f32),
         );
+        let mut params = params;
+        params.wall_particles = sph.boundary == Boundary::Particles;
         let (spacing, rho0, mass) = (f64::from(params.spacing), f64::from(params.rest_density), params.mass);
         let bodies =
             self.scene.solids.iter().map(|s| RigidBody::sample(s, spacing, rho0, mass)).collect::<Result<Vec<_>>>()?;
@@ -87,6 +86,7 @@ impl SphStage {
         let state = FluidState::with_ids(ids, pick(&p.position), pick(&p.velocity));
         let mut fluid = Fluid::new(params, state);
         fluid.bodies = bodies;
+        fluid.contact_beta = sph.contact_beta as f32;
         fluid.update_density();
         Ok(fluid)
     }
