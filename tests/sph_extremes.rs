@@ -89,13 +89,13 @@ fn degenerate_scenes_stay_finite_or_fail_by_name() {
 }
 
 #[test]
-fn mesh_solids_are_refused_by_name_and_extreme_solid_densities_stay_finite() {
+fn a_missing_mesh_is_named_and_extreme_solid_densities_stay_finite() {
     let scene = Scene::from_toml_str(
         "[[solid]]\nname = \"duck\"\nshape = \"mesh\"\npath = \"duck.obj\"\nrelative_density = 0.5\nposition = [5.0, 5.0, 0.0]\n",
     )
     .unwrap();
-    let e = run(&scene, lattice(3), 1).unwrap_err().to_string();
-    assert!(e.contains("solid `duck`: mesh solids are not sampled yet"), "{e}");
+    let e = format!("{:#}", run(&scene, lattice(3), 1).unwrap_err());
+    assert!(e.contains("solid `duck`: cannot read mesh duck.obj"), "{e}");
     for density in [1e-3, 1e3] {
         let scene = Scene::from_toml_str(&format!(
             "[[solid]]\nname = \"b\"\nshape = \"box\"\nsize = [6.0, 6.0, 6.0]\nrelative_density = {density}\nposition = [8.0, 8.0, -5.0]\n"
