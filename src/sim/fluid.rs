@@ -202,18 +202,20 @@ impl FluidState {
         Self { id, position, velocity, density: vec![0.0; n], pressure: vec![0.0; n], acceleration: vec![[0.0; 3]; n] }
     }
 
-    /// Reorders every attribute so that new particle k is old particle `order[k]`.
-    fn permute(&mut self, order: &[u32]) {
-        fn apply<T: Copy + Send + Sync>(v: &mut Vec<T>, order: &[u32]) {
-            let sorted: Vec<T> = order.par_iter().map(|&i| v[i as usize]).collect();
-            *v = sorted;
+    /// Reorders every attribute so that new particle k is old particle `order[k]`, through the
+    /// scratch buffers (no allocation once they are sized).
+    fn permute(&mut self, order: &[u32], scratch: &mut Scratch) {
+        fn apply<T: Copy + Send + Sync>(v: &mut Vec<T>, order: &[u32], tmp: &mut Vec<T>) {
+            tmp.clear();
+            tmp.extend(order.iter().map(|&i| v[i as usize]));
+            std::mem::swap(v, tmp);
         }
-        apply(&mut self.id, order);
-        apply(&mut self.position, order);
-        apply(&mut self.velocity, order);
-        apply(&mut self.density, order);
-        apply(&mut self.pressure, order);
-        apply(&mut self.acceleration, order);
+        apply(&mut self.id, order, &mut scratch.ids);
+        apply(&mut self.position, order, &mut scratch.vectors);
+        apply(&mut self.velocity, order, &mut scratch.vectors);
+        apply(&mut self.acceleration, order, &mut scratch.vectors);
+        apply(&mut self.density, order, &mut scratch.scalars);
+        apply(&mut self.pressure, order, &mut scratch.scalars);
     }
 
     pub fn len(&self) -> usize {
@@ -223,6 +225,14 @@ impl FluidState {
     pub fn is_empty(&self) -> bool {
         self.position.is_empty()
     }
+}
+
+/// Buffers the sort by cell permutes through.
+#[derive(Default)]
+struct Scratch {
+    ids: Vec<u32>,
+    vectors: Vec<[f32; 3]>,
+    scalars: Vec<f32>,
 }
 
 /// Neighbours kept per particle by the density pass for the force pass.
@@ -243,6 +253,7 @@ pub struct Fluid {
     neighbours: Vec<u32>,
     neighbour_count: Vec<u16>,
     samples: Samples,
+    scratch: Scratch,
 }
 
 /// The solids' sample particles of the current step, sorted by cell.
@@ -289,6 +300,7 @@ impl Fluid {
             neighbours: Vec::new(),
             neighbour_count: Vec::new(),
             samples: Samples::default(),
+            scratch: Scratch::default(),
         }
     }
 
@@ -296,7 +308,7 @@ impl Fluid {
     /// pressures from the current positions.
     pub fn update_density(&mut self) {
         self.grid.build(&self.state.position);
-        self.state.permute(self.grid.order());
+        self.state.permute(self.grid.order(), &mut self.scratch);
         self.samples.gather(&self.bodies, &self.params);
         let (p, grid, pos, samples) = (&self.params, &self.grid, &self.state.position, &self.samples);
         let (b, inv_rho0) = (p.stiffness(), 1.0 / p.rest_density);

@@ -15,6 +15,8 @@ pub struct NeighbourGrid {
     /// Particle indices sorted by cell, ascending within a cell.
     order: Vec<u32>,
     cell_of: Vec<u32>,
+    /// Scratch of the counting sort.
+    next: Vec<u32>,
 }
 
 impl NeighbourGrid {
@@ -28,6 +30,7 @@ impl NeighbourGrid {
             cell_start: vec![0; dims[0] * dims[1] * dims[2] + 1],
             order: Vec::new(),
             cell_of: Vec::new(),
+            next: Vec::new(),
         }
     }
 
@@ -39,7 +42,7 @@ impl NeighbourGrid {
         (c[2] * self.dims[1] + c[1]) * self.dims[0] + c[0]
     }
 
-    /// Sorts `positions` into the cells (counting sort, no allocation once sized).
+    /// Sorts `positions` into the cells (counting sort; no allocation once the buffers are sized).
     pub fn build(&mut self, positions: &[[f32; 3]]) {
         let mut cell_of = std::mem::take(&mut self.cell_of);
         cell_of.clear();
@@ -53,10 +56,11 @@ impl NeighbourGrid {
             self.cell_start[i] += self.cell_start[i - 1];
         }
         self.order.resize(positions.len(), 0);
-        let mut next = self.cell_start.clone();
+        self.next.clear();
+        self.next.extend_from_slice(&self.cell_start);
         for (i, &c) in self.cell_of.iter().enumerate() {
-            self.order[next[c as usize] as usize] = i as u32;
-            next[c as usize] += 1;
+            self.order[self.next[c as usize] as usize] = i as u32;
+            self.next[c as usize] += 1;
         }
     }
 
