@@ -36,7 +36,7 @@ enum Command {
     Synth(SynthArgs),
     /// Print the scene configuration.
     Scene(SceneArgs),
-    /// Time the reconstruction stages on synthetic waves (ms per frame).
+    /// Benchmarks: reconstruction ms per frame on synthetic waves, or --sph, or --sor-data.
     Bench(BenchArgs),
 }
 
