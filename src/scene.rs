@@ -131,6 +131,8 @@ pub struct Remap {
 #[serde(deny_unknown_fields)]
 pub struct Velocity {
     pub alpha: f64,
+    /// Weight γ of a γ²|w|² term added to eq. 7 (0 = the paper's).
+    pub magnitude_weight: f64,
     pub tolerance: f64,
     pub max_iterations: u32,
 }
@@ -342,6 +344,7 @@ impl Scene {
         c.odd("clean.smooth_window", cl.smooth_window);
         let ve = &self.velocity;
         c.positive("velocity.alpha", ve.alpha);
+        c.at_least("velocity.magnitude_weight", ve.magnitude_weight, 0.0);
         c.positive("velocity.tolerance", ve.tolerance);
         c.at_least("velocity.max_iterations", ve.max_iterations.into(), 1.0);
         let vo = &self.volume;

@@ -81,7 +81,7 @@ fn velocity_recovers_an_exact_shallow_water_flow() {
     let (depth, ht) = translating(w, h, cx, cy);
     let mut last = f64::INFINITY;
     for iterations in [2, 10, 50, 300] {
-        let s = SolverSettings { alpha: 1.0, tolerance: 1e-6, max_iterations: iterations };
+        let s = SolverSettings { alpha: 1.0, magnitude: 0.0, tolerance: 1e-6, max_iterations: iterations };
         let f = solve(&depth, &ht, Grid2::new(w, h), &s, None);
         let (mut err, mut norm) = (0.0, 0.0);
         for r in 4..h - 4 {
@@ -109,7 +109,7 @@ fn velocity_is_finite_and_converges_at_extreme_alpha() {
     let (w, h) = (48, 40);
     let (depth, ht) = translating(w, h, 5.0, 3.0);
     for alpha in [1e-6, 1e6] {
-        let s = SolverSettings { alpha, tolerance: 1e-4, max_iterations: 2000 };
+        let s = SolverSettings { alpha, magnitude: 0.0, tolerance: 1e-4, max_iterations: 2000 };
         let f = solve(&depth, &ht, Grid2::new(w, h), &s, None);
         eprintln!("alpha {alpha:e}: {:?}, residual RMS {:.4}", f.report, f.residual_rms);
         assert!(f.u.iter().chain(&f.v).chain(&f.w).all(|x| x.is_finite()));
@@ -202,4 +202,40 @@ fn tiny_and_flat_clips_run_through_every_stage() {
             assert!(i.channels.iter().any(|c| c.info.topic == "/recon/volume" && c.info.message_count == 3));
         }
     }
+}
+
+/// On travelling waves (true heights, so that only eq. 7 is judged), the paper's eq. 7 returns
+/// the pattern's phase velocity as a mean flow far above the water's own depth-averaged flow;
+/// the magnitude term recovers the water's flow pattern.
+#[test]
+fn velocity_of_travelling_waves_with_and_without_the_magnitude_term() {
+    let spec = SynthSpec::preset(Preset::Waves);
+    let (w, h) = (spec.width as usize, spec.height as usize);
+    let (a, b) = (spec.render(3), spec.render(4));
+    let (ha, hb) = (&a.height.planes[0], &b.height.planes[0]);
+    let bed = vsph::recon::velocity::bed_level(ha, 60.0);
+    let depth: Vec<f64> = ha.iter().zip(hb).map(|(&x, &y)| (f64::from(x) + f64::from(y)) / 2.0 - bed).collect();
+    let ht: Vec<f64> = ha.iter().zip(hb).map(|(&x, &y)| (f64::from(y) - f64::from(x)) * spec.fps).collect();
+    let truth = a.velocity.unwrap();
+    let (um, vm) = (truth.plane("um").unwrap(), truth.plane("vm").unwrap());
+    let rms = |u: &[f64], v: &[f64]| (u.iter().zip(v).map(|(a, b)| a * a + b * b).sum::<f64>() / u.len() as f64).sqrt();
+    let truth_rms = rms(
+        &um.iter().map(|&x| f64::from(x)).collect::<Vec<_>>(),
+        &vm.iter().map(|&x| f64::from(x)).collect::<Vec<_>>(),
+    );
+    let mut results = Vec::new();
+    for magnitude in [0.0, 0.01] {
+        let s = SolverSettings { alpha: 1.0, magnitude, tolerance: 1e-4, max_iterations: 300 };
+        let f = solve(&depth, &ht, Grid2::new(w, h), &s, None);
+        let mean = f.u.iter().sum::<f64>() / f.u.len() as f64;
+        let centred: Vec<f64> = f.u.iter().map(|x| x - mean).collect();
+        let corr = vsph::recon::remap::pearson(&centred, &um.iter().map(|&x| f64::from(x)).collect::<Vec<_>>());
+        eprintln!(
+            "magnitude weight {magnitude}: mean u {mean:.1} px/s, rms {:.1} px/s (water's depth-averaged rms {truth_rms:.1}), corr(u, ū) {corr:.3}",
+            rms(&f.u, &f.v)
+        );
+        results.push((mean.abs(), corr));
+    }
+    assert!(results[0].0 > 5.0 * truth_rms, "eq. 7 alone: the phase velocity dominates");
+    assert!(results[1].0 < truth_rms && results[1].1 >= 0.85, "with the magnitude term: {:?}", results[1]);
 }

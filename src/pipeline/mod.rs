@@ -65,11 +65,12 @@ pub fn demo_spec() -> SynthSpec {
 
 /// The scene of the built-in demo: the defaults with the demo's light, the global SFS method
 /// (Tsai–Shah recovers little of a wave's height: r ≈ 0.1 against 0.99, tests/recon_sfs.rs),
-/// and a box of half the water's density floating in the middle.
+/// `velocity.magnitude_weight = 0.01` (else eq. 7 returns the waves' phase velocity), and a box of half the water's density floating in the middle.
 pub fn demo_scene() -> Scene {
     let mut scene = Scene::default();
     scene.sfs.light = crate::synth::scene_light(&demo_spec());
     scene.sfs.method = crate::scene::SfsMethod::Global;
+    scene.velocity.magnitude_weight = 0.01;
     let spec = demo_spec();
     scene.solids.push(crate::scene::Solid {
         name: "box".into(),

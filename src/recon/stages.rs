@@ -206,6 +206,7 @@ impl VelocityStage {
             fps: scene.video.fps,
             solver: velocity::SolverSettings {
                 alpha: scene.velocity.alpha,
+                magnitude: scene.velocity.magnitude_weight,
                 tolerance: scene.velocity.tolerance,
                 max_iterations: scene.velocity.max_iterations,
             },

@@ -5,11 +5,16 @@
 //! held-fixed h_t = (h^{k+1} − h^k)·fps, the discrete residual of eq. 4 is
 //! r = h_t + D_x u + D_y v + D (u_x + v_y) (central differences, one-sided on the border), and
 //! (u, v) minimises Σ r² + α²(|∇u|² + |∇v|²) (eq. 7): the symmetric positive definite system
-//! (AᵀA + α² GᵀG) w = −Aᵀ h_t, solved matrix-free by Jacobi-preconditioned conjugate gradients
+//! (AᵀA + α² GᵀG + γ² I) w = −Aᵀ h_t (γ = `velocity.magnitude_weight`, 0 in the paper), solved matrix-free by Jacobi-preconditioned conjugate gradients
 //! to a relative residual, warm-started from the previous frame. The residual is weighed in
 //! units of divergence, r/D̄ with D̄ the mean depth, so that α = 1 balances smoothness against
 //! divergence in any unit of depth (pixels here; with r itself a depth of 60 px would make
-//! α = 1 a 3600× weaker prior and the system that much worse conditioned). The vertical velocity is the
+//! α = 1 a 3600× weaker prior and the system that much worse conditioned); γ likewise.
+//!
+//! A travelling wave satisfies eq. 4 both with the water's depth-averaged flow and with the
+//! uniform flow that moves its pattern at the phase speed; the smoothness term costs nothing
+//! for the latter, so eq. 7 alone returns the phase velocity (measured on the synthetic waves:
+//! about 160 px/s against the water's 8.7 px/s). γ > 0 prefers the smaller flow. The vertical velocity is the
 //! kinematic surface condition w = h_t + u·h_x + v·h_y; accelerations are central differences
 //! of consecutive fields over time (one-sided at the ends). Velocities are in image axes
 //! (u along columns, v along rows) in px/s. Output: `/recon/velocity` (Grid u, v, w, ax, ay, az)
@@ -72,6 +77,8 @@ impl<'a> Continuity<'a> {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SolverSettings {
     pub alpha: f64,
+    /// Weight γ of a γ²|w|² term (0 in the paper's eq. 7).
+    pub magnitude: f64,
     /// Relative residual at which CG stops on the image grid.
     pub tolerance: f64,
     /// CG iteration cap per grid level.
@@ -89,7 +96,7 @@ fn solve_level(
 ) -> CgReport {
     let n = g.len();
     let a = Continuity::new(g, depth);
-    let alpha2 = s.alpha * s.alpha;
+    let (alpha2, gamma2) = (s.alpha * s.alpha, s.magnitude * s.magnitude);
     let (mut r, mut t) = (vec![0.0; n], vec![0.0; n]);
     let apply = |x: &[f64], out: &mut [f64]| {
         let (u, v) = x.split_at(n);
@@ -98,7 +105,7 @@ fn solve_level(
         a.apply_t(&r, ou, ov, &mut t);
         for (part, o) in [(u, ou), (v, ov)] {
             g.neumann_laplacian(part, &mut t);
-            o.iter_mut().zip(&t).for_each(|(o, l)| *o += alpha2 * l);
+            o.iter_mut().zip(&t).zip(part).for_each(|((o, l), x)| *o += alpha2 * l + gamma2 * x);
         }
     };
     let mut b = vec![0.0; 2 * n];
@@ -114,7 +121,7 @@ fn solve_level(
             let (dxx, dyy) = g.diff_diagonals(i);
             let d2 = depth[i] * depth[i];
             let own = if j < n { a.depth_x[i].powi(2) + d2 * dxx } else { a.depth_y[i].powi(2) + d2 * dyy };
-            own + alpha2 * g.degree(i)
+            own + alpha2 * g.degree(i) + gamma2
         })
         .collect();
     cg::solve(apply, &diag, &b, x, s.tolerance, max_iterations)
@@ -130,7 +137,8 @@ pub fn solve(depth: &[f64], ht: &[f64], g: Grid2, s: &SolverSettings, warm: Opti
     // Eq. 4 is weighed in units of the divergence it implies (divided by the mean depth D̄),
     // so α compares smoothness with divergence whatever the depth's unit: α_eff = α·D̄.
     let mean_depth = depth.iter().sum::<f64>() / n.max(1) as f64;
-    let s = &SolverSettings { alpha: s.alpha * mean_depth.abs().max(1e-12), ..*s };
+    let scale = mean_depth.abs().max(1e-12);
+    let s = &SolverSettings { alpha: s.alpha * scale, magnitude: s.magnitude * scale, ..*s };
     let mut levels = vec![(g, depth.to_vec(), ht.to_vec())];
     for _ in 1..pyramid_sizes(g) {
         let (lg, d, h) = levels.last().expect("one level");
