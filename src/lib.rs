@@ -5,6 +5,7 @@
 
 pub mod artifact;
 pub mod bench;
+pub mod correct;
 pub mod log;
 pub mod pipeline;
 pub mod progress;

@@ -1,0 +1,200 @@
+//! Point-to-plane ICP (paper §5.3, eq. 19): the rigid transform M minimising
+//! Σᵢ ((M·sᵢ − dᵢ)·nᵢ)² that aligns the next frame's video particles s to the SPH particles d,
+//! with nᵢ the target's unit normal at dᵢ.
+//!
+//! Normals are the smallest-eigenvalue eigenvectors of the covariance of each target point's k
+//! nearest neighbours (kiddo). Each iteration pairs every transformed source point with its
+//! nearest target point within `max_correspondence` (optionally dropping the worst
+//! `trim_fraction`), linearises the rotation for small angles — the residual
+//! rᵢ + (pᵢ × nᵢ)·ω + nᵢ·t, p the transformed source point — and solves the 6×6 normal
+//! equations in f64, summed over fixed chunks in order so the result does not depend on the
+//! thread count. Directions of the normal matrix with an eigenvalue below 1e-9 of the largest
+//! (a flat layer leaves rotation about its normal and in-plane translation free) are left
+//! unchanged instead of solved; the condition number λ_max/λ_min is reported.
+
+use std::num::NonZeroUsize;
+
+use anyhow::{Result, bail};
+use nalgebra::{Isometry3, Matrix3, Matrix6, SymmetricEigen, Translation3, UnitQuaternion, Vector3, Vector6};
+use rayon::prelude::*;
+
+/// Chunk length of the deterministic reductions.
+const CHUNK: usize = 4096;
+/// Eigenvalues of the normal matrix below this fraction of the largest are not solved for.
+const DEGENERATE: f64 = 1e-9;
+
+/// ICP settings (scene `[correct]`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct IcpParams {
+    pub max_iterations: u32,
+    /// Stop when the update's rotation [rad] and translation [px] are both below this.
+    pub tolerance: f64,
+    pub max_correspondence: f64,
+    pub trim_fraction: f64,
+}
+
+/// How an alignment went.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct IcpReport {
+    pub iterations: u32,
+    /// RMS point-to-plane distance of the correspondences before and after [px].
+    pub rms_before: f64,
+    pub rms_after: f64,
+    pub correspondences: usize,
+    /// λ_max/λ_min of the last normal matrix (infinite when a direction is unconstrained).
+    pub condition_number: f64,
+    pub converged: bool,
+}
+
+/// Unit normals of `points` by PCA over their `k` nearest neighbours.
+pub fn normals(points: &[[f32; 3]], k: usize) -> Result<Vec<[f32; 3]>> {
+    if points.len() < 3 {
+        bail!("normals need at least 3 points, got {}", points.len());
+    }
+    let tree = kiddo::ImmutableKdTree::<f32, 3>::new_from_slice(points)
+        .map_err(|e| anyhow::anyhow!("cannot index {} points: {e:?}", points.len()))?;
+    let want = NonZeroUsize::new(k.clamp(3, points.len())).expect("k >= 3");
+    Ok(points
+        .par_iter()
+        .map(|q| {
+            let nn = tree.query(q).nearest_n::<kiddo::SquaredEuclidean<f32>>(want).execute();
+            let pts: Vec<Vector3<f64>> =
+                nn.iter().map(|n| Vector3::from(points[n.item as usize].map(f64::from))).collect();
+            let mean = pts.iter().sum::<Vector3<f64>>() / pts.len() as f64;
+            let cov = pts.iter().fold(Matrix3::zeros(), |c, p| c + (p - mean) * (p - mean).transpose());
+            let eig = SymmetricEigen::new(cov);
+            let (i, _) = eig
+                .eigenvalues
+                .iter()
+                .enumerate()
+                .fold((0, f64::INFINITY), |a, (i, &v)| if v < a.1 { (i, v) } else { a });
+            let n = eig.eigenvectors.column(i).into_owned();
+            // A fixed orientation: the component of largest magnitude is positive.
+            let sign =
+                if n.iter().fold(0.0f64, |a, &v| if v.abs() > a.abs() { v } else { a }) < 0.0 { -1.0 } else { 1.0 };
+            (n * sign).map(|v| v as f32).into()
+        })
+        .collect())
+}
+
+/// One correspondence: transformed source point, target point, target normal.
+struct Pair {
+    p: Vector3<f64>,
+    d: Vector3<f64>,
+    n: Vector3<f64>,
+}
+
+impl Pair {
+    fn residual(&self) -> f64 {
+        (self.p - self.d).dot(&self.n)
+    }
+}
+
+/// Aligns `source` to `target` (with the target's `normals`): the transform M with M·s ≈ d.
+pub fn align(
+    source: &[[f32; 3]],
+    target: &[[f32; 3]],
+    normals: &[[f32; 3]],
+    params: &IcpParams,
+) -> Result<(Isometry3<f64>, IcpReport)> {
+    if source.is_empty() || target.len() < 3 {
+        bail!(
+            "ICP needs a source point and at least 3 target points (source {}, target {})",
+            source.len(),
+            target.len()
+        );
+    }
+    if normals.len() != target.len() {
+        bail!("{} normals for {} target points", normals.len(), target.len());
+    }
+    let tree = kiddo::ImmutableKdTree::<f32, 3>::new_from_slice(target)
+        .map_err(|e| anyhow::anyhow!("cannot index {} target points: {e:?}", target.len()))?;
+    let max_d2 = (params.max_correspondence * params.max_correspondence) as f32;
+    let mut m = Isometry3::identity();
+    let mut report = IcpReport {
+        iterations: 0,
+        rms_before: f64::NAN,
+        rms_after: f64::NAN,
+        correspondences: 0,
+        condition_number: f64::INFINITY,
+        converged: false,
+    };
+    let pairs_for = |m: &Isometry3<f64>| -> Vec<Pair> {
+        let mut pairs: Vec<Pair> = source
+            .par_iter()
+            .filter_map(|s| {
+                let p = m * nalgebra::Point3::from(Vector3::from(s.map(f64::from)));
+                let q = [p.x as f32, p.y as f32, p.z as f32];
+                let nn = tree.query(&q).nearest_one::<kiddo::SquaredEuclidean<f32>>().execute();
+                (nn.distance <= max_d2).then(|| Pair {
+                    p: p.coords,
+                    d: Vector3::from(target[nn.item as usize].map(f64::from)),
+                    n: Vector3::from(normals[nn.item as usize].map(f64::from)),
+                })
+            })
+            .collect();
+        if params.trim_fraction > 0.0 && !pairs.is_empty() {
+            let keep = ((1.0 - params.trim_fraction) * pairs.len() as f64).ceil() as usize;
+            let mut order: Vec<usize> = (0..pairs.len()).collect();
+            order.sort_by(|&a, &b| pairs[a].residual().abs().total_cmp(&pairs[b].residual().abs()).then(a.cmp(&b)));
+            order.truncate(keep.max(1));
+            order.sort_unstable();
+            let mut kept = Vec::with_capacity(order.len());
+            let mut slots: Vec<Option<Pair>> = pairs.into_iter().map(Some).collect();
+            for i in order {
+                kept.push(slots[i].take().expect("each index once"));
+            }
+            pairs = kept;
+        }
+        pairs
+    };
+    let rms =
+        |pairs: &[Pair]| (pairs.iter().map(|p| p.residual().powi(2)).sum::<f64>() / pairs.len().max(1) as f64).sqrt();
+    for it in 0..params.max_iterations {
+        let pairs = pairs_for(&m);
+        if pairs.is_empty() {
+            bail!("no correspondences within {} px", params.max_correspondence);
+        }
+        if it == 0 {
+            report.rms_before = rms(&pairs);
+        }
+        // Normal equations over fixed chunks, combined in order.
+        let parts: Vec<(Matrix6<f64>, Vector6<f64>)> = pairs
+            .par_chunks(CHUNK)
+            .map(|chunk| {
+                chunk.iter().fold((Matrix6::zeros(), Vector6::zeros()), |(a, b), pr| {
+                    let c = pr.p.cross(&pr.n);
+                    let j = Vector6::new(c.x, c.y, c.z, pr.n.x, pr.n.y, pr.n.z);
+                    (a + j * j.transpose(), b - j * pr.residual())
+                })
+            })
+            .collect();
+        let (a, b) = parts.iter().fold((Matrix6::zeros(), Vector6::zeros()), |(a, b), (pa, pb)| (a + pa, b + pb));
+        let eig = SymmetricEigen::new(a);
+        let lmax = eig.eigenvalues.max();
+        let lmin = eig.eigenvalues.min();
+        report.condition_number = if lmin > 0.0 { lmax / lmin } else { f64::INFINITY };
+        // Pseudo-inverse over the constrained directions only.
+        let mut delta = Vector6::zeros();
+        for k in 0..6 {
+            let l = eig.eigenvalues[k];
+            if l > DEGENERATE * lmax && l > 0.0 {
+                let v = eig.eigenvectors.column(k);
+                delta += v * (v.dot(&b) / l);
+            }
+        }
+        let (w, t) = (Vector3::new(delta[0], delta[1], delta[2]), Vector3::new(delta[3], delta[4], delta[5]));
+        let step = Isometry3::from_parts(Translation3::from(t), UnitQuaternion::from_scaled_axis(w));
+        m = step * m;
+        report.iterations = it + 1;
+        report.correspondences = pairs.len();
+        if w.norm() < params.tolerance && t.norm() < params.tolerance {
+            report.converged = true;
+            break;
+        }
+    }
+    let pairs = pairs_for(&m);
+    report.rms_after = rms(&pairs);
+    report.correspondences = pairs.len();
+    Ok((m, report))
+}
