@@ -242,3 +242,62 @@ impl fmt::Display for SphReport {
         )
     }
 }
+
+/// Normals and point-to-plane ICP on the peers' data set (`vol_target.npy`, `vol_source.npy`,
+/// `T_gt.npy` from ../shared/peers/pointcloud/gen_data.py, source = T_gt · target + noise).
+#[derive(Clone, Debug)]
+pub struct IcpBench {
+    pub points: usize,
+    pub normals_ms: f64,
+    pub icp_ms: f64,
+    pub report: crate::correct::icp::IcpReport,
+    pub rotation_error_deg: f64,
+    pub translation_error: f64,
+}
+
+pub fn icp(dir: &std::path::Path) -> anyhow::Result<IcpBench> {
+    use crate::correct::icp::{IcpParams, align, normals};
+    use nalgebra::Matrix4;
+    let load = |name: &str| -> anyhow::Result<Vec<[f32; 3]>> {
+        let (_, v) = read_npy(&dir.join(name))?;
+        Ok(v.chunks_exact(3).map(|c| [c[0] as f32, c[1] as f32, c[2] as f32]).collect())
+    };
+    let (target, source) = (load("vol_target.npy")?, load("vol_source.npy")?);
+    let (_, t) = read_npy(&dir.join("T_gt.npy"))?;
+    anyhow::ensure!(t.len() == 16, "T_gt.npy is not a 4x4 matrix");
+    let t_gt = Matrix4::from_row_slice(&t);
+    let start = Instant::now();
+    let n = normals(&target, 30)?;
+    let normals_ms = start.elapsed().as_secs_f64() * 1e3;
+    let params = IcpParams { max_iterations: 50, tolerance: 1e-6, max_correspondence: 1.5, trim_fraction: 0.0 };
+    let start = Instant::now();
+    let (m, report) = align(&source, &target, &n, &params)?;
+    let icp_ms = start.elapsed().as_secs_f64() * 1e3;
+    let e = m.to_homogeneous() * t_gt;
+    let cos = ((e[(0, 0)] + e[(1, 1)] + e[(2, 2)] - 1.0) / 2.0).clamp(-1.0, 1.0);
+    Ok(IcpBench {
+        points: target.len(),
+        normals_ms,
+        icp_ms,
+        report,
+        rotation_error_deg: cos.acos().to_degrees(),
+        translation_error: (e[(0, 3)].powi(2) + e[(1, 3)].powi(2) + e[(2, 3)].powi(2)).sqrt(),
+    })
+}
+
+impl fmt::Display for IcpBench {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        writeln!(f, "point-to-plane ICP, {} points, {} threads", self.points, rayon::current_num_threads())?;
+        writeln!(f, "normals (k = 30)  {:>9.1} ms", self.normals_ms)?;
+        writeln!(f, "ICP               {:>9.1} ms ({} iterations)", self.icp_ms, self.report.iterations)?;
+        writeln!(
+            f,
+            "error against the truth: {:.5}° and {:.5} px; RMS {:.4} → {:.4} px over {} pairs",
+            self.rotation_error_deg,
+            self.translation_error,
+            self.report.rms_before,
+            self.report.rms_after,
+            self.report.correspondences
+        )
+    }
+}

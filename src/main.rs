@@ -36,7 +36,7 @@ enum Command {
     Synth(SynthArgs),
     /// Print the scene configuration.
     Scene(SceneArgs),
-    /// Benchmarks: reconstruction ms per frame on synthetic waves, or --sph, or --sor-data.
+    /// Benchmarks: reconstruction ms per frame on synthetic waves, or --sph, --sor-data, --icp-data.
     Bench(BenchArgs),
 }
 
@@ -58,6 +58,9 @@ struct BenchArgs {
     /// Instead, time the SPH fluid on the paper's layout (117 × 96 columns × 20 layers).
     #[arg(long)]
     sph: bool,
+    /// Instead, time normals and ICP on the peers' data (vol_target.npy, vol_source.npy, T_gt.npy).
+    #[arg(long, value_name = "DIR")]
+    icp_data: Option<PathBuf>,
 }
 
 #[derive(Args)]
@@ -286,6 +289,9 @@ fn run(cli: Cli) -> Result<ExitCode> {
             (spec.noise, spec.drift) = (a.noise, a.drift);
             let n = vsph::synth::write(&spec, &a.out)?;
             eprintln!("wrote {n} synthetic frames ({}) to {}", spec.describe(), a.out.display());
+        }
+        Command::Bench(a) if a.icp_data.is_some() => {
+            print!("{}", vsph::bench::icp(a.icp_data.as_deref().expect("checked"))?);
         }
         Command::Bench(a) if a.sph => {
             let scene = load_scene(a.scene.as_deref())?;
