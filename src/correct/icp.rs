@@ -3,7 +3,7 @@
 //! with nᵢ the target's unit normal at dᵢ.
 //!
 //! Normals are the smallest-eigenvalue eigenvectors of the covariance of each target point's k
-//! nearest neighbours (kiddo). Each iteration pairs every transformed source point with its
+//! nearest neighbours (found exactly on a uniform grid, kiddo where the grid cannot be sure). Each iteration pairs every transformed source point with its
 //! nearest target point within `max_correspondence` (optionally dropping the worst
 //! `trim_fraction`), linearises the rotation for small angles — the residual
 //! rᵢ + (pᵢ × nᵢ)·ω + nᵢ·t, p the transformed source point — and solves the 6×6 normal
@@ -46,33 +46,78 @@ pub struct IcpReport {
     pub converged: bool,
 }
 
-/// Unit normals of `points` by PCA over their `k` nearest neighbours.
+/// The normal of a neighbourhood: the smallest-eigenvalue eigenvector of its covariance,
+/// oriented so that its largest component is positive.
+fn pca_normal(points: &[[f32; 3]], neighbours: impl Iterator<Item = usize> + Clone) -> [f32; 3] {
+    let count = neighbours.clone().count() as f64;
+    let mean = neighbours.clone().map(|i| Vector3::from(points[i].map(f64::from))).sum::<Vector3<f64>>() / count;
+    let cov = neighbours.fold(Matrix3::zeros(), |c, i| {
+        let d = Vector3::from(points[i].map(f64::from)) - mean;
+        c + d * d.transpose()
+    });
+    let eig = SymmetricEigen::new(cov);
+    let (i, _) =
+        eig.eigenvalues.iter().enumerate().fold((0, f64::INFINITY), |a, (i, &v)| if v < a.1 { (i, v) } else { a });
+    let n = eig.eigenvectors.column(i).into_owned();
+    let sign = if n.iter().fold(0.0f64, |a, &v| if v.abs() > a.abs() { v } else { a }) < 0.0 { -1.0 } else { 1.0 };
+    (n * sign).map(|v| v as f32).into()
+}
+
+/// Unit normals of `points` by PCA over their `k` nearest neighbours (the point included).
+///
+/// The neighbours come from a uniform grid of cells of edge r, with r sized from the cloud's mean
+/// spacing so that about 2k points lie within it: when at least k points lie within r of a point,
+/// its k nearest are among them, so the search is exact; the few points with fewer (at borders
+/// of sparse clouds) ask the kiddo k-d tree.
 pub fn normals(points: &[[f32; 3]], k: usize) -> Result<Vec<[f32; 3]>> {
     if points.len() < 3 {
         bail!("normals need at least 3 points, got {}", points.len());
     }
-    let tree = kiddo::ImmutableKdTree::<f32, 3>::new_from_slice(points)
-        .map_err(|e| anyhow::anyhow!("cannot index {} points: {e:?}", points.len()))?;
-    let want = NonZeroUsize::new(k.clamp(3, points.len())).expect("k >= 3");
+    let k = k.clamp(3, points.len());
+    let (mut lo, mut hi) = ([f32::MAX; 3], [f32::MIN; 3]);
+    for p in points {
+        for a in 0..3 {
+            lo[a] = lo[a].min(p[a]);
+            hi[a] = hi[a].max(p[a]);
+        }
+    }
+    let volume: f64 = (0..3).map(|a| f64::from(hi[a] - lo[a]).max(1e-6)).product();
+    let spacing = (volume / points.len() as f64).cbrt();
+    let r = (spacing * (6.0 * k as f64 / (4.0 * std::f64::consts::PI)).cbrt()) as f32;
+    let mut grid = crate::sim::grid::NeighbourGrid::new(r, lo, hi);
+    grid.build(points);
+    let r2 = r * r;
+    let tree = std::sync::OnceLock::new();
     Ok(points
         .par_iter()
-        .map(|q| {
-            let nn = tree.query(q).nearest_n::<kiddo::SquaredEuclidean<f32>>(want).execute();
-            let pts: Vec<Vector3<f64>> =
-                nn.iter().map(|n| Vector3::from(points[n.item as usize].map(f64::from))).collect();
-            let mean = pts.iter().sum::<Vector3<f64>>() / pts.len() as f64;
-            let cov = pts.iter().fold(Matrix3::zeros(), |c, p| c + (p - mean) * (p - mean).transpose());
-            let eig = SymmetricEigen::new(cov);
-            let (i, _) = eig
-                .eigenvalues
-                .iter()
-                .enumerate()
-                .fold((0, f64::INFINITY), |a, (i, &v)| if v < a.1 { (i, v) } else { a });
-            let n = eig.eigenvectors.column(i).into_owned();
-            // A fixed orientation: the component of largest magnitude is positive.
-            let sign =
-                if n.iter().fold(0.0f64, |a, &v| if v.abs() > a.abs() { v } else { a }) < 0.0 { -1.0 } else { 1.0 };
-            (n * sign).map(|v| v as f32).into()
+        .map_init(Vec::new, |near: &mut Vec<(f32, u32)>, q| {
+            near.clear();
+            grid.for_each_near(*q, |slot| {
+                let j = grid.particle(slot);
+                let d2: f32 = (0..3).map(|a| (points[j][a] - q[a]).powi(2)).sum();
+                if d2 <= r2 {
+                    near.push((d2, j as u32));
+                }
+            });
+            if near.len() >= k {
+                near.select_nth_unstable_by(k - 1, |a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+                near.truncate(k);
+                near.sort_unstable_by_key(|n| n.1);
+                pca_normal(points, near.iter().map(|n| n.1 as usize))
+            } else {
+                let tree = tree
+                    .get_or_init(|| kiddo::ImmutableKdTree::<f32, 3>::new_from_slice(points).expect("points index"));
+                let want = NonZeroUsize::new(k).expect("k >= 3");
+                let mut nn: Vec<u32> = tree
+                    .query(q)
+                    .nearest_n::<kiddo::SquaredEuclidean<f32>>(want)
+                    .execute()
+                    .iter()
+                    .map(|n| n.item as u32)
+                    .collect();
+                nn.sort_unstable();
+                pca_normal(points, nn.iter().map(|&i| i as usize))
+            }
         })
         .collect())
 }
@@ -197,4 +242,32 @@ pub fn align(
     report.rms_after = rms(&pairs);
     report.correspondences = pairs.len();
     Ok((m, report))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::synth::Rng;
+
+    #[test]
+    fn grid_normals_equal_brute_force_k_nearest_normals() {
+        let mut rng = Rng::new(8);
+        // A jittered slab (no distance ties) with a sparse corner that needs the k-d tree.
+        let mut pts: Vec<[f32; 3]> = (0..800)
+            .map(|_| [rng.uniform(0.0, 40.0) as f32, rng.uniform(0.0, 40.0) as f32, rng.uniform(0.0, 4.0) as f32])
+            .collect();
+        pts.push([120.0, 120.0, 30.0]);
+        let k = 30;
+        let fast = normals(&pts, k).unwrap();
+        for (i, q) in pts.iter().enumerate() {
+            let mut order: Vec<usize> = (0..pts.len()).collect();
+            let d2 = |j: usize| (0..3).map(|a| (pts[j][a] - q[a]).powi(2)).sum::<f32>();
+            order.sort_by(|&a, &b| d2(a).total_cmp(&d2(b)).then(a.cmp(&b)));
+            order.truncate(k);
+            order.sort_unstable();
+            let slow = pca_normal(&pts, order.into_iter());
+            let dot: f32 = (0..3).map(|a| fast[i][a] * slow[a]).sum();
+            assert!(dot > 1.0 - 1e-5, "point {i}: {:?} vs {slow:?}", fast[i]);
+        }
+    }
 }
