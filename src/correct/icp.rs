@@ -113,7 +113,7 @@ pub fn normals(points: &[[f32; 3]], k: usize) -> Result<Vec<[f32; 3]>> {
                     .nearest_n::<kiddo::SquaredEuclidean<f32>>(want)
                     .execute()
                     .iter()
-                    .map(|n| n.item as u32)
+                    .map(|n| n.item)
                     .collect();
                 nn.sort_unstable();
                 pca_normal(points, nn.iter().map(|&i| i as usize))
