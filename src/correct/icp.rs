@@ -4,7 +4,7 @@
 //!
 //! Normals are the smallest-eigenvalue eigenvectors of the covariance of each target point's k
 //! nearest neighbours (found exactly on a uniform grid, kiddo where the grid cannot be sure). Each iteration pairs every transformed source point with its
-//! nearest target point within `max_correspondence` (optionally dropping the worst
+//! nearest target point within `max_correspondence` (a grid look-up; optionally dropping the worst
 //! `trim_fraction`), linearises the rotation for small angles — the residual
 //! rᵢ + (pᵢ × nᵢ)·ω + nᵢ·t, p the transformed source point — and solves the 6×6 normal
 //! equations in f64, summed over fixed chunks in order so the result does not depend on the
@@ -152,8 +152,20 @@ pub fn align(
     if normals.len() != target.len() {
         bail!("{} normals for {} target points", normals.len(), target.len());
     }
-    let tree = kiddo::ImmutableKdTree::<f32, 3>::new_from_slice(target)
-        .map_err(|e| anyhow::anyhow!("cannot index {} target points: {e:?}", target.len()))?;
+    if !(params.max_correspondence.is_finite() && params.max_correspondence > 0.0) {
+        bail!("max_correspondence = {}: must be a positive number of px", params.max_correspondence);
+    }
+    // Correspondences by grid look-up: cells of edge max_correspondence, so the 27 cells around a
+    // point hold every target point within reach; the nearest wins, ties to the lower index.
+    let (mut lo, mut hi) = ([f32::MAX; 3], [f32::MIN; 3]);
+    for p in target {
+        for a in 0..3 {
+            lo[a] = lo[a].min(p[a]);
+            hi[a] = hi[a].max(p[a]);
+        }
+    }
+    let mut grid = crate::sim::grid::NeighbourGrid::new(params.max_correspondence as f32, lo, hi);
+    grid.build(target);
     let max_d2 = (params.max_correspondence * params.max_correspondence) as f32;
     let mut m = Isometry3::identity();
     let mut report = IcpReport {
@@ -170,11 +182,18 @@ pub fn align(
             .filter_map(|s| {
                 let p = m * nalgebra::Point3::from(Vector3::from(s.map(f64::from)));
                 let q = [p.x as f32, p.y as f32, p.z as f32];
-                let nn = tree.query(&q).nearest_one::<kiddo::SquaredEuclidean<f32>>().execute();
-                (nn.distance <= max_d2).then(|| Pair {
+                let mut best: Option<(f32, usize)> = None;
+                grid.for_each_near(q, |slot| {
+                    let j = grid.particle(slot);
+                    let d2: f32 = (0..3).map(|a| (target[j][a] - q[a]).powi(2)).sum();
+                    if d2 <= max_d2 && best.is_none_or(|(bd, bj)| d2 < bd || (d2 == bd && j < bj)) {
+                        best = Some((d2, j));
+                    }
+                });
+                best.map(|(_, j)| Pair {
                     p: p.coords,
-                    d: Vector3::from(target[nn.item as usize].map(f64::from)),
-                    n: Vector3::from(normals[nn.item as usize].map(f64::from)),
+                    d: Vector3::from(target[j].map(f64::from)),
+                    n: Vector3::from(normals[j].map(f64::from)),
                 })
             })
             .collect();
