@@ -1,0 +1,171 @@
+//! Classification and merge of the SPH particles with the next frame's video particles (paper
+//! §5.3, Fig. 10), after ICP has aligned them.
+//!
+//! Pairs closer than `match_radius` are matched one to one, nearest first (ties to the lower
+//! indices); a matched pair becomes one particle at the video position with the mean velocity
+//! and acceleration, keeping the SPH id. An unmatched SPH particle nearer than
+//! `splash_threshold` to any video particle is dropped (the video's particle there replaces
+//! it); one farther away is kept as splash. Unmatched video particles are added with new ids.
+//! Solid particles never enter: the caller passes the fluid and splash particles only.
+
+use crate::artifact::{ParticleKind, ParticleSet};
+use crate::sim::grid::NeighbourGrid;
+
+/// How many particles went where.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct MergeCounts {
+    pub matched: usize,
+    pub dropped: usize,
+    pub added: usize,
+    pub splash: usize,
+}
+
+fn bounds(sets: &[&[[f32; 3]]]) -> ([f32; 3], [f32; 3]) {
+    let (mut lo, mut hi) = ([f32::MAX; 3], [f32::MIN; 3]);
+    for p in sets.iter().flat_map(|s| s.iter()) {
+        for a in 0..3 {
+            lo[a] = lo[a].min(p[a]);
+            hi[a] = hi[a].max(p[a]);
+        }
+    }
+    (lo, hi)
+}
+
+fn d2(a: [f32; 3], b: [f32; 3]) -> f32 {
+    (0..3).map(|k| (a[k] - b[k]).powi(2)).sum()
+}
+
+/// Merges `sph` (fluid and splash particles) with `video` (the next frame's volume).
+pub fn merge(
+    sph: &ParticleSet,
+    video: &ParticleSet,
+    match_radius: f32,
+    splash_threshold: f32,
+) -> (ParticleSet, MergeCounts) {
+    let (lo, hi) = bounds(&[&sph.position, &video.position]);
+    let mut near = NeighbourGrid::new(match_radius.max(1e-6), lo, hi);
+    near.build(&video.position);
+    // Candidate pairs within the match radius, nearest first.
+    let r2 = match_radius * match_radius;
+    let mut pairs: Vec<(f32, u32, u32)> = Vec::new();
+    for (i, &x) in sph.position.iter().enumerate() {
+        near.for_each_near(x, |slot| {
+            let j = near.particle(slot);
+            let d = d2(x, video.position[j]);
+            if d <= r2 {
+                pairs.push((d, i as u32, j as u32));
+            }
+        });
+    }
+    pairs.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
+    let (mut sph_match, mut video_used) = (vec![None; sph.len()], vec![false; video.len()]);
+    for (_, i, j) in pairs {
+        if sph_match[i as usize].is_none() && !video_used[j as usize] {
+            sph_match[i as usize] = Some(j as usize);
+            video_used[j as usize] = true;
+        }
+    }
+    let mut far = NeighbourGrid::new(splash_threshold.max(1e-6), lo, hi);
+    far.build(&video.position);
+    let s2 = splash_threshold * splash_threshold;
+    let zero = [0.0f32; 3];
+    let acc = |set: &ParticleSet, i: usize| set.acceleration.as_ref().map_or(zero, |a| a[i]);
+    let mut out = ParticleSet { acceleration: Some(Vec::new()), kind: Some(Vec::new()), ..Default::default() };
+    let mut counts = MergeCounts::default();
+    let push = |out: &mut ParticleSet, id: u32, x: [f32; 3], v: [f32; 3], a: [f32; 3], k: ParticleKind| {
+        out.id.push(id);
+        out.position.push(x);
+        out.velocity.push(v);
+        out.acceleration.as_mut().expect("set").push(a);
+        out.kind.as_mut().expect("set").push(k);
+    };
+    let mean = |a: [f32; 3], b: [f32; 3]| [0.5 * (a[0] + b[0]), 0.5 * (a[1] + b[1]), 0.5 * (a[2] + b[2])];
+    for (i, matched) in sph_match.iter().enumerate() {
+        match *matched {
+            Some(j) => {
+                counts.matched += 1;
+                let (v, a) = (mean(sph.velocity[i], video.velocity[j]), mean(acc(sph, i), acc(video, j)));
+                push(&mut out, sph.id[i], video.position[j], v, a, ParticleKind::Fluid);
+            }
+            None => {
+                let mut close = false;
+                far.for_each_near(sph.position[i], |slot| {
+                    close |= d2(sph.position[i], video.position[far.particle(slot)]) < s2
+                });
+                if close {
+                    counts.dropped += 1;
+                } else {
+                    counts.splash += 1;
+                    push(&mut out, sph.id[i], sph.position[i], sph.velocity[i], acc(sph, i), ParticleKind::Splash);
+                }
+            }
+        }
+    }
+    let first_new_id = sph.id.iter().copied().max().map_or(0, |m| m + 1);
+    for (n, j) in (0..video.len()).filter(|&j| !video_used[j]).enumerate() {
+        counts.added += 1;
+        push(
+            &mut out,
+            first_new_id + n as u32,
+            video.position[j],
+            video.velocity[j],
+            acc(video, j),
+            ParticleKind::Fluid,
+        );
+    }
+    (out, counts)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn layer(nx: usize, ny: usize, z: f32, v: [f32; 3]) -> ParticleSet {
+        let position: Vec<[f32; 3]> = (0..nx * ny).map(|i| [3.0 * (i % nx) as f32, 3.0 * (i / nx) as f32, z]).collect();
+        let n = position.len();
+        ParticleSet {
+            id: (0..n as u32).collect(),
+            position,
+            velocity: vec![v; n],
+            acceleration: Some(vec![[0.0; 3]; n]),
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn a_moved_patch_matches_one_to_one() {
+        let sph = layer(10, 10, 0.0, [2.0, 0.0, 0.0]);
+        let mut video = layer(10, 10, 0.0, [0.0, 0.0, 4.0]);
+        video.position.iter_mut().for_each(|p| p[0] += 0.5);
+        let (out, c) = merge(&sph, &video, 1.5, 3.0);
+        assert_eq!(c, MergeCounts { matched: 100, dropped: 0, added: 0, splash: 0 });
+        assert_eq!(out.position, video.position);
+        assert!(out.velocity.iter().all(|v| *v == [1.0, 0.0, 2.0]));
+        assert_eq!(out.id, sph.id);
+    }
+
+    #[test]
+    fn splash_is_kept_and_a_vanished_region_is_dropped_and_new_water_added() {
+        let mut sph = layer(10, 10, 0.0, [0.0; 3]);
+        // Three drops high above the water: splash.
+        for (k, x) in [[3.0, 3.0, 12.0], [6.0, 3.0, 14.0], [9.0, 9.0, 20.0]].into_iter().enumerate() {
+            sph.id.push(1000 + k as u32);
+            sph.position.push(x);
+            sph.velocity.push([0.0, 0.0, 5.0]);
+            sph.acceleration.as_mut().unwrap().push([0.0; 3]);
+        }
+        // The video lacks the first row of the SPH layer but has a row beyond its last.
+        let mut video = layer(10, 10, 0.0, [0.0; 3]);
+        video.position.iter_mut().for_each(|p| p[1] += 3.0);
+        let (out, c) = merge(&sph, &video, 1.5, 4.0);
+        assert_eq!(c, MergeCounts { matched: 90, dropped: 10, added: 10, splash: 3 });
+        let kinds = out.kind.as_ref().unwrap();
+        assert_eq!(kinds.iter().filter(|k| **k == ParticleKind::Splash).count(), 3);
+        assert_eq!(out.len(), 103);
+        // New ids do not collide with the SPH's.
+        let mut ids = out.id.clone();
+        ids.sort_unstable();
+        ids.dedup();
+        assert_eq!(ids.len(), out.len());
+    }
+}
