@@ -6,6 +6,8 @@
 //! front runs ahead with less dissipation); with only 4 particles between the side walls their
 //! drag slows the front by up to 26 % at ν = 100.
 
+mod common;
+
 use vsph::sim::fluid::{Fluid, FluidParams, FluidState};
 
 /// J. C. Martin, W. J. Moyce, "An experimental study of the collapse of liquid columns on a
@@ -36,14 +38,7 @@ fn surge_front_follows_martin_and_moyce() {
     // 20 particles across, 40 high, 8 deep between the tank's side walls.
     let (nx, ny, nz) = (20usize, 8usize, 40usize);
     let a = nx as f32 * s;
-    let mut pos = Vec::new();
-    for k in 0..nz {
-        for j in 0..ny {
-            for i in 0..nx {
-                pos.push([s / 2.0 + i as f32 * s, s / 2.0 + j as f32 * s, s / 2.0 + k as f32 * s]);
-            }
-        }
-    }
+    let pos = common::block([nx, ny, nz], s, [s / 2.0; 3]);
     let count = pos.len();
     let domain = ([0.0; 3], [6.0 * a, ny as f32 * s, 400.0]);
     let c = 5000.0; // ≥ 10 × sqrt(2 g · 2a)

@@ -1,26 +1,15 @@
 //! The SPH fluid at rest (paper §5.1): a column of water in a closed tank settles to the rest
 //! density and to the hydrostatic pressure ρ₀·g·d at depth d, with no particle lost.
 
-use vsph::sim::fluid::{Fluid, FluidParams, FluidState};
+mod common;
 
-/// A lattice block of `n` particles per axis, spacing `s`, from (R, R, R).
-fn block(n: [usize; 3], s: f32) -> Vec<[f32; 3]> {
-    let mut out = Vec::new();
-    for k in 0..n[2] {
-        for j in 0..n[1] {
-            for i in 0..n[0] {
-                out.push([s / 2.0 + i as f32 * s, s / 2.0 + j as f32 * s, s / 2.0 + k as f32 * s]);
-            }
-        }
-    }
-    out
-}
+use vsph::sim::fluid::{Fluid, FluidParams, FluidState};
 
 #[test]
 fn hydrostatic_column() {
     let (s, g, rho0) = (3.0f32, 981.0f32, 1000.0f32);
     let n = [12, 12, 20];
-    let pos = block(n, s);
+    let pos = common::block(n, s, [s / 2.0; 3]);
     let count = pos.len();
     let width = n[0] as f32 * s;
     let domain = ([0.0; 3], [width, width, 400.0]);

@@ -1,6 +1,8 @@
 //! Rigid solids in the SPH fluid (paper §5.2): Archimedes. A box of half the water's density
 //! floats half submerged; a box of twice its density sinks to the bed.
 
+mod common;
+
 use vsph::scene::Scene;
 use vsph::sim::fluid::{Fluid, FluidParams, FluidState};
 use vsph::sim::solid::RigidBody;
@@ -9,14 +11,7 @@ use vsph::sim::solid::RigidBody;
 fn settle(relative_density: f64) -> (f64, f64, f64) {
     let (s, g) = (3.0f32, 981.0f32);
     let (n, layers) = (20usize, 12usize);
-    let mut pos = Vec::new();
-    for k in 0..layers {
-        for j in 0..n {
-            for i in 0..n {
-                pos.push([s / 2.0 + i as f32 * s, s / 2.0 + j as f32 * s, s / 2.0 + k as f32 * s]);
-            }
-        }
-    }
+    let pos = common::block([n, n, layers], s, [s / 2.0; 3]);
     let count = pos.len();
     let width = n as f32 * s;
     let domain = ([0.0; 3], [width, width, 400.0]);
@@ -70,14 +65,7 @@ fn a_heavy_box_sinks_to_the_bed() {
 #[test]
 fn momentum_of_fluid_and_solid_is_conserved() {
     let s = 3.0f32;
-    let mut pos = Vec::new();
-    for k in 0..10 {
-        for j in 0..10 {
-            for i in 0..10 {
-                pos.push([60.0 + i as f32 * s, 60.0 + j as f32 * s, 60.0 + k as f32 * s]);
-            }
-        }
-    }
+    let pos = common::block([10, 10, 10], s, [60.0; 3]);
     let count = pos.len();
     let domain = ([0.0; 3], [160.0, 160.0, 160.0]);
     let params = FluidParams::new(s, 2.0, 1000.0, 2000.0, 7.0, 40.0, [0.0; 3], domain, (2e5, 200.0));

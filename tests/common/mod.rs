@@ -46,3 +46,16 @@ pub fn assert_clean_error(o: &Output, needle: &str) {
     assert!(lines[0].starts_with("vsph: error: "), "{err}");
     assert!(lines[0].contains(needle), "error `{}` does not mention `{needle}`", lines[0]);
 }
+
+/// A lattice block of `n` particles per axis, `s` apart, from `origin`.
+pub fn block(n: [usize; 3], s: f32, origin: [f32; 3]) -> Vec<[f32; 3]> {
+    let mut out = Vec::with_capacity(n[0] * n[1] * n[2]);
+    for k in 0..n[2] {
+        for j in 0..n[1] {
+            for i in 0..n[0] {
+                out.push([origin[0] + i as f32 * s, origin[1] + j as f32 * s, origin[2] + k as f32 * s]);
+            }
+        }
+    }
+    out
+}
