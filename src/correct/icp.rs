@@ -18,6 +18,8 @@ use anyhow::{Result, bail};
 use nalgebra::{Isometry3, Matrix3, Matrix6, SymmetricEigen, Translation3, UnitQuaternion, Vector3, Vector6};
 use rayon::prelude::*;
 
+use crate::sim::grid::{NeighbourGrid, bounds};
+
 /// Chunk length of the deterministic reductions.
 const CHUNK: usize = 4096;
 /// Eigenvalues of the normal matrix below this fraction of the largest are not solved for.
@@ -74,17 +76,11 @@ pub fn normals(points: &[[f32; 3]], k: usize) -> Result<Vec<[f32; 3]>> {
         bail!("normals need at least 3 points, got {}", points.len());
     }
     let k = k.clamp(3, points.len());
-    let (mut lo, mut hi) = ([f32::MAX; 3], [f32::MIN; 3]);
-    for p in points {
-        for a in 0..3 {
-            lo[a] = lo[a].min(p[a]);
-            hi[a] = hi[a].max(p[a]);
-        }
-    }
+    let (lo, hi) = bounds(points);
     let volume: f64 = (0..3).map(|a| f64::from(hi[a] - lo[a]).max(1e-6)).product();
     let spacing = (volume / points.len() as f64).cbrt();
     let r = (spacing * (6.0 * k as f64 / (4.0 * std::f64::consts::PI)).cbrt()) as f32;
-    let mut grid = crate::sim::grid::NeighbourGrid::new(r, lo, hi);
+    let mut grid = NeighbourGrid::new(r, lo, hi);
     grid.build(points);
     let r2 = r * r;
     let tree = std::sync::OnceLock::new();
@@ -157,14 +153,8 @@ pub fn align(
     }
     // Correspondences by grid look-up: cells of edge max_correspondence, so the 27 cells around a
     // point hold every target point within reach; the nearest wins, ties to the lower index.
-    let (mut lo, mut hi) = ([f32::MAX; 3], [f32::MIN; 3]);
-    for p in target {
-        for a in 0..3 {
-            lo[a] = lo[a].min(p[a]);
-            hi[a] = hi[a].max(p[a]);
-        }
-    }
-    let mut grid = crate::sim::grid::NeighbourGrid::new(params.max_correspondence as f32, lo, hi);
+    let (lo, hi) = bounds(target);
+    let mut grid = NeighbourGrid::new(params.max_correspondence as f32, lo, hi);
     grid.build(target);
     let max_d2 = (params.max_correspondence * params.max_correspondence) as f32;
     let mut m = Isometry3::identity();

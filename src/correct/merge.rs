@@ -9,7 +9,7 @@
 //! Solid particles never enter: the caller passes the fluid and splash particles only.
 
 use crate::artifact::{ParticleKind, ParticleSet};
-use crate::sim::grid::NeighbourGrid;
+use crate::sim::grid::{NeighbourGrid, bounds};
 
 /// How many particles went where.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -18,17 +18,6 @@ pub struct MergeCounts {
     pub dropped: usize,
     pub added: usize,
     pub splash: usize,
-}
-
-fn bounds(sets: &[&[[f32; 3]]]) -> ([f32; 3], [f32; 3]) {
-    let (mut lo, mut hi) = ([f32::MAX; 3], [f32::MIN; 3]);
-    for p in sets.iter().flat_map(|s| s.iter()) {
-        for a in 0..3 {
-            lo[a] = lo[a].min(p[a]);
-            hi[a] = hi[a].max(p[a]);
-        }
-    }
-    (lo, hi)
 }
 
 fn d2(a: [f32; 3], b: [f32; 3]) -> f32 {
@@ -42,7 +31,7 @@ pub fn merge(
     match_radius: f32,
     splash_threshold: f32,
 ) -> (ParticleSet, MergeCounts) {
-    let (lo, hi) = bounds(&[&sph.position, &video.position]);
+    let (lo, hi) = bounds(sph.position.iter().chain(&video.position));
     let mut near = NeighbourGrid::new(match_radius.max(1e-6), lo, hi);
     near.build(&video.position);
     // Candidate pairs within the match radius, nearest first.

@@ -37,8 +37,10 @@ pub trait Stage {
     fn consumes(&self, topic: &str) -> bool;
     /// Handles one logged message of an input topic.
     fn on_message(&mut self, topic: &str, frame: u32, artifact: &Artifact, out: &mut Outbox) -> Result<()>;
-    /// End of input: emit whatever waits for a later frame.
-    fn finish(&mut self, out: &mut Outbox) -> Result<()>;
+    /// End of input: emit whatever waits for a later frame (nothing, for most stages).
+    fn finish(&mut self, _out: &mut Outbox) -> Result<()> {
+        Ok(())
+    }
 }
 
 /// Whether the stage `name` exists in this version of vsph.

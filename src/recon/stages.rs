@@ -75,9 +75,6 @@ impl Stage for SfsStage {
         );
         Ok(())
     }
-    fn finish(&mut self, _out: &mut Outbox) -> Result<()> {
-        Ok(())
-    }
 }
 
 /// `clean`: `/recon/height_raw` → `/recon/height` (fields `h`, `removed`).
@@ -113,9 +110,6 @@ impl Stage for CleanStage {
             frame,
             stats(frame, &[("removed", count as f64), ("outlier_threshold", threshold)]),
         );
-        Ok(())
-    }
-    fn finish(&mut self, _out: &mut Outbox) -> Result<()> {
         Ok(())
     }
 }
@@ -174,9 +168,6 @@ impl Stage for RemapStage {
                 stats(frame, &[("mean_abs_difference", mad), ("luma_correlation", corr)]),
             );
         }
-        Ok(())
-    }
-    fn finish(&mut self, _out: &mut Outbox) -> Result<()> {
         Ok(())
     }
 }
@@ -382,9 +373,6 @@ impl Stage for VolumeStage {
             frame,
             stats(frame, &[("particles", count), ("columns", tops.len() as f64), ("bed_z", bed)]),
         );
-        Ok(())
-    }
-    fn finish(&mut self, _out: &mut Outbox) -> Result<()> {
         Ok(())
     }
 }

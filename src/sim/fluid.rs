@@ -257,7 +257,6 @@ pub struct Fluid {
 }
 
 /// The solids' sample particles of the current step, sorted by cell.
-#[derive(Default)]
 struct Samples {
     grid: NeighbourGrid,
     position: Vec<[f32; 3]>,
@@ -266,15 +265,21 @@ struct Samples {
 }
 
 impl Samples {
-    fn gather(&mut self, bodies: &[RigidBody], params: &FluidParams) {
+    fn new(params: &FluidParams) -> Self {
+        Self {
+            grid: NeighbourGrid::new(params.kernels.h, params.domain_lo, params.domain_hi),
+            position: Vec::new(),
+            psi: Vec::new(),
+            body: Vec::new(),
+        }
+    }
+
+    fn gather(&mut self, bodies: &[RigidBody]) {
         let (mut position, mut psi, mut body) = (Vec::new(), Vec::new(), Vec::new());
         for (bi, b) in bodies.iter().enumerate() {
             position.extend(b.points());
             psi.extend_from_slice(&b.psi);
             body.extend(std::iter::repeat_n(bi as u32, b.psi.len()));
-        }
-        if self.grid.order().is_empty() && !position.is_empty() {
-            self.grid = NeighbourGrid::new(params.kernels.h, params.domain_lo, params.domain_hi);
         }
         self.grid.build(&position);
         let order = self.grid.order();
@@ -291,6 +296,7 @@ fn sub(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
 impl Fluid {
     pub fn new(params: FluidParams, state: FluidState) -> Self {
         let grid = NeighbourGrid::new(params.kernels.h, params.domain_lo, params.domain_hi);
+        let samples = Samples::new(&params);
         Self {
             params,
             state,
@@ -299,7 +305,7 @@ impl Fluid {
             grid,
             neighbours: Vec::new(),
             neighbour_count: Vec::new(),
-            samples: Samples::default(),
+            samples,
             scratch: Scratch::default(),
         }
     }
@@ -309,7 +315,7 @@ impl Fluid {
     pub fn update_density(&mut self) {
         self.grid.build(&self.state.position);
         self.state.permute(self.grid.order(), &mut self.scratch);
-        self.samples.gather(&self.bodies, &self.params);
+        self.samples.gather(&self.bodies);
         let (p, grid, pos, samples) = (&self.params, &self.grid, &self.state.position, &self.samples);
         let (b, inv_rho0) = (p.stiffness(), 1.0 / p.rest_density);
         let h2 = p.kernels.h * p.kernels.h;

@@ -4,6 +4,18 @@
 //! its particles into slot order after each sort, so neighbour loops walk contiguous memory. Particles outside the grid's box are clamped into
 //! its border cells, so no particle is ever lost from a query.
 
+/// The axis-aligned box [lo, hi] around `points` (lo > hi when there are none).
+pub fn bounds<'a>(points: impl IntoIterator<Item = &'a [f32; 3]>) -> ([f32; 3], [f32; 3]) {
+    let (mut lo, mut hi) = ([f32::MAX; 3], [f32::MIN; 3]);
+    for p in points {
+        for a in 0..3 {
+            lo[a] = lo[a].min(p[a]);
+            hi[a] = hi[a].max(p[a]);
+        }
+    }
+    (lo, hi)
+}
+
 /// Particles sorted by cell.
 #[derive(Clone, Debug, Default)]
 pub struct NeighbourGrid {

@@ -13,7 +13,7 @@
 use anyhow::{Result, bail};
 
 use super::fluid::{Fluid, FluidParams, FluidState};
-use super::grid::NeighbourGrid;
+use super::grid::{NeighbourGrid, bounds};
 use super::solid::RigidBody;
 use crate::artifact::{Artifact, ParticleKind, ParticleSet, RigidTransform};
 use crate::log::topics::{RECON_VOLUME, SPH_SOLID_PREFIX, SPH_STATE};
@@ -37,14 +37,7 @@ impl SphStage {
         }
         let sph = &self.scene.sph;
         let radius = self.scene.volume.radius as f32;
-        let mut lo = [f32::MAX; 3];
-        let mut hi = [f32::MIN; 3];
-        for x in &p.position {
-            for k in 0..3 {
-                lo[k] = lo[k].min(x[k]);
-                hi[k] = hi[k].max(x[k]);
-            }
-        }
+        let (lo, hi) = bounds(&p.position);
         let domain =
             ([lo[0] - radius, lo[1] - radius, lo[2] - radius], [hi[0] + radius, hi[1] + radius, hi[2] + radius]);
         let mpp = self.scene.video.metres_per_pixel;
@@ -247,8 +240,5 @@ impl Stage for SphStage {
         }
         self.last_frame = frame;
         self.emit(frame, out)
-    }
-    fn finish(&mut self, _out: &mut Outbox) -> Result<()> {
-        Ok(())
     }
 }
