@@ -135,6 +135,8 @@ pub struct Velocity {
     pub magnitude_weight: f64,
     pub tolerance: f64,
     pub max_iterations: u32,
+    /// Pyramid levels above the image grid at which the flow is solved (0 = the image grid).
+    pub coarsening: u32,
 }
 
 /// `[volume]`: paper §4.4.
@@ -347,6 +349,7 @@ impl Scene {
         c.at_least("velocity.magnitude_weight", ve.magnitude_weight, 0.0);
         c.positive("velocity.tolerance", ve.tolerance);
         c.at_least("velocity.max_iterations", ve.max_iterations.into(), 1.0);
+        c.range("velocity.coarsening", ve.coarsening.into(), 0.0, 6.0);
         let vo = &self.volume;
         c.positive("volume.radius", vo.radius);
         c.positive("volume.bed_depth", vo.bed_depth);

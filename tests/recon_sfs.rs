@@ -32,6 +32,11 @@ fn tsai_shah_recovers_the_sphere_up_to_an_affine_map() {
     let f = spec.render(0);
     let e = f.image.luma();
     let truth = &f.height.planes[0];
+    // The exact surface under the same backward differences: the discretisation's own error.
+    let truth_z: Vec<f64> = truth.iter().map(|&v| f64::from(v)).collect();
+    let truth_photometric = photometric_error(&truth_z, &e, 128, 128, spec.light);
+    eprintln!("true surface, backward differences: photometric mean |R - E| {truth_photometric:.4}");
+    assert!(truth_photometric > 0.01 && truth_photometric < 0.02, "{truth_photometric}");
     for sweeps in [1, 2, 5] {
         let mut p = params(SfsMethod::TsaiShah, spec.light);
         p.iterations = sweeps;
@@ -45,7 +50,7 @@ fn tsai_shah_recovers_the_sphere_up_to_an_affine_map() {
             "tsai-shah, {sweeps} sweeps: affine-fit mean |dZ| {dz:.3} px, photometric mean |R - E| {photometric:.4}"
         );
         assert!(dz <= 1.0, "{sweeps} sweeps: mean |dZ| = {dz}");
-        assert!(photometric < 0.05, "{sweeps} sweeps: photometric error {photometric}");
+        assert!(photometric < 3.0 * truth_photometric, "{sweeps} sweeps: photometric error {photometric}");
     }
 }
 

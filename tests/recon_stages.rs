@@ -81,7 +81,8 @@ fn velocity_recovers_an_exact_shallow_water_flow() {
     let (depth, ht) = translating(w, h, cx, cy);
     let mut last = f64::INFINITY;
     for iterations in [2, 10, 50, 300] {
-        let s = SolverSettings { alpha: 1.0, magnitude: 0.0, tolerance: 1e-6, max_iterations: iterations };
+        let s =
+            SolverSettings { alpha: 1.0, magnitude: 0.0, tolerance: 1e-6, max_iterations: iterations, coarsening: 0 };
         let f = solve(&depth, &ht, Grid2::new(w, h), &s, None);
         let (mut err, mut norm) = (0.0, 0.0);
         for r in 4..h - 4 {
@@ -109,7 +110,7 @@ fn velocity_is_finite_and_converges_at_extreme_alpha() {
     let (w, h) = (48, 40);
     let (depth, ht) = translating(w, h, 5.0, 3.0);
     for alpha in [1e-6, 1e6] {
-        let s = SolverSettings { alpha, magnitude: 0.0, tolerance: 1e-4, max_iterations: 2000 };
+        let s = SolverSettings { alpha, magnitude: 0.0, tolerance: 1e-4, max_iterations: 2000, coarsening: 0 };
         let f = solve(&depth, &ht, Grid2::new(w, h), &s, None);
         eprintln!("alpha {alpha:e}: {:?}, residual RMS {:.4}", f.report, f.residual_rms);
         assert!(f.u.iter().chain(&f.v).chain(&f.w).all(|x| x.is_finite()));
@@ -224,18 +225,20 @@ fn velocity_of_travelling_waves_with_and_without_the_magnitude_term() {
         &vm.iter().map(|&x| f64::from(x)).collect::<Vec<_>>(),
     );
     let mut results = Vec::new();
-    for magnitude in [0.0, 0.01] {
-        let s = SolverSettings { alpha: 1.0, magnitude, tolerance: 1e-4, max_iterations: 300 };
+    for (magnitude, coarsening) in [(0.0, 0), (0.01, 0), (0.01, 1), (0.01, 2), (0.01, 3), (0.01, 4)] {
+        let s = SolverSettings { alpha: 1.0, magnitude, tolerance: 1e-4, max_iterations: 300, coarsening };
         let f = solve(&depth, &ht, Grid2::new(w, h), &s, None);
         let mean = f.u.iter().sum::<f64>() / f.u.len() as f64;
         let centred: Vec<f64> = f.u.iter().map(|x| x - mean).collect();
         let corr = vsph::recon::remap::pearson(&centred, &um.iter().map(|&x| f64::from(x)).collect::<Vec<_>>());
         eprintln!(
-            "magnitude weight {magnitude}: mean u {mean:.1} px/s, rms {:.1} px/s (water's depth-averaged rms {truth_rms:.1}), corr(u, ū) {corr:.3}",
+            "magnitude weight {magnitude}, coarsening {coarsening}: mean u {mean:.1} px/s, rms {:.1} px/s (water's depth-averaged rms {truth_rms:.1}), corr(u, ū) {corr:.3}",
             rms(&f.u, &f.v)
         );
         results.push((mean.abs(), corr));
     }
     assert!(results[0].0 > 5.0 * truth_rms, "eq. 7 alone: the phase velocity dominates");
-    assert!(results[1].0 < truth_rms && results[1].1 >= 0.85, "with the magnitude term: {:?}", results[1]);
+    for (i, r) in results.iter().enumerate().skip(1) {
+        assert!(r.0 < truth_rms && r.1 >= 0.85, "with the magnitude term (case {i}): {r:?}");
+    }
 }

@@ -200,6 +200,7 @@ impl VelocityStage {
                 magnitude: scene.velocity.magnitude_weight,
                 tolerance: scene.velocity.tolerance,
                 max_iterations: scene.velocity.max_iterations,
+                coarsening: scene.velocity.coarsening,
             },
             bed_depth: scene.volume.bed_depth,
             size: (0, 0),

@@ -83,6 +83,9 @@ pub struct SolverSettings {
     pub tolerance: f64,
     /// CG iteration cap per grid level.
     pub max_iterations: u32,
+    /// Number of the finest pyramid levels left unsolved: the flow is solved on a grid
+    /// 2^`coarsening` times coarser than the image and interpolated up (0 = the image grid).
+    pub coarsening: u32,
 }
 
 /// Conjugate gradients on one grid level from the guess `x` (u then v).
@@ -132,6 +135,8 @@ fn solve_level(
 /// very slow modes; so the problem is first solved on a pyramid of 2× coarser grids (block
 /// means of D and h_t), each solution interpolated as the next finer grid's starting point
 /// (a cascadic multigrid). `warm`, the previous frame's flow, starts the coarsest grid.
+/// With `coarsening` = c the c finest levels are not solved (speed for resolution: the
+/// reported residual is then the last solved level's).
 pub fn solve(depth: &[f64], ht: &[f64], g: Grid2, s: &SolverSettings, warm: Option<(&[f64], &[f64])>) -> Flow {
     let n = g.len();
     // Eq. 4 is weighed in units of the divergence it implies (divided by the mean depth D̄),
@@ -160,11 +165,15 @@ pub fn solve(depth: &[f64], ht: &[f64], g: Grid2, s: &SolverSettings, warm: Opti
         None => vec![0.0; 2 * coarsest.len()],
     };
     let mut report = CgReport { iterations: 0, relative_residual: 0.0, converged: true };
+    let finest_solved = (s.coarsening as usize).min(levels.len() - 1);
     for li in (0..levels.len()).rev() {
         let (lg, d, h) = &levels[li];
-        // The small coarse grids are solved hard; the image grid up to the cap.
+        // The small coarse grids are solved hard; the finer ones up to the cap; the
+        // `coarsening` finest ones only receive the interpolated solution.
         let cap = if li == levels.len() - 1 && li > 0 { 20 * s.max_iterations } else { s.max_iterations };
-        report = solve_level(d, h, *lg, s, &mut x, cap);
+        if li >= finest_solved {
+            report = solve_level(d, h, *lg, s, &mut x, cap);
+        }
         if li > 0 {
             let fine = levels[li - 1].0;
             let (u, v) = x.split_at(lg.len());
