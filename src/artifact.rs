@@ -121,6 +121,22 @@ impl ParticleSet {
         self.id.is_empty()
     }
 
+    /// The particles at `indices`, with every attribute this set has.
+    pub fn select(&self, indices: &[usize]) -> ParticleSet {
+        fn pick<T: Copy>(v: &[T], indices: &[usize]) -> Vec<T> {
+            indices.iter().map(|&i| v[i]).collect()
+        }
+        ParticleSet {
+            id: pick(&self.id, indices),
+            position: pick(&self.position, indices),
+            velocity: pick(&self.velocity, indices),
+            acceleration: self.acceleration.as_deref().map(|v| pick(v, indices)),
+            density: self.density.as_deref().map(|v| pick(v, indices)),
+            pressure: self.pressure.as_deref().map(|v| pick(v, indices)),
+            kind: self.kind.as_deref().map(|v| pick(v, indices)),
+        }
+    }
+
     /// Checks that every present attribute has one value per particle.
     pub fn check_lengths(&self) -> Result<(), String> {
         let n = self.id.len();

@@ -149,6 +149,19 @@ pub struct Volume {
     pub bed_depth: f64,
     /// Support of the smoothing kernel of eq. 8 [px].
     pub smoothing_radius: f64,
+    pub layers: Layers,
+}
+
+/// How `[volume]` stacks a column's particles between the bed and the surface.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Layers {
+    /// At the bed + 2R·m, with the top particle on the surface (the paper's): the gap under the
+    /// top is anywhere in [R, 3R).
+    Lattice,
+    /// round(depth/2R) + 1 particles evenly from the bed to the surface: no close pair under the
+    /// top, so the start is nearer SPH equilibrium (spacing 2R·(1 ± 1/(2·layers))).
+    Even,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]

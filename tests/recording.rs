@@ -81,7 +81,10 @@ fn same_demo_is_byte_identical_at_any_thread_count() {
     let a = std::fs::read(record_demo_all(&dir, "a.mcap", &[("RAYON_NUM_THREADS", "1")])).unwrap();
     let b = std::fs::read(record_demo_all(&dir, "b.mcap", &[("RAYON_NUM_THREADS", "2")])).unwrap();
     let c = std::fs::read(record_demo_all(&dir, "c.mcap", &[])).unwrap();
-    assert!(inspect(&dir.join("a.mcap")).unwrap().channels.iter().any(|c| c.info.topic == "/sph/state"));
+    let channels = inspect(&dir.join("a.mcap")).unwrap().channels;
+    for topic in ["/sph/state", "/correct/state", "/correct/icp"] {
+        assert!(channels.iter().any(|c| c.info.topic == topic && c.info.message_count > 0), "{topic}");
+    }
     assert!(a == b && b == c, "recordings differ");
 }
 
@@ -158,14 +161,11 @@ fn replay_reproduces_every_stage_byte_for_byte() {
     let o = vsph(&dir, &["replay", "a.mcap", "--from", "frames", "--out", "b.mcap"]);
     assert!(o.status.success(), "{}", common::stderr(&o));
     assert_eq!(std::fs::read(dir.join("a.mcap")).unwrap(), std::fs::read(dir.join("b.mcap")).unwrap());
-    assert_clean_error(
-        &vsph(&dir, &["replay", "a.mcap", "--from", "correct"]),
-        "stage `correct` is not implemented yet",
-    );
+    assert_clean_error(&vsph(&dir, &["replay", "a.mcap", "--from", "mesh"]), "stage `mesh` is not implemented yet");
     let o = vsph(&dir, &["replay", "a.mcap", "--from", "sph", "--out", "from-sph.mcap"]);
     assert!(o.status.success(), "{}", common::stderr(&o));
     assert_same_channels(&dir.join("a.mcap"), &dir.join("from-sph.mcap"));
-    for stage in ["sfs", "clean", "remap", "velocity", "volume", "sph"] {
+    for stage in ["sfs", "clean", "remap", "velocity", "volume", "sph", "correct"] {
         let out = format!("only-{stage}.mcap");
         let o = vsph(&dir, &["replay", "a.mcap", "--only", stage, "--out", &out]);
         assert!(o.status.success(), "{}", common::stderr(&o));

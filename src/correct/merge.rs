@@ -2,8 +2,10 @@
 //! §5.3, Fig. 10), after ICP has aligned them.
 //!
 //! Pairs closer than `match_radius` are matched one to one, nearest first (ties to the lower
-//! indices); a matched pair becomes one particle at the video position with the mean velocity
-//! and acceleration, keeping the SPH id. An unmatched SPH particle nearer than
+//! indices), comparing the SPH positions with `aligned`, the video positions moved by ICP; a
+//! matched pair becomes one particle at the video's own position (the data, so the correction
+//! anchors the simulation to the video and ICP transforms do not accumulate from frame to frame)
+//! with the mean velocity and acceleration, keeping the SPH id. An unmatched SPH particle nearer than
 //! `splash_threshold` to any video particle is dropped (the video's particle there replaces
 //! it); one farther away is kept as splash. Unmatched video particles are added with new ids.
 //! Solid particles never enter: the caller passes the fluid and splash particles only.
@@ -24,23 +26,26 @@ fn d2(a: [f32; 3], b: [f32; 3]) -> f32 {
     (0..3).map(|k| (a[k] - b[k]).powi(2)).sum()
 }
 
-/// Merges `sph` (fluid and splash particles) with `video` (the next frame's volume).
+/// Merges `sph` (fluid and splash particles) with `video` (the next frame's volume), matched
+/// at the `aligned` video positions (one per video particle).
 pub fn merge(
     sph: &ParticleSet,
     video: &ParticleSet,
+    aligned: &[[f32; 3]],
     match_radius: f32,
     splash_threshold: f32,
 ) -> (ParticleSet, MergeCounts) {
-    let (lo, hi) = bounds(sph.position.iter().chain(&video.position));
+    assert_eq!(aligned.len(), video.len(), "one aligned position per video particle");
+    let (lo, hi) = bounds(sph.position.iter().chain(aligned));
     let mut near = NeighbourGrid::new(match_radius.max(1e-6), lo, hi);
-    near.build(&video.position);
+    near.build(aligned);
     // Candidate pairs within the match radius, nearest first.
     let r2 = match_radius * match_radius;
     let mut pairs: Vec<(f32, u32, u32)> = Vec::new();
     for (i, &x) in sph.position.iter().enumerate() {
         near.for_each_near(x, |slot| {
             let j = near.particle(slot);
-            let d = d2(x, video.position[j]);
+            let d = d2(x, aligned[j]);
             if d <= r2 {
                 pairs.push((d, i as u32, j as u32));
             }
@@ -55,7 +60,7 @@ pub fn merge(
         }
     }
     let mut far = NeighbourGrid::new(splash_threshold.max(1e-6), lo, hi);
-    far.build(&video.position);
+    far.build(aligned);
     let s2 = splash_threshold * splash_threshold;
     let zero = [0.0f32; 3];
     let acc = |set: &ParticleSet, i: usize| set.acceleration.as_ref().map_or(zero, |a| a[i]);
@@ -79,7 +84,7 @@ pub fn merge(
             None => {
                 let mut close = false;
                 far.for_each_near(sph.position[i], |slot| {
-                    close |= d2(sph.position[i], video.position[far.particle(slot)]) < s2
+                    close |= d2(sph.position[i], aligned[far.particle(slot)]) < s2
                 });
                 if close {
                     counts.dropped += 1;
@@ -126,7 +131,7 @@ mod tests {
         let sph = layer(10, 10, 0.0, [2.0, 0.0, 0.0]);
         let mut video = layer(10, 10, 0.0, [0.0, 0.0, 4.0]);
         video.position.iter_mut().for_each(|p| p[0] += 0.5);
-        let (out, c) = merge(&sph, &video, 1.5, 3.0);
+        let (out, c) = merge(&sph, &video, &video.position, 1.5, 3.0);
         assert_eq!(c, MergeCounts { matched: 100, dropped: 0, added: 0, splash: 0 });
         assert_eq!(out.position, video.position);
         assert!(out.velocity.iter().all(|v| *v == [1.0, 0.0, 2.0]));
@@ -146,7 +151,7 @@ mod tests {
         // The video lacks the first row of the SPH layer but has a row beyond its last.
         let mut video = layer(10, 10, 0.0, [0.0; 3]);
         video.position.iter_mut().for_each(|p| p[1] += 3.0);
-        let (out, c) = merge(&sph, &video, 1.5, 4.0);
+        let (out, c) = merge(&sph, &video, &video.position, 1.5, 4.0);
         assert_eq!(c, MergeCounts { matched: 90, dropped: 10, added: 10, splash: 3 });
         let kinds = out.kind.as_ref().unwrap();
         assert_eq!(kinds.iter().filter(|k| **k == ParticleKind::Splash).count(), 3);

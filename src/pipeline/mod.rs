@@ -73,6 +73,7 @@ pub fn demo_scene() -> Scene {
     scene.velocity.magnitude_weight = 0.01;
     // 8× coarser flow: 30× faster, correlation with the water's flow 0.901 against 0.904.
     scene.velocity.coarsening = 3;
+    scene.volume.layers = crate::scene::Layers::Even;
     let spec = demo_spec();
     scene.solids.push(crate::scene::Solid {
         name: "box".into(),
@@ -104,15 +105,19 @@ struct Runner {
 }
 
 impl Runner {
-    /// Logs one message and delivers it to every later stage that consumes it.
-    fn publish(&mut self, from: usize, topic: &str, frame: u32, artifact: &Artifact) -> Result<()> {
+    /// Logs one message of stage `producer` (`None`: the runner's source) and delivers it to
+    /// every other stage that consumes it.
+    fn publish(&mut self, producer: Option<usize>, topic: &str, frame: u32, artifact: &Artifact) -> Result<()> {
         self.rec.log(topic, frame, artifact)?;
-        self.deliver(from, topic, frame, artifact)
+        self.deliver(producer, topic, frame, artifact)
     }
 
-    fn deliver(&mut self, from: usize, topic: &str, frame: u32, artifact: &Artifact) -> Result<()> {
-        for i in from..self.stages.len() {
-            if !self.stages[i].consumes(topic) {
+    /// Delivers a message to the stages that consume it, in pipeline order. Messages flow
+    /// downstream, except the one feedback edge of Algorithm 1: `/correct/state` goes back to
+    /// the sph stage, which continues from it in the next round.
+    fn deliver(&mut self, producer: Option<usize>, topic: &str, frame: u32, artifact: &Artifact) -> Result<()> {
+        for i in 0..self.stages.len() {
+            if Some(i) == producer || !self.stages[i].consumes(topic) {
                 continue;
             }
             let mut out = Outbox::default();
@@ -123,7 +128,7 @@ impl Runner {
                 .with_context(|| format!("stage {name}, frame {frame}"))?;
             self.rec.log_timing(frame, name, start.elapsed().as_secs_f64() * 1e3)?;
             for (t, f, a) in out.messages {
-                self.publish(i + 1, &t, f, &a)?;
+                self.publish(Some(i), &t, f, &a)?;
             }
         }
         Ok(())
@@ -161,7 +166,7 @@ impl Runner {
                 let name = r.stages[i].name();
                 r.stages[i].finish(&mut out).with_context(|| format!("stage {name}, end of input"))?;
                 for (t, f, a) in out.messages {
-                    r.publish(i + 1, &t, f, &a)?;
+                    r.publish(Some(i), &t, f, &a)?;
                 }
             }
             Ok(())
@@ -245,13 +250,13 @@ pub fn record(input: &Input, scene: &Scene, until: Option<&str>, out: &Output) -
             if k == 0 {
                 info.width = frame.image.width;
                 info.height = frame.image.height;
-                r.publish(0, RUN_INFO, 0, &Artifact::Json(serde_json::to_value(&info)?))?;
+                r.publish(None, RUN_INFO, 0, &Artifact::Json(serde_json::to_value(&info)?))?;
             }
             r.rec.log_timing(k, "frames", start.elapsed().as_secs_f64() * 1e3)?;
             for (topic, artifact) in &frame.truth {
-                r.publish(0, topic, k, artifact)?;
+                r.publish(None, topic, k, artifact)?;
             }
-            r.publish(0, VIDEO_FRAME, k, &Artifact::Image(frame.image))
+            r.publish(None, VIDEO_FRAME, k, &Artifact::Image(frame.image))
         });
         match result {
             Ok(()) => progress.tick(),
@@ -328,7 +333,7 @@ pub fn replay(log: &std::path::Path, mode: ReplayMode, scene: Option<&Scene>, ou
                 continue; // recomputed by the stages that run (timings too)
             }
             if m.topic == RUN_INFO {
-                r.publish(0, RUN_INFO, m.frame, &Artifact::Json(serde_json::to_value(&info)?))?;
+                r.publish(None, RUN_INFO, m.frame, &Artifact::Json(serde_json::to_value(&info)?))?;
                 continue;
             }
             let decode = |kind: &ChannelKind| -> Result<Artifact> {
@@ -341,13 +346,13 @@ pub fn replay(log: &std::path::Path, mode: ReplayMode, scene: Option<&Scene>, ou
             match kind {
                 Some(kind) if frames_rerun && producer == Some("frames") => {
                     reader.check_channel(&m.topic, &kind)?;
-                    r.publish(0, &m.topic, m.frame, &decode(&kind)?)?;
+                    r.publish(None, &m.topic, m.frame, &decode(&kind)?)?;
                 }
                 _ => {
                     let (schema, encoding) = &schemas[&m.topic];
                     r.rec.log_encoded(&m.topic, schema, encoding, m.frame, m.log_time, &m.data)?;
                     if let (Some(kind), true) = (kind, consumed) {
-                        r.deliver(0, &m.topic, m.frame, &decode(&kind)?)?;
+                        r.deliver(None, &m.topic, m.frame, &decode(&kind)?)?;
                     }
                 }
             }

@@ -45,7 +45,7 @@ pub trait Stage {
 
 /// Whether the stage `name` exists in this version of vsph.
 pub fn implemented(name: &str) -> bool {
-    matches!(name, "frames" | "sfs" | "clean" | "remap" | "velocity" | "volume" | "sph")
+    matches!(name, "frames" | "sfs" | "clean" | "remap" | "velocity" | "volume" | "sph" | "correct")
 }
 
 /// Whether `scene` asks for stage `name` (stages a scene can switch off: remap, correct, mesh,
@@ -71,6 +71,7 @@ pub fn build(name: &str, scene: &Scene) -> Option<Box<dyn Stage>> {
         "velocity" => Box::new(VelocityStage::new(scene)),
         "volume" => Box::new(VolumeStage::new(scene)),
         "sph" => Box::new(crate::sim::stage::SphStage::new(scene)),
+        "correct" => Box::new(crate::correct::stage::CorrectStage::new(scene)),
         _ => return None,
     })
 }

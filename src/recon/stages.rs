@@ -10,7 +10,7 @@ use super::{clean, remap, sfs, velocity, volume};
 use crate::artifact::{Artifact, Field, RgbImage};
 use crate::log::topics::{RECON_HEIGHT, RECON_HEIGHT_RAW, RECON_REMAP, RECON_VELOCITY, RECON_VOLUME, VIDEO_FRAME};
 use crate::pipeline::stage::{Outbox, Stage, stats_record as stats};
-use crate::scene::Scene;
+use crate::scene::{Layers, Scene};
 
 fn stats_topic(topic: &str) -> String {
     format!("{topic}/stats")
@@ -185,6 +185,8 @@ pub struct VelocityStage {
     fps: f64,
     solver: velocity::SolverSettings,
     bed_depth: f64,
+    /// The river bed, fixed at the first frame (see [`velocity::bed_level`]).
+    bed: Option<f64>,
     size: (u32, u32),
     heights: BTreeMap<u32, Vec<f32>>,
     flows: BTreeMap<u32, Solved>,
@@ -203,6 +205,7 @@ impl VelocityStage {
                 coarsening: scene.velocity.coarsening,
             },
             bed_depth: scene.volume.bed_depth,
+            bed: None,
             size: (0, 0),
             heights: BTreeMap::new(),
             flows: BTreeMap::new(),
@@ -210,9 +213,9 @@ impl VelocityStage {
         }
     }
 
-    /// Depth above the bed of frame `a`'s bed level, at the mean of `a` and `b` [px].
+    /// Depth above the river bed (placed under the first frame), at the mean of `a` and `b` [px].
     fn depth(&self, a: &[f32], b: &[f32]) -> Vec<f64> {
-        let bed = velocity::bed_level(a, self.bed_depth);
+        let bed = self.bed.expect("set by the first frame");
         a.iter().zip(b).map(|(&x, &y)| (f64::from(x) + f64::from(y)) / 2.0 - bed).collect()
     }
 
@@ -290,6 +293,7 @@ impl Stage for VelocityStage {
         } else if self.size != (f.width, f.height) {
             bail!("{topic} frame {frame} is {}x{}, earlier frames {}x{}", f.width, f.height, self.size.0, self.size.1);
         }
+        self.bed.get_or_insert_with(|| velocity::bed_level(&h, self.bed_depth));
         self.heights.insert(frame, h);
         if let Some(k) = frame.checked_sub(1) {
             let (a, b) = (&self.heights[&k], &self.heights[&frame]);
@@ -324,14 +328,24 @@ impl Stage for VelocityStage {
 pub struct VolumeStage {
     radius: f64,
     bed_depth: f64,
+    /// The river bed, fixed at the first frame (see [`velocity::bed_level`]).
+    bed: Option<f64>,
     sigma: f64,
+    layers: Layers,
     join: Join<Field, Field>,
 }
 
 impl VolumeStage {
     pub fn new(scene: &Scene) -> Self {
         let v = &scene.volume;
-        Self { radius: v.radius, bed_depth: v.bed_depth, sigma: v.smoothing_radius, join: Join::new() }
+        Self {
+            radius: v.radius,
+            bed_depth: v.bed_depth,
+            bed: None,
+            sigma: v.smoothing_radius,
+            layers: v.layers,
+            join: Join::new(),
+        }
     }
 }
 
@@ -365,8 +379,8 @@ impl Stage for VolumeStage {
         let spacing = 2.0 * self.radius;
         let tops = volume::column_tops(h, planes, w, hh, spacing);
         let columns_x = ((w as f64 / spacing).floor() as usize).max(1);
-        let bed = velocity::bed_level(h, self.bed_depth);
-        let particles = volume::fill(&tops, columns_x, bed, self.radius, self.sigma);
+        let bed = *self.bed.get_or_insert_with(|| velocity::bed_level(h, self.bed_depth));
+        let particles = volume::fill(&tops, columns_x, bed, self.radius, self.sigma, self.layers);
         let count = particles.len() as f64;
         out.push(RECON_VOLUME, frame, Artifact::Particles(particles));
         out.push(

@@ -1,7 +1,7 @@
 //! Velocity field from two height fields (paper §4.3, eq. 4–7).
 //!
 //! With D the water depth above the river bed (the bed lies `volume.bed_depth` below the
-//! frame's lowest surface point; D is taken at the midpoint of frames k and k+1) and the
+//! first frame's lowest surface point, fixed for the clip; D is taken at the midpoint of frames k and k+1) and the
 //! held-fixed h_t = (h^{k+1} − h^k)·fps, the discrete residual of eq. 4 is
 //! r = h_t + D_x u + D_y v + D (u_x + v_y) (central differences, one-sided on the border), and
 //! (u, v) minimises Σ r² + α²(|∇u|² + |∇v|²) (eq. 7): the symmetric positive definite system
@@ -190,7 +190,9 @@ pub fn solve(depth: &[f64], ht: &[f64], g: Grid2, s: &SolverSettings, warm: Opti
     Flow { u: u.to_vec(), v: v.to_vec(), w, report, residual_rms }
 }
 
-/// Level of the river bed under height field `h`: `bed_depth` below its lowest point.
+/// Level of the river bed under height field `h`: `bed_depth` below its lowest point. The
+/// stages place it under the first frame and keep it for the clip: a river bed does not move,
+/// and the corrected simulation (Algorithm 1) needs every frame's volume on the same floor.
 pub fn bed_level(h: &[f32], bed_depth: f64) -> f64 {
     f64::from(h.iter().copied().fold(f32::INFINITY, f32::min)) - bed_depth
 }

@@ -1,10 +1,13 @@
 //! Volume particles under the surface (paper §4.4, eq. 8).
 //!
-//! A river bed lies `bed_depth` below the frame's lowest surface point. The surface is
+//! A river bed lies `bed_depth` below the first frame's lowest surface point (fixed for the
+//! clip, so every frame's particles stand on the same floor). The surface is
 //! resampled on blocks of 2R×2R pixels (block means of height and velocity; one particle column
 //! per block, at the block centre), and each column is filled from the bed up at spacing 2R:
 //! particles at z_b + 2R·m while they stay at least R below the surface, and a top particle
-//! exactly on it. A particle's velocity and acceleration are the surface values times
+//! exactly on it (`layers = "lattice"`, the paper's); or, with `layers = "even"`,
+//! round(depth/2R) + 1 particles evenly from the bed to the surface, which avoids the lattice's
+//! close pair under the top (a gap anywhere in [R, 3R)) and so the SPH pressure spike there. A particle's velocity and acceleration are the surface values times
 //! (z − z_b)/(s − z_b), 1 at the surface and 0 at the bed, then averaged over the neighbours
 //! within the smoothing radius σ with the weights of eq. 8, W(d) = 1 − 3d/(2σ) + d³/(2σ³); the
 //! bed layer stays at rest (no slip). Positions are in the world frame (x = column, y = height −
@@ -14,6 +17,7 @@
 use rayon::prelude::*;
 
 use crate::artifact::ParticleSet;
+use crate::scene::Layers;
 
 /// Surface values of one particle column.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -70,6 +74,18 @@ pub fn column_count(depth: f64, radius: f64) -> usize {
     if depth < radius { 1 } else { ((depth - radius) / (2.0 * radius)).floor() as usize + 2 }
 }
 
+/// The particle count of a column of `depth` and the spacing of its layers below the top.
+pub fn column_layers(depth: f64, radius: f64, layers: Layers) -> (usize, f64) {
+    let spacing = 2.0 * radius;
+    match layers {
+        Layers::Lattice => (column_count(depth, radius), spacing),
+        Layers::Even => {
+            let gaps = (depth / spacing).round();
+            if gaps < 1.0 { (1, spacing) } else { (gaps as usize + 1, depth / gaps) }
+        }
+    }
+}
+
 /// Eq. 8.
 pub fn kernel(d: f64, sigma: f64) -> f64 {
     if d > sigma {
@@ -81,14 +97,15 @@ pub fn kernel(d: f64, sigma: f64) -> f64 {
 }
 
 /// The volume particles under `tops` with the bed at `bed` (see the module doc).
-pub fn fill(tops: &[ColumnTop], columns_x: usize, bed: f64, radius: f64, sigma: f64) -> ParticleSet {
-    let spacing = 2.0 * radius;
+pub fn fill(tops: &[ColumnTop], columns_x: usize, bed: f64, radius: f64, sigma: f64, layers: Layers) -> ParticleSet {
     let mut start = Vec::with_capacity(tops.len() + 1);
+    let mut spacings = Vec::with_capacity(tops.len());
     let (mut pos, mut vel, mut acc) = (Vec::new(), Vec::new(), Vec::new());
     for t in tops {
         start.push(pos.len());
         let depth = t.z - bed;
-        let n = column_count(depth, radius);
+        let (n, spacing) = column_layers(depth, radius, layers);
+        spacings.push(spacing);
         for m in 0..n {
             let z = if m + 1 == n { t.z } else { bed + spacing * m as f64 };
             let f = if depth > 0.0 { ((z - bed) / depth).clamp(0.0, 1.0) } else { 1.0 };
@@ -98,8 +115,11 @@ pub fn fill(tops: &[ColumnTop], columns_x: usize, bed: f64, radius: f64, sigma: 
         }
     }
     start.push(pos.len());
-    let (vel, acc) =
-        if sigma > 0.0 { smooth(&pos, &vel, &acc, &start, columns_x, bed, spacing, sigma) } else { (vel, acc) };
+    let (vel, acc) = if sigma > 0.0 {
+        smooth(&pos, &vel, &acc, &start, columns_x, bed, 2.0 * radius, &spacings, sigma)
+    } else {
+        (vel, acc)
+    };
     let f32s = |v: &[[f64; 3]]| v.iter().map(|a| a.map(|x| x as f32)).collect::<Vec<[f32; 3]>>();
     ParticleSet {
         id: (0..pos.len() as u32).collect(),
@@ -111,8 +131,9 @@ pub fn fill(tops: &[ColumnTop], columns_x: usize, bed: f64, radius: f64, sigma: 
 }
 
 /// Eq. 8-weighted neighbour averages of velocity and acceleration; bed particles stay at rest.
-/// Neighbours are looked up by column and layer: particle m of a column sits at
-/// bed + spacing·m, so only the layers within σ of a particle's height are visited.
+/// Columns stand `column_spacing` (2R) apart.
+/// Neighbours are looked up by column and layer: particle m of column c sits at
+/// bed + spacings[c]·m, so only the layers within σ of a particle's height are visited.
 #[allow(clippy::too_many_arguments)]
 fn smooth(
     pos: &[[f64; 3]],
@@ -121,12 +142,13 @@ fn smooth(
     start: &[usize],
     columns_x: usize,
     bed: f64,
-    spacing: f64,
+    column_spacing: f64,
+    spacings: &[f64],
     sigma: f64,
 ) -> (Vec<[f64; 3]>, Vec<[f64; 3]>) {
     let columns = start.len() - 1;
     let rows = columns / columns_x.max(1);
-    let reach = (sigma / spacing).ceil() as i64;
+    let reach = (sigma / column_spacing).ceil() as i64;
     let sigma2 = sigma * sigma;
     let per_column: Vec<Vec<([f64; 3], [f64; 3])>> = (0..columns)
         .into_par_iter()
@@ -147,7 +169,7 @@ fn smooth(
                     let (mut wsum, mut v, mut a) = (0.0, [0.0; 3], [0.0; 3]);
                     for &nb in &neighbours {
                         let (s, e) = (start[nb], start[nb + 1]);
-                        let lo = (((p[2] - sigma - bed) / spacing).floor().max(0.0) as usize).min(e - s - 1);
+                        let lo = (((p[2] - sigma - bed) / spacings[nb]).floor().max(0.0) as usize).min(e - s - 1);
                         for j in s + lo..e {
                             let q = pos[j];
                             if q[2] > p[2] + sigma {

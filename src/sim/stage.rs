@@ -3,6 +3,10 @@
 //! frame, 1/(fps·dt) substeps, after which the state is logged (`/sph/state`, PointCloud: id,
 //! position, velocity, density, pressure, kind) with statistics (`/sph/state/stats`).
 //!
+//! With correction on, each `/correct/state` (the frame's particles merged with the video's,
+//! Algorithm 1 lines 12–17) replaces the fluid particles before the next frame; the solids
+//! keep their own state.
+//!
 //! The domain is the box around the first volume (its columns R inside the walls, the bed R
 //! below the lowest particle; the top is open). Every frame the time step is checked against
 //! the acoustic bound 0.4·h/(c_s + |v|max) and the viscous bound 0.125·h²/ν: with
@@ -10,13 +14,13 @@
 //! boundaries stay on video time; with `"error"` the run stops naming the bound. A NaN or a
 //! particle faster than `sph.max_speed` stops the run with the frame and the particle id.
 
-use anyhow::{Result, bail};
+use anyhow::{Result, anyhow, bail};
 
 use super::fluid::{Fluid, FluidParams, FluidState};
-use super::grid::{NeighbourGrid, bounds};
-use super::solid::RigidBody;
+use super::grid::bounds;
+use super::solid::{RigidBody, clear_of};
 use crate::artifact::{Artifact, ParticleKind, ParticleSet, RigidTransform};
-use crate::log::topics::{RECON_VOLUME, SPH_SOLID_PREFIX, SPH_STATE};
+use crate::log::topics::{CORRECT_STATE, RECON_VOLUME, SPH_SOLID_PREFIX, SPH_STATE};
 use crate::pipeline::stage::{Outbox, Stage, stats_record};
 use crate::scene::{Boundary, OnCflViolation, Scene};
 
@@ -60,20 +64,7 @@ impl SphStage {
             self.scene.solids.iter().map(|s| RigidBody::sample(s, spacing, rho0, mass)).collect::<Result<Vec<_>>>()?;
         // The solids displace the water: fluid particles closer than the spacing to a sample go.
         let samples: Vec<[f32; 3]> = bodies.iter().flat_map(RigidBody::points).collect();
-        let mut near = NeighbourGrid::new(params.spacing, domain.0, domain.1);
-        near.build(&samples);
-        let s2 = params.spacing * params.spacing;
-        let keep: Vec<usize> = (0..p.len())
-            .filter(|&i| {
-                let x = p.position[i];
-                let mut clear = true;
-                near.for_each_near(x, |k| {
-                    let q = samples[near.particle(k)];
-                    clear &= (0..3).map(|a| (x[a] - q[a]).powi(2)).sum::<f32>() >= s2;
-                });
-                clear
-            })
-            .collect();
+        let keep = clear_of(&samples, &p.position, params.spacing);
         let pick = |v: &[[f32; 3]]| keep.iter().map(|&i| v[i]).collect::<Vec<_>>();
         let ids = keep.iter().map(|&i| p.id[i]).collect();
         let state = FluidState::with_ids(ids, pick(&p.position), pick(&p.velocity));
@@ -132,7 +123,7 @@ impl SphStage {
             id: st.id.clone(),
             position: st.position.clone(),
             velocity: st.velocity.clone(),
-            acceleration: None,
+            acceleration: Some(st.acceleration.clone()),
             density: Some(st.density.clone()),
             pressure: Some(st.pressure.clone()),
             kind: Some(vec![ParticleKind::Fluid; st.len()]),
@@ -143,6 +134,7 @@ impl SphStage {
             set.id.extend((0..n as u32).map(|k| (1 << 31) | ((bi as u32) << 20) | k));
             set.position.extend(body.points());
             set.velocity.extend(body.point_velocities());
+            set.acceleration.as_mut().expect("set").extend(std::iter::repeat_n([0.0; 3], n));
             set.density.as_mut().expect("set").extend(std::iter::repeat_n(rho0, n));
             set.pressure.as_mut().expect("set").extend(std::iter::repeat_n(0.0, n));
             set.kind.as_mut().expect("set").extend(std::iter::repeat_n(ParticleKind::Solid, n));
@@ -225,12 +217,19 @@ impl Stage for SphStage {
         "sph"
     }
     fn consumes(&self, topic: &str) -> bool {
-        topic == RECON_VOLUME
+        topic == RECON_VOLUME || topic == CORRECT_STATE
     }
     fn on_message(&mut self, topic: &str, frame: u32, artifact: &Artifact, out: &mut Outbox) -> Result<()> {
         let Artifact::Particles(p) = artifact else {
             bail!("{topic} does not carry particles");
         };
+        if topic == CORRECT_STATE {
+            // Algorithm 1: the corrected particles continue the simulation; the solids go on.
+            let fluid = self.fluid.as_mut().ok_or_else(|| anyhow!("{topic} before the simulation started"))?;
+            fluid.state = FluidState::with_ids(p.id.clone(), p.position.clone(), p.velocity.clone());
+            fluid.update_density();
+            return Ok(());
+        }
         if self.fluid.is_none() {
             self.fluid = Some(self.start(p)?);
         } else {

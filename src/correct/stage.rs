@@ -1,0 +1,187 @@
+//! The `correct` pipeline stage (paper §5.3, Algorithm 1 lines 12–17): each simulated state
+//! `/sph/state` of frame k (after the substeps from k − 1) is corrected against the video's
+//! volume particles of the same frame, `/recon/volume` k:
+//!
+//! 1. the video particles inside a solid (closer than 2R to one of its samples) are left out —
+//!    the solid displaces that water, and solid particles are never corrected;
+//! 2. point-to-plane ICP (eq. 19) aligns them to the SPH fluid particles, whose PCA normals are
+//!    the planes;
+//! 3. the two sets are merged (Fig. 10), pairing the SPH particles with the aligned video
+//!    particles: matched pairs become one particle at the video's own position, unmatched SPH
+//!    particles near the video are dropped, far ones kept as splash, unmatched video particles
+//!    added.
+//!
+//! The merged fluid is `/correct/state`; the sph stage continues from it (the runner's feedback
+//! edge). The first state (the simulation's start, which is the first volume) is not corrected.
+//! Output: `/correct/icp` (FrameTransform video → world), `/correct/icp/stats` (iterations, RMS
+//! point-to-plane distance before and after, correspondences, condition number), `/correct/state`
+//! (PointCloud with kind fluid / splash) and `/correct/state/stats` (counts of each class).
+
+use std::collections::BTreeMap;
+
+use anyhow::{Result, bail};
+use nalgebra::Point3;
+
+use super::icp::{self, IcpParams};
+use super::merge::{MergeCounts, merge};
+use crate::artifact::{Artifact, ParticleKind, ParticleSet, RigidTransform};
+use crate::log::topics::{CORRECT_ICP, CORRECT_STATE, RECON_VOLUME, SPH_STATE};
+use crate::pipeline::stage::{Outbox, Stage, stats_record};
+use crate::scene::Scene;
+use crate::sim::solid::clear_of;
+
+/// The largest condition number written to the statistics: an unconstrained direction (a flat
+/// layer's in-plane motion) makes it infinite, which JSON cannot carry.
+const CONDITION_CAP: f64 = 1e300;
+
+/// What one correction did.
+#[derive(Clone, Debug)]
+pub struct Correction {
+    pub transform: nalgebra::Isometry3<f64>,
+    pub report: icp::IcpReport,
+    pub counts: MergeCounts,
+    /// The fluid (and splash) particles that enter the next frame.
+    pub state: ParticleSet,
+}
+
+/// Correction settings (scene `[correct]` and the particle spacing).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CorrectParams {
+    pub icp: IcpParams,
+    pub normal_neighbours: usize,
+    pub match_radius: f32,
+    pub splash_threshold: f32,
+    /// Particle spacing 2R: video particles this close to a solid sample are inside it.
+    pub spacing: f32,
+}
+
+impl CorrectParams {
+    pub fn new(scene: &Scene) -> Self {
+        let c = &scene.correct;
+        Self {
+            icp: IcpParams {
+                max_iterations: c.icp_max_iterations,
+                tolerance: c.icp_tolerance,
+                max_correspondence: c.max_correspondence,
+                trim_fraction: c.trim_fraction,
+            },
+            normal_neighbours: c.normal_neighbours as usize,
+            match_radius: c.match_radius as f32,
+            splash_threshold: c.splash_threshold as f32,
+            spacing: (2.0 * scene.volume.radius) as f32,
+        }
+    }
+}
+
+/// Corrects the simulated `state` (fluid, splash and solid particles) against the `video`
+/// volume particles of the same frame (see the module doc).
+pub fn correct(state: &ParticleSet, video: &ParticleSet, p: &CorrectParams) -> Result<Correction> {
+    let solid = |i: usize| state.kind.as_ref().is_some_and(|k| k[i] == ParticleKind::Solid);
+    let (solids, fluid): (Vec<usize>, Vec<usize>) = (0..state.len()).partition(|&i| solid(i));
+    let samples: Vec<[f32; 3]> = solids.iter().map(|&i| state.position[i]).collect();
+    let sph = state.select(&fluid);
+    let video = video.select(&clear_of(&samples, &video.position, p.spacing));
+    if sph.len() < 3 || video.is_empty() {
+        bail!(
+            "nothing to correct: {} fluid particles simulated, {} video particles outside the solids",
+            sph.len(),
+            video.len()
+        );
+    }
+    let normals = icp::normals(&sph.position, p.normal_neighbours)?;
+    let (m, report) = icp::align(&video.position, &sph.position, &normals, &p.icp)?;
+    let aligned: Vec<[f32; 3]> = video
+        .position
+        .iter()
+        .map(|&x| {
+            let y = m * Point3::from(x.map(f64::from));
+            [y.x as f32, y.y as f32, y.z as f32]
+        })
+        .collect();
+    let (merged, counts) = merge(&sph, &video, &aligned, p.match_radius, p.splash_threshold);
+    Ok(Correction { transform: m, report, counts, state: merged })
+}
+
+pub struct CorrectStage {
+    params: CorrectParams,
+    /// Video volumes and simulated states waiting for their partner of the same frame (the
+    /// runner may deliver either first: the volume reaches the sph stage before this one).
+    volumes: BTreeMap<u32, ParticleSet>,
+    states: BTreeMap<u32, ParticleSet>,
+    started: bool,
+}
+
+impl CorrectStage {
+    pub fn new(scene: &Scene) -> Self {
+        let params = CorrectParams::new(scene);
+        Self { params, volumes: BTreeMap::new(), states: BTreeMap::new(), started: false }
+    }
+
+    fn emit(frame: u32, c: &Correction, out: &mut Outbox) {
+        let (t, q) = (c.transform.translation.vector, c.transform.rotation.coords);
+        out.push(
+            CORRECT_ICP,
+            frame,
+            Artifact::Transform(RigidTransform {
+                parent: "world".into(),
+                child: "video".into(),
+                translation: [t.x, t.y, t.z],
+                rotation: [q.x, q.y, q.z, q.w],
+            }),
+        );
+        let r = &c.report;
+        let icp_stats = [
+            ("iterations", f64::from(r.iterations)),
+            ("rms_before_px", r.rms_before),
+            ("rms_after_px", r.rms_after),
+            ("correspondences", r.correspondences as f64),
+            ("condition_number", r.condition_number.min(CONDITION_CAP)),
+            ("converged", f64::from(u8::from(r.converged))),
+            ("rotation_rad", c.transform.rotation.angle()),
+            ("translation_px", t.norm()),
+        ];
+        out.push(format!("{CORRECT_ICP}/stats"), frame, stats_record(frame, &icp_stats));
+        let n = &c.counts;
+        let counts = [
+            ("particles", c.state.len() as f64),
+            ("matched", n.matched as f64),
+            ("dropped", n.dropped as f64),
+            ("added", n.added as f64),
+            ("splash", n.splash as f64),
+        ];
+        out.push(CORRECT_STATE, frame, Artifact::Particles(c.state.clone()));
+        out.push(format!("{CORRECT_STATE}/stats"), frame, stats_record(frame, &counts));
+    }
+}
+
+impl Stage for CorrectStage {
+    fn name(&self) -> &'static str {
+        "correct"
+    }
+    fn consumes(&self, topic: &str) -> bool {
+        topic == RECON_VOLUME || topic == SPH_STATE
+    }
+    fn on_message(&mut self, topic: &str, frame: u32, artifact: &Artifact, out: &mut Outbox) -> Result<()> {
+        let Artifact::Particles(p) = artifact else {
+            bail!("{topic} does not carry particles");
+        };
+        if topic == SPH_STATE && !std::mem::replace(&mut self.started, true) {
+            return Ok(()); // the simulation's start is the first volume itself
+        }
+        let (mine, other) = if topic == RECON_VOLUME {
+            (&mut self.volumes, &mut self.states)
+        } else {
+            (&mut self.states, &mut self.volumes)
+        };
+        let Some(partner) = other.remove(&frame) else {
+            mine.insert(frame, p.clone());
+            return Ok(());
+        };
+        let (state, video) = if topic == SPH_STATE { (p, &partner) } else { (&partner, p) };
+        let c = correct(state, video, &self.params)?;
+        Self::emit(frame, &c, out);
+        // Volumes of frames the simulation skipped (its first) are not waited for.
+        self.volumes.retain(|&k, _| k > frame);
+        Ok(())
+    }
+}

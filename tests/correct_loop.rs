@@ -1,0 +1,131 @@
+//! Algorithm 1 end to end (paper §5.3): the simulation corrected every frame against the video's
+//! volume particles follows the video's surface, and with a floating box the deviation from the
+//! video gathers around the box.
+
+mod common;
+
+use std::collections::BTreeMap;
+
+use common::scratch;
+use vsph::artifact::{Artifact, ParticleKind, ParticleSet};
+use vsph::log::codec::ChannelKind;
+use vsph::log::reader::LogReader;
+use vsph::pipeline::{self, Input, Output};
+use vsph::scene::Scene;
+
+/// Records `frames` frames of a `w`×`h` cut of the demo's waves under `scene`.
+fn record(name: &str, scene: &Scene, w: u32, h: u32, frames: u32) -> LogReader {
+    let dir = scratch(name);
+    let mut spec = pipeline::demo_spec();
+    (spec.width, spec.height, spec.frames) = (w, h, frames);
+    let out = Output { path: dir.join("run.mcap"), ..Default::default() };
+    pipeline::record(&Input::Synth(spec), scene, None, &out).unwrap();
+    LogReader::open(&out.path).unwrap()
+}
+
+fn particles(log: &LogReader, topic: &str) -> BTreeMap<u32, ParticleSet> {
+    log.read(topic, &ChannelKind::Particles)
+        .unwrap()
+        .into_iter()
+        .map(|(k, a)| match a {
+            Artifact::Particles(p) => (k, p),
+            _ => panic!("{topic}: particles expected"),
+        })
+        .collect()
+}
+
+/// The surface of a particle set: the highest fluid or splash particle over each 2R×2R column
+/// cell (cells of the volume's column lattice, which starts at `origin`).
+fn surface(p: &ParticleSet, origin: [f32; 2], spacing: f32) -> BTreeMap<(i32, i32), f32> {
+    let mut top = BTreeMap::new();
+    for i in 0..p.len() {
+        if p.kind.as_ref().is_some_and(|k| k[i] == ParticleKind::Solid) {
+            continue;
+        }
+        let x = p.position[i];
+        let cell = (((x[0] - origin[0]) / spacing).round() as i32, ((x[1] - origin[1]) / spacing).round() as i32);
+        let z = top.entry(cell).or_insert(f32::MIN);
+        *z = z.max(x[2]);
+    }
+    top
+}
+
+/// Per video column: the simulated or corrected surface height minus the video's (columns
+/// without fluid count as the bed's depth below the video).
+fn deviation(p: &ParticleSet, video: &ParticleSet, spacing: f32) -> Vec<((i32, i32), f32)> {
+    let origin = video.position.iter().fold([f32::MAX; 2], |o, x| [o[0].min(x[0]), o[1].min(x[1])]);
+    let (s, v) = (surface(p, origin, spacing), surface(video, origin, spacing));
+    let bed = video.position.iter().map(|x| x[2]).fold(f32::MAX, f32::min);
+    v.iter().map(|(c, &zv)| (*c, s.get(c).copied().unwrap_or(bed) - zv)).collect()
+}
+
+fn rms(d: &[((i32, i32), f32)]) -> f32 {
+    (d.iter().map(|(_, e)| e * e).sum::<f32>() / d.len().max(1) as f32).sqrt()
+}
+
+#[test]
+fn the_corrected_fluid_follows_the_video_surface() {
+    let mut scene = pipeline::demo_scene();
+    scene.solids.clear();
+    let log = record("tracking", &scene, 72, 48, 25);
+    let radius = scene.volume.radius as f32;
+    let spacing = 2.0 * radius;
+    let (video, sim, corrected) =
+        (particles(&log, "/recon/volume"), particles(&log, "/sph/state"), particles(&log, "/correct/state"));
+    assert_eq!(corrected.len(), 24, "every frame after the first is corrected");
+    // The simulated state of frame k (corrected at k − 1, then one frame of substeps) against
+    // the video at k; "still" is the video's own change from k − 1 (a prediction of no motion).
+    eprintln!(
+        "frame  still [px]  simulated [px]  corrected [px]  (RMS surface height error; 0.5 R = {:.2} px)",
+        0.5 * radius
+    );
+    for (k, c) in &corrected {
+        let still = rms(&deviation(&video[&(k - 1)], &video[k], spacing));
+        let (before, after) = (rms(&deviation(&sim[k], &video[k], spacing)), rms(&deviation(c, &video[k], spacing)));
+        eprintln!("{k:>5}  {still:>10.3}  {before:>14.3}  {after:>14.3}");
+        assert!(after <= 0.5 * radius, "frame {k}: corrected surface RMS error {after} px");
+        assert!(before <= 2.0 * radius, "frame {k}: the simulation drifts from the video by {before} px");
+    }
+}
+
+#[test]
+fn with_a_floating_box_the_deviation_gathers_around_the_box() {
+    let mut scene = pipeline::demo_scene();
+    let (w, h) = (96u32, 64u32);
+    let solid = &mut scene.solids[0];
+    solid.size = Some([12.0, 12.0, 9.0]);
+    solid.position = [f64::from(w) / 2.0, f64::from(h) / 2.0, 0.0];
+    let log = record("floating_box", &scene, w, h, 8);
+    let spacing = 2.0 * scene.volume.radius as f32;
+    let kernel = spacing * scene.sph.support_factor as f32;
+    let (video, sim, corrected) =
+        (particles(&log, "/recon/volume"), particles(&log, "/sph/state"), particles(&log, "/correct/state"));
+    let pose = log.read("/sph/solid/box", &ChannelKind::Transform).unwrap();
+    let reach = 6.0f32.hypot(6.0) + 2.0 * kernel;
+    eprintln!(
+        "share of the squared surface deviation within {reach:.1} px of the box (half diagonal + 2 kernel radii)"
+    );
+    for ((k, c), (_, t)) in corrected.iter().zip(pose.iter().skip(1)) {
+        let Artifact::Transform(t) = t else { panic!("transform expected") };
+        let origin = video[k].position.iter().fold([f32::MAX; 2], |o, x| [o[0].min(x[0]), o[1].min(x[1])]);
+        let near = |c: &(i32, i32)| {
+            let x = [origin[0] + c.0 as f32 * spacing, origin[1] + c.1 as f32 * spacing];
+            (x[0] - t.translation[0] as f32).hypot(x[1] - t.translation[1] as f32) <= reach
+        };
+        let share = |d: &[((i32, i32), f32)]| {
+            let total: f32 = d.iter().map(|(_, e)| e * e).sum();
+            (d.iter().filter(|(c, _)| near(c)).map(|(_, e)| e * e).sum::<f32>() / total, total)
+        };
+        let d = deviation(c, &video[k], spacing);
+        let columns = d.iter().filter(|(c, _)| near(c)).count() as f32 / d.len() as f32;
+        let ((after, total), (before, _)) = (share(&d), share(&deviation(&sim[k], &video[k], spacing)));
+        eprintln!(
+            "frame {k}: corrected {:.0} %, simulated {:.0} %, on {:.0} % of the columns",
+            100.0 * after,
+            100.0 * before,
+            100.0 * columns
+        );
+        assert!(total > 0.0, "the box must displace water");
+        assert!(after > 0.5, "frame {k}: only {after} of the deviation near the box");
+    }
+}
