@@ -243,21 +243,36 @@ impl fmt::Display for SphReport {
     }
 }
 
-/// Normals and point-to-plane ICP on the peers' data set (`vol_target.npy`, `vol_source.npy`,
-/// `T_gt.npy` from ../shared/peers/pointcloud/gen_data.py, source = T_gt · target + noise).
+/// Normals, point-to-plane ICP and the merge on the peers' data set (`vol_target.npy`,
+/// `vol_source.npy`, `T_gt.npy` from ../shared/peers/pointcloud/gen_data.py, source = T_gt ·
+/// target + noise), with every particle and with the surfaces only (`correct.icp_points`).
 #[derive(Clone, Debug)]
 pub struct IcpBench {
     pub points: usize,
+    pub runs: Vec<IcpRun>,
+}
+
+/// One alignment of [`IcpBench`].
+#[derive(Clone, Debug)]
+pub struct IcpRun {
+    pub mode: crate::scene::IcpPoints,
+    /// Points aligned (per cloud).
+    pub aligned: usize,
+    /// Surface selection of both clouds (0 for all points) [ms].
+    pub select_ms: f64,
     pub normals_ms: f64,
     pub icp_ms: f64,
+    pub merge_ms: f64,
     pub report: crate::correct::icp::IcpReport,
     pub rotation_error_deg: f64,
     pub translation_error: f64,
 }
 
 pub fn icp(dir: &std::path::Path) -> anyhow::Result<IcpBench> {
-    use crate::correct::icp::{IcpParams, align, normals};
-    use nalgebra::Matrix4;
+    use crate::artifact::ParticleSet;
+    use crate::correct::icp::{IcpParams, align, normals, surface};
+    use crate::scene::IcpPoints;
+    use nalgebra::{Matrix4, Point3};
     let load = |name: &str| -> anyhow::Result<Vec<[f32; 3]>> {
         let (_, v) = read_npy(&dir.join(name))?;
         Ok(v.chunks_exact(3).map(|c| [c[0] as f32, c[1] as f32, c[2] as f32]).collect())
@@ -266,38 +281,78 @@ pub fn icp(dir: &std::path::Path) -> anyhow::Result<IcpBench> {
     let (_, t) = read_npy(&dir.join("T_gt.npy"))?;
     anyhow::ensure!(t.len() == 16, "T_gt.npy is not a 4x4 matrix");
     let t_gt = Matrix4::from_row_slice(&t);
-    let start = Instant::now();
-    let n = normals(&target, 30)?;
-    let normals_ms = start.elapsed().as_secs_f64() * 1e3;
-    let params = IcpParams { max_iterations: 50, tolerance: 1e-6, max_correspondence: 1.5, trim_fraction: 0.0 };
-    let start = Instant::now();
-    let (m, report) = align(&source, &target, &n, &params)?;
-    let icp_ms = start.elapsed().as_secs_f64() * 1e3;
-    let e = m.to_homogeneous() * t_gt;
-    let cos = ((e[(0, 0)] + e[(1, 1)] + e[(2, 2)] - 1.0) / 2.0).clamp(-1.0, 1.0);
-    Ok(IcpBench {
-        points: target.len(),
-        normals_ms,
-        icp_ms,
-        report,
-        rotation_error_deg: cos.acos().to_degrees(),
-        translation_error: (e[(0, 3)].powi(2) + e[(1, 3)].powi(2) + e[(2, 3)].powi(2)).sqrt(),
-    })
+    let set = |x: &[[f32; 3]]| ParticleSet {
+        id: (0..x.len() as u32).collect(),
+        position: x.to_vec(),
+        velocity: vec![[0.0; 3]; x.len()],
+        ..Default::default()
+    };
+    let (sph, video) = (set(&target), set(&source));
+    let mut runs = Vec::new();
+    for mode in [IcpPoints::All, IcpPoints::Surface] {
+        let start = Instant::now();
+        let (src, tgt): (Vec<[f32; 3]>, Vec<[f32; 3]>) = match mode {
+            IcpPoints::All => (source.clone(), target.clone()),
+            IcpPoints::Surface => (
+                surface(&source, 3.0).into_iter().map(|i| source[i]).collect(),
+                surface(&target, 3.0).into_iter().map(|i| target[i]).collect(),
+            ),
+        };
+        let select_ms = if mode == IcpPoints::All { 0.0 } else { start.elapsed().as_secs_f64() * 1e3 };
+        let start = Instant::now();
+        let n = normals(&tgt, 30)?;
+        let normals_ms = start.elapsed().as_secs_f64() * 1e3;
+        let params = IcpParams { max_iterations: 50, tolerance: 1e-6, max_correspondence: 1.5, trim_fraction: 0.0 };
+        let start = Instant::now();
+        let (m, report) = align(&src, &tgt, &n, &params)?;
+        let icp_ms = start.elapsed().as_secs_f64() * 1e3;
+        let start = Instant::now();
+        let aligned: Vec<[f32; 3]> = source
+            .iter()
+            .map(|&x| {
+                let y = m * Point3::from(x.map(f64::from));
+                [y.x as f32, y.y as f32, y.z as f32]
+            })
+            .collect();
+        let _ = crate::correct::merge::merge(&sph, &video, &aligned, 1.5, 3.0);
+        let merge_ms = start.elapsed().as_secs_f64() * 1e3;
+        let e = m.to_homogeneous() * t_gt;
+        let cos = ((e[(0, 0)] + e[(1, 1)] + e[(2, 2)] - 1.0) / 2.0).clamp(-1.0, 1.0);
+        runs.push(IcpRun {
+            mode,
+            aligned: tgt.len(),
+            select_ms,
+            normals_ms,
+            icp_ms,
+            merge_ms,
+            report,
+            rotation_error_deg: cos.acos().to_degrees(),
+            translation_error: (e[(0, 3)].powi(2) + e[(1, 3)].powi(2) + e[(2, 3)].powi(2)).sqrt(),
+        });
+    }
+    Ok(IcpBench { points: target.len(), runs })
 }
 
 impl fmt::Display for IcpBench {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        writeln!(f, "point-to-plane ICP, {} points, {} threads", self.points, rayon::current_num_threads())?;
-        writeln!(f, "normals (k = 30)  {:>9.1} ms", self.normals_ms)?;
-        writeln!(f, "ICP               {:>9.1} ms ({} iterations)", self.icp_ms, self.report.iterations)?;
-        writeln!(
-            f,
-            "error against the truth: {:.5}° and {:.5} px; RMS {:.4} → {:.4} px over {} pairs",
-            self.rotation_error_deg,
-            self.translation_error,
-            self.report.rms_before,
-            self.report.rms_after,
-            self.report.correspondences
-        )
+        writeln!(f, "correction of {} particles, {} threads", self.points, rayon::current_num_threads())?;
+        for r in &self.runs {
+            writeln!(f, "icp_points = {:?}: {} points aligned", r.mode, r.aligned)?;
+            writeln!(f, "  surface selection {:>9.1} ms", r.select_ms)?;
+            writeln!(f, "  normals (k = 30)  {:>9.1} ms", r.normals_ms)?;
+            writeln!(f, "  ICP               {:>9.1} ms ({} iterations)", r.icp_ms, r.report.iterations)?;
+            writeln!(f, "  merge (all)       {:>9.1} ms", r.merge_ms)?;
+            writeln!(f, "  total             {:>9.1} ms", r.select_ms + r.normals_ms + r.icp_ms + r.merge_ms)?;
+            writeln!(
+                f,
+                "  error against the truth: {:.5}° and {:.5} px; RMS {:.4} → {:.4} px over {} pairs",
+                r.rotation_error_deg,
+                r.translation_error,
+                r.report.rms_before,
+                r.report.rms_after,
+                r.report.correspondences
+            )?;
+        }
+        Ok(())
     }
 }

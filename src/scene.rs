@@ -203,6 +203,7 @@ pub struct Sph {
 #[serde(deny_unknown_fields)]
 pub struct Correct {
     pub enabled: bool,
+    pub icp_points: IcpPoints,
     pub icp_max_iterations: u32,
     pub icp_tolerance: f64,
     pub normal_neighbours: u32,
@@ -210,6 +211,16 @@ pub struct Correct {
     pub trim_fraction: f64,
     pub match_radius: f64,
     pub splash_threshold: f64,
+}
+
+/// Which particles `[correct]` aligns by ICP.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum IcpPoints {
+    /// The highest particle of each 2R column of both clouds.
+    Surface,
+    /// Every particle of both clouds.
+    All,
 }
 
 /// `[mesh]`: paper §5.4.

@@ -86,6 +86,13 @@ fn the_corrected_fluid_follows_the_video_surface() {
         assert!(after <= 0.5 * radius, "frame {k}: corrected surface RMS error {after} px");
         assert!(before <= 2.0 * radius, "frame {k}: the simulation drifts from the video by {before} px");
     }
+    // Nearly every simulated particle finds its video partner (ICP did not slide the clouds).
+    let kind = vsph::log::topics::kind_of("/correct/state/stats").unwrap();
+    for (k, a) in log.read("/correct/state/stats", &kind).unwrap() {
+        let Artifact::Json(j) = a else { panic!("json expected") };
+        let (matched, n) = (j["stats"]["matched"].as_f64().unwrap(), j["stats"]["particles"].as_f64().unwrap());
+        assert!(matched >= 0.95 * n, "frame {k}: {matched} of {n} matched");
+    }
 }
 
 #[test]

@@ -3,14 +3,18 @@
 //! with nᵢ the target's unit normal at dᵢ.
 //!
 //! Normals are the smallest-eigenvalue eigenvectors of the covariance of each target point's k
-//! nearest neighbours (found exactly on a uniform grid, kiddo where the grid cannot be sure). Each iteration pairs every transformed source point with its
-//! nearest target point within `max_correspondence` (a grid look-up; optionally dropping the worst
-//! `trim_fraction`), linearises the rotation for small angles — the residual
-//! rᵢ + (pᵢ × nᵢ)·ω + nᵢ·t, p the transformed source point — and solves the 6×6 normal
-//! equations in f64, summed over fixed chunks in order so the result does not depend on the
-//! thread count. Directions of the normal matrix with an eigenvalue below 1e-9 of the largest
-//! (a flat layer leaves rotation about its normal and in-plane translation free) are left
-//! unchanged instead of solved; the condition number λ_max/λ_min is reported.
+//! nearest neighbours (found exactly on a uniform grid, kiddo where the grid cannot be sure).
+//! Each iteration pairs every transformed source point with its nearest target point within
+//! `max_correspondence` (a grid look-up; optionally dropping the worst `trim_fraction`),
+//! linearises the rotation for small angles about the source centroid c — the residual
+//! rᵢ + ((pᵢ − c) × nᵢ)·ω + nᵢ·t, p the transformed source point, ω scaled by the cloud's RMS
+//! radius so that the six unknowns share one unit — and solves the 6×6 normal equations in f64,
+//! summed over fixed chunks in order so the result does not depend on the thread count.
+//! Directions of the normal matrix with an eigenvalue below 1e-9 of the largest (a flat layer
+//! leaves rotation about its normal and in-plane translation free) are left unchanged instead
+//! of solved, and the others are damped by 1e-3 of the largest eigenvalue (Levenberg–Marquardt:
+//! the fixed point is unchanged, but noise cannot walk the transform along a weakly constrained
+//! direction); the condition number λ_max/λ_min is reported.
 
 use std::num::NonZeroUsize;
 
@@ -24,6 +28,8 @@ use crate::sim::grid::{NeighbourGrid, bounds};
 const CHUNK: usize = 4096;
 /// Eigenvalues of the normal matrix below this fraction of the largest are not solved for.
 const DEGENERATE: f64 = 1e-9;
+/// Levenberg–Marquardt damping of the normal equations, relative to their largest eigenvalue.
+const DAMPING: f64 = 1e-3;
 
 /// ICP settings (scene `[correct]`).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -118,6 +124,26 @@ pub fn normals(points: &[[f32; 3]], k: usize) -> Result<Vec<[f32; 3]>> {
         .collect())
 }
 
+/// Indices of the surface of a particle volume: the highest point over each `cell`×`cell`
+/// column of the horizontal plane, in index order. A volume's interior is a lattice whose
+/// neighbourhoods are isotropic, so its PCA normals are arbitrary and its point-to-plane terms
+/// noise; the surface is where eq. 19's planes are, and it is a twentieth of the points.
+pub fn surface(points: &[[f32; 3]], cell: f32) -> Vec<usize> {
+    let (lo, hi) = bounds(points);
+    let dims = [0, 1].map(|a| (((hi[a] - lo[a]) / cell).floor() as usize) + 1);
+    let mut top: Vec<Option<usize>> = vec![None; if points.is_empty() { 0 } else { dims[0] * dims[1] }];
+    for (i, p) in points.iter().enumerate() {
+        let c = [0, 1].map(|a| (((p[a] - lo[a]) / cell).floor() as usize).min(dims[a] - 1));
+        let slot = &mut top[c[1] * dims[0] + c[0]];
+        if slot.is_none_or(|j| p[2] > points[j][2]) {
+            *slot = Some(i);
+        }
+    }
+    let mut out: Vec<usize> = top.into_iter().flatten().collect();
+    out.sort_unstable();
+    out
+}
+
 /// One correspondence: transformed source point, target point, target normal.
 struct Pair {
     p: Vector3<f64>,
@@ -129,6 +155,14 @@ impl Pair {
     fn residual(&self) -> f64 {
         (self.p - self.d).dot(&self.n)
     }
+}
+
+/// Centroid of the pairs' transformed source points and their RMS distance from it (≥ 1 px).
+fn centroid_and_radius(pairs: &[Pair]) -> (Vector3<f64>, f64) {
+    let n = pairs.len().max(1) as f64;
+    let c = pairs.iter().map(|p| p.p).sum::<Vector3<f64>>() / n;
+    let r2 = pairs.iter().map(|p| (p.p - c).norm_squared()).sum::<f64>() / n;
+    (c, r2.sqrt().max(1.0))
 }
 
 /// Aligns `source` to `target` (with the target's `normals`): the transform M with M·s ≈ d.
@@ -212,13 +246,16 @@ pub fn align(
         if it == 0 {
             report.rms_before = rms(&pairs);
         }
+        // Rotation about the centroid c of the transformed source, with ω scaled by the cloud's
+        // RMS radius L so that all six unknowns are lengths: J = [((p − c) × n)/L, n].
+        let (c, scale) = centroid_and_radius(&pairs);
         // Normal equations over fixed chunks, combined in order.
         let parts: Vec<(Matrix6<f64>, Vector6<f64>)> = pairs
             .par_chunks(CHUNK)
             .map(|chunk| {
                 chunk.iter().fold((Matrix6::zeros(), Vector6::zeros()), |(a, b), pr| {
-                    let c = pr.p.cross(&pr.n);
-                    let j = Vector6::new(c.x, c.y, c.z, pr.n.x, pr.n.y, pr.n.z);
+                    let r = (pr.p - c).cross(&pr.n) / scale;
+                    let j = Vector6::new(r.x, r.y, r.z, pr.n.x, pr.n.y, pr.n.z);
                     (a + j * j.transpose(), b - j * pr.residual())
                 })
             })
@@ -228,17 +265,21 @@ pub fn align(
         let lmax = eig.eigenvalues.max();
         let lmin = eig.eigenvalues.min();
         report.condition_number = if lmin > 0.0 { lmax / lmin } else { f64::INFINITY };
-        // Pseudo-inverse over the constrained directions only.
+        // Damped pseudo-inverse over the constrained directions only: the damping slows the
+        // weakly constrained directions (a gentle surface's in-plane motion) without moving the
+        // fixed point, so noise cannot walk the transform away along them.
         let mut delta = Vector6::zeros();
         for k in 0..6 {
             let l = eig.eigenvalues[k];
             if l > DEGENERATE * lmax && l > 0.0 {
                 let v = eig.eigenvectors.column(k);
-                delta += v * (v.dot(&b) / l);
+                delta += v * (v.dot(&b) / (l + DAMPING * lmax));
             }
         }
-        let (w, t) = (Vector3::new(delta[0], delta[1], delta[2]), Vector3::new(delta[3], delta[4], delta[5]));
-        let step = Isometry3::from_parts(Translation3::from(t), UnitQuaternion::from_scaled_axis(w));
+        let (w, t) = (Vector3::new(delta[0], delta[1], delta[2]) / scale, Vector3::new(delta[3], delta[4], delta[5]));
+        // x ↦ R(x − c) + c + t.
+        let rot = UnitQuaternion::from_scaled_axis(w);
+        let step = Isometry3::from_parts(Translation3::from(c - rot * c + t), rot);
         m = step * m;
         report.iterations = it + 1;
         report.correspondences = pairs.len();

@@ -5,10 +5,14 @@
 //! indices), comparing the SPH positions with `aligned`, the video positions moved by ICP; a
 //! matched pair becomes one particle at the video's own position (the data, so the correction
 //! anchors the simulation to the video and ICP transforms do not accumulate from frame to frame)
-//! with the mean velocity and acceleration, keeping the SPH id. An unmatched SPH particle nearer than
+//! with the mean velocity and acceleration, keeping the SPH id. The splash test measures the
+//! distance to the video particles where they will be (their own positions), so no splash
+//! particle is kept on top of one. An unmatched SPH particle nearer than
 //! `splash_threshold` to any video particle is dropped (the video's particle there replaces
 //! it); one farther away is kept as splash. Unmatched video particles are added with new ids.
 //! Solid particles never enter: the caller passes the fluid and splash particles only.
+
+use rayon::prelude::*;
 
 use crate::artifact::{ParticleKind, ParticleSet};
 use crate::sim::grid::{NeighbourGrid, bounds};
@@ -41,17 +45,25 @@ pub fn merge(
     near.build(aligned);
     // Candidate pairs within the match radius, nearest first.
     let r2 = match_radius * match_radius;
-    let mut pairs: Vec<(f32, u32, u32)> = Vec::new();
-    for (i, &x) in sph.position.iter().enumerate() {
-        near.for_each_near(x, |slot| {
-            let j = near.particle(slot);
-            let d = d2(x, aligned[j]);
-            if d <= r2 {
-                pairs.push((d, i as u32, j as u32));
-            }
-        });
-    }
-    pairs.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
+    // The keys (distance, SPH index, video index) are unique, so the order is total and the
+    // parallel collection and sort give one result whatever the thread count.
+    let mut pairs: Vec<(f32, u32, u32)> = sph
+        .position
+        .par_iter()
+        .enumerate()
+        .flat_map_iter(|(i, &x)| {
+            let mut near_pairs = Vec::new();
+            near.for_each_near(x, |slot| {
+                let j = near.particle(slot);
+                let d = d2(x, aligned[j]);
+                if d <= r2 {
+                    near_pairs.push((d, i as u32, j as u32));
+                }
+            });
+            near_pairs
+        })
+        .collect();
+    pairs.par_sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
     let (mut sph_match, mut video_used) = (vec![None; sph.len()], vec![false; video.len()]);
     for (_, i, j) in pairs {
         if sph_match[i as usize].is_none() && !video_used[j as usize] {
@@ -60,7 +72,7 @@ pub fn merge(
         }
     }
     let mut far = NeighbourGrid::new(splash_threshold.max(1e-6), lo, hi);
-    far.build(aligned);
+    far.build(&video.position);
     let s2 = splash_threshold * splash_threshold;
     let zero = [0.0f32; 3];
     let acc = |set: &ParticleSet, i: usize| set.acceleration.as_ref().map_or(zero, |a| a[i]);
@@ -84,7 +96,7 @@ pub fn merge(
             None => {
                 let mut close = false;
                 far.for_each_near(sph.position[i], |slot| {
-                    close |= d2(sph.position[i], aligned[far.particle(slot)]) < s2
+                    close |= d2(sph.position[i], video.position[far.particle(slot)]) < s2
                 });
                 if close {
                     counts.dropped += 1;

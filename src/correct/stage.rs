@@ -5,7 +5,8 @@
 //! 1. the video particles inside a solid (closer than 2R to one of its samples) are left out —
 //!    the solid displaces that water, and solid particles are never corrected;
 //! 2. point-to-plane ICP (eq. 19) aligns them to the SPH fluid particles, whose PCA normals are
-//!    the planes;
+//!    the planes — all particles, or with `correct.icp_points = "surface"` only the highest
+//!    particle of each 2R column of both (the interior lattice has no planes);
 //! 3. the two sets are merged (Fig. 10), pairing the SPH particles with the aligned video
 //!    particles: matched pairs become one particle at the video's own position, unmatched SPH
 //!    particles near the video are dropped, far ones kept as splash, unmatched video particles
@@ -27,7 +28,7 @@ use super::merge::{MergeCounts, merge};
 use crate::artifact::{Artifact, ParticleKind, ParticleSet, RigidTransform};
 use crate::log::topics::{CORRECT_ICP, CORRECT_STATE, RECON_VOLUME, SPH_STATE};
 use crate::pipeline::stage::{Outbox, Stage, stats_record};
-use crate::scene::Scene;
+use crate::scene::{IcpPoints, Scene};
 use crate::sim::solid::clear_of;
 
 /// The largest condition number written to the statistics: an unconstrained direction (a flat
@@ -48,6 +49,7 @@ pub struct Correction {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CorrectParams {
     pub icp: IcpParams,
+    pub icp_points: IcpPoints,
     pub normal_neighbours: usize,
     pub match_radius: f32,
     pub splash_threshold: f32,
@@ -65,6 +67,7 @@ impl CorrectParams {
                 max_correspondence: c.max_correspondence,
                 trim_fraction: c.trim_fraction,
             },
+            icp_points: c.icp_points,
             normal_neighbours: c.normal_neighbours as usize,
             match_radius: c.match_radius as f32,
             splash_threshold: c.splash_threshold as f32,
@@ -88,8 +91,15 @@ pub fn correct(state: &ParticleSet, video: &ParticleSet, p: &CorrectParams) -> R
             video.len()
         );
     }
-    let normals = icp::normals(&sph.position, p.normal_neighbours)?;
-    let (m, report) = icp::align(&video.position, &sph.position, &normals, &p.icp)?;
+    let pick = |x: &[[f32; 3]]| -> Vec<[f32; 3]> {
+        match p.icp_points {
+            IcpPoints::All => x.to_vec(),
+            IcpPoints::Surface => icp::surface(x, p.spacing).into_iter().map(|i| x[i]).collect(),
+        }
+    };
+    let (source, target) = (pick(&video.position), pick(&sph.position));
+    let normals = icp::normals(&target, p.normal_neighbours)?;
+    let (m, report) = icp::align(&source, &target, &normals, &p.icp)?;
     let aligned: Vec<[f32; 3]> = video
         .position
         .iter()
