@@ -36,7 +36,8 @@ pub fn reconstruction(scene: &Scene, width: u32, height: u32, frames: u32) -> an
     let mut spec = SynthSpec::preset(Preset::Waves);
     (spec.width, spec.height, spec.frames) = (width, height, frames + 2);
     let names = ["sfs", "clean", "remap", "velocity", "volume"];
-    let mut stages: Vec<Box<dyn Stage>> = names.iter().filter_map(|n| stage::build(n, scene)).collect();
+    let mut stages: Vec<Box<dyn Stage>> =
+        names.iter().map(|n| stage::build(n, scene)).collect::<anyhow::Result<_>>()?;
     let mut total_ms = vec![0.0; stages.len()];
     let mut volume_particles = 0;
     for k in 0..spec.frames {

@@ -13,5 +13,6 @@ pub mod recon;
 pub mod scene;
 pub mod shading;
 pub mod sim;
+pub mod surface;
 pub mod synth;
 pub mod video;

@@ -186,11 +186,7 @@ impl Runner {
 }
 
 fn build_stages(names: &[&str], scene: &Scene) -> Result<Vec<Box<dyn Stage>>> {
-    names
-        .iter()
-        .filter(|n| **n != "frames")
-        .map(|n| stage::build(n, scene).ok_or_else(|| anyhow!("stage `{n}` is not implemented yet")))
-        .collect()
+    names.iter().filter(|n| **n != "frames").map(|n| stage::build(n, scene)).collect()
 }
 
 /// Stages `record` runs: all available ones up to `until` (inclusive).

@@ -45,7 +45,7 @@ pub trait Stage {
 
 /// Whether the stage `name` exists in this version of vsph.
 pub fn implemented(name: &str) -> bool {
-    matches!(name, "frames" | "sfs" | "clean" | "remap" | "velocity" | "volume" | "sph" | "correct")
+    matches!(name, "frames" | "sfs" | "clean" | "remap" | "velocity" | "volume" | "sph" | "correct" | "mesh")
 }
 
 /// Whether `scene` asks for stage `name` (stages a scene can switch off: remap, correct, mesh,
@@ -60,11 +60,11 @@ pub fn enabled(name: &str, scene: &Scene) -> bool {
     }
 }
 
-/// Builds the processing stage `name` for `scene`; `None` for a stage that is not
-/// implemented. `frames` is the runner's source and never built here.
-pub fn build(name: &str, scene: &Scene) -> Option<Box<dyn Stage>> {
+/// Builds the processing stage `name` for `scene`, refusing a stage that is not implemented.
+/// `frames` is the runner's source and never built here.
+pub fn build(name: &str, scene: &Scene) -> Result<Box<dyn Stage>> {
     use crate::recon::stages::{CleanStage, RemapStage, SfsStage, VelocityStage, VolumeStage};
-    Some(match name {
+    Ok(match name {
         "sfs" => Box::new(SfsStage::new(scene)),
         "clean" => Box::new(CleanStage::new(scene)),
         "remap" => Box::new(RemapStage::default()),
@@ -72,7 +72,8 @@ pub fn build(name: &str, scene: &Scene) -> Option<Box<dyn Stage>> {
         "volume" => Box::new(VolumeStage::new(scene)),
         "sph" => Box::new(crate::sim::stage::SphStage::new(scene)),
         "correct" => Box::new(crate::correct::stage::CorrectStage::new(scene)),
-        _ => return None,
+        "mesh" => Box::new(crate::surface::stage::MeshStage::new(scene)?),
+        _ => bail!("stage `{name}` is not implemented yet"),
     })
 }
 

@@ -1,0 +1,102 @@
+//! The fluid surface (paper §5.4): marching cubes over the SPH colour field of the particles,
+//! by `splashsurf_lib` (Löschner et al.): each particle of radius R carries the volume of a
+//! lattice cell, the field is the kernel-weighted sum of those volumes (cubic spline of
+//! compact support 2·`mesh.smoothing_length`·R), and the surface is its `mesh.iso` level set,
+//! triangulated on a grid of cell edge `mesh.cell_size` (in px).
+//!
+//! The result is put in a canonical order — vertices sorted by their coordinates, triangles
+//! by their sorted vertex indices — so that the logged mesh depends only on the particles and
+//! not on how the reconstruction's subdomains were scheduled on threads.
+
+use anyhow::{Result, bail};
+use nalgebra::Vector3;
+
+use crate::artifact::TriMesh;
+
+/// Marching-cubes settings (scene `[mesh]` and the particle radius).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SurfaceParams {
+    pub particle_radius: f32,
+    /// Kernel radius for the colour field, in particle radii.
+    pub smoothing_length: f32,
+    pub cell_size: f32,
+    pub iso: f32,
+}
+
+impl SurfaceParams {
+    pub fn new(scene: &crate::scene::Scene) -> Self {
+        Self {
+            particle_radius: scene.volume.radius as f32,
+            smoothing_length: scene.mesh.smoothing_length as f32,
+            cell_size: scene.mesh.cell_size as f32,
+            iso: scene.mesh.iso as f32,
+        }
+    }
+}
+
+/// Water blue of the fluid mesh.
+pub const WATER: [f32; 4] = [0.25, 0.5, 0.85, 1.0];
+
+/// The closed surface around `positions` (empty for no particles).
+pub fn fluid_mesh(positions: &[[f32; 3]], p: &SurfaceParams) -> Result<TriMesh> {
+    let mut mesh = TriMesh { name: "fluid".into(), vertices: Vec::new(), triangles: Vec::new(), color: WATER };
+    if positions.is_empty() {
+        return Ok(mesh);
+    }
+    if let Some(x) = positions.iter().find(|x| x.iter().any(|v| !v.is_finite())) {
+        bail!("a particle position is not finite: {x:?}");
+    }
+    let points: Vec<Vector3<f32>> = positions.iter().map(|&x| Vector3::from(x)).collect();
+    let mut params =
+        splashsurf_lib::Parameters::new(p.particle_radius, 2.0 * p.smoothing_length * p.particle_radius, p.cell_size);
+    params.iso_surface_threshold = p.iso;
+    let surface = splashsurf_lib::reconstruct_surface::<i64, f32>(&points, &params)
+        .map_err(|e| anyhow::anyhow!("surface reconstruction failed: {e:#}"))?;
+    let tri = surface.mesh;
+    let (vertices, triangles) = canonical(&tri.vertices, &tri.triangles);
+    mesh.vertices = vertices;
+    mesh.triangles = triangles;
+    Ok(mesh)
+}
+
+/// Vertices sorted by (x, y, z) and renumbered, triangles rotated to start at their smallest
+/// index and sorted; duplicate vertices (equal coordinates) merged.
+fn canonical(vertices: &[Vector3<f32>], triangles: &[[usize; 3]]) -> (Vec<[f32; 3]>, Vec<[u32; 3]>) {
+    let cmp =
+        |a: &Vector3<f32>, b: &Vector3<f32>| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)).then(a.z.total_cmp(&b.z));
+    let mut order: Vec<usize> = (0..vertices.len()).collect();
+    order.sort_by(|&i, &j| cmp(&vertices[i], &vertices[j]).then(i.cmp(&j)));
+    let mut new_index = vec![0u32; vertices.len()];
+    let mut out: Vec<[f32; 3]> = Vec::with_capacity(vertices.len());
+    let mut last: Option<&Vector3<f32>> = None;
+    for &i in &order {
+        let v = &vertices[i];
+        if last.is_none_or(|l| cmp(l, v).is_ne()) {
+            out.push([v.x, v.y, v.z]);
+            last = Some(v);
+        }
+        new_index[i] = (out.len() - 1) as u32;
+    }
+    let mut tris: Vec<[u32; 3]> = triangles
+        .iter()
+        .map(|t| t.map(|i| new_index[i]))
+        .filter(|t| t[0] != t[1] && t[1] != t[2] && t[0] != t[2])
+        .map(|t| {
+            let m = (0..3).min_by_key(|&k| t[k]).expect("three");
+            [t[m], t[(m + 1) % 3], t[(m + 2) % 3]]
+        })
+        .collect();
+    tris.sort_unstable();
+    (out, tris)
+}
+
+/// Enclosed volume (divergence theorem) and area of a closed mesh.
+pub fn volume_and_area(m: &TriMesh) -> (f64, f64) {
+    let (mut volume, mut area) = (0.0, 0.0);
+    for t in &m.triangles {
+        let [a, b, c] = t.map(|i| Vector3::from(m.vertices[i as usize]).cast::<f64>());
+        volume += a.dot(&b.cross(&c)) / 6.0;
+        area += (b - a).cross(&(c - a)).norm() / 2.0;
+    }
+    (volume, area)
+}

@@ -1,0 +1,7 @@
+//! Surfaces (paper §5.4): the fluid's marching-cubes mesh from its particles (`fluid`), the
+//! solids' own exact meshes moved by their pose (`solid`), and the `mesh` pipeline stage
+//! (`stage`).
+
+pub mod fluid;
+pub mod solid;
+pub mod stage;

@@ -1,0 +1,75 @@
+//! The `mesh` pipeline stage (paper §5.4): per frame the fluid surface of the particles that
+//! enter the next frame — `/correct/state` when correction runs (and the first `/sph/state`,
+//! the simulation's start), else every `/sph/state` (fluid and splash particles, never the
+//! solids' samples) — as `/mesh/fluid`, and each solid's own mesh at its pose from
+//! `/sph/solid/<name>` as `/mesh/solid/<name>`. Statistics: `/mesh/fluid/stats` (particles,
+//! vertices, triangles).
+
+use anyhow::{Result, bail};
+
+use super::fluid::{SurfaceParams, fluid_mesh};
+use super::solid::{body_mesh, posed};
+use crate::artifact::{Artifact, ParticleKind, TriMesh};
+use crate::log::topics::{CORRECT_STATE, MESH_FLUID, MESH_SOLID_PREFIX, SPH_SOLID_PREFIX, SPH_STATE};
+use crate::pipeline::stage::{Outbox, Stage, stats_record};
+use crate::scene::Scene;
+
+pub struct MeshStage {
+    params: SurfaceParams,
+    corrected: bool,
+    /// Body-frame meshes of the solids, by name.
+    bodies: Vec<TriMesh>,
+    first_state_seen: bool,
+}
+
+impl MeshStage {
+    pub fn new(scene: &Scene) -> Result<Self> {
+        Ok(Self {
+            params: SurfaceParams::new(scene),
+            corrected: scene.correct.enabled,
+            bodies: scene.solids.iter().map(body_mesh).collect::<Result<_>>()?,
+            first_state_seen: false,
+        })
+    }
+}
+
+impl Stage for MeshStage {
+    fn name(&self) -> &'static str {
+        "mesh"
+    }
+    fn consumes(&self, topic: &str) -> bool {
+        topic == SPH_STATE
+            || topic == CORRECT_STATE
+            || topic.strip_prefix(SPH_SOLID_PREFIX).is_some_and(|n| !n.contains('/'))
+    }
+    fn on_message(&mut self, topic: &str, frame: u32, artifact: &Artifact, out: &mut Outbox) -> Result<()> {
+        if let Some(name) = topic.strip_prefix(SPH_SOLID_PREFIX) {
+            let Artifact::Transform(t) = artifact else { bail!("{topic} does not carry a transform") };
+            let Some(body) = self.bodies.iter().find(|b| b.name == name) else {
+                bail!("{topic}: no solid `{name}` in the scene");
+            };
+            out.push(format!("{MESH_SOLID_PREFIX}{name}"), frame, Artifact::Mesh(posed(body, t)));
+            return Ok(());
+        }
+        let Artifact::Particles(p) = artifact else { bail!("{topic} does not carry particles") };
+        let first_state = topic == SPH_STATE && !self.first_state_seen;
+        self.first_state_seen |= topic == SPH_STATE;
+        let wanted = topic == CORRECT_STATE || !self.corrected || first_state;
+        if !wanted {
+            return Ok(());
+        }
+        let fluid: Vec<[f32; 3]> = (0..p.len())
+            .filter(|&i| p.kind.as_ref().is_none_or(|k| k[i] != ParticleKind::Solid))
+            .map(|i| p.position[i])
+            .collect();
+        let mesh = fluid_mesh(&fluid, &self.params)?;
+        let stats = [
+            ("particles", fluid.len() as f64),
+            ("vertices", mesh.vertices.len() as f64),
+            ("triangles", mesh.triangles.len() as f64),
+        ];
+        out.push(MESH_FLUID, frame, Artifact::Mesh(mesh));
+        out.push(format!("{MESH_FLUID}/stats"), frame, stats_record(frame, &stats));
+        Ok(())
+    }
+}
