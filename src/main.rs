@@ -36,8 +36,28 @@ enum Command {
     Synth(SynthArgs),
     /// Print the scene configuration.
     Scene(SceneArgs),
+    /// Write the recorded meshes as one PLY or OBJ file per frame and object.
+    Export(ExportArgs),
     /// Benchmarks: reconstruction ms per frame on synthetic waves, or --sph, --sor-data, --icp-data.
     Bench(BenchArgs),
+}
+
+#[derive(Args)]
+struct ExportArgs {
+    /// Recording made through the `mesh` stage.
+    file: PathBuf,
+    /// Directory for the mesh files (created if missing).
+    #[arg(long, value_name = "DIR")]
+    meshes: PathBuf,
+    /// File format: binary PLY with normals, or OBJ with an MTL.
+    #[arg(long, value_enum, default_value = "ply")]
+    format: ExportFormat,
+}
+
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum ExportFormat {
+    Ply,
+    Obj,
 }
 
 #[derive(Args)]
@@ -264,6 +284,14 @@ fn run(cli: Cli) -> Result<ExitCode> {
             let report = vsph::log::diff::diff(&a.a, &a.b, a.channels.as_deref(), a.tol, a.include_timing)?;
             print!("{report}");
             return Ok(if report.equal() { ExitCode::SUCCESS } else { ExitCode::from(1) });
+        }
+        Command::Export(a) => {
+            let format = match a.format {
+                ExportFormat::Ply => vsph::surface::export::MeshFormat::Ply,
+                ExportFormat::Obj => vsph::surface::export::MeshFormat::Obj,
+            };
+            let files = vsph::surface::export::export_meshes(&a.file, &a.meshes, format)?;
+            println!("wrote {} files to {}", files.len(), a.meshes.display());
         }
         Command::Inspect(a) => {
             let i = vsph::log::inspect::inspect(&a.file)?;

@@ -175,6 +175,17 @@ fn replay_reproduces_every_stage_byte_for_byte() {
     assert!(o.status.success());
     assert_same_channels(&dir.join("a.mcap"), &dir.join("from-clean.mcap"));
     assert_clean_error(&vsph(&dir, &["replay", "a.mcap", "--only", "warp"]), "unknown stage `warp`");
+    // Export: one file per frame and object, frame numbers in the names.
+    for format in ["ply", "obj"] {
+        let o = vsph(&dir, &["export", "a.mcap", "--meshes", "meshes", "--format", format]);
+        assert!(o.status.success(), "{}", common::stderr(&o));
+        for name in ["fluid_000000", "fluid_000002", "box_000001"] {
+            assert!(dir.join("meshes").join(format!("{name}.{format}")).is_file(), "{name}.{format}");
+        }
+    }
+    assert!(dir.join("meshes/fluid.mtl").is_file() && dir.join("meshes/box.mtl").is_file());
+    record_demo(&dir, "frames.mcap", &[], &[]);
+    assert_clean_error(&vsph(&dir, &["export", "frames.mcap", "--meshes", "m2"]), "holds no meshes");
 }
 
 #[test]

@@ -83,3 +83,89 @@ fn no_particles_give_an_empty_mesh_and_nan_is_refused() {
     let e = fluid_mesh(&[[0.0, f32::NAN, 0.0]], &p).unwrap_err();
     assert!(e.to_string().contains("not finite"), "{e}");
 }
+
+/// A PLY read back: vertices, normals, colour, triangles.
+type Ply = (Vec<[f32; 3]>, Vec<[f32; 3]>, [u8; 3], Vec<[u32; 3]>);
+
+/// Reads back the binary PLY `write_ply` writes.
+fn read_ply(path: &std::path::Path) -> Ply {
+    let bytes = std::fs::read(path).unwrap();
+    let end = bytes.windows(11).position(|w| w == b"end_header\n").unwrap() + 11;
+    let header = std::str::from_utf8(&bytes[..end]).unwrap();
+    assert!(header.starts_with("ply\nformat binary_little_endian 1.0\n"));
+    let count = |what: &str| -> usize {
+        header.lines().find_map(|l| l.strip_prefix(&format!("element {what} "))).unwrap().parse().unwrap()
+    };
+    let (nv, nf) = (count("vertex"), count("face"));
+    let f = |o: usize| f32::from_le_bytes(bytes[o..o + 4].try_into().unwrap());
+    let (mut v, mut n, mut colour) = (Vec::new(), Vec::new(), [0u8; 3]);
+    for i in 0..nv {
+        let o = end + i * 27;
+        v.push([f(o), f(o + 4), f(o + 8)]);
+        n.push([f(o + 12), f(o + 16), f(o + 20)]);
+        colour = bytes[o + 24..o + 27].try_into().unwrap();
+    }
+    let mut t = Vec::new();
+    let base = end + nv * 27;
+    for i in 0..nf {
+        let o = base + i * 13;
+        assert_eq!(bytes[o], 3);
+        let idx = |k: usize| i32::from_le_bytes(bytes[o + 1 + 4 * k..o + 5 + 4 * k].try_into().unwrap()) as u32;
+        t.push([idx(0), idx(1), idx(2)]);
+    }
+    assert_eq!(base + nf * 13, bytes.len(), "nothing after the faces");
+    (v, n, colour, t)
+}
+
+#[test]
+fn exported_ply_and_obj_read_back() {
+    use vsph::surface::export::{write_obj, write_ply};
+    let dir = common::scratch("export_roundtrip");
+    let p = params();
+    let m = fluid_mesh(&block([6, 5, 4], 2.0 * p.particle_radius, [0.0; 3]), &p).unwrap();
+    let (v, n, colour, t) = read_ply(&write_ply(&dir.join("fluid_000003.ply"), &m).unwrap());
+    assert_eq!((v, t), (m.vertices.clone(), m.triangles.clone()));
+    assert_eq!(n, m.vertex_normals());
+    assert_eq!(colour, [64, 128, 217]);
+    let obj = write_obj(&dir.join("fluid_000003.obj"), "fluid", &m).unwrap();
+    let text = std::fs::read_to_string(&obj).unwrap();
+    assert!(text.contains("mtllib fluid.mtl") && text.contains("usemtl fluid"));
+    assert_eq!(text.lines().filter(|l| l.starts_with("vn ")).count(), m.vertices.len());
+    let back = vsph::sim::solid::ObjMesh::parse(&text).unwrap();
+    let verts: Vec<[f32; 3]> = back.vertices.iter().map(|x| [x.x as f32, x.y as f32, x.z as f32]).collect();
+    assert_eq!(verts, m.vertices, "f32 values print and parse back exactly");
+    assert_eq!(back.triangles.iter().map(|t| t.map(|i| i as u32)).collect::<Vec<_>>(), m.triangles);
+}
+
+#[test]
+fn solid_meshes_are_closed_and_outward() {
+    use vsph::scene::{Solid, SolidShape};
+    let solid = |shape, size, radius| Solid {
+        name: "s".into(),
+        shape,
+        size,
+        radius,
+        path: None,
+        relative_density: 0.5,
+        position: [0.0; 3],
+        orientation_deg: [0.0; 3],
+        velocity: [0.0; 3],
+        angular_velocity: [0.0; 3],
+    };
+    let b = vsph::surface::solid::body_mesh(&solid(SolidShape::Box, Some([30.0, 20.0, 10.0]), None)).unwrap();
+    assert!(is_closed(&b));
+    assert!((volume_and_area(&b).0 - 6000.0).abs() < 1e-6, "outward faces give the positive volume");
+    let s = vsph::surface::solid::body_mesh(&solid(SolidShape::Sphere, None, Some(10.0))).unwrap();
+    let (v, _) = volume_and_area(&s);
+    let v0 = 4.0 / 3.0 * std::f64::consts::PI * 1000.0;
+    assert!(is_closed(&s) && v > 0.98 * v0 && v < v0, "sphere volume {v} vs {v0}");
+    // Posed by a quarter turn about z and a shift: the box's x extent becomes its y extent.
+    let t = vsph::artifact::RigidTransform {
+        parent: "world".into(),
+        child: "s".into(),
+        translation: [5.0, 0.0, 0.0],
+        rotation: [0.0, 0.0, std::f64::consts::FRAC_1_SQRT_2, std::f64::consts::FRAC_1_SQRT_2],
+    };
+    let (lo, hi) = vsph::sim::grid::bounds(&vsph::surface::solid::posed(&b, &t).vertices);
+    assert!((lo[0] + 5.0).abs() < 1e-4 && (hi[0] - 15.0).abs() < 1e-4 && (hi[1] - 15.0).abs() < 1e-4);
+}
