@@ -10,6 +10,7 @@ pub mod log;
 pub mod pipeline;
 pub mod progress;
 pub mod recon;
+pub mod render;
 pub mod scene;
 pub mod shading;
 pub mod sim;

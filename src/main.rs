@@ -36,7 +36,8 @@ enum Command {
     Synth(SynthArgs),
     /// Print the scene configuration.
     Scene(SceneArgs),
-    /// Write the recorded meshes as one PLY or OBJ file per frame and object.
+    /// Write the recorded meshes (one PLY or OBJ file per frame and object) or the rendered
+    /// frames (PNG, and an MP4 with ffmpeg on PATH).
     Export(ExportArgs),
     /// Benchmarks: reconstruction ms per frame on synthetic waves, or --sph, --sor-data, --icp-data.
     Bench(BenchArgs),
@@ -47,8 +48,11 @@ struct ExportArgs {
     /// Recording made through the `mesh` stage.
     file: PathBuf,
     /// Directory for the mesh files (created if missing).
+    #[arg(long, value_name = "DIR", required_unless_present = "frames")]
+    meshes: Option<PathBuf>,
+    /// Directory for the rendered frames as PNG files and animation.mp4.
     #[arg(long, value_name = "DIR")]
-    meshes: PathBuf,
+    frames: Option<PathBuf>,
     /// File format: binary PLY with normals, or OBJ with an MTL.
     #[arg(long, value_enum, default_value = "ply")]
     format: ExportFormat,
@@ -247,6 +251,14 @@ fn default_out(input: &Option<PathBuf>) -> PathBuf {
     }
 }
 
+fn report_animation(a: &vsph::render::animation::Animation, dir: &Path) {
+    eprintln!("wrote {} rendered frames to {}", a.frames.len(), dir.display());
+    match &a.mp4 {
+        Ok(mp4) => eprintln!("wrote the animation {}", mp4.display()),
+        Err(why) => eprintln!("no MP4: {why}"),
+    }
+}
+
 fn run(cli: Cli) -> Result<ExitCode> {
     match cli.command {
         Command::Record(a) => {
@@ -265,6 +277,12 @@ fn run(cli: Cli) -> Result<ExitCode> {
             let out = a.mirror.output(a.out.clone().unwrap_or_else(|| default_out(&a.input)))?;
             let s = pipeline::record(&input, &scene, a.until.as_deref(), &out)?;
             eprintln!("recorded {} frames ({}) to {}", s.frames, s.stages.join(" → "), s.path.display());
+            // The animation: PNG frames (and the MP4) next to the recording.
+            if s.stages.iter().any(|st| st == "render") {
+                let stem = s.path.file_stem().and_then(|x| x.to_str()).unwrap_or("run");
+                let dir = s.path.with_file_name(format!("{stem}-frames"));
+                report_animation(&vsph::render::animation::export_frames(&s.path, &dir, scene.render.mp4)?, &dir);
+            }
         }
         Command::Replay(a) => {
             let scene = a.scene.as_deref().map(Scene::from_file).transpose()?;
@@ -290,8 +308,13 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 ExportFormat::Ply => vsph::surface::export::MeshFormat::Ply,
                 ExportFormat::Obj => vsph::surface::export::MeshFormat::Obj,
             };
-            let files = vsph::surface::export::export_meshes(&a.file, &a.meshes, format)?;
-            println!("wrote {} files to {}", files.len(), a.meshes.display());
+            if let Some(dir) = &a.meshes {
+                let files = vsph::surface::export::export_meshes(&a.file, dir, format)?;
+                println!("wrote {} mesh files to {}", files.len(), dir.display());
+            }
+            if let Some(dir) = &a.frames {
+                report_animation(&vsph::render::animation::export_frames(&a.file, dir, true)?, dir);
+            }
         }
         Command::Inspect(a) => {
             let i = vsph::log::inspect::inspect(&a.file)?;

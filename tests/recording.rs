@@ -19,7 +19,7 @@ fn record_demo(dir: &Path, name: &str, extra: &[&str], env: &[(&str, &str)]) -> 
     run_record(dir, name, &args, env)
 }
 
-/// Records 3 frames of the demo through every implemented stage.
+/// Records 3 frames of the demo through every stage.
 fn record_demo_all(dir: &Path, name: &str, env: &[(&str, &str)]) -> std::path::PathBuf {
     run_record(dir, name, &["record", "--count", "3", "--out", name], env)
 }
@@ -82,7 +82,7 @@ fn same_demo_is_byte_identical_at_any_thread_count() {
     let b = std::fs::read(record_demo_all(&dir, "b.mcap", &[("RAYON_NUM_THREADS", "2")])).unwrap();
     let c = std::fs::read(record_demo_all(&dir, "c.mcap", &[])).unwrap();
     let channels = inspect(&dir.join("a.mcap")).unwrap().channels;
-    for topic in ["/sph/state", "/correct/state", "/correct/icp", "/mesh/fluid", "/mesh/solid/box"] {
+    for topic in ["/sph/state", "/correct/state", "/correct/icp", "/mesh/fluid", "/mesh/solid/box", "/render/frame"] {
         assert!(channels.iter().any(|c| c.info.topic == topic && c.info.message_count > 0), "{topic}");
     }
     assert!(a == b && b == c, "recordings differ");
@@ -161,11 +161,10 @@ fn replay_reproduces_every_stage_byte_for_byte() {
     let o = vsph(&dir, &["replay", "a.mcap", "--from", "frames", "--out", "b.mcap"]);
     assert!(o.status.success(), "{}", common::stderr(&o));
     assert_eq!(std::fs::read(dir.join("a.mcap")).unwrap(), std::fs::read(dir.join("b.mcap")).unwrap());
-    assert_clean_error(&vsph(&dir, &["replay", "a.mcap", "--from", "render"]), "stage `render` is not implemented yet");
     let o = vsph(&dir, &["replay", "a.mcap", "--from", "sph", "--out", "from-sph.mcap"]);
     assert!(o.status.success(), "{}", common::stderr(&o));
     assert_same_channels(&dir.join("a.mcap"), &dir.join("from-sph.mcap"));
-    for stage in ["sfs", "clean", "remap", "velocity", "volume", "sph", "correct", "mesh"] {
+    for stage in ["sfs", "clean", "remap", "velocity", "volume", "sph", "correct", "mesh", "render"] {
         let out = format!("only-{stage}.mcap");
         let o = vsph(&dir, &["replay", "a.mcap", "--only", stage, "--out", &out]);
         assert!(o.status.success(), "{}", common::stderr(&o));

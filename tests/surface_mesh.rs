@@ -126,7 +126,7 @@ fn exported_ply_and_obj_read_back() {
     let (v, n, colour, t) = read_ply(&write_ply(&dir.join("fluid_000003.ply"), &m).unwrap());
     assert_eq!((v, t), (m.vertices.clone(), m.triangles.clone()));
     assert_eq!(n, m.vertex_normals());
-    assert_eq!(colour, [64, 128, 217]);
+    assert_eq!(colour, [0, 1, 2].map(|k| (vsph::surface::fluid::WATER[k] * 255.0).round() as u8));
     let obj = write_obj(&dir.join("fluid_000003.obj"), "fluid", &m).unwrap();
     let text = std::fs::read_to_string(&obj).unwrap();
     assert!(text.contains("mtllib fluid.mtl") && text.contains("usemtl fluid"));

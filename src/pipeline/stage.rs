@@ -43,11 +43,6 @@ pub trait Stage {
     }
 }
 
-/// Whether the stage `name` exists in this version of vsph.
-pub fn implemented(name: &str) -> bool {
-    matches!(name, "frames" | "sfs" | "clean" | "remap" | "velocity" | "volume" | "sph" | "correct" | "mesh")
-}
-
 /// Whether `scene` asks for stage `name` (stages a scene can switch off: remap, correct, mesh,
 /// render).
 pub fn enabled(name: &str, scene: &Scene) -> bool {
@@ -60,8 +55,8 @@ pub fn enabled(name: &str, scene: &Scene) -> bool {
     }
 }
 
-/// Builds the processing stage `name` for `scene`, refusing a stage that is not implemented.
-/// `frames` is the runner's source and never built here.
+/// Builds the processing stage `name` for `scene`. `frames` is the runner's source and never
+/// built here.
 pub fn build(name: &str, scene: &Scene) -> Result<Box<dyn Stage>> {
     use crate::recon::stages::{CleanStage, RemapStage, SfsStage, VelocityStage, VolumeStage};
     Ok(match name {
@@ -73,23 +68,20 @@ pub fn build(name: &str, scene: &Scene) -> Result<Box<dyn Stage>> {
         "sph" => Box::new(crate::sim::stage::SphStage::new(scene)),
         "correct" => Box::new(crate::correct::stage::CorrectStage::new(scene)),
         "mesh" => Box::new(crate::surface::stage::MeshStage::new(scene)?),
-        _ => bail!("stage `{name}` is not implemented yet"),
+        "render" => Box::new(crate::render::stage::RenderStage::new(scene)),
+        _ => bail!("`{name}` is not a processing stage"),
     })
 }
 
-/// Stages that can run for `scene`: implemented and enabled, in pipeline order.
+/// Stages that can run for `scene`: the enabled ones, in pipeline order.
 pub fn available(scene: &Scene) -> Vec<&'static str> {
-    STAGES.iter().copied().filter(|s| implemented(s) && enabled(s, scene)).collect()
+    STAGES.iter().copied().filter(|s| enabled(s, scene)).collect()
 }
 
-/// Position of `name` in [`STAGES`], refusing unknown and unimplemented stages by name.
+/// Position of `name` in [`STAGES`], refusing unknown stages by name.
 pub fn index_of(name: &str) -> Result<usize> {
     let Some(i) = STAGES.iter().position(|s| *s == name) else {
         bail!("unknown stage `{name}` (stages: {})", STAGES.join(", "));
     };
-    if !implemented(name) {
-        let have: Vec<&str> = STAGES.iter().copied().filter(|s| implemented(s)).collect();
-        bail!("stage `{name}` is not implemented yet (available: {})", have.join(", "));
-    }
     Ok(i)
 }

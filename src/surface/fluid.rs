@@ -35,7 +35,7 @@ impl SurfaceParams {
 }
 
 /// Water blue of the fluid mesh.
-pub const WATER: [f32; 4] = [0.25, 0.5, 0.85, 1.0];
+pub const WATER: [f32; 4] = [0.1, 0.32, 0.6, 1.0];
 
 /// The closed surface around `positions` (empty for no particles).
 pub fn fluid_mesh(positions: &[[f32; 3]], p: &SurfaceParams) -> Result<TriMesh> {

@@ -1,0 +1,59 @@
+//! The rendered animation as files (`vsph export --frames DIR`, and the end of `vsph record`):
+//! every `/render/frame` of a recording as `frame_<frame:06>.png`, and, when `ffmpeg` is on
+//! PATH, `animation.mp4` (H.264, yuv420p, at the recording's frame rate) from those files.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+
+use anyhow::{Context, Result, bail};
+
+use crate::artifact::Artifact;
+use crate::log::codec::ChannelKind;
+use crate::log::reader::LogReader;
+use crate::log::topics::RENDER_FRAME;
+
+/// What [`export_frames`] wrote.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Animation {
+    pub frames: Vec<PathBuf>,
+    /// The MP4, or why there is none.
+    pub mp4: Result<PathBuf, String>,
+}
+
+/// Writes the rendered frames of `log` into `dir` (and the MP4 when `mp4` is set).
+pub fn export_frames(log: &Path, dir: &Path, mp4: bool) -> Result<Animation> {
+    let reader = LogReader::open(log)?;
+    if !reader.has_topic(RENDER_FRAME) {
+        bail!("{} holds no {RENDER_FRAME} (record through the `render` stage first)", log.display());
+    }
+    let fps = reader.run_info()?.fps;
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let mut frames = Vec::new();
+    for (k, artifact) in reader.read(RENDER_FRAME, &ChannelKind::Image)? {
+        let Artifact::Image(img) = artifact else { bail!("{RENDER_FRAME}: not an image") };
+        let path = dir.join(format!("frame_{k:06}.png"));
+        image::save_buffer(&path, &img.data, img.width, img.height, image::ExtendedColorType::Rgb8)
+            .with_context(|| format!("cannot write {}", path.display()))?;
+        frames.push(path);
+    }
+    let mp4 = if mp4 { encode_mp4(dir, fps) } else { Err("not asked for".into()) };
+    Ok(Animation { frames, mp4 })
+}
+
+/// `ffmpeg` over `dir/frame_%06d.png`; an error message when ffmpeg is missing or fails.
+fn encode_mp4(dir: &Path, fps: f64) -> Result<PathBuf, String> {
+    let out = dir.join("animation.mp4");
+    let status = Command::new("ffmpeg")
+        .args(["-y", "-loglevel", "error", "-framerate", &fps.to_string(), "-i"])
+        .arg(dir.join("frame_%06d.png"))
+        // Even dimensions for yuv420p.
+        .args(["-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2", "-c:v", "libx264", "-pix_fmt", "yuv420p"])
+        .arg(&out)
+        .stdin(Stdio::null())
+        .status();
+    match status {
+        Ok(s) if s.success() => Ok(out),
+        Ok(s) => Err(format!("ffmpeg failed ({s})")),
+        Err(e) => Err(format!("no ffmpeg on PATH ({e}); the PNG frames are written")),
+    }
+}

@@ -1,0 +1,78 @@
+//! The `render` pipeline stage: once a frame's fluid mesh and every solid's mesh have arrived,
+//! the frame is rendered at `render.scale` × the video size from the scene's camera (scaled to
+//! the video, see `camera`), water shiny and solids matte, and logged as `/render/frame`.
+
+use std::collections::BTreeMap;
+
+use anyhow::{Result, bail};
+
+use super::camera::Camera;
+use super::raster::{MATTE, SUPERSAMPLING, WATER, render};
+use crate::artifact::{Artifact, TriMesh};
+use crate::log::reader::RunInfo;
+use crate::log::topics::{MESH_FLUID, MESH_SOLID_PREFIX, RENDER_FRAME, RUN_INFO};
+use crate::pipeline::stage::{Outbox, Stage};
+use crate::scene::{Render, Scene};
+
+pub struct RenderStage {
+    settings: Render,
+    solids: usize,
+    video: Option<(u32, u32)>,
+    /// Per frame: the fluid mesh and the solids' meshes that have arrived.
+    pending: BTreeMap<u32, (Option<TriMesh>, Vec<TriMesh>)>,
+}
+
+impl RenderStage {
+    pub fn new(scene: &Scene) -> Self {
+        Self { settings: scene.render.clone(), solids: scene.solids.len(), video: None, pending: BTreeMap::new() }
+    }
+
+    /// Output image size for a video of `video` size.
+    pub fn image_size(r: &Render, video: (u32, u32)) -> (u32, u32) {
+        let size = |v: u32| ((f64::from(v) * r.scale).round() as u32).max(1);
+        (size(video.0), size(video.1))
+    }
+
+    fn draw(&self, fluid: &TriMesh, solids: &[TriMesh]) -> Result<crate::artifact::RgbImage> {
+        let Some(video) = self.video else { bail!("no {RUN_INFO} before the first mesh") };
+        let (w, h) = Self::image_size(&self.settings, video);
+        let camera = Camera::for_video(&self.settings, video, (w * SUPERSAMPLING, h * SUPERSAMPLING));
+        let mut objects = vec![(fluid, WATER)];
+        objects.extend(solids.iter().map(|s| (s, MATTE)));
+        // Fog at half strength twice as far as the camera's target.
+        render(&objects, &camera, w, h, 2.0 * camera.focus_distance as f32)
+    }
+}
+
+impl Stage for RenderStage {
+    fn name(&self) -> &'static str {
+        "render"
+    }
+    fn consumes(&self, topic: &str) -> bool {
+        topic == RUN_INFO
+            || topic == MESH_FLUID
+            || topic.strip_prefix(MESH_SOLID_PREFIX).is_some_and(|n| !n.contains('/'))
+    }
+    fn on_message(&mut self, topic: &str, frame: u32, artifact: &Artifact, out: &mut Outbox) -> Result<()> {
+        if topic == RUN_INFO {
+            let Artifact::Json(j) = artifact else { bail!("{topic} is not JSON") };
+            let info: RunInfo = serde_json::from_value(j.clone())?;
+            self.video = Some((info.width, info.height));
+            return Ok(());
+        }
+        let Artifact::Mesh(m) = artifact else { bail!("{topic} does not carry a mesh") };
+        let entry = self.pending.entry(frame).or_default();
+        if topic == MESH_FLUID {
+            entry.0 = Some(m.clone());
+        } else {
+            entry.1.push(m.clone());
+        }
+        if entry.0.is_some() && entry.1.len() == self.solids {
+            let (fluid, mut solids) = self.pending.remove(&frame).expect("present");
+            solids.sort_by(|a, b| a.name.cmp(&b.name));
+            let image = self.draw(&fluid.expect("present"), &solids)?;
+            out.push(RENDER_FRAME, frame, Artifact::Image(image));
+        }
+        Ok(())
+    }
+}
