@@ -357,3 +357,67 @@ impl fmt::Display for IcpBench {
         Ok(())
     }
 }
+
+/// The fluid surface of the peers' particle lattice (`vol_target.npy`, ~2.2e5 particles over
+/// 352×288) at two cell sizes, of all particles and of the surface band, and one rendered frame
+/// of the last mesh (band, cell 1.5) at the default camera and scale (704×576).
+#[derive(Clone, Debug)]
+pub struct SurfaceBench {
+    pub particles: usize,
+    /// (cell size [px], band only, ms, triangles).
+    pub meshes: Vec<(f32, bool, f64, usize)>,
+    pub render_ms: f64,
+    pub render_size: (u32, u32),
+}
+
+pub fn surface(dir: &std::path::Path, repeats: u32) -> anyhow::Result<SurfaceBench> {
+    use crate::render::camera::Camera;
+    use crate::render::raster::{SUPERSAMPLING, WATER, render};
+    use crate::surface::fluid::{SurfaceParams, water_mesh};
+    let (_, v) = read_npy(&dir.join("vol_target.npy"))?;
+    let points: Vec<[f32; 3]> = v.chunks_exact(3).map(|c| [c[0] as f32, c[1] as f32, c[2] as f32]).collect();
+    let scene = Scene::default();
+    let splash = vec![false; points.len()];
+    let mut meshes = Vec::new();
+    let mut coarse = None;
+    for (cell, band) in [(0.75f32, false), (1.5, false), (0.75, true), (1.5, true)] {
+        let params = SurfaceParams { cell_size: cell, band, ..SurfaceParams::new(&scene) };
+        let mut best = f64::INFINITY;
+        for _ in 0..repeats.max(1) {
+            let start = Instant::now();
+            let m = water_mesh(&points, &splash, &params)?;
+            best = best.min(start.elapsed().as_secs_f64() * 1e3);
+            coarse = Some(m);
+        }
+        let triangles = coarse.as_ref().map_or(0, |m| m.triangles.len());
+        meshes.push((cell, band, best, triangles));
+    }
+    let mesh = coarse.expect("meshed");
+    let r = &scene.render;
+    let video = (352, 288);
+    let size = crate::render::stage::RenderStage::image_size(r, video);
+    let camera = Camera::for_video(r, video, (size.0 * SUPERSAMPLING, size.1 * SUPERSAMPLING));
+    let mut render_ms = f64::INFINITY;
+    for _ in 0..repeats.max(1) {
+        let start = Instant::now();
+        render(&[(&mesh, WATER)], &camera, size.0, size.1, 2.0 * camera.focus_distance as f32)?;
+        render_ms = render_ms.min(start.elapsed().as_secs_f64() * 1e3);
+    }
+    Ok(SurfaceBench { particles: points.len(), meshes, render_ms, render_size: size })
+}
+
+impl fmt::Display for SurfaceBench {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        writeln!(
+            f,
+            "fluid surface of {} particles, {} threads (best of the runs)",
+            self.particles,
+            rayon::current_num_threads()
+        )?;
+        for (cell, band, ms, triangles) in &self.meshes {
+            let which = if *band { "band" } else { "all " };
+            writeln!(f, "marching cubes, {which}, cell {cell:<4}  {ms:>9.1} ms  ({triangles} triangles)")?;
+        }
+        writeln!(f, "render {}x{}         {:>9.1} ms", self.render_size.0, self.render_size.1, self.render_ms)
+    }
+}

@@ -39,7 +39,8 @@ enum Command {
     /// Write the recorded meshes (one PLY or OBJ file per frame and object) or the rendered
     /// frames (PNG, and an MP4 with ffmpeg on PATH).
     Export(ExportArgs),
-    /// Benchmarks: reconstruction ms per frame on synthetic waves, or --sph, --sor-data, --icp-data.
+    /// Benchmarks: reconstruction ms per frame on synthetic waves, or --sph, --sor-data,
+    /// --icp-data, --surface-data.
     Bench(BenchArgs),
 }
 
@@ -85,6 +86,9 @@ struct BenchArgs {
     /// Instead, time normals and ICP on the peers' data (vol_target.npy, vol_source.npy, T_gt.npy).
     #[arg(long, value_name = "DIR")]
     icp_data: Option<PathBuf>,
+    /// Instead, time the fluid surface and one rendered frame on the peers' vol_target.npy.
+    #[arg(long, value_name = "DIR")]
+    surface_data: Option<PathBuf>,
 }
 
 #[derive(Args)]
@@ -340,6 +344,9 @@ fn run(cli: Cli) -> Result<ExitCode> {
             (spec.noise, spec.drift) = (a.noise, a.drift);
             let n = vsph::synth::write(&spec, &a.out)?;
             eprintln!("wrote {n} synthetic frames ({}) to {}", spec.describe(), a.out.display());
+        }
+        Command::Bench(a) if a.surface_data.is_some() => {
+            print!("{}", vsph::bench::surface(a.surface_data.as_deref().expect("checked"), a.frames.clamp(1, 3))?);
         }
         Command::Bench(a) if a.icp_data.is_some() => {
             print!("{}", vsph::bench::icp(a.icp_data.as_deref().expect("checked"))?);

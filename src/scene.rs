@@ -228,9 +228,20 @@ pub enum IcpPoints {
 #[serde(deny_unknown_fields)]
 pub struct Mesh {
     pub enabled: bool,
+    pub particles: MeshParticles,
     pub cell_size: f64,
     pub iso: f64,
     pub smoothing_length: f64,
+}
+
+/// Which particles `[mesh]` turns into the fluid surface.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum MeshParticles {
+    /// Every fluid and splash particle: a closed surface around all the water.
+    All,
+    /// The band under each column's top, the splashes and the side walls.
+    Band,
 }
 
 /// `[render]`: paper §5.4.

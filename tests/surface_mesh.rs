@@ -169,3 +169,46 @@ fn solid_meshes_are_closed_and_outward() {
     let (lo, hi) = vsph::sim::grid::bounds(&vsph::surface::solid::posed(&b, &t).vertices);
     assert!((lo[0] + 5.0).abs() < 1e-4 && (hi[0] - 15.0).abs() < 1e-4 && (hi[1] - 15.0).abs() < 1e-4);
 }
+
+#[test]
+fn the_surface_band_gives_the_same_top_surface() {
+    use vsph::surface::fluid::water_mesh;
+    let mut p = params();
+    let spacing = 2.0 * p.particle_radius;
+    // Columns of a wavy volume as the volume stage builds them: layers from the bed, top on the surface.
+    let mut pts = Vec::new();
+    for j in 0..16 {
+        for i in 0..20 {
+            let (x, y) = (i as f32 * spacing, j as f32 * spacing);
+            let top = 24.0 + 3.0 * (x / 8.0).sin() * (y / 10.0).cos();
+            let layers = ((top - p.particle_radius) / spacing).floor() as usize + 1;
+            pts.extend((0..layers).map(|m| [x, y, m as f32 * spacing]));
+            pts.push([x, y, top]);
+        }
+    }
+    let splash = vec![false; pts.len()];
+    p.band = false;
+    let full = water_mesh(&pts, &splash, &p).unwrap();
+    p.band = true;
+    let band = water_mesh(&pts, &splash, &p).unwrap();
+    // Above every band's floor (the lowest top, 21, less the band depth) the two agree.
+    let above = 21.0 - p.band_depth() + p.support();
+    let near = |v: &[f32; 3], m: &vsph::artifact::TriMesh| {
+        m.vertices.iter().map(|w| (0..3).map(|k| (v[k] - w[k]).powi(2)).sum::<f32>()).fold(f32::MAX, f32::min).sqrt()
+    };
+    let (mut checked, mut worst) = (0, 0.0f32);
+    for (a, b) in [(&full, &band), (&band, &full)] {
+        for v in a.vertices.iter().filter(|v| v[2] > above) {
+            worst = worst.max(near(v, b));
+            checked += 1;
+        }
+    }
+    eprintln!(
+        "{} particles meshed as {} in the band; {checked} vertices above z = {above:.1}: largest gap {worst:.2e} px; triangles {} vs {}",
+        pts.len(),
+        vsph::surface::fluid::surface_band(&pts, &splash, spacing, p.band_depth(), 3).len(),
+        full.triangles.len(),
+        band.triangles.len()
+    );
+    assert!(checked > 1000 && worst < 1e-3, "the top surfaces differ by {worst} px");
+}

@@ -22,7 +22,7 @@ use anyhow::{Result, bail};
 use nalgebra::{Isometry3, Matrix3, Matrix6, SymmetricEigen, Translation3, UnitQuaternion, Vector3, Vector6};
 use rayon::prelude::*;
 
-use crate::sim::grid::{NeighbourGrid, bounds};
+use crate::sim::grid::{Columns, NeighbourGrid, bounds};
 
 /// Chunk length of the deterministic reductions.
 const CHUNK: usize = 4096;
@@ -129,12 +129,10 @@ pub fn normals(points: &[[f32; 3]], k: usize) -> Result<Vec<[f32; 3]>> {
 /// neighbourhoods are isotropic, so its PCA normals are arbitrary and its point-to-plane terms
 /// noise; the surface is where eq. 19's planes are, and it is a twentieth of the points.
 pub fn surface(points: &[[f32; 3]], cell: f32) -> Vec<usize> {
-    let (lo, hi) = bounds(points);
-    let dims = [0, 1].map(|a| (((hi[a] - lo[a]) / cell).floor() as usize) + 1);
-    let mut top: Vec<Option<usize>> = vec![None; if points.is_empty() { 0 } else { dims[0] * dims[1] }];
+    let columns = Columns::new(points, cell);
+    let mut top: Vec<Option<usize>> = vec![None; columns.len()];
     for (i, p) in points.iter().enumerate() {
-        let c = [0, 1].map(|a| (((p[a] - lo[a]) / cell).floor() as usize).min(dims[a] - 1));
-        let slot = &mut top[c[1] * dims[0] + c[0]];
+        let slot = &mut top[columns.index(*p)];
         if slot.is_none_or(|j| p[2] > points[j][2]) {
             *slot = Some(i);
         }

@@ -2,7 +2,10 @@
 //! by `splashsurf_lib` (Löschner et al.): each particle of radius R carries the volume of a
 //! lattice cell, the field is the kernel-weighted sum of those volumes (cubic spline of
 //! compact support 2·`mesh.smoothing_length`·R), and the surface is its `mesh.iso` level set,
-//! triangulated on a grid of cell edge `mesh.cell_size` (in px).
+//! triangulated on a grid of cell edge `mesh.cell_size` (in px). With `mesh.particles =
+//! "band"` only the particles near the top of each column (and the splashes and side walls)
+//! are meshed: most of the water is a height field under the video's surface, and its
+//! interior only costs time.
 //!
 //! The result is put in a canonical order — vertices sorted by their coordinates, triangles
 //! by their sorted vertex indices — so that the logged mesh depends only on the particles and
@@ -12,6 +15,8 @@ use anyhow::{Result, bail};
 use nalgebra::Vector3;
 
 use crate::artifact::TriMesh;
+use crate::scene::{MeshParticles, Scene};
+use crate::sim::grid::Columns;
 
 /// Marching-cubes settings (scene `[mesh]` and the particle radius).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -21,21 +26,69 @@ pub struct SurfaceParams {
     pub smoothing_length: f32,
     pub cell_size: f32,
     pub iso: f32,
+    /// Mesh only the surface band ([`surface_band`]) instead of every particle.
+    pub band: bool,
 }
 
 impl SurfaceParams {
-    pub fn new(scene: &crate::scene::Scene) -> Self {
+    pub fn new(scene: &Scene) -> Self {
         Self {
             particle_radius: scene.volume.radius as f32,
             smoothing_length: scene.mesh.smoothing_length as f32,
             cell_size: scene.mesh.cell_size as f32,
             iso: scene.mesh.iso as f32,
+            band: scene.mesh.particles == MeshParticles::Band,
         }
     }
+
+    /// The kernel's compact support [px].
+    pub fn support(&self) -> f32 {
+        2.0 * self.smoothing_length * self.particle_radius
+    }
+
+    /// Depth of the band [`surface_band`] keeps: the support and two cells.
+    pub fn band_depth(&self) -> f32 {
+        self.support() + 2.0 * self.cell_size
+    }
+}
+
+/// The particles the visible surface needs: in every column of 2R (see [`Columns`]) those
+/// within `depth` of the column's highest fluid particle, all splash particles, and the whole
+/// columns within `border` columns of the edge (the water's side walls). With `depth` at least
+/// the kernel support plus a cell, the colour field near the top — and so the top surface —
+/// is the full set's; underneath, the mesh closes over the band instead of the bed, which no
+/// camera above the water sees.
+pub fn surface_band(positions: &[[f32; 3]], splash: &[bool], spacing: f32, depth: f32, border: usize) -> Vec<usize> {
+    let columns = Columns::new(positions, spacing);
+    let mut top = vec![f32::MIN; columns.len()];
+    for (x, &s) in positions.iter().zip(splash) {
+        if !s {
+            let t = &mut top[columns.index(*x)];
+            *t = t.max(x[2]);
+        }
+    }
+    (0..positions.len())
+        .filter(|&i| {
+            let c = columns.index(positions[i]);
+            splash[i] || columns.near_border(c, border) || positions[i][2] >= top[c] - depth
+        })
+        .collect()
 }
 
 /// Water blue of the fluid mesh.
 pub const WATER: [f32; 4] = [0.1, 0.32, 0.6, 1.0];
+
+/// The water's surface: of the surface band of `positions` (`splash` marks the splash
+/// particles) when `p.band`, else of all of them.
+pub fn water_mesh(positions: &[[f32; 3]], splash: &[bool], p: &SurfaceParams) -> Result<TriMesh> {
+    if !p.band {
+        return fluid_mesh(positions, p);
+    }
+    let spacing = 2.0 * p.particle_radius;
+    let border = (p.support() / spacing).ceil() as usize + 1;
+    let keep = surface_band(positions, splash, spacing, p.band_depth(), border);
+    fluid_mesh(&keep.into_iter().map(|i| positions[i]).collect::<Vec<_>>(), p)
+}
 
 /// The closed surface around `positions` (empty for no particles).
 pub fn fluid_mesh(positions: &[[f32; 3]], p: &SurfaceParams) -> Result<TriMesh> {

@@ -1,13 +1,14 @@
 //! The `mesh` pipeline stage (paper §5.4): per frame the fluid surface of the particles that
 //! enter the next frame — `/correct/state` when correction runs (and the first `/sph/state`,
 //! the simulation's start), else every `/sph/state` (fluid and splash particles, never the
-//! solids' samples) — as `/mesh/fluid`, and each solid's own mesh at its pose from
+//! solids' samples; with `mesh.particles = "band"` only the surface band of them) — as
+//! `/mesh/fluid`, and each solid's own mesh at its pose from
 //! `/sph/solid/<name>` as `/mesh/solid/<name>`. Statistics: `/mesh/fluid/stats` (particles,
 //! vertices, triangles).
 
 use anyhow::{Result, bail};
 
-use super::fluid::{SurfaceParams, fluid_mesh};
+use super::fluid::{SurfaceParams, water_mesh};
 use super::solid::{body_mesh, posed};
 use crate::artifact::{Artifact, ParticleKind, TriMesh};
 use crate::log::topics::{CORRECT_STATE, MESH_FLUID, MESH_SOLID_PREFIX, SPH_SOLID_PREFIX, SPH_STATE};
@@ -58,11 +59,11 @@ impl Stage for MeshStage {
         if !wanted {
             return Ok(());
         }
-        let fluid: Vec<[f32; 3]> = (0..p.len())
-            .filter(|&i| p.kind.as_ref().is_none_or(|k| k[i] != ParticleKind::Solid))
-            .map(|i| p.position[i])
-            .collect();
-        let mesh = fluid_mesh(&fluid, &self.params)?;
+        let kind = |i: usize| p.kind.as_ref().map_or(ParticleKind::Fluid, |k| k[i]);
+        let water: Vec<usize> = (0..p.len()).filter(|&i| kind(i) != ParticleKind::Solid).collect();
+        let fluid: Vec<[f32; 3]> = water.iter().map(|&i| p.position[i]).collect();
+        let splash: Vec<bool> = water.iter().map(|&i| kind(i) == ParticleKind::Splash).collect();
+        let mesh = water_mesh(&fluid, &splash, &self.params)?;
         let stats = [
             ("particles", fluid.len() as f64),
             ("vertices", mesh.vertices.len() as f64),
