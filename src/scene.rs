@@ -211,6 +211,7 @@ pub struct Correct {
     pub trim_fraction: f64,
     pub match_radius: f64,
     pub splash_threshold: f64,
+    pub solid_margin: f64,
 }
 
 /// Which particles `[correct]` aligns by ICP.
@@ -414,6 +415,7 @@ impl Scene {
         c.range("correct.trim_fraction", co.trim_fraction, 0.0, 0.999);
         c.positive("correct.match_radius", co.match_radius);
         c.positive("correct.splash_threshold", co.splash_threshold);
+        c.at_least("correct.solid_margin", co.solid_margin, 0.0);
         let m = &self.mesh;
         c.positive("mesh.cell_size", m.cell_size);
         c.range("mesh.iso", m.iso, 1e-6, 1e6);

@@ -127,10 +127,11 @@ fn with_a_floating_box_the_deviation_gathers_around_the_box() {
         let columns = d.iter().filter(|(c, _)| near(c)).count() as f32 / d.len() as f32;
         let ((after, total), (before, _)) = (share(&d), share(&deviation(&sim[k], &video[k], spacing)));
         eprintln!(
-            "frame {k}: corrected {:.0} %, simulated {:.0} %, on {:.0} % of the columns",
+            "frame {k}: corrected {:.0} %, simulated {:.0} %, on {:.0} % of the columns; box centre at z = {:.1} px",
             100.0 * after,
             100.0 * before,
-            100.0 * columns
+            100.0 * columns,
+            t.translation[2]
         );
         assert!(total > 0.0, "the box must displace water");
         assert!(after > 0.5, "frame {k}: only {after} of the deviation near the box");

@@ -31,14 +31,15 @@ fn d2(a: [f32; 3], b: [f32; 3]) -> f32 {
 }
 
 /// Merges `sph` (fluid and splash particles) with `video` (the next frame's volume), matched
-/// at the `aligned` video positions (one per video particle).
+/// at the `aligned` video positions (one per video particle). Also returns the indices of the
+/// dropped SPH particles.
 pub fn merge(
     sph: &ParticleSet,
     video: &ParticleSet,
     aligned: &[[f32; 3]],
     match_radius: f32,
     splash_threshold: f32,
-) -> (ParticleSet, MergeCounts) {
+) -> (ParticleSet, MergeCounts, Vec<usize>) {
     assert_eq!(aligned.len(), video.len(), "one aligned position per video particle");
     let (lo, hi) = bounds(sph.position.iter().chain(aligned));
     let mut near = NeighbourGrid::new(match_radius.max(1e-6), lo, hi);
@@ -78,6 +79,7 @@ pub fn merge(
     let acc = |set: &ParticleSet, i: usize| set.acceleration.as_ref().map_or(zero, |a| a[i]);
     let mut out = ParticleSet { acceleration: Some(Vec::new()), kind: Some(Vec::new()), ..Default::default() };
     let mut counts = MergeCounts::default();
+    let mut dropped = Vec::new();
     let push = |out: &mut ParticleSet, id: u32, x: [f32; 3], v: [f32; 3], a: [f32; 3], k: ParticleKind| {
         out.id.push(id);
         out.position.push(x);
@@ -100,6 +102,7 @@ pub fn merge(
                 });
                 if close {
                     counts.dropped += 1;
+                    dropped.push(i);
                 } else {
                     counts.splash += 1;
                     push(&mut out, sph.id[i], sph.position[i], sph.velocity[i], acc(sph, i), ParticleKind::Splash);
@@ -119,7 +122,7 @@ pub fn merge(
             ParticleKind::Fluid,
         );
     }
-    (out, counts)
+    (out, counts, dropped)
 }
 
 #[cfg(test)]
@@ -143,7 +146,7 @@ mod tests {
         let sph = layer(10, 10, 0.0, [2.0, 0.0, 0.0]);
         let mut video = layer(10, 10, 0.0, [0.0, 0.0, 4.0]);
         video.position.iter_mut().for_each(|p| p[0] += 0.5);
-        let (out, c) = merge(&sph, &video, &video.position, 1.5, 3.0);
+        let (out, c, _) = merge(&sph, &video, &video.position, 1.5, 3.0);
         assert_eq!(c, MergeCounts { matched: 100, dropped: 0, added: 0, splash: 0 });
         assert_eq!(out.position, video.position);
         assert!(out.velocity.iter().all(|v| *v == [1.0, 0.0, 2.0]));
@@ -163,7 +166,8 @@ mod tests {
         // The video lacks the first row of the SPH layer but has a row beyond its last.
         let mut video = layer(10, 10, 0.0, [0.0; 3]);
         video.position.iter_mut().for_each(|p| p[1] += 3.0);
-        let (out, c) = merge(&sph, &video, &video.position, 1.5, 4.0);
+        let (out, c, dropped) = merge(&sph, &video, &video.position, 1.5, 4.0);
+        assert_eq!(dropped, (0..10).collect::<Vec<_>>(), "the first row");
         assert_eq!(c, MergeCounts { matched: 90, dropped: 10, added: 10, splash: 3 });
         let kinds = out.kind.as_ref().unwrap();
         assert_eq!(kinds.iter().filter(|k| **k == ParticleKind::Splash).count(), 3);

@@ -2,8 +2,12 @@
 //! `/sph/state` of frame k (after the substeps from k − 1) is corrected against the video's
 //! volume particles of the same frame, `/recon/volume` k:
 //!
-//! 1. the video particles inside a solid (closer than 2R to one of its samples) are left out —
-//!    the solid displaces that water, and solid particles are never corrected;
+//! 1. the water around the solids is left to the simulation: video and SPH particles inside a
+//!    solid (closer than 2R to a sample) or within `correct.solid_margin` of one horizontally
+//!    (the full depth of those columns) take no part, nor do video particles closer than 2R to
+//!    the water kept there (no overlap at the seam); the SPH ones go on unchanged, as do the
+//!    SPH particles at the seam that would be dropped without a video particle taking their
+//!    place (the video knows nothing of the solid). Solid particles are never corrected;
 //! 2. point-to-plane ICP (eq. 19) aligns them to the SPH fluid particles, whose PCA normals are
 //!    the planes — all particles, or with `correct.icp_points = "surface"` only the highest
 //!    particle of each 2R column of both (the interior lattice has no planes);
@@ -29,6 +33,7 @@ use crate::artifact::{Artifact, ParticleKind, ParticleSet, RigidTransform};
 use crate::log::topics::{CORRECT_ICP, CORRECT_STATE, RECON_VOLUME, SPH_STATE};
 use crate::pipeline::stage::{Outbox, Stage, stats_record};
 use crate::scene::{IcpPoints, Scene};
+use crate::sim::grid::{NeighbourGrid, bounds};
 use crate::sim::solid::clear_of;
 
 /// The largest condition number written to the statistics: an unconstrained direction (a flat
@@ -41,6 +46,8 @@ pub struct Correction {
     pub transform: nalgebra::Isometry3<f64>,
     pub report: icp::IcpReport,
     pub counts: MergeCounts,
+    /// Fluid particles left as simulated because they are near a solid.
+    pub near_solids: usize,
     /// The fluid (and splash) particles that enter the next frame.
     pub state: ParticleSet,
 }
@@ -55,6 +62,8 @@ pub struct CorrectParams {
     pub splash_threshold: f32,
     /// Particle spacing 2R: video particles this close to a solid sample are inside it.
     pub spacing: f32,
+    /// Horizontal reach of the zone around each solid left to the simulation [px].
+    pub solid_margin: f32,
 }
 
 impl CorrectParams {
@@ -72,6 +81,7 @@ impl CorrectParams {
             match_radius: c.match_radius as f32,
             splash_threshold: c.splash_threshold as f32,
             spacing: (2.0 * scene.volume.radius) as f32,
+            solid_margin: c.solid_margin as f32,
         }
     }
 }
@@ -79,14 +89,23 @@ impl CorrectParams {
 /// Corrects the simulated `state` (fluid, splash and solid particles) against the `video`
 /// volume particles of the same frame (see the module doc).
 pub fn correct(state: &ParticleSet, video: &ParticleSet, p: &CorrectParams) -> Result<Correction> {
-    let solid = |i: usize| state.kind.as_ref().is_some_and(|k| k[i] == ParticleKind::Solid);
-    let (solids, fluid): (Vec<usize>, Vec<usize>) = (0..state.len()).partition(|&i| solid(i));
-    let samples: Vec<[f32; 3]> = solids.iter().map(|&i| state.position[i]).collect();
+    let kind = |i: usize| state.kind.as_ref().map_or(ParticleKind::Fluid, |k| k[i]);
+    let samples: Vec<[f32; 3]> =
+        (0..state.len()).filter(|&i| kind(i) == ParticleKind::Solid).map(|i| state.position[i]).collect();
+    let zone = SolidZone::new(&samples, p.spacing, p.solid_margin);
+    let (kept, fluid): (Vec<usize>, Vec<usize>) =
+        (0..state.len()).filter(|&i| kind(i) != ParticleKind::Solid).partition(|&i| zone.contains(state.position[i]));
     let sph = state.select(&fluid);
-    let video = video.select(&clear_of(&samples, &video.position, p.spacing));
+    // Video particles in the zone, or closer than 2R to the water kept there, are left out.
+    let zone_water: Vec<[f32; 3]> = kept.iter().map(|&i| state.position[i]).collect();
+    let outside: Vec<usize> = clear_of(&zone_water, &video.position, p.spacing)
+        .into_iter()
+        .filter(|&i| !zone.contains(video.position[i]))
+        .collect();
+    let video = video.select(&outside);
     if sph.len() < 3 || video.is_empty() {
         bail!(
-            "nothing to correct: {} fluid particles simulated, {} video particles outside the solids",
+            "nothing to correct: {} fluid particles simulated, {} video particles away from the solids",
             sph.len(),
             video.len()
         );
@@ -108,8 +127,89 @@ pub fn correct(state: &ParticleSet, video: &ParticleSet, p: &CorrectParams) -> R
             [y.x as f32, y.y as f32, y.z as f32]
         })
         .collect();
-    let (merged, counts) = merge(&sph, &video, &aligned, p.match_radius, p.splash_threshold);
-    Ok(Correction { transform: m, report, counts, state: merged })
+    let (mut merged, counts, dropped) = merge(&sph, &video, &aligned, p.match_radius, p.splash_threshold);
+    // The water around the solids goes on as simulated, and so do the dropped SPH particles at
+    // its seam that no video particle replaced (the video's were left out there): else the
+    // water around a solid drains away through the seam, frame by frame.
+    let seam = |x: [f32; 3]| {
+        let reach = 2.0 * p.spacing;
+        zone_water.iter().any(|z| (0..3).map(|k| (x[k] - z[k]).powi(2)).sum::<f32>() < reach * reach)
+    };
+    let (lo, hi) = bounds(&merged.position);
+    let mut taken = NeighbourGrid::new(p.spacing, lo, hi);
+    taken.build(&merged.position);
+    let free = |x: [f32; 3]| {
+        let mut free = true;
+        let min2 = (0.75 * p.spacing).powi(2);
+        taken.for_each_near(x, |k| {
+            let q = merged.position[taken.particle(k)];
+            free &= (0..3).map(|a| (x[a] - q[a]).powi(2)).sum::<f32>() >= min2;
+        });
+        free
+    };
+    let restored: Vec<usize> =
+        dropped.into_iter().filter(|&i| seam(sph.position[i]) && free(sph.position[i])).collect();
+    let near = state.select(&kept);
+    let back = sph.select(&restored);
+    for set in [&near, &back] {
+        merged.id.extend(&set.id);
+        merged.position.extend(&set.position);
+        merged.velocity.extend(&set.velocity);
+        merged
+            .acceleration
+            .as_mut()
+            .expect("set")
+            .extend(set.acceleration.clone().unwrap_or(vec![[0.0; 3]; set.len()]));
+        merged.kind.as_mut().expect("set").extend(std::iter::repeat_n(ParticleKind::Fluid, set.len()));
+    }
+    let counts = MergeCounts { dropped: counts.dropped - restored.len(), ..counts };
+    Ok(Correction { transform: m, report, counts, near_solids: kept.len() + restored.len(), state: merged })
+}
+
+/// Where the correction leaves the water to the simulation: within 2R of a solid sample (inside
+/// the solid), and within `margin` of one horizontally — the water a floating solid displaces,
+/// lifts and splashes, which the video knows nothing of.
+struct SolidZone<'a> {
+    samples: &'a [[f32; 3]],
+    cell: f32,
+    /// Sample indices by horizontal cell.
+    cells: std::collections::HashMap<(i64, i64), Vec<usize>>,
+    spacing: f32,
+    margin: f32,
+}
+
+impl<'a> SolidZone<'a> {
+    fn new(samples: &'a [[f32; 3]], spacing: f32, margin: f32) -> Self {
+        let cell = spacing.max(margin);
+        let mut cells: std::collections::HashMap<(i64, i64), Vec<usize>> = std::collections::HashMap::new();
+        for (i, s) in samples.iter().enumerate() {
+            cells.entry(Self::key(*s, cell)).or_default().push(i);
+        }
+        Self { samples, cell, cells, spacing, margin }
+    }
+
+    fn key(p: [f32; 3], cell: f32) -> (i64, i64) {
+        ((p[0] / cell).floor() as i64, (p[1] / cell).floor() as i64)
+    }
+
+    fn contains(&self, x: [f32; 3]) -> bool {
+        if self.samples.is_empty() {
+            return false;
+        }
+        let (cx, cy) = Self::key(x, self.cell);
+        let (s2, m2) = (self.spacing * self.spacing, self.margin * self.margin);
+        (cx - 1..=cx + 1).any(|i| {
+            (cy - 1..=cy + 1).any(|j| {
+                self.cells.get(&(i, j)).is_some_and(|list| {
+                    list.iter().any(|&k| {
+                        let s = self.samples[k];
+                        let h2 = (x[0] - s[0]).powi(2) + (x[1] - s[1]).powi(2);
+                        h2 + (x[2] - s[2]).powi(2) < s2 || h2 < m2
+                    })
+                })
+            })
+        })
+    }
 }
 
 pub struct CorrectStage {
@@ -158,6 +258,7 @@ impl CorrectStage {
             ("dropped", n.dropped as f64),
             ("added", n.added as f64),
             ("splash", n.splash as f64),
+            ("near_solids", c.near_solids as f64),
         ];
         out.push(CORRECT_STATE, frame, Artifact::Particles(c.state.clone()));
         out.push(format!("{CORRECT_STATE}/stats"), frame, stats_record(frame, &counts));
