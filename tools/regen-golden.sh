@@ -6,6 +6,6 @@ cd "$(dirname "$0")/.."
 tmp=$(mktemp -d)
 cargo run --quiet -- record --count 2 --until frames --out fixtures/demo-frames-2.mcap
 cargo run --quiet -- synth --out "$tmp/clip" --size 48x40 --frames 4 --noise 1
-cargo run --quiet -- record --input "$tmp/clip" --scene "$tmp/clip/scene.toml" --out fixtures/recon-48x40.mcap
+cargo run --quiet -- record --input "$tmp/clip" --scene "$tmp/clip/scene.toml" --until correct --out fixtures/recon-48x40.mcap
 rm -rf "$tmp" fixtures/*-frames
 ls -l fixtures/
