@@ -22,6 +22,11 @@ pub const RENDER_FRAME: &str = "/render/frame";
 pub const RUN_INFO: &str = "/run/info";
 pub const RUN_TIMING: &str = "/run/timing";
 
+/// The solid's name in a per-solid topic `<prefix><name>` (not its `/stats` channel).
+pub fn solid_name<'a>(topic: &'a str, prefix: &str) -> Option<&'a str> {
+    topic.strip_prefix(prefix).filter(|n| !n.is_empty() && !n.contains('/'))
+}
+
 /// JSON record: the run's scene, input and tool version (`schemas/run_info.schema.json`).
 pub const RUN_INFO_SCHEMA: JsonSchema =
     JsonSchema { name: "vsph.RunInfo", data: include_bytes!("../../schemas/run_info.schema.json") };

@@ -10,7 +10,7 @@ use super::camera::Camera;
 use super::raster::{MATTE, SUPERSAMPLING, WATER, render};
 use crate::artifact::{Artifact, TriMesh};
 use crate::log::reader::RunInfo;
-use crate::log::topics::{MESH_FLUID, MESH_SOLID_PREFIX, RENDER_FRAME, RUN_INFO};
+use crate::log::topics::{MESH_FLUID, MESH_SOLID_PREFIX, RENDER_FRAME, RUN_INFO, solid_name};
 use crate::pipeline::stage::{Outbox, Stage};
 use crate::scene::{Render, Scene};
 
@@ -49,9 +49,7 @@ impl Stage for RenderStage {
         "render"
     }
     fn consumes(&self, topic: &str) -> bool {
-        topic == RUN_INFO
-            || topic == MESH_FLUID
-            || topic.strip_prefix(MESH_SOLID_PREFIX).is_some_and(|n| !n.contains('/'))
+        topic == RUN_INFO || topic == MESH_FLUID || solid_name(topic, MESH_SOLID_PREFIX).is_some()
     }
     fn on_message(&mut self, topic: &str, frame: u32, artifact: &Artifact, out: &mut Outbox) -> Result<()> {
         if topic == RUN_INFO {

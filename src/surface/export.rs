@@ -12,7 +12,7 @@ use anyhow::{Context, Result, bail};
 use crate::artifact::{Artifact, TriMesh};
 use crate::log::codec::ChannelKind;
 use crate::log::reader::LogReader;
-use crate::log::topics::{MESH_FLUID, MESH_SOLID_PREFIX};
+use crate::log::topics::{MESH_FLUID, MESH_SOLID_PREFIX, solid_name};
 
 /// Export file format.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -28,7 +28,7 @@ pub fn export_meshes(log: &Path, dir: &Path, format: MeshFormat) -> Result<Vec<P
         .channels()
         .into_iter()
         .map(|c| c.topic)
-        .filter(|t| t == MESH_FLUID || t.strip_prefix(MESH_SOLID_PREFIX).is_some_and(|n| !n.contains('/')))
+        .filter(|t| t == MESH_FLUID || solid_name(t, MESH_SOLID_PREFIX).is_some())
         .collect();
     if topics.is_empty() {
         bail!("{} holds no meshes (record through the `mesh` stage first)", log.display());
@@ -36,7 +36,7 @@ pub fn export_meshes(log: &Path, dir: &Path, format: MeshFormat) -> Result<Vec<P
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let mut written = Vec::new();
     for topic in &topics {
-        let object = if topic == MESH_FLUID { "fluid" } else { &topic[MESH_SOLID_PREFIX.len()..] };
+        let object = solid_name(topic, MESH_SOLID_PREFIX).unwrap_or("fluid");
         let mut colour = None;
         for (frame, artifact) in reader.read(topic, &ChannelKind::Mesh)? {
             let Artifact::Mesh(m) = artifact else { bail!("{topic}: not a mesh") };

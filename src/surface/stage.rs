@@ -11,7 +11,7 @@ use anyhow::{Result, bail};
 use super::fluid::{SurfaceParams, water_mesh};
 use super::solid::{body_mesh, posed};
 use crate::artifact::{Artifact, ParticleKind, TriMesh};
-use crate::log::topics::{CORRECT_STATE, MESH_FLUID, MESH_SOLID_PREFIX, SPH_SOLID_PREFIX, SPH_STATE};
+use crate::log::topics::{CORRECT_STATE, MESH_FLUID, MESH_SOLID_PREFIX, SPH_SOLID_PREFIX, SPH_STATE, solid_name};
 use crate::pipeline::stage::{Outbox, Stage, stats_record};
 use crate::scene::Scene;
 
@@ -39,12 +39,10 @@ impl Stage for MeshStage {
         "mesh"
     }
     fn consumes(&self, topic: &str) -> bool {
-        topic == SPH_STATE
-            || topic == CORRECT_STATE
-            || topic.strip_prefix(SPH_SOLID_PREFIX).is_some_and(|n| !n.contains('/'))
+        topic == SPH_STATE || topic == CORRECT_STATE || solid_name(topic, SPH_SOLID_PREFIX).is_some()
     }
     fn on_message(&mut self, topic: &str, frame: u32, artifact: &Artifact, out: &mut Outbox) -> Result<()> {
-        if let Some(name) = topic.strip_prefix(SPH_SOLID_PREFIX) {
+        if let Some(name) = solid_name(topic, SPH_SOLID_PREFIX) {
             let Artifact::Transform(t) = artifact else { bail!("{topic} does not carry a transform") };
             let Some(body) = self.bodies.iter().find(|b| b.name == name) else {
                 bail!("{topic}: no solid `{name}` in the scene");
