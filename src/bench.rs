@@ -371,8 +371,7 @@ pub struct SurfaceBench {
 }
 
 pub fn surface(dir: &std::path::Path, repeats: u32) -> anyhow::Result<SurfaceBench> {
-    use crate::render::camera::Camera;
-    use crate::render::raster::{SUPERSAMPLING, WATER, render};
+    use crate::render::raster::{WATER, render_scene};
     use crate::surface::fluid::{SurfaceParams, water_mesh};
     let (_, v) = read_npy(&dir.join("vol_target.npy"))?;
     let points: Vec<[f32; 3]> = v.chunks_exact(3).map(|c| [c[0] as f32, c[1] as f32, c[2] as f32]).collect();
@@ -396,11 +395,10 @@ pub fn surface(dir: &std::path::Path, repeats: u32) -> anyhow::Result<SurfaceBen
     let r = &scene.render;
     let video = (352, 288);
     let size = crate::render::stage::RenderStage::image_size(r, video);
-    let camera = Camera::for_video(r, video, (size.0 * SUPERSAMPLING, size.1 * SUPERSAMPLING));
     let mut render_ms = f64::INFINITY;
     for _ in 0..repeats.max(1) {
         let start = Instant::now();
-        render(&[(&mesh, WATER)], &camera, size.0, size.1, 2.0 * camera.focus_distance as f32)?;
+        render_scene(&[(&mesh, WATER)], r, video, size)?;
         render_ms = render_ms.min(start.elapsed().as_secs_f64() * 1e3);
     }
     Ok(SurfaceBench { particles: points.len(), meshes, render_ms, render_size: size })

@@ -4,7 +4,7 @@
 use nalgebra::Vector3;
 use vsph::artifact::{RigidTransform, TriMesh};
 use vsph::render::camera::Camera;
-use vsph::render::raster::{MATTE, SUPERSAMPLING, WATER, render};
+use vsph::render::raster::{MATTE, WATER, render_scene};
 use vsph::scene::{Scene, Solid, SolidShape};
 use vsph::surface::solid::{body_mesh, posed};
 
@@ -68,8 +68,7 @@ fn a_water_plane_and_a_box_render_with_their_silhouettes() {
     let mut r = Scene::default().render;
     r.scale = 1.0;
     let (water, solid) = (plane(), boxed([176.0, 144.0, 20.0], [60.0, 40.0, 20.0]));
-    let camera = Camera::for_video(&r, (W, H), (W * SUPERSAMPLING, H * SUPERSAMPLING));
-    let img = render(&[(&water, WATER), (&solid, MATTE)], &camera, W, H, 2.0 * camera.focus_distance as f32).unwrap();
+    let img = render_scene(&[(&water, WATER), (&solid, MATTE)], &r, (W, H), (W, H)).unwrap();
     assert_eq!((img.width, img.height), (W, H));
     let px = |x: u32, y: u32| {
         let i = 3 * (y * W + x) as usize;
@@ -116,10 +115,7 @@ fn a_water_plane_and_a_box_render_with_their_silhouettes() {
 fn rendering_is_the_same_at_any_thread_count() {
     let r = Scene::default().render;
     let (water, solid) = (plane(), boxed([100.0, 200.0, 15.0], [30.0, 30.0, 12.0]));
-    let draw = || {
-        let camera = Camera::for_video(&r, (W, H), (W * SUPERSAMPLING, H * SUPERSAMPLING));
-        render(&[(&water, WATER), (&solid, MATTE)], &camera, W, H, 500.0).unwrap()
-    };
+    let draw = || render_scene(&[(&water, WATER), (&solid, MATTE)], &r, (W, H), (W, H)).unwrap();
     let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap().install(draw);
     let two = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap().install(draw);
     assert!(one == two);

@@ -5,7 +5,18 @@ mod common;
 
 use common::block;
 use vsph::scene::Scene;
-use vsph::surface::fluid::{SurfaceParams, fluid_mesh, volume_and_area};
+use vsph::surface::fluid::{SurfaceParams, fluid_mesh};
+
+/// Enclosed volume (divergence theorem) and area of a closed mesh.
+fn volume_and_area(m: &vsph::artifact::TriMesh) -> (f64, f64) {
+    let (mut volume, mut area) = (0.0, 0.0);
+    for t in &m.triangles {
+        let [a, b, c] = t.map(|i| nalgebra::Vector3::from(m.vertices[i as usize]).cast::<f64>());
+        volume += a.dot(&b.cross(&c)) / 6.0;
+        area += (b - a).cross(&(c - a)).norm() / 2.0;
+    }
+    (volume, area)
+}
 
 fn params() -> SurfaceParams {
     SurfaceParams::new(&Scene::default())

@@ -59,6 +59,18 @@ struct Hit {
     b: [f32; 2],
 }
 
+/// Renders `objects` with the scene's camera `r` (given for a video of `video` size) into an
+/// image of `size`, fog at half strength twice as far as the camera's target.
+pub fn render_scene(
+    objects: &[(&TriMesh, Material)],
+    r: &crate::scene::Render,
+    video: (u32, u32),
+    size: (u32, u32),
+) -> Result<RgbImage> {
+    let camera = Camera::for_video(r, video, (size.0 * SUPERSAMPLING, size.1 * SUPERSAMPLING));
+    render(objects, &camera, size.0, size.1, 2.0 * camera.focus_distance as f32)
+}
+
 /// Renders `objects` (mesh, material) seen by `camera` (made for the supersampled size,
 /// `width`·SUPERSAMPLING × `height`·SUPERSAMPLING) into a `width`×`height` image. Fog reaches
 /// half strength at `fog_distance` [px].

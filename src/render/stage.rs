@@ -6,8 +6,7 @@ use std::collections::BTreeMap;
 
 use anyhow::{Result, bail};
 
-use super::camera::Camera;
-use super::raster::{MATTE, SUPERSAMPLING, WATER, render};
+use super::raster::{MATTE, WATER, render_scene};
 use crate::artifact::{Artifact, TriMesh};
 use crate::log::reader::RunInfo;
 use crate::log::topics::{MESH_FLUID, MESH_SOLID_PREFIX, RENDER_FRAME, RUN_INFO, solid_name};
@@ -35,12 +34,9 @@ impl RenderStage {
 
     fn draw(&self, fluid: &TriMesh, solids: &[TriMesh]) -> Result<crate::artifact::RgbImage> {
         let Some(video) = self.video else { bail!("no {RUN_INFO} before the first mesh") };
-        let (w, h) = Self::image_size(&self.settings, video);
-        let camera = Camera::for_video(&self.settings, video, (w * SUPERSAMPLING, h * SUPERSAMPLING));
         let mut objects = vec![(fluid, WATER)];
         objects.extend(solids.iter().map(|s| (s, MATTE)));
-        // Fog at half strength twice as far as the camera's target.
-        render(&objects, &camera, w, h, 2.0 * camera.focus_distance as f32)
+        render_scene(&objects, &self.settings, video, Self::image_size(&self.settings, video))
     }
 }
 

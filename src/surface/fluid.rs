@@ -142,14 +142,3 @@ fn canonical(vertices: &[Vector3<f32>], triangles: &[[usize; 3]]) -> (Vec<[f32; 
     tris.sort_unstable();
     (out, tris)
 }
-
-/// Enclosed volume (divergence theorem) and area of a closed mesh.
-pub fn volume_and_area(m: &TriMesh) -> (f64, f64) {
-    let (mut volume, mut area) = (0.0, 0.0);
-    for t in &m.triangles {
-        let [a, b, c] = t.map(|i| Vector3::from(m.vertices[i as usize]).cast::<f64>());
-        volume += a.dot(&b.cross(&c)) / 6.0;
-        area += (b - a).cross(&(c - a)).norm() / 2.0;
-    }
-    (volume, area)
-}
