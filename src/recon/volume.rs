@@ -154,10 +154,17 @@ fn smooth(
         .into_par_iter()
         .map(|col| {
             let (cr, cc) = ((col / columns_x) as i64, (col % columns_x) as i64);
+            // Only columns whose axis lies within σ horizontally can hold a neighbour.
+            let axis = |c: usize| pos[start[c]];
+            let here = axis(col);
             let neighbours: Vec<usize> = ((cr - reach).max(0)..=(cr + reach).min(rows as i64 - 1))
                 .flat_map(|nr| {
                     ((cc - reach).max(0)..=(cc + reach).min(columns_x as i64 - 1))
                         .map(move |nc| (nr * columns_x as i64 + nc) as usize)
+                })
+                .filter(|&nb| {
+                    let there = axis(nb);
+                    (here[0] - there[0]).powi(2) + (here[1] - there[1]).powi(2) < sigma2
                 })
                 .collect();
             (start[col]..start[col + 1])
