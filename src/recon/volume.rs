@@ -100,7 +100,7 @@ pub fn kernel(d: f64, sigma: f64) -> f64 {
 pub fn fill(tops: &[ColumnTop], columns_x: usize, bed: f64, radius: f64, sigma: f64, layers: Layers) -> ParticleSet {
     let mut start = Vec::with_capacity(tops.len() + 1);
     let mut spacings = Vec::with_capacity(tops.len());
-    let (mut pos, mut vel, mut acc) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut pos, mut factor) = (Vec::new(), Vec::new());
     for t in tops {
         start.push(pos.len());
         let depth = t.z - bed;
@@ -108,17 +108,16 @@ pub fn fill(tops: &[ColumnTop], columns_x: usize, bed: f64, radius: f64, sigma: 
         spacings.push(spacing);
         for m in 0..n {
             let z = if m + 1 == n { t.z } else { bed + spacing * m as f64 };
-            let f = if depth > 0.0 { ((z - bed) / depth).clamp(0.0, 1.0) } else { 1.0 };
             pos.push([t.x, t.y, z]);
-            vel.push(t.vel.map(|v| v * f));
-            acc.push(t.acc.map(|a| a * f));
+            factor.push(if depth > 0.0 { ((z - bed) / depth).clamp(0.0, 1.0) } else { 1.0 });
         }
     }
     start.push(pos.len());
+    let column = Column { pos: &pos, factor: &factor, start: &start, tops };
     let (vel, acc) = if sigma > 0.0 {
-        smooth(&pos, &vel, &acc, &start, columns_x, bed, 2.0 * radius, &spacings, sigma)
+        smooth(&column, columns_x, bed, 2.0 * radius, &spacings, sigma)
     } else {
-        (vel, acc)
+        (column.scaled(|t| t.vel), column.scaled(|t| t.acc))
     };
     let f32s = |v: &[[f64; 3]]| v.iter().map(|a| a.map(|x| x as f32)).collect::<Vec<[f32; 3]>>();
     ParticleSet {
@@ -130,68 +129,92 @@ pub fn fill(tops: &[ColumnTop], columns_x: usize, bed: f64, radius: f64, sigma: 
     }
 }
 
+/// The particles of the columns: positions, the factor (z − z_b)/(s − z_b) of each, and the
+/// column tops whose velocity and acceleration that factor scales.
+struct Column<'a> {
+    pos: &'a [[f64; 3]],
+    factor: &'a [f64],
+    /// `start[c]..start[c + 1]` are the particles of column c, bottom up.
+    start: &'a [usize],
+    tops: &'a [ColumnTop],
+}
+
+impl Column<'_> {
+    /// A surface value of each particle's column times the particle's factor.
+    fn scaled(&self, pick: fn(&ColumnTop) -> [f64; 3]) -> Vec<[f64; 3]> {
+        (0..self.tops.len())
+            .flat_map(|c| {
+                (self.start[c]..self.start[c + 1]).map(move |i| pick(&self.tops[c]).map(|x| x * self.factor[i]))
+            })
+            .collect()
+    }
+}
+
 /// Eq. 8-weighted neighbour averages of velocity and acceleration; bed particles stay at rest.
-/// Columns stand `column_spacing` (2R) apart.
-/// Neighbours are looked up by column and layer: particle m of column c sits at
-/// bed + spacings[c]·m, so only the layers within σ of a particle's height are visited.
-#[allow(clippy::too_many_arguments)]
+/// Columns stand `column_spacing` (2R) apart. A particle's velocity and acceleration are its
+/// column top's times its factor, so each neighbour column contributes its top's values times
+/// Σ W·factor over its particles in reach. Neighbours are looked up by column and layer:
+/// particle m of column c sits at bed + spacings[c]·m, so only the layers within σ of a
+/// particle's height are visited, and only columns whose axis lies within σ.
 fn smooth(
-    pos: &[[f64; 3]],
-    vel: &[[f64; 3]],
-    acc: &[[f64; 3]],
-    start: &[usize],
+    col: &Column,
     columns_x: usize,
     bed: f64,
     column_spacing: f64,
     spacings: &[f64],
     sigma: f64,
 ) -> (Vec<[f64; 3]>, Vec<[f64; 3]>) {
+    let (pos, start) = (col.pos, col.start);
     let columns = start.len() - 1;
     let rows = columns / columns_x.max(1);
     let reach = (sigma / column_spacing).ceil() as i64;
     let sigma2 = sigma * sigma;
     let per_column: Vec<Vec<([f64; 3], [f64; 3])>> = (0..columns)
         .into_par_iter()
-        .map(|col| {
-            let (cr, cc) = ((col / columns_x) as i64, (col % columns_x) as i64);
-            // Only columns whose axis lies within σ horizontally can hold a neighbour.
+        .map(|c| {
+            let (cr, cc) = ((c / columns_x) as i64, (c % columns_x) as i64);
             let axis = |c: usize| pos[start[c]];
-            let here = axis(col);
-            let neighbours: Vec<usize> = ((cr - reach).max(0)..=(cr + reach).min(rows as i64 - 1))
+            let here = axis(c);
+            // (column, squared horizontal distance) of the columns that can hold a neighbour.
+            let neighbours: Vec<(usize, f64)> = ((cr - reach).max(0)..=(cr + reach).min(rows as i64 - 1))
                 .flat_map(|nr| {
                     ((cc - reach).max(0)..=(cc + reach).min(columns_x as i64 - 1))
                         .map(move |nc| (nr * columns_x as i64 + nc) as usize)
                 })
-                .filter(|&nb| {
+                .map(|nb| {
                     let there = axis(nb);
-                    (here[0] - there[0]).powi(2) + (here[1] - there[1]).powi(2) < sigma2
+                    (nb, (here[0] - there[0]).powi(2) + (here[1] - there[1]).powi(2))
                 })
+                .filter(|&(_, h2)| h2 < sigma2)
                 .collect();
-            (start[col]..start[col + 1])
+            (start[c]..start[c + 1])
                 .map(|i| {
-                    if i == start[col] && start[col + 1] - start[col] > 1 {
+                    if i == start[c] && start[c + 1] - start[c] > 1 {
                         return ([0.0; 3], [0.0; 3]); // the bed layer: no slip
                     }
-                    let p = pos[i];
+                    let z = pos[i][2];
                     let (mut wsum, mut v, mut a) = (0.0, [0.0; 3], [0.0; 3]);
-                    for &nb in &neighbours {
+                    for &(nb, h2) in &neighbours {
                         let (s, e) = (start[nb], start[nb + 1]);
-                        let lo = (((p[2] - sigma - bed) / spacings[nb]).floor().max(0.0) as usize).min(e - s - 1);
+                        let lo = (((z - sigma - bed) / spacings[nb]).floor().max(0.0) as usize).min(e - s - 1);
+                        let mut weighted_factor = 0.0;
                         for j in s + lo..e {
-                            let q = pos[j];
-                            if q[2] > p[2] + sigma {
+                            let dz = pos[j][2] - z;
+                            if dz > sigma {
                                 break;
                             }
-                            let d2 = (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2);
+                            let d2 = h2 + dz * dz;
                             if d2 >= sigma2 {
                                 continue;
                             }
                             let wgt = kernel(d2.sqrt(), sigma);
                             wsum += wgt;
-                            for k in 0..3 {
-                                v[k] += wgt * vel[j][k];
-                                a[k] += wgt * acc[j][k];
-                            }
+                            weighted_factor += wgt * col.factor[j];
+                        }
+                        let top = &col.tops[nb];
+                        for k in 0..3 {
+                            v[k] += top.vel[k] * weighted_factor;
+                            a[k] += top.acc[k] * weighted_factor;
                         }
                     }
                     (v.map(|x| x / wsum), a.map(|x| x / wsum))
