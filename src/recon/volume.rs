@@ -198,8 +198,8 @@ fn smooth(
                         let (s, e) = (start[nb], start[nb + 1]);
                         let lo = (((z - sigma - bed) / spacings[nb]).floor().max(0.0) as usize).min(e - s - 1);
                         let mut weighted_factor = 0.0;
-                        for j in s + lo..e {
-                            let dz = pos[j][2] - z;
+                        for (q, f) in pos[s + lo..e].iter().zip(&col.factor[s + lo..e]) {
+                            let dz = q[2] - z;
                             if dz > sigma {
                                 break;
                             }
@@ -209,7 +209,7 @@ fn smooth(
                             }
                             let wgt = kernel(d2.sqrt(), sigma);
                             wsum += wgt;
-                            weighted_factor += wgt * col.factor[j];
+                            weighted_factor += wgt * f;
                         }
                         let top = &col.tops[nb];
                         for k in 0..3 {
