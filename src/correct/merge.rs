@@ -15,7 +15,7 @@
 use rayon::prelude::*;
 
 use crate::artifact::{ParticleKind, ParticleSet};
-use crate::sim::grid::{NeighbourGrid, bounds};
+use crate::sim::grid::{NeighbourGrid, bounds, clear_of};
 
 /// How many particles went where.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -72,9 +72,11 @@ pub fn merge(
             video_used[j as usize] = true;
         }
     }
-    let mut far = NeighbourGrid::new(splash_threshold.max(1e-6), lo, hi);
-    far.build(&video.position);
-    let s2 = splash_threshold * splash_threshold;
+    // Unmatched SPH particles at least the splash threshold from every video particle.
+    let unmatched: Vec<usize> = (0..sph.len()).filter(|&i| sph_match[i].is_none()).collect();
+    let at: Vec<[f32; 3]> = unmatched.iter().map(|&i| sph.position[i]).collect();
+    let mut splash = vec![false; sph.len()];
+    clear_of(&video.position, &at, splash_threshold.max(1e-6)).into_iter().for_each(|k| splash[unmatched[k]] = true);
     let zero = [0.0f32; 3];
     let acc = |set: &ParticleSet, i: usize| set.acceleration.as_ref().map_or(zero, |a| a[i]);
     let mut out = ParticleSet { acceleration: Some(Vec::new()), kind: Some(Vec::new()), ..Default::default() };
@@ -96,11 +98,7 @@ pub fn merge(
                 push(&mut out, sph.id[i], video.position[j], v, a, ParticleKind::Fluid);
             }
             None => {
-                let mut close = false;
-                far.for_each_near(sph.position[i], |slot| {
-                    close |= d2(sph.position[i], video.position[far.particle(slot)]) < s2
-                });
-                if close {
+                if !splash[i] {
                     counts.dropped += 1;
                     dropped.push(i);
                 } else {

@@ -33,8 +33,7 @@ use crate::artifact::{Artifact, ParticleKind, ParticleSet, RigidTransform};
 use crate::log::topics::{CORRECT_ICP, CORRECT_STATE, RECON_VOLUME, SPH_STATE};
 use crate::pipeline::stage::{Outbox, Stage, stats_record};
 use crate::scene::{IcpPoints, Scene};
-use crate::sim::grid::{NeighbourGrid, bounds};
-use crate::sim::solid::clear_of;
+use crate::sim::grid::clear_of;
 
 /// The largest condition number written to the statistics: an unconstrained direction (a flat
 /// layer's in-plane motion) makes it infinite, which JSON cannot carry.
@@ -131,24 +130,14 @@ pub fn correct(state: &ParticleSet, video: &ParticleSet, p: &CorrectParams) -> R
     // The water around the solids goes on as simulated, and so do the dropped SPH particles at
     // its seam that no video particle replaced (the video's were left out there): else the
     // water around a solid drains away through the seam, frame by frame.
-    let seam = |x: [f32; 3]| {
-        let reach = 2.0 * p.spacing;
-        zone_water.iter().any(|z| (0..3).map(|k| (x[k] - z[k]).powi(2)).sum::<f32>() < reach * reach)
-    };
-    let (lo, hi) = bounds(&merged.position);
-    let mut taken = NeighbourGrid::new(p.spacing, lo, hi);
-    taken.build(&merged.position);
-    let free = |x: [f32; 3]| {
-        let mut free = true;
-        let min2 = (0.75 * p.spacing).powi(2);
-        taken.for_each_near(x, |k| {
-            let q = merged.position[taken.particle(k)];
-            free &= (0..3).map(|a| (x[a] - q[a]).powi(2)).sum::<f32>() >= min2;
-        });
-        free
-    };
-    let restored: Vec<usize> =
-        dropped.into_iter().filter(|&i| seam(sph.position[i]) && free(sph.position[i])).collect();
+    let dropped_at: Vec<[f32; 3]> = dropped.iter().map(|&i| sph.position[i]).collect();
+    let mut seam = vec![true; dropped.len()];
+    clear_of(&zone_water, &dropped_at, 2.0 * p.spacing).into_iter().for_each(|k| seam[k] = false);
+    let restored: Vec<usize> = clear_of(&merged.position, &dropped_at, 0.75 * p.spacing)
+        .into_iter()
+        .filter(|&k| seam[k])
+        .map(|k| dropped[k])
+        .collect();
     let near = state.select(&kept);
     let back = sph.select(&restored);
     for set in [&near, &back] {

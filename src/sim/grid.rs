@@ -16,6 +16,30 @@ pub fn bounds<'a>(points: impl IntoIterator<Item = &'a [f32; 3]>) -> ([f32; 3], 
     (lo, hi)
 }
 
+/// Indices of the `points` at least `distance` from every point of `samples` (all of them for
+/// no samples): the water a solid displaces, video particles clear of kept water, unmatched
+/// particles far from the video.
+pub fn clear_of(samples: &[[f32; 3]], points: &[[f32; 3]], distance: f32) -> Vec<usize> {
+    if samples.is_empty() {
+        return (0..points.len()).collect();
+    }
+    let (lo, hi) = bounds(samples);
+    let mut near = NeighbourGrid::new(distance, lo, hi);
+    near.build(samples);
+    let d2 = distance * distance;
+    (0..points.len())
+        .filter(|&i| {
+            let x = points[i];
+            let mut clear = true;
+            near.for_each_near(x, |k| {
+                let q = samples[near.particle(k)];
+                clear &= (0..3).map(|a| (x[a] - q[a]).powi(2)).sum::<f32>() >= d2;
+            });
+            clear
+        })
+        .collect()
+}
+
 /// The vertical columns of a point set: square cells of edge `cell` over its horizontal extent,
 /// for per-column look-ups (the highest point of a column, the columns at the border).
 #[derive(Clone, Debug)]

@@ -19,31 +19,7 @@
 use anyhow::{Context, Result, bail};
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 
-use super::grid::{NeighbourGrid, bounds};
 use crate::scene::{Solid, SolidShape};
-
-/// Indices of the `points` at least `distance` from every solid sample in `samples`: the water
-/// a solid displaces (at the start, and when video particles are merged into the simulation).
-pub fn clear_of(samples: &[[f32; 3]], points: &[[f32; 3]], distance: f32) -> Vec<usize> {
-    if samples.is_empty() {
-        return (0..points.len()).collect();
-    }
-    let (lo, hi) = bounds(samples);
-    let mut near = NeighbourGrid::new(distance, lo, hi);
-    near.build(samples);
-    let d2 = distance * distance;
-    (0..points.len())
-        .filter(|&i| {
-            let x = points[i];
-            let mut clear = true;
-            near.for_each_near(x, |k| {
-                let q = samples[near.particle(k)];
-                clear &= (0..3).map(|a| (x[a] - q[a]).powi(2)).sum::<f32>() >= d2;
-            });
-            clear
-        })
-        .collect()
-}
 
 /// Whether a body-frame point lies inside a shape.
 type Inside = Box<dyn Fn(&Vector3<f64>) -> bool>;

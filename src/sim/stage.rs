@@ -17,8 +17,8 @@
 use anyhow::{Result, anyhow, bail};
 
 use super::fluid::{Fluid, FluidParams, FluidState};
-use super::grid::bounds;
-use super::solid::{RigidBody, clear_of};
+use super::grid::{bounds, clear_of};
+use super::solid::RigidBody;
 use crate::artifact::{Artifact, ParticleKind, ParticleSet, RigidTransform};
 use crate::log::topics::{CORRECT_STATE, RECON_VOLUME, SPH_SOLID_PREFIX, SPH_STATE};
 use crate::pipeline::stage::{Outbox, Stage, stats_record};
