@@ -4,6 +4,11 @@
 use vsph::scene::SfsMethod;
 
 fn main() -> anyhow::Result<()> {
+    // As `vsph` does: the work runs on a worker of the pool (see src/main.rs).
+    rayon::ThreadPoolBuilder::new().build()?.install(run)
+}
+
+fn run() -> anyhow::Result<()> {
     for method in [SfsMethod::TsaiShah, SfsMethod::Global] {
         let mut scene = vsph::pipeline::demo_scene();
         scene.sfs.method = method;

@@ -11,11 +11,17 @@ use crate::pipeline::stage::{self, Outbox, Stage};
 use crate::scene::Scene;
 use crate::synth::{Preset, SynthSpec};
 
-/// The mean time of one stage per input frame.
+/// The median time of one stage per input frame.
 #[derive(Clone, Debug)]
 pub struct StageTime {
     pub stage: &'static str,
     pub ms_per_frame: f64,
+}
+
+/// The median of `ms` (0 for none).
+fn median(mut ms: Vec<f64>) -> f64 {
+    ms.sort_by(f64::total_cmp);
+    ms.get(ms.len() / 2).copied().unwrap_or(0.0)
 }
 
 /// A benchmark run.
@@ -31,17 +37,19 @@ pub struct BenchReport {
 
 /// Times sfs, clean, remap, velocity and volume over `frames` frames of `width`×`height` waves
 /// (the first two frames warm up and are not counted; the velocity stage emits with a lag of
-/// two frames, so every stage has then reached its steady state).
+/// two frames, so every stage has then reached its steady state). Each stage's figure is the
+/// median over the frames of its time per frame: a shared machine's hiccups do not move it.
 pub fn reconstruction(scene: &Scene, width: u32, height: u32, frames: u32) -> anyhow::Result<BenchReport> {
     let mut spec = SynthSpec::preset(Preset::Waves);
     (spec.width, spec.height, spec.frames) = (width, height, frames + 2);
     let names = ["sfs", "clean", "remap", "velocity", "volume"];
     let mut stages: Vec<Box<dyn Stage>> =
         names.iter().map(|n| stage::build(n, scene)).collect::<anyhow::Result<_>>()?;
-    let mut total_ms = vec![0.0; stages.len()];
+    let mut frame_ms = vec![Vec::new(); stages.len()];
     let mut volume_particles = 0;
     for k in 0..spec.frames {
         let counted = k >= 2;
+        let mut this_frame = vec![0.0; stages.len()];
         let mut queue = vec![(0usize, VIDEO_FRAME.to_string(), k, Artifact::Image(spec.render(k).image))];
         while let Some((from, topic, frame, artifact)) = queue.pop() {
             for i in from..stages.len() {
@@ -51,9 +59,7 @@ pub fn reconstruction(scene: &Scene, width: u32, height: u32, frames: u32) -> an
                 let mut out = Outbox::default();
                 let start = Instant::now();
                 stages[i].on_message(&topic, frame, &artifact, &mut out)?;
-                if counted {
-                    total_ms[i] += start.elapsed().as_secs_f64() * 1e3;
-                }
+                this_frame[i] += start.elapsed().as_secs_f64() * 1e3;
                 for (t, f, a) in out.messages.into_iter().rev() {
                     if let Artifact::Particles(p) = &a {
                         volume_particles = p.len();
@@ -62,12 +68,12 @@ pub fn reconstruction(scene: &Scene, width: u32, height: u32, frames: u32) -> an
                 }
             }
         }
+        if counted {
+            frame_ms.iter_mut().zip(this_frame).for_each(|(all, ms)| all.push(ms));
+        }
     }
-    let times = stages
-        .iter()
-        .zip(total_ms)
-        .map(|(s, ms)| StageTime { stage: s.name(), ms_per_frame: ms / f64::from(frames.max(1)) })
-        .collect();
+    let times =
+        stages.iter().zip(frame_ms).map(|(s, ms)| StageTime { stage: s.name(), ms_per_frame: median(ms) }).collect();
     Ok(BenchReport { width, height, frames, threads: rayon::current_num_threads(), times, volume_particles })
 }
 
@@ -143,8 +149,7 @@ pub fn outlier_removal(dir: &std::path::Path, repeats: u32) -> anyhow::Result<So
             mask = outliers(&mean_knn_distances(&field, w, h, 30, search), 2.0).0;
             ms.push(start.elapsed().as_secs_f64() * 1e3);
         }
-        ms.sort_by(f64::total_cmp);
-        (ms[ms.len() / 2], mask)
+        (median(ms), mask)
     };
     let (grid_ms, grid) = time(NeighbourSearch::Grid);
     let (kdtree_ms, tree) = time(NeighbourSearch::Kdtree);

@@ -391,7 +391,13 @@ fn main() -> ExitCode {
     };
     env_logger::Builder::from_env(env_logger::Env::default().default_filter_or(format!("vsph={level}"))).init();
     vsph::pipeline::interrupt::install();
-    match run(cli) {
+    // The command runs on a worker of the thread pool, so the pool's idle workers do not
+    // compete with it for the cores between parallel loops (RAYON_NUM_THREADS sets the size).
+    let outcome = match rayon::ThreadPoolBuilder::new().build() {
+        Ok(pool) => pool.install(|| run(cli)),
+        Err(e) => Err(anyhow::anyhow!("cannot start the thread pool: {e}")),
+    };
+    match outcome {
         Ok(code) => code,
         Err(e) => {
             eprintln!("vsph: error: {e:#}");

@@ -206,37 +206,50 @@ impl Grid2 {
 pub fn coarsen(v: &[f64], g: Grid2) -> (Vec<f64>, Grid2) {
     let c = Grid2::with_spacing(g.width.div_ceil(2), g.height.div_ceil(2), 2.0 * g.spacing);
     let mut out = vec![0.0; c.len()];
-    for (k, o) in out.iter_mut().enumerate() {
-        let (r, col) = (k / c.width, k % c.width);
-        let (mut sum, mut count) = (0.0, 0.0);
-        for rr in 2 * r..(2 * r + 2).min(g.height) {
-            for cc in 2 * col..(2 * col + 2).min(g.width) {
-                sum += v[rr * g.width + cc];
-                count += 1.0;
+    let min_rows = (8192 / c.width.max(1)).max(1);
+    out.par_chunks_mut(c.width.max(1)).enumerate().with_min_len(min_rows).for_each(|(r, row)| {
+        let fine_rows = 2 * r..(2 * r + 2).min(g.height);
+        for (col, o) in row.iter_mut().enumerate() {
+            let fine_cols = 2 * col..(2 * col + 2).min(g.width);
+            let mut sum = 0.0;
+            for rr in fine_rows.clone() {
+                for x in &v[rr * g.width + fine_cols.start..rr * g.width + fine_cols.end] {
+                    sum += x;
+                }
             }
+            *o = sum / (fine_rows.len() * fine_cols.len()) as f64;
         }
-        *o = sum / count;
-    }
+    });
     (out, c)
+}
+
+/// The two coarse nodes and the weight of the second for each of `fine` nodes along a line
+/// of `coarse` nodes (node i of the finer grid sits at (i − ½)/2 on the coarser one).
+fn taps(fine: usize, coarse: usize) -> Vec<(usize, usize, f64)> {
+    (0..fine)
+        .map(|i| {
+            let x = ((i as f64 - 0.5) / 2.0).clamp(0.0, (coarse - 1) as f64);
+            let i0 = x.floor() as usize;
+            (i0, (i0 + 1).min(coarse - 1), x - i0 as f64)
+        })
+        .collect()
 }
 
 /// Bilinear interpolation of a coarse-grid field onto the finer grid `fine`.
 pub fn refine(v: &[f64], coarse: Grid2, fine: Grid2) -> Vec<f64> {
-    let at = |r: usize, c: usize| v[r * coarse.width + c];
-    let coord = |i: usize, n: usize| -> (usize, usize, f64) {
-        let x = ((i as f64 - 0.5) / 2.0).clamp(0.0, (n - 1) as f64);
-        let i0 = x.floor() as usize;
-        (i0, (i0 + 1).min(n - 1), x - i0 as f64)
-    };
-    (0..fine.len())
-        .map(|k| {
-            let (r0, r1, fr) = coord(k / fine.width, coarse.height);
-            let (c0, c1, fc) = coord(k % fine.width, coarse.width);
-            let top = at(r0, c0) * (1.0 - fc) + at(r0, c1) * fc;
-            let bottom = at(r1, c0) * (1.0 - fc) + at(r1, c1) * fc;
-            top * (1.0 - fr) + bottom * fr
-        })
-        .collect()
+    let (cols, rows) = (taps(fine.width, coarse.width), taps(fine.height, coarse.height));
+    let cw = coarse.width;
+    let mut out = vec![0.0; fine.len()];
+    let min_rows = (8192 / fine.width.max(1)).max(1);
+    out.par_chunks_mut(fine.width.max(1)).zip(&rows).with_min_len(min_rows).for_each(|(row, &(r0, r1, fr))| {
+        let (upper, lower) = (&v[r0 * cw..(r0 + 1) * cw], &v[r1 * cw..(r1 + 1) * cw]);
+        for (o, &(c0, c1, fc)) in row.iter_mut().zip(&cols) {
+            let top = upper[c0] * (1.0 - fc) + upper[c1] * fc;
+            let bottom = lower[c0] * (1.0 - fc) + lower[c1] * fc;
+            *o = top * (1.0 - fr) + bottom * fr;
+        }
+    });
+    out
 }
 
 /// Smallest grid side the coarse-to-fine cascades coarsen to.

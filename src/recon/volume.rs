@@ -99,128 +99,190 @@ pub fn kernel(d: f64, sigma: f64) -> f64 {
 /// The volume particles under `tops` with the bed at `bed` (see the module doc).
 pub fn fill(tops: &[ColumnTop], columns_x: usize, bed: f64, radius: f64, sigma: f64, layers: Layers) -> ParticleSet {
     let mut start = Vec::with_capacity(tops.len() + 1);
-    let mut spacings = Vec::with_capacity(tops.len());
-    let (mut pos, mut factor) = (Vec::new(), Vec::new());
+    let (mut z, mut factor) = (Vec::new(), Vec::new());
     for t in tops {
-        start.push(pos.len());
+        start.push(z.len());
         let depth = t.z - bed;
         let (n, spacing) = column_layers(depth, radius, layers);
-        spacings.push(spacing);
         for m in 0..n {
-            let z = if m + 1 == n { t.z } else { bed + spacing * m as f64 };
-            pos.push([t.x, t.y, z]);
-            factor.push(if depth > 0.0 { ((z - bed) / depth).clamp(0.0, 1.0) } else { 1.0 });
+            let zm = if m + 1 == n { t.z } else { bed + spacing * m as f64 };
+            z.push(zm);
+            factor.push(if depth > 0.0 { ((zm - bed) / depth).clamp(0.0, 1.0) } else { 1.0 });
         }
     }
-    start.push(pos.len());
-    let column = Column { pos: &pos, factor: &factor, start: &start, tops };
-    let (vel, acc) = if sigma > 0.0 {
-        smooth(&column, columns_x, bed, 2.0 * radius, &spacings, sigma)
+    start.push(z.len());
+    let columns = Columns { z: &z, factor: &factor, start: &start, tops };
+    let position = tops
+        .iter()
+        .enumerate()
+        .flat_map(|(c, t)| columns.range(c).map(|i| [t.x as f32, t.y as f32, columns.z[i] as f32]))
+        .collect();
+    let (velocity, acceleration) = if sigma > 0.0 {
+        smooth(&columns, columns_x, 2.0 * radius, sigma)
     } else {
-        (column.scaled(|t| t.vel), column.scaled(|t| t.acc))
+        (columns.scaled(|t| t.vel), columns.scaled(|t| t.acc))
     };
-    let f32s = |v: &[[f64; 3]]| v.iter().map(|a| a.map(|x| x as f32)).collect::<Vec<[f32; 3]>>();
     ParticleSet {
-        id: (0..pos.len() as u32).collect(),
-        position: f32s(&pos),
-        velocity: f32s(&vel),
-        acceleration: Some(f32s(&acc)),
+        id: (0..z.len() as u32).collect(),
+        position,
+        velocity,
+        acceleration: Some(acceleration),
         ..Default::default()
     }
 }
 
-/// The particles of the columns: positions, the factor (z − z_b)/(s − z_b) of each, and the
+/// The particle columns: heights, the factor (z − z_b)/(s − z_b) of each particle, and the
 /// column tops whose velocity and acceleration that factor scales.
-struct Column<'a> {
-    pos: &'a [[f64; 3]],
+struct Columns<'a> {
+    z: &'a [f64],
     factor: &'a [f64],
     /// `start[c]..start[c + 1]` are the particles of column c, bottom up.
     start: &'a [usize],
     tops: &'a [ColumnTop],
 }
 
-impl Column<'_> {
+impl Columns<'_> {
+    fn range(&self, c: usize) -> std::ops::Range<usize> {
+        self.start[c]..self.start[c + 1]
+    }
+
     /// A surface value of each particle's column times the particle's factor.
-    fn scaled(&self, pick: fn(&ColumnTop) -> [f64; 3]) -> Vec<[f64; 3]> {
+    fn scaled(&self, pick: fn(&ColumnTop) -> [f64; 3]) -> Vec<[f32; 3]> {
         (0..self.tops.len())
-            .flat_map(|c| {
-                (self.start[c]..self.start[c + 1]).map(move |i| pick(&self.tops[c]).map(|x| x * self.factor[i]))
-            })
+            .flat_map(|c| self.range(c).map(move |i| pick(&self.tops[c]).map(|x| (x * self.factor[i]) as f32)))
             .collect()
     }
 }
 
+/// Columns per parallel task of the smoothing.
+const COLUMNS_PER_TASK: usize = 64;
+
 /// Eq. 8-weighted neighbour averages of velocity and acceleration; bed particles stay at rest.
-/// Columns stand `column_spacing` (2R) apart. A particle's velocity and acceleration are its
-/// column top's times its factor, so each neighbour column contributes its top's values times
-/// Σ W·factor over its particles in reach. Neighbours are looked up by column and layer:
-/// particle m of column c sits at bed + spacings[c]·m, so only the layers within σ of a
-/// particle's height are visited, and only columns whose axis lies within σ.
-fn smooth(
-    col: &Column,
+/// Columns stand `column_spacing` (2R) apart, so only the columns whose axis lies within σ
+/// can hold a neighbour. A particle's velocity and acceleration are its column top's times
+/// its factor, so each neighbour column contributes its top's values times Σ W·factor over
+/// its particles in reach. Both columns' particles are sorted by height: the neighbours of
+/// successive particles are windows that only move up the neighbour column.
+fn smooth(col: &Columns, columns_x: usize, column_spacing: f64, sigma: f64) -> (Vec<[f32; 3]>, Vec<[f32; 3]>) {
+    let columns = col.start.len() - 1;
+    let total = col.z.len();
+    let (mut vel, mut acc) = (vec![[0f32; 3]; total], vec![[0f32; 3]; total]);
+    // The output split into the particles of each task's columns.
+    let tasks = columns.div_ceil(COLUMNS_PER_TASK);
+    let (mut vel_parts, mut acc_parts) = (Vec::with_capacity(tasks), Vec::with_capacity(tasks));
+    let (mut vel_rest, mut acc_rest) = (vel.as_mut_slice(), acc.as_mut_slice());
+    for t in 0..tasks {
+        let c = (t * COLUMNS_PER_TASK)..((t + 1) * COLUMNS_PER_TASK).min(columns);
+        let n = col.start[c.end] - col.start[c.start];
+        let (v, vr) = std::mem::take(&mut vel_rest).split_at_mut(n);
+        let (a, ar) = std::mem::take(&mut acc_rest).split_at_mut(n);
+        (vel_rest, acc_rest) = (vr, ar);
+        vel_parts.push((c, v));
+        acc_parts.push(a);
+    }
+    let neighbours = NeighbourColumns::new(col, columns_x, column_spacing, sigma);
+    vel_parts.into_par_iter().zip(acc_parts).for_each_init(ColumnSums::default, |sums, ((cols, vel), acc)| {
+        let first = col.start[cols.start];
+        for c in cols {
+            sums.smooth_column(col, c, &neighbours.of(c), sigma);
+            let range = col.range(c);
+            let at = range.start - first..range.end - first;
+            for ((v, a), (sv, sa)) in vel[at.clone()].iter_mut().zip(&mut acc[at]).zip(sums.values()) {
+                (*v, *a) = (sv, sa);
+            }
+        }
+    });
+    (vel, acc)
+}
+
+/// The columns whose axis lies within σ of a column's axis, with their squared horizontal
+/// distances.
+struct NeighbourColumns<'a> {
+    col: &'a Columns<'a>,
     columns_x: usize,
-    bed: f64,
-    column_spacing: f64,
-    spacings: &[f64],
-    sigma: f64,
-) -> (Vec<[f64; 3]>, Vec<[f64; 3]>) {
-    let (pos, start) = (col.pos, col.start);
-    let columns = start.len() - 1;
-    let rows = columns / columns_x.max(1);
-    let reach = (sigma / column_spacing).ceil() as i64;
-    let sigma2 = sigma * sigma;
-    let per_column: Vec<Vec<([f64; 3], [f64; 3])>> = (0..columns)
-        .into_par_iter()
-        .map(|c| {
-            let (cr, cc) = ((c / columns_x) as i64, (c % columns_x) as i64);
-            let axis = |c: usize| pos[start[c]];
-            let here = axis(c);
-            // (column, squared horizontal distance) of the columns that can hold a neighbour.
-            let neighbours: Vec<(usize, f64)> = ((cr - reach).max(0)..=(cr + reach).min(rows as i64 - 1))
-                .flat_map(|nr| {
-                    ((cc - reach).max(0)..=(cc + reach).min(columns_x as i64 - 1))
-                        .map(move |nc| (nr * columns_x as i64 + nc) as usize)
-                })
-                .map(|nb| {
-                    let there = axis(nb);
-                    (nb, (here[0] - there[0]).powi(2) + (here[1] - there[1]).powi(2))
-                })
-                .filter(|&(_, h2)| h2 < sigma2)
-                .collect();
-            (start[c]..start[c + 1])
-                .map(|i| {
-                    if i == start[c] && start[c + 1] - start[c] > 1 {
-                        return ([0.0; 3], [0.0; 3]); // the bed layer: no slip
+    rows: usize,
+    reach: i64,
+    sigma2: f64,
+}
+
+impl<'a> NeighbourColumns<'a> {
+    fn new(col: &'a Columns<'a>, columns_x: usize, column_spacing: f64, sigma: f64) -> Self {
+        let columns_x = columns_x.max(1);
+        let rows = (col.start.len() - 1) / columns_x;
+        Self { col, columns_x, rows, reach: (sigma / column_spacing).ceil() as i64, sigma2: sigma * sigma }
+    }
+
+    fn of(&self, c: usize) -> Vec<(usize, f64)> {
+        let (cr, cc) = ((c / self.columns_x) as i64, (c % self.columns_x) as i64);
+        let here = &self.col.tops[c];
+        let (reach, wide) = (self.reach, self.columns_x as i64);
+        ((cr - reach).max(0)..=(cr + reach).min(self.rows as i64 - 1))
+            .flat_map(|nr| ((cc - reach).max(0)..=(cc + reach).min(wide - 1)).map(move |nc| (nr * wide + nc) as usize))
+            .map(|nb| {
+                let there = &self.col.tops[nb];
+                (nb, (here.x - there.x).powi(2) + (here.y - there.y).powi(2))
+            })
+            .filter(|&(_, h2)| h2 < self.sigma2)
+            .collect()
+    }
+}
+
+/// One column's running sums: Σ W, and Σ W·factor times the top's velocity and acceleration.
+#[derive(Default)]
+struct ColumnSums {
+    weight: Vec<f64>,
+    vel: Vec<[f64; 3]>,
+    acc: Vec<[f64; 3]>,
+}
+
+impl ColumnSums {
+    /// The sums of column `c` over its `neighbours` (column, squared horizontal distance).
+    fn smooth_column(&mut self, col: &Columns, c: usize, neighbours: &[(usize, f64)], sigma: f64) {
+        let range = col.range(c);
+        let n = range.len();
+        self.weight.clear();
+        self.weight.resize(n, 0.0);
+        self.vel.clear();
+        self.vel.resize(n, [0.0; 3]);
+        self.acc.clear();
+        self.acc.resize(n, [0.0; 3]);
+        // The bed layer stays at rest (no slip): its sums stay 0.
+        let skip = usize::from(n > 1);
+        let sigma2 = sigma * sigma;
+        let z = &col.z[range];
+        for &(nb, h2) in neighbours {
+            let there = col.range(nb);
+            let (zn, fnb) = (&col.z[there.clone()], &col.factor[there]);
+            let top = &col.tops[nb];
+            let mut lo = 0;
+            for (m, &zm) in z.iter().enumerate().skip(skip) {
+                // Neighbours below reach stay below it for the higher particles.
+                while lo < zn.len() && zn[lo] < zm && h2 + (zn[lo] - zm).powi(2) >= sigma2 {
+                    lo += 1;
+                }
+                let (weight, mut weighted_factor) = (&mut self.weight[m], 0.0);
+                for (&q, &f) in zn[lo..].iter().zip(&fnb[lo..]) {
+                    let dz = q - zm;
+                    let d2 = h2 + dz * dz;
+                    if d2 >= sigma2 {
+                        break;
                     }
-                    let z = pos[i][2];
-                    let (mut wsum, mut v, mut a) = (0.0, [0.0; 3], [0.0; 3]);
-                    for &(nb, h2) in &neighbours {
-                        let (s, e) = (start[nb], start[nb + 1]);
-                        let lo = (((z - sigma - bed) / spacings[nb]).floor().max(0.0) as usize).min(e - s - 1);
-                        let mut weighted_factor = 0.0;
-                        for (q, f) in pos[s + lo..e].iter().zip(&col.factor[s + lo..e]) {
-                            let dz = q[2] - z;
-                            if dz > sigma {
-                                break;
-                            }
-                            let d2 = h2 + dz * dz;
-                            if d2 >= sigma2 {
-                                continue;
-                            }
-                            let wgt = kernel(d2.sqrt(), sigma);
-                            wsum += wgt;
-                            weighted_factor += wgt * f;
-                        }
-                        let top = &col.tops[nb];
-                        for k in 0..3 {
-                            v[k] += top.vel[k] * weighted_factor;
-                            a[k] += top.acc[k] * weighted_factor;
-                        }
-                    }
-                    (v.map(|x| x / wsum), a.map(|x| x / wsum))
-                })
-                .collect()
+                    let wgt = kernel(d2.sqrt(), sigma);
+                    *weight += wgt;
+                    weighted_factor += wgt * f;
+                }
+                for k in 0..3 {
+                    self.vel[m][k] += top.vel[k] * weighted_factor;
+                    self.acc[m][k] += top.acc[k] * weighted_factor;
+                }
+            }
+        }
+    }
+
+    /// The averages of the last column summed.
+    fn values(&self) -> impl Iterator<Item = ([f32; 3], [f32; 3])> + '_ {
+        self.weight.iter().zip(&self.vel).zip(&self.acc).map(|((&w, v), a)| {
+            if w > 0.0 { (v.map(|x| (x / w) as f32), a.map(|x| (x / w) as f32)) } else { ([0.0; 3], [0.0; 3]) }
         })
-        .collect();
-    per_column.into_iter().flatten().unzip()
+    }
 }
