@@ -3,9 +3,13 @@
 //!
 //! Each pixel is the point (column, row, h). Its mean distance d̄ to its k nearest neighbours
 //! (itself excluded) is found; with μ and σ the mean and standard deviation of d̄ over the
-//! frame, pixels with d̄ > μ + ε_d·σ are outliers. `grid` search is exact on the pixel grid: the
-//! candidates are the pixels of a window of radius ρ, and the window grows until the k-th
-//! distance is at most ρ + 1, the smallest distance any pixel outside it can have. `kdtree`
+//! frame, pixels with d̄ > μ + ε_d·σ are outliers. `grid` search is exact on the pixel grid: it
+//! visits the pixels around a point in order of their distance in the image plane, keeping the
+//! k nearest so far in a max-heap, and stops when the next pixel's image-plane distance alone
+//! reaches the k-th distance (no pixel further out can be nearer in (x, y, h)). Where that
+//! takes more than [`RING_RADIUS`] pixels (a spike far above its neighbours) the candidates are
+//! the pixels of a window of radius ρ, grown until the k-th distance is at most ρ + 1, the
+//! smallest distance any pixel outside it can have. `kdtree`
 //! searches a k-d tree (kiddo) over the same points and is the reference. Removed pixels are
 //! filled with the mean of the valid values in a k×k window (growing while it holds none), the
 //! field is box-smoothed over k×k (in-bounds pixels only) and its mean subtracted. Output:
@@ -16,6 +20,79 @@ use std::num::NonZeroUsize;
 use rayon::prelude::*;
 
 use crate::scene::{Clean, NeighbourSearch};
+
+/// How far (in pixels) the nearest-first search visits before the growing window takes over.
+pub const RING_RADIUS: i64 = 8;
+
+/// The pixel offsets (row, column, squared distance) within [`RING_RADIUS`] of a pixel,
+/// itself excluded, nearest first (ties in row-major order).
+fn offsets_nearest_first() -> Vec<(i64, i64, f32)> {
+    let r = RING_RADIUS;
+    let mut offsets: Vec<(i64, i64, f32)> = (-r..=r)
+        .flat_map(|dr| (-r..=r).map(move |dc| (dr, dc, (dr * dr + dc * dc) as f32)))
+        .filter(|&(dr, dc, d2)| (dr, dc) != (0, 0) && d2 <= (r * r) as f32)
+        .collect();
+    offsets.sort_by(|a, b| a.2.total_cmp(&b.2).then((a.0, a.1).cmp(&(b.0, b.1))));
+    offsets
+}
+
+/// Restores the max-heap order of `heap` below slot `i`.
+fn sift_down(heap: &mut [f32], mut i: usize) {
+    loop {
+        let (l, r) = (2 * i + 1, 2 * i + 2);
+        let mut top = i;
+        if l < heap.len() && heap[l] > heap[top] {
+            top = l;
+        }
+        if r < heap.len() && heap[r] > heap[top] {
+            top = r;
+        }
+        if top == i {
+            return;
+        }
+        heap.swap(i, top);
+        i = top;
+    }
+}
+
+/// Mean distance from pixel `i` to its `k` nearest neighbours by the nearest-first search, or
+/// `None` when [`RING_RADIUS`] does not settle it.
+fn nearest_first_mean_distance(
+    h: &[f32],
+    w: usize,
+    hh: usize,
+    i: usize,
+    k: usize,
+    offsets: &[(i64, i64, f32)],
+    heap: &mut Vec<f32>,
+) -> Option<f32> {
+    let (r, c) = ((i / w) as i64, (i % w) as i64);
+    let z = h[i];
+    heap.clear();
+    for &(dr, dc, d2_plane) in offsets {
+        if heap.len() == k && d2_plane >= heap[0] {
+            return Some(heap.iter().map(|d| d.sqrt()).sum::<f32>() / k as f32);
+        }
+        let (rr, cc) = (r + dr, c + dc);
+        if rr < 0 || cc < 0 || rr >= hh as i64 || cc >= w as i64 {
+            continue;
+        }
+        let dz = h[rr as usize * w + cc as usize] - z;
+        let d2 = d2_plane + dz * dz;
+        if heap.len() < k {
+            heap.push(d2);
+            if heap.len() == k {
+                for j in (0..k / 2).rev() {
+                    sift_down(heap, j);
+                }
+            }
+        } else if d2 < heap[0] {
+            heap[0] = d2;
+            sift_down(heap, 0);
+        }
+    }
+    None
+}
 
 /// Mean distance from pixel `i` to its `k` nearest neighbours by the growing-window search.
 fn grid_mean_distance(h: &[f32], w: usize, hh: usize, i: usize, k: usize, buf: &mut Vec<f32>) -> f32 {
@@ -56,7 +133,15 @@ fn grid_mean_distance(h: &[f32], w: usize, hh: usize, i: usize, k: usize, buf: &
 pub fn mean_knn_distances(h: &[f32], w: usize, hh: usize, k: usize, search: NeighbourSearch) -> Vec<f32> {
     match search {
         NeighbourSearch::Grid => {
-            (0..h.len()).into_par_iter().map_init(Vec::new, |buf, i| grid_mean_distance(h, w, hh, i, k, buf)).collect()
+            let offsets = offsets_nearest_first();
+            (0..h.len())
+                .into_par_iter()
+                .with_min_len(1024)
+                .map_init(Vec::new, |buf, i| {
+                    nearest_first_mean_distance(h, w, hh, i, k, &offsets, buf)
+                        .unwrap_or_else(|| grid_mean_distance(h, w, hh, i, k, buf))
+                })
+                .collect()
         }
         NeighbourSearch::Kdtree => {
             let pts: Vec<[f32; 3]> = (0..h.len()).map(|i| [(i % w) as f32, (i / w) as f32, h[i]]).collect();
