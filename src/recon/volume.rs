@@ -44,28 +44,28 @@ fn blocks(n: usize, spacing: f64) -> Vec<(usize, usize)> {
 /// Block means of height `h` and the image-axes velocity and acceleration planes.
 pub fn column_tops(h: &[f32], planes: [&[f32]; 6], w: usize, hh: usize, spacing: f64) -> Vec<ColumnTop> {
     let (cols, rows) = (blocks(w, spacing), blocks(hh, spacing));
-    let mut tops = Vec::with_capacity(cols.len() * rows.len());
-    for &(r0, r1) in &rows {
-        for &(c0, c1) in &cols {
-            let n = ((r1 - r0) * (c1 - c0)) as f64;
-            let mean = |p: &[f32]| -> f64 {
-                let mut s = 0.0;
-                for r in r0..r1 {
-                    s += p[r * w + c0..r * w + c1].iter().map(|&v| f64::from(v)).sum::<f64>();
+    rows.par_iter()
+        .flat_map_iter(|&(r0, r1)| {
+            cols.iter().map(move |&(c0, c1)| {
+                let n = ((r1 - r0) * (c1 - c0)) as f64;
+                let mean = |p: &[f32]| -> f64 {
+                    let mut s = 0.0;
+                    for r in r0..r1 {
+                        s += p[r * w + c0..r * w + c1].iter().map(|&v| f64::from(v)).sum::<f64>();
+                    }
+                    s / n
+                };
+                let m = planes.map(mean);
+                ColumnTop {
+                    x: (c0 + c1 - 1) as f64 / 2.0,
+                    y: hh as f64 - 1.0 - (r0 + r1 - 1) as f64 / 2.0,
+                    z: mean(h),
+                    vel: [m[0], -m[1], m[2]],
+                    acc: [m[3], -m[4], m[5]],
                 }
-                s / n
-            };
-            let m: Vec<f64> = planes.iter().map(|p| mean(p)).collect();
-            tops.push(ColumnTop {
-                x: (c0 + c1 - 1) as f64 / 2.0,
-                y: hh as f64 - 1.0 - (r0 + r1 - 1) as f64 / 2.0,
-                z: mean(h),
-                vel: [m[0], -m[1], m[2]],
-                acc: [m[3], -m[4], m[5]],
-            });
-        }
-    }
-    tops
+            })
+        })
+        .collect()
 }
 
 /// Particles per column for a surface `depth` above the bed at radius R: the layers
@@ -98,37 +98,63 @@ pub fn kernel(d: f64, sigma: f64) -> f64 {
 
 /// The volume particles under `tops` with the bed at `bed` (see the module doc).
 pub fn fill(tops: &[ColumnTop], columns_x: usize, bed: f64, radius: f64, sigma: f64, layers: Layers) -> ParticleSet {
+    let layout: Vec<(usize, f64)> = tops.par_iter().map(|t| column_layers(t.z - bed, radius, layers)).collect();
     let mut start = Vec::with_capacity(tops.len() + 1);
-    let (mut z, mut factor) = (Vec::new(), Vec::new());
-    for t in tops {
-        start.push(z.len());
-        let depth = t.z - bed;
-        let (n, spacing) = column_layers(depth, radius, layers);
-        for m in 0..n {
-            let zm = if m + 1 == n { t.z } else { bed + spacing * m as f64 };
-            z.push(zm);
-            factor.push(if depth > 0.0 { ((zm - bed) / depth).clamp(0.0, 1.0) } else { 1.0 });
-        }
+    start.push(0);
+    for &(n, _) in &layout {
+        start.push(start.last().copied().unwrap_or(0) + n);
     }
-    start.push(z.len());
+    let total = start.last().copied().unwrap_or(0);
+    let (mut z, mut factor, mut position) = (vec![0.0; total], vec![0.0; total], vec![[0f32; 3]; total]);
+    per_task(&mut z, &start)
+        .into_par_iter()
+        .zip(per_task(&mut factor, &start))
+        .zip(per_task(&mut position, &start))
+        .for_each(|(((cols, z), (_, factor)), (_, position))| {
+            let mut i = 0;
+            for c in cols {
+                let (t, (n, spacing)) = (&tops[c], layout[c]);
+                let depth = t.z - bed;
+                for m in 0..n {
+                    let zm = if m + 1 == n { t.z } else { bed + spacing * m as f64 };
+                    z[i] = zm;
+                    factor[i] = if depth > 0.0 { ((zm - bed) / depth).clamp(0.0, 1.0) } else { 1.0 };
+                    position[i] = [t.x as f32, t.y as f32, zm as f32];
+                    i += 1;
+                }
+            }
+        });
     let columns = Columns { z: &z, factor: &factor, start: &start, tops };
-    let position = tops
-        .iter()
-        .enumerate()
-        .flat_map(|(c, t)| columns.range(c).map(|i| [t.x as f32, t.y as f32, columns.z[i] as f32]))
-        .collect();
     let (velocity, acceleration) = if sigma > 0.0 {
         smooth(&columns, columns_x, 2.0 * radius, sigma)
     } else {
         (columns.scaled(|t| t.vel), columns.scaled(|t| t.acc))
     };
     ParticleSet {
-        id: (0..z.len() as u32).collect(),
+        id: (0..total as u32).collect(),
         position,
         velocity,
         acceleration: Some(acceleration),
         ..Default::default()
     }
+}
+
+/// Columns per parallel task of the filling and the smoothing.
+const COLUMNS_PER_TASK: usize = 64;
+
+/// `data`, one value per particle, cut into the parallel tasks' parts: each task's columns
+/// (`start` as in [`Columns`]) and their particles' values.
+fn per_task<'a, T>(data: &'a mut [T], start: &[usize]) -> Vec<(std::ops::Range<usize>, &'a mut [T])> {
+    let columns = start.len() - 1;
+    let mut rest = data;
+    (0..columns.div_ceil(COLUMNS_PER_TASK))
+        .map(|t| {
+            let cols = t * COLUMNS_PER_TASK..((t + 1) * COLUMNS_PER_TASK).min(columns);
+            let (part, tail) = std::mem::take(&mut rest).split_at_mut(start[cols.end] - start[cols.start]);
+            rest = tail;
+            (cols, part)
+        })
+        .collect()
 }
 
 /// The particle columns: heights, the factor (z − z_b)/(s − z_b) of each particle, and the
@@ -154,9 +180,6 @@ impl Columns<'_> {
     }
 }
 
-/// Columns per parallel task of the smoothing.
-const COLUMNS_PER_TASK: usize = 64;
-
 /// Eq. 8-weighted neighbour averages of velocity and acceleration; bed particles stay at rest.
 /// Columns stand `column_spacing` (2R) apart, so only the columns whose axis lies within σ
 /// can hold a neighbour. A particle's velocity and acceleration are its column top's times
@@ -164,35 +187,77 @@ const COLUMNS_PER_TASK: usize = 64;
 /// its particles in reach. Both columns' particles are sorted by height: the neighbours of
 /// successive particles are windows that only move up the neighbour column.
 fn smooth(col: &Columns, columns_x: usize, column_spacing: f64, sigma: f64) -> (Vec<[f32; 3]>, Vec<[f32; 3]>) {
-    let columns = col.start.len() - 1;
     let total = col.z.len();
     let (mut vel, mut acc) = (vec![[0f32; 3]; total], vec![[0f32; 3]; total]);
-    // The output split into the particles of each task's columns.
-    let tasks = columns.div_ceil(COLUMNS_PER_TASK);
-    let (mut vel_parts, mut acc_parts) = (Vec::with_capacity(tasks), Vec::with_capacity(tasks));
-    let (mut vel_rest, mut acc_rest) = (vel.as_mut_slice(), acc.as_mut_slice());
-    for t in 0..tasks {
-        let c = (t * COLUMNS_PER_TASK)..((t + 1) * COLUMNS_PER_TASK).min(columns);
-        let n = col.start[c.end] - col.start[c.start];
-        let (v, vr) = std::mem::take(&mut vel_rest).split_at_mut(n);
-        let (a, ar) = std::mem::take(&mut acc_rest).split_at_mut(n);
-        (vel_rest, acc_rest) = (vr, ar);
-        vel_parts.push((c, v));
-        acc_parts.push(a);
-    }
     let neighbours = NeighbourColumns::new(col, columns_x, column_spacing, sigma);
-    vel_parts.into_par_iter().zip(acc_parts).for_each_init(ColumnSums::default, |sums, ((cols, vel), acc)| {
-        let first = col.start[cols.start];
-        for c in cols {
-            sums.smooth_column(col, c, &neighbours.of(c), sigma);
-            let range = col.range(c);
-            let at = range.start - first..range.end - first;
-            for ((v, a), (sv, sa)) in vel[at.clone()].iter_mut().zip(&mut acc[at]).zip(sums.values()) {
-                (*v, *a) = (sv, sa);
+    per_task(&mut vel, col.start).into_par_iter().zip(per_task(&mut acc, col.start)).for_each_init(
+        Vec::new,
+        |reach, ((cols, vel), (_, acc))| {
+            let first = col.start[cols.start];
+            for c in cols {
+                neighbours.of(c, reach);
+                let range = col.range(c);
+                let at = range.start - first..range.end - first;
+                smooth_column(col, c, reach, sigma, &mut vel[at.clone()], &mut acc[at]);
+            }
+        },
+    );
+    (vel, acc)
+}
+
+/// A neighbour column of the column being smoothed: its index, its squared horizontal
+/// distance, and the lowest of its particles that can still be in reach.
+#[derive(Clone, Copy)]
+struct InReach {
+    column: usize,
+    h2: f64,
+    lowest: usize,
+}
+
+/// The smoothed velocities and accelerations of column `c` from its `neighbours`.
+fn smooth_column(
+    col: &Columns,
+    c: usize,
+    neighbours: &mut [InReach],
+    sigma: f64,
+    vel: &mut [[f32; 3]],
+    acc: &mut [[f32; 3]],
+) {
+    let z = &col.z[col.range(c)];
+    let sigma2 = sigma * sigma;
+    // The bed layer stays at rest (no slip).
+    let skip = usize::from(z.len() > 1);
+    vel[..skip].fill([0.0; 3]);
+    acc[..skip].fill([0.0; 3]);
+    for ((&zm, v_out), a_out) in z.iter().zip(vel.iter_mut()).zip(acc.iter_mut()).skip(skip) {
+        let (mut weight, mut v, mut a) = (0.0, [0.0; 3], [0.0; 3]);
+        for nb in neighbours.iter_mut() {
+            let there = col.range(nb.column);
+            let (zn, fnb) = (&col.z[there.clone()], &col.factor[there]);
+            // A neighbour below reach stays below it for the higher particles.
+            while nb.lowest < zn.len() && zn[nb.lowest] < zm && nb.h2 + (zn[nb.lowest] - zm).powi(2) >= sigma2 {
+                nb.lowest += 1;
+            }
+            let mut weighted_factor = 0.0;
+            for (&q, &f) in zn[nb.lowest..].iter().zip(&fnb[nb.lowest..]) {
+                let dz = q - zm;
+                let d2 = nb.h2 + dz * dz;
+                if d2 >= sigma2 {
+                    break;
+                }
+                let wgt = kernel(d2.sqrt(), sigma);
+                weight += wgt;
+                weighted_factor += wgt * f;
+            }
+            let top = &col.tops[nb.column];
+            for k in 0..3 {
+                v[k] += top.vel[k] * weighted_factor;
+                a[k] += top.acc[k] * weighted_factor;
             }
         }
-    });
-    (vel, acc)
+        *v_out = v.map(|x| (x / weight) as f32);
+        *a_out = a.map(|x| (x / weight) as f32);
+    }
 }
 
 /// The columns whose axis lies within σ of a column's axis, with their squared horizontal
@@ -212,77 +277,21 @@ impl<'a> NeighbourColumns<'a> {
         Self { col, columns_x, rows, reach: (sigma / column_spacing).ceil() as i64, sigma2: sigma * sigma }
     }
 
-    fn of(&self, c: usize) -> Vec<(usize, f64)> {
+    /// Sets `out` to the neighbour columns of column `c`.
+    fn of(&self, c: usize, out: &mut Vec<InReach>) {
         let (cr, cc) = ((c / self.columns_x) as i64, (c % self.columns_x) as i64);
         let here = &self.col.tops[c];
         let (reach, wide) = (self.reach, self.columns_x as i64);
-        ((cr - reach).max(0)..=(cr + reach).min(self.rows as i64 - 1))
-            .flat_map(|nr| ((cc - reach).max(0)..=(cc + reach).min(wide - 1)).map(move |nc| (nr * wide + nc) as usize))
-            .map(|nb| {
-                let there = &self.col.tops[nb];
-                (nb, (here.x - there.x).powi(2) + (here.y - there.y).powi(2))
-            })
-            .filter(|&(_, h2)| h2 < self.sigma2)
-            .collect()
-    }
-}
-
-/// One column's running sums: Σ W, and Σ W·factor times the top's velocity and acceleration.
-#[derive(Default)]
-struct ColumnSums {
-    weight: Vec<f64>,
-    vel: Vec<[f64; 3]>,
-    acc: Vec<[f64; 3]>,
-}
-
-impl ColumnSums {
-    /// The sums of column `c` over its `neighbours` (column, squared horizontal distance).
-    fn smooth_column(&mut self, col: &Columns, c: usize, neighbours: &[(usize, f64)], sigma: f64) {
-        let range = col.range(c);
-        let n = range.len();
-        self.weight.clear();
-        self.weight.resize(n, 0.0);
-        self.vel.clear();
-        self.vel.resize(n, [0.0; 3]);
-        self.acc.clear();
-        self.acc.resize(n, [0.0; 3]);
-        // The bed layer stays at rest (no slip): its sums stay 0.
-        let skip = usize::from(n > 1);
-        let sigma2 = sigma * sigma;
-        let z = &col.z[range];
-        for &(nb, h2) in neighbours {
-            let there = col.range(nb);
-            let (zn, fnb) = (&col.z[there.clone()], &col.factor[there]);
-            let top = &col.tops[nb];
-            let mut lo = 0;
-            for (m, &zm) in z.iter().enumerate().skip(skip) {
-                // Neighbours below reach stay below it for the higher particles.
-                while lo < zn.len() && zn[lo] < zm && h2 + (zn[lo] - zm).powi(2) >= sigma2 {
-                    lo += 1;
-                }
-                let (weight, mut weighted_factor) = (&mut self.weight[m], 0.0);
-                for (&q, &f) in zn[lo..].iter().zip(&fnb[lo..]) {
-                    let dz = q - zm;
-                    let d2 = h2 + dz * dz;
-                    if d2 >= sigma2 {
-                        break;
-                    }
-                    let wgt = kernel(d2.sqrt(), sigma);
-                    *weight += wgt;
-                    weighted_factor += wgt * f;
-                }
-                for k in 0..3 {
-                    self.vel[m][k] += top.vel[k] * weighted_factor;
-                    self.acc[m][k] += top.acc[k] * weighted_factor;
+        out.clear();
+        for nr in (cr - reach).max(0)..=(cr + reach).min(self.rows as i64 - 1) {
+            for nc in (cc - reach).max(0)..=(cc + reach).min(wide - 1) {
+                let column = (nr * wide + nc) as usize;
+                let there = &self.col.tops[column];
+                let h2 = (here.x - there.x).powi(2) + (here.y - there.y).powi(2);
+                if h2 < self.sigma2 {
+                    out.push(InReach { column, h2, lowest: 0 });
                 }
             }
         }
-    }
-
-    /// The averages of the last column summed.
-    fn values(&self) -> impl Iterator<Item = ([f32; 3], [f32; 3])> + '_ {
-        self.weight.iter().zip(&self.vel).zip(&self.acc).map(|((&w, v), a)| {
-            if w > 0.0 { (v.map(|x| (x / w) as f32), a.map(|x| (x / w) as f32)) } else { ([0.0; 3], [0.0; 3]) }
-        })
     }
 }
