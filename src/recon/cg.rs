@@ -7,14 +7,42 @@ use rayon::prelude::*;
 /// Chunk length of the deterministic reductions.
 const CHUNK: usize = 4096;
 
+/// Σ of `parts` in order.
+fn ordered_sum(parts: impl IntoIterator<Item = f64>) -> f64 {
+    parts.into_iter().fold(0.0, |s, x| s + x)
+}
+
 /// Σ aᵢbᵢ over fixed chunks, combined in order.
 pub fn dot(a: &[f64], b: &[f64]) -> f64 {
-    if a.len() <= CHUNK {
-        return a.iter().zip(b).map(|(p, q)| p * q).sum();
-    }
-    let parts: Vec<f64> =
-        a.par_chunks(CHUNK).zip(b.par_chunks(CHUNK)).map(|(x, y)| x.iter().zip(y).map(|(p, q)| p * q).sum()).collect();
-    parts.iter().sum()
+    let parts: Vec<f64> = a
+        .par_chunks(CHUNK)
+        .zip(b.par_chunks(CHUNK))
+        .map(|(x, y)| ordered_sum(x.iter().zip(y).map(|(p, q)| p * q)))
+        .collect();
+    ordered_sum(parts)
+}
+
+/// One pass of the CG update: x += α·p, r −= α·Ap, z = r/diag; returns (r·z, r·r) summed over
+/// fixed chunks in order.
+fn update(x: &mut [f64], r: &mut [f64], z: &mut [f64], p: &[f64], ap: &[f64], inv: &[f64], alpha: f64) -> (f64, f64) {
+    let parts: Vec<(f64, f64)> = x
+        .par_chunks_mut(CHUNK)
+        .zip(r.par_chunks_mut(CHUNK))
+        .zip(z.par_chunks_mut(CHUNK))
+        .zip(p.par_chunks(CHUNK).zip(ap.par_chunks(CHUNK)).zip(inv.par_chunks(CHUNK)))
+        .map(|(((x, r), z), ((p, ap), inv))| {
+            let (mut rz, mut rr) = (0.0, 0.0);
+            for i in 0..x.len() {
+                x[i] += alpha * p[i];
+                r[i] -= alpha * ap[i];
+                z[i] = r[i] * inv[i];
+                rz += r[i] * z[i];
+                rr += r[i] * r[i];
+            }
+            (rz, rr)
+        })
+        .collect();
+    (ordered_sum(parts.iter().map(|p| p.0)), ordered_sum(parts.iter().map(|p| p.1)))
 }
 
 /// How a solve ended.
@@ -58,15 +86,11 @@ pub fn solve(
         if pap <= 0.0 || !pap.is_finite() {
             break; // the search direction lies in the null space: nothing left to reduce
         }
-        let alpha = rz / pap;
-        x.par_iter_mut().zip(&p).with_min_len(CHUNK).for_each(|(x, p)| *x += alpha * p);
-        r.par_iter_mut().zip(&ap).with_min_len(CHUNK).for_each(|(r, a)| *r -= alpha * a);
-        z.par_iter_mut().zip(r.par_iter().zip(&inv)).with_min_len(CHUNK).for_each(|(z, (r, m))| *z = r * m);
-        let rz_next = dot(&r, &z);
+        let (rz_next, rr) = update(x, &mut r, &mut z, &p, &ap, &inv, rz / pap);
         let beta = rz_next / rz;
         rz = rz_next;
         p.par_iter_mut().zip(&z).with_min_len(CHUNK).for_each(|(p, z)| *p = z + beta * *p);
-        rel = dot(&r, &r).sqrt() / b_norm;
+        rel = rr.sqrt() / b_norm;
         it += 1;
     }
     CgReport { iterations: it, relative_residual: rel, converged: rel <= tol }

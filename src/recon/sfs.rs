@@ -152,22 +152,34 @@ fn gauss_newton(e: &[f64], g: Grid2, p: &SfsParams, z: &mut [f64]) {
         }
         // (LᵀL + λ GᵀG + ε) δ = Lᵀ res − λ GᵀG z, with L δ = a·Dx δ + b·Dy δ.
         let ridge = 1e-9;
-        let (mut dxv, mut dyv, mut la, mut lb, mut t1, mut t2, mut lap) =
-            (vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+        // Two row-parallel passes: (l·a, l·b) with l = a·Dx v + b·Dy v, then the transposes.
+        let (w, rows_per_task) = (g.width, g.rows_per_task());
+        let (mut la, mut lb) = (vec![0.0; n], vec![0.0; n]);
         let apply = |v: &[f64], out: &mut [f64]| {
-            g.dx(v, &mut dxv);
-            g.dy(v, &mut dyv);
-            for i in 0..n {
-                let l = a[i] * dxv[i] + b[i] * dyv[i];
-                la[i] = l * a[i];
-                lb[i] = l * b[i];
-            }
-            g.dxt(&la, &mut t1);
-            g.dyt(&lb, &mut t2);
-            g.neumann_laplacian(v, &mut lap);
-            for i in 0..n {
-                out[i] = t1[i] + t2[i] + p.lambda * lap[i] + ridge * v[i];
-            }
+            la.par_chunks_mut(w).zip(lb.par_chunks_mut(w)).enumerate().with_min_len(rows_per_task).for_each_init(
+                || (vec![0.0; w], vec![0.0; w]),
+                |(dxv, dyv), (r, (la, lb))| {
+                    g.dx_row(v, r, dxv);
+                    g.dy_row(v, r, dyv);
+                    for c in 0..w {
+                        let i = r * w + c;
+                        let l = a[i] * dxv[c] + b[i] * dyv[c];
+                        la[c] = l * a[i];
+                        lb[c] = l * b[i];
+                    }
+                },
+            );
+            out.par_chunks_mut(w).enumerate().with_min_len(rows_per_task).for_each_init(
+                || (vec![0.0; w], vec![0.0; w], vec![0.0; w]),
+                |(t1, t2, lap), (r, out)| {
+                    g.dxt_row(&la, r, t1);
+                    g.dyt_row(&lb, r, t2);
+                    g.laplacian_row(v, r, lap);
+                    for c in 0..w {
+                        out[c] = t1[c] + t2[c] + p.lambda * lap[c] + ridge * v[r * w + c];
+                    }
+                },
+            );
         };
         let (mut rhs, mut r1, mut r2, mut rl) = (vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]);
         let ra: Vec<f64> = res.iter().zip(&a).map(|(r, a)| r * a).collect();

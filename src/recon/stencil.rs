@@ -101,85 +101,102 @@ impl Grid2 {
         self.len() == 0
     }
 
-    /// Rows of `out` in parallel, in tasks of at least 8192 elements (small grids stay on one
-    /// thread: their work is less than a task's overhead).
+    /// Rows per parallel task: at least 8192 elements (small grids stay on one thread: their
+    /// work is less than a task's overhead).
+    pub fn rows_per_task(&self) -> usize {
+        (8192 / self.width.max(1)).max(1)
+    }
+
+    /// Rows of `out` in parallel, in tasks of [`Grid2::rows_per_task`] rows.
     fn rows<'a>(&self, out: &'a mut [f64]) -> impl IndexedParallelIterator<Item = (usize, &'a mut [f64])> {
-        let min_rows = (8192 / self.width.max(1)).max(1);
-        out.par_chunks_mut(self.width).enumerate().with_min_len(min_rows)
+        out.par_chunks_mut(self.width.max(1)).enumerate().with_min_len(self.rows_per_task())
     }
 
     /// ∂/∂x (along columns).
     pub fn dx(&self, v: &[f64], out: &mut [f64]) {
-        let (w, s) = (self.width, 1.0 / self.spacing);
-        self.rows(out).for_each(|(r, row)| {
-            let line = &v[r * w..(r + 1) * w];
-            diff_line(line, row, s);
-        });
+        self.rows(out).for_each(|(r, row)| self.dx_row(v, r, row));
     }
 
     /// Transpose of [`Grid2::dx`].
     pub fn dxt(&self, v: &[f64], out: &mut [f64]) {
-        let (w, s) = (self.width, 1.0 / self.spacing);
-        self.rows(out).for_each(|(r, row)| {
-            let line = &v[r * w..(r + 1) * w];
-            diff_t_line(line, row, s);
-        });
+        self.rows(out).for_each(|(r, row)| self.dxt_row(v, r, row));
     }
 
     /// ∂/∂y (along rows, downward).
     pub fn dy(&self, v: &[f64], out: &mut [f64]) {
-        let (w, h, s) = (self.width, self.height, 1.0 / self.spacing);
-        self.rows(out).for_each(|(r, row)| {
-            if h < 2 {
-                row.fill(0.0);
-            } else if r == 0 {
-                row.iter_mut().enumerate().for_each(|(c, o)| *o = s * (v[w + c] - v[c]));
-            } else if r == h - 1 {
-                row.iter_mut().enumerate().for_each(|(c, o)| *o = s * (v[r * w + c] - v[(r - 1) * w + c]));
-            } else {
-                let (up, down) = (&v[(r - 1) * w..r * w], &v[(r + 1) * w..(r + 2) * w]);
-                row.iter_mut().zip(up.iter().zip(down)).for_each(|(o, (a, b))| *o = 0.5 * s * (b - a));
-            }
-        });
+        self.rows(out).for_each(|(r, row)| self.dy_row(v, r, row));
     }
 
     /// Transpose of [`Grid2::dy`].
     pub fn dyt(&self, v: &[f64], out: &mut [f64]) {
-        let (w, h, s) = (self.width, self.height, 1.0 / self.spacing);
-        self.rows(out).for_each(|(r, row)| {
-            if r >= 2 && r + 2 < h {
-                let (up, down) = (&v[(r - 1) * w..r * w], &v[(r + 1) * w..(r + 2) * w]);
-                row.iter_mut().zip(up.iter().zip(down)).for_each(|(o, (a, b))| *o = 0.5 * s * (a - b));
-            } else {
-                for (c, o) in row.iter_mut().enumerate() {
-                    *o = s * line_diff_t(r, h, |k| v[k * w + c]);
-                }
-            }
-        });
+        self.rows(out).for_each(|(r, row)| self.dyt_row(v, r, row));
     }
 
     /// GᵀG v: Σ over the 4-neighbours j of (vᵢ − vⱼ).
     pub fn neumann_laplacian(&self, v: &[f64], out: &mut [f64]) {
-        let (w, h, s2) = (self.width, self.height, 1.0 / (self.spacing * self.spacing));
-        self.rows(out).for_each(|(r, row)| {
+        self.rows(out).for_each(|(r, row)| self.laplacian_row(v, r, row));
+    }
+
+    /// Row `r` of [`Grid2::dx`].
+    pub fn dx_row(&self, v: &[f64], r: usize, row: &mut [f64]) {
+        let w = self.width;
+        diff_line(&v[r * w..(r + 1) * w], row, 1.0 / self.spacing);
+    }
+
+    /// Row `r` of [`Grid2::dxt`].
+    pub fn dxt_row(&self, v: &[f64], r: usize, row: &mut [f64]) {
+        let w = self.width;
+        diff_t_line(&v[r * w..(r + 1) * w], row, 1.0 / self.spacing);
+    }
+
+    /// Row `r` of [`Grid2::dy`].
+    pub fn dy_row(&self, v: &[f64], r: usize, row: &mut [f64]) {
+        let (w, h, s) = (self.width, self.height, 1.0 / self.spacing);
+        if h < 2 {
+            row.fill(0.0);
+        } else if r == 0 {
+            row.iter_mut().enumerate().for_each(|(c, o)| *o = s * (v[w + c] - v[c]));
+        } else if r == h - 1 {
+            row.iter_mut().enumerate().for_each(|(c, o)| *o = s * (v[r * w + c] - v[(r - 1) * w + c]));
+        } else {
+            let (up, down) = (&v[(r - 1) * w..r * w], &v[(r + 1) * w..(r + 2) * w]);
+            row.iter_mut().zip(up.iter().zip(down)).for_each(|(o, (a, b))| *o = 0.5 * s * (b - a));
+        }
+    }
+
+    /// Row `r` of [`Grid2::dyt`].
+    pub fn dyt_row(&self, v: &[f64], r: usize, row: &mut [f64]) {
+        let (w, h, s) = (self.width, self.height, 1.0 / self.spacing);
+        if r >= 2 && r + 2 < h {
+            let (up, down) = (&v[(r - 1) * w..r * w], &v[(r + 1) * w..(r + 2) * w]);
+            row.iter_mut().zip(up.iter().zip(down)).for_each(|(o, (a, b))| *o = 0.5 * s * (a - b));
+        } else {
             for (c, o) in row.iter_mut().enumerate() {
-                let i = r * w + c;
-                let mut s = 0.0;
-                if c > 0 {
-                    s += v[i] - v[i - 1];
-                }
-                if c + 1 < w {
-                    s += v[i] - v[i + 1];
-                }
-                if r > 0 {
-                    s += v[i] - v[i - w];
-                }
-                if r + 1 < h {
-                    s += v[i] - v[i + w];
-                }
-                *o = s * s2;
+                *o = s * line_diff_t(r, h, |k| v[k * w + c]);
             }
-        });
+        }
+    }
+
+    /// Row `r` of [`Grid2::neumann_laplacian`].
+    pub fn laplacian_row(&self, v: &[f64], r: usize, row: &mut [f64]) {
+        let (w, h, s2) = (self.width, self.height, 1.0 / (self.spacing * self.spacing));
+        for (c, o) in row.iter_mut().enumerate() {
+            let i = r * w + c;
+            let mut s = 0.0;
+            if c > 0 {
+                s += v[i] - v[i - 1];
+            }
+            if c + 1 < w {
+                s += v[i] - v[i + 1];
+            }
+            if r > 0 {
+                s += v[i] - v[i - w];
+            }
+            if r + 1 < h {
+                s += v[i] - v[i + w];
+            }
+            *o = s * s2;
+        }
     }
 
     /// The diagonal of GᵀG at node i: its number of 4-neighbours over spacing².
@@ -206,8 +223,7 @@ impl Grid2 {
 pub fn coarsen(v: &[f64], g: Grid2) -> (Vec<f64>, Grid2) {
     let c = Grid2::with_spacing(g.width.div_ceil(2), g.height.div_ceil(2), 2.0 * g.spacing);
     let mut out = vec![0.0; c.len()];
-    let min_rows = (8192 / c.width.max(1)).max(1);
-    out.par_chunks_mut(c.width.max(1)).enumerate().with_min_len(min_rows).for_each(|(r, row)| {
+    out.par_chunks_mut(c.width.max(1)).enumerate().with_min_len(c.rows_per_task()).for_each(|(r, row)| {
         let fine_rows = 2 * r..(2 * r + 2).min(g.height);
         for (col, o) in row.iter_mut().enumerate() {
             let fine_cols = 2 * col..(2 * col + 2).min(g.width);
@@ -240,15 +256,16 @@ pub fn refine(v: &[f64], coarse: Grid2, fine: Grid2) -> Vec<f64> {
     let (cols, rows) = (taps(fine.width, coarse.width), taps(fine.height, coarse.height));
     let cw = coarse.width;
     let mut out = vec![0.0; fine.len()];
-    let min_rows = (8192 / fine.width.max(1)).max(1);
-    out.par_chunks_mut(fine.width.max(1)).zip(&rows).with_min_len(min_rows).for_each(|(row, &(r0, r1, fr))| {
-        let (upper, lower) = (&v[r0 * cw..(r0 + 1) * cw], &v[r1 * cw..(r1 + 1) * cw]);
-        for (o, &(c0, c1, fc)) in row.iter_mut().zip(&cols) {
-            let top = upper[c0] * (1.0 - fc) + upper[c1] * fc;
-            let bottom = lower[c0] * (1.0 - fc) + lower[c1] * fc;
-            *o = top * (1.0 - fr) + bottom * fr;
-        }
-    });
+    out.par_chunks_mut(fine.width.max(1)).zip(&rows).with_min_len(fine.rows_per_task()).for_each(
+        |(row, &(r0, r1, fr))| {
+            let (upper, lower) = (&v[r0 * cw..(r0 + 1) * cw], &v[r1 * cw..(r1 + 1) * cw]);
+            for (o, &(c0, c1, fc)) in row.iter_mut().zip(&cols) {
+                let top = upper[c0] * (1.0 - fc) + upper[c1] * fc;
+                let bottom = lower[c0] * (1.0 - fc) + lower[c1] * fc;
+                *o = top * (1.0 - fr) + bottom * fr;
+            }
+        },
+    );
     out
 }
 

@@ -20,6 +20,8 @@
 //! (u along columns, v along rows) in px/s. Output: `/recon/velocity` (Grid u, v, w, ax, ay, az)
 //! and `/recon/velocity/stats` (CG iterations and relative residual, RMS of eq. 4).
 
+use rayon::prelude::*;
+
 use super::cg::{self, CgReport};
 use super::stencil::{Grid2, coarsen, pyramid_sizes, refine};
 
@@ -57,6 +59,42 @@ impl<'a> Continuity<'a> {
         for i in 0..out.len() {
             out[i] = self.depth_x[i] * u[i] + self.depth_y[i] * v[i] + self.depth[i] * (out[i] + scratch[i]);
         }
+    }
+
+    /// out = (AᵀA + α²GᵀG + γ²I) x for x = (u, v), in two row-parallel passes: r = A x with
+    /// D·r, then the transposes. `r` and `dr` are scratch of one grid each.
+    fn normal_apply(&self, x: &[f64], out: &mut [f64], alpha2: f64, gamma2: f64, r: &mut [f64], dr: &mut [f64]) {
+        let (g, n) = (self.g, self.g.len());
+        let (w, rows_per_task) = (g.width, g.rows_per_task());
+        let (u, v) = x.split_at(n);
+        r.par_chunks_mut(w).zip(dr.par_chunks_mut(w)).enumerate().with_min_len(rows_per_task).for_each_init(
+            || (vec![0.0; w], vec![0.0; w]),
+            |(ux, vy), (row, (r, dr))| {
+                g.dx_row(u, row, ux);
+                g.dy_row(v, row, vy);
+                for c in 0..w {
+                    let i = row * w + c;
+                    r[c] = self.depth_x[i] * u[i] + self.depth_y[i] * v[i] + self.depth[i] * (ux[c] + vy[c]);
+                    dr[c] = self.depth[i] * r[c];
+                }
+            },
+        );
+        let (r, dr) = (&*r, &*dr);
+        let (out_u, out_v) = out.split_at_mut(n);
+        out_u.par_chunks_mut(w).zip(out_v.par_chunks_mut(w)).enumerate().with_min_len(rows_per_task).for_each_init(
+            || (vec![0.0; w], vec![0.0; w], vec![0.0; w]),
+            |(t, lap_u, lap_v), (row, (ou, ov))| {
+                g.laplacian_row(u, row, lap_u);
+                g.laplacian_row(v, row, lap_v);
+                g.dxt_row(dr, row, ou);
+                g.dyt_row(dr, row, t);
+                for c in 0..w {
+                    let i = row * w + c;
+                    ou[c] = (ou[c] + self.depth_x[i] * r[i]) + (alpha2 * lap_u[c] + gamma2 * u[i]);
+                    ov[c] = (t[c] + self.depth_y[i] * r[i]) + (alpha2 * lap_v[c] + gamma2 * v[i]);
+                }
+            },
+        );
     }
 
     /// (out_u, out_v) = Aᵀ r.
@@ -100,17 +138,8 @@ fn solve_level(
     let n = g.len();
     let a = Continuity::new(g, depth);
     let (alpha2, gamma2) = (s.alpha * s.alpha, s.magnitude * s.magnitude);
-    let (mut r, mut t) = (vec![0.0; n], vec![0.0; n]);
-    let apply = |x: &[f64], out: &mut [f64]| {
-        let (u, v) = x.split_at(n);
-        a.apply(u, v, &mut r, &mut t);
-        let (ou, ov) = out.split_at_mut(n);
-        a.apply_t(&r, ou, ov, &mut t);
-        for (part, o) in [(u, ou), (v, ov)] {
-            g.neumann_laplacian(part, &mut t);
-            o.iter_mut().zip(&t).zip(part).for_each(|((o, l), x)| *o += alpha2 * l + gamma2 * x);
-        }
-    };
+    let (mut r, mut dr) = (vec![0.0; n], vec![0.0; n]);
+    let apply = |x: &[f64], out: &mut [f64]| a.normal_apply(x, out, alpha2, gamma2, &mut r, &mut dr);
     let mut b = vec![0.0; 2 * n];
     {
         let (bu, bv) = b.split_at_mut(n);
