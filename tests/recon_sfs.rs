@@ -5,7 +5,7 @@
 use vsph::recon::remap::pearson;
 use vsph::recon::sfs::{SfsParams, height_field, photometric_error, tsai_shah};
 use vsph::scene::{Scene, SfsMethod};
-use vsph::shading::LightGradient;
+use vsph::shading::{LightGradient, reflectance};
 use vsph::synth::waves::{WaveField, WaveMix};
 use vsph::synth::{DEFAULT_GRAVITY_PX, Preset, SynthSpec};
 
@@ -35,8 +35,37 @@ fn tsai_shah_recovers_the_sphere_up_to_an_affine_map() {
     // The exact surface under the same backward differences: the discretisation's own error.
     let truth_z: Vec<f64> = truth.iter().map(|&v| f64::from(v)).collect();
     let truth_photometric = photometric_error(&truth_z, &e, 128, 128, spec.light);
-    eprintln!("true surface, backward differences: photometric mean |R - E| {truth_photometric:.4}");
+    // Where the error lies: the flat ground, the sphere's outer ring (radius > 46 px of 52,
+    // where backward differences straddle the silhouette's jump) and its core.
+    let regions = |z: &[f64]| -> [f64; 3] {
+        let (mut sum, mut count) = ([0.0; 3], [0usize; 3]);
+        for r in 0..128usize {
+            for c in 0..128usize {
+                let i = r * 128 + c;
+                let p = if c > 0 { z[i] - z[i - 1] } else { 0.0 };
+                let q = if r > 0 { z[i] - z[i - 128] } else { 0.0 };
+                let rho = ((c as f64 - 63.5).powi(2) + (r as f64 - 63.5).powi(2)).sqrt();
+                let k = if truth[i] <= 0.0 {
+                    0
+                } else if rho > 46.0 {
+                    1
+                } else {
+                    2
+                };
+                sum[k] += (reflectance(p, q, spec.light) - f64::from(e[i])).abs();
+                count[k] += 1;
+            }
+        }
+        [0, 1, 2].map(|k| sum[k] / count[k].max(1) as f64)
+    };
+    let [ground, ring, core] = regions(&truth_z);
+    eprintln!(
+        "true surface, backward differences: photometric mean |R - E| {truth_photometric:.4} \
+         (ground {ground:.4}, outer ring {ring:.4}, core {core:.4})"
+    );
     assert!(truth_photometric > 0.01 && truth_photometric < 0.02, "{truth_photometric}");
+    // The exact surface misses the bound only at the silhouette: its core is within it.
+    assert!(core < 0.01 && ring > 0.01 && ground > 0.01, "{ground} {ring} {core}");
     for sweeps in [1, 2, 5] {
         let mut p = params(SfsMethod::TsaiShah, spec.light);
         p.iterations = sweeps;
@@ -46,8 +75,10 @@ fn tsai_shah_recovers_the_sphere_up_to_an_affine_map() {
         let ys: Vec<f64> = inside.iter().map(|&i| f64::from(truth[i])).collect();
         let dz = affine_fit_error(&xs, &ys);
         let photometric = photometric_error(&z, &e, 128, 128, p.light);
+        let [ground, ring, core] = regions(&z);
         eprintln!(
-            "tsai-shah, {sweeps} sweeps: affine-fit mean |dZ| {dz:.3} px, photometric mean |R - E| {photometric:.4}"
+            "tsai-shah, {sweeps} sweeps: affine-fit mean |dZ| {dz:.3} px, photometric mean |R - E| {photometric:.4} \
+             (ground {ground:.4}, outer ring {ring:.4}, core {core:.4})"
         );
         assert!(dz <= 1.0, "{sweeps} sweeps: mean |dZ| = {dz}");
         assert!(photometric < 3.0 * truth_photometric, "{sweeps} sweeps: photometric error {photometric}");
