@@ -4,6 +4,7 @@
 use std::collections::BTreeMap;
 
 use anyhow::{Result, bail};
+use rayon::prelude::*;
 
 use super::stencil::Grid2;
 use super::{clean, remap, sfs, velocity, volume};
@@ -257,8 +258,8 @@ impl VelocityStage {
             (Some(p), None) => (p, cur, 1.0 / self.fps),
             (None, None) => (cur, cur, 1.0 / self.fps),
         };
-        let f32s = |v: &[f64]| v.iter().map(|&x| x as f32).collect::<Vec<f32>>();
-        let rate = |x: &[f64], y: &[f64]| x.iter().zip(y).map(|(x, y)| ((y - x) / dt) as f32).collect::<Vec<f32>>();
+        let f32s = |v: &[f64]| v.par_iter().map(|&x| x as f32).collect::<Vec<f32>>();
+        let rate = |x: &[f64], y: &[f64]| x.par_iter().zip(y).map(|(x, y)| ((y - x) / dt) as f32).collect::<Vec<f32>>();
         let field = Field {
             width: self.size.0,
             height: self.size.1,

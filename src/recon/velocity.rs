@@ -52,13 +52,24 @@ impl<'a> Continuity<'a> {
         Self { g, depth, depth_x, depth_y }
     }
 
-    /// out = A (u, v).
-    fn apply(&self, u: &[f64], v: &[f64], out: &mut [f64], scratch: &mut [f64]) {
-        self.g.dx(u, out);
-        self.g.dy(v, scratch);
-        for i in 0..out.len() {
-            out[i] = self.depth_x[i] * u[i] + self.depth_y[i] * v[i] + self.depth[i] * (out[i] + scratch[i]);
+    /// Row `row` of A (u, v); `ux` and `vy` are scratch rows.
+    fn apply_row(&self, u: &[f64], v: &[f64], row: usize, ux: &mut [f64], vy: &mut [f64], out: &mut [f64]) {
+        self.g.dx_row(u, row, ux);
+        self.g.dy_row(v, row, vy);
+        let w = self.g.width;
+        for c in 0..w {
+            let i = row * w + c;
+            out[c] = self.depth_x[i] * u[i] + self.depth_y[i] * v[i] + self.depth[i] * (ux[c] + vy[c]);
         }
+    }
+
+    /// out = A (u, v).
+    fn apply(&self, u: &[f64], v: &[f64], out: &mut [f64]) {
+        let w = self.g.width;
+        out.par_chunks_mut(w).enumerate().with_min_len(self.g.rows_per_task()).for_each_init(
+            || (vec![0.0; w], vec![0.0; w]),
+            |(ux, vy), (row, out)| self.apply_row(u, v, row, ux, vy, out),
+        );
     }
 
     /// out = (AᵀA + α²GᵀG + γ²I) x for x = (u, v), in two row-parallel passes: r = A x with
@@ -70,12 +81,9 @@ impl<'a> Continuity<'a> {
         r.par_chunks_mut(w).zip(dr.par_chunks_mut(w)).enumerate().with_min_len(rows_per_task).for_each_init(
             || (vec![0.0; w], vec![0.0; w]),
             |(ux, vy), (row, (r, dr))| {
-                g.dx_row(u, row, ux);
-                g.dy_row(v, row, vy);
+                self.apply_row(u, v, row, ux, vy, r);
                 for c in 0..w {
-                    let i = row * w + c;
-                    r[c] = self.depth_x[i] * u[i] + self.depth_y[i] * v[i] + self.depth[i] * (ux[c] + vy[c]);
-                    dr[c] = self.depth[i] * r[c];
+                    dr[c] = self.depth[row * w + c] * r[c];
                 }
             },
         );
@@ -210,13 +218,14 @@ pub fn solve(depth: &[f64], ht: &[f64], g: Grid2, s: &SolverSettings, warm: Opti
         }
     }
     let a = Continuity::new(g, depth);
-    let (u, v) = x.split_at(n);
-    let (mut r, mut t) = (vec![0.0; n], vec![0.0; n]);
-    a.apply(u, v, &mut r, &mut t);
+    let v = x.split_off(n);
+    let u = x;
+    let mut r = vec![0.0; n];
+    a.apply(&u, &v, &mut r);
     let residual_rms = (r.iter().zip(ht).map(|(r, h)| (r + h).powi(2)).sum::<f64>() / n.max(1) as f64).sqrt();
     // Kinematic surface condition, with the gradient of the surface (= of the depth).
-    let w: Vec<f64> = (0..n).map(|i| ht[i] + u[i] * a.depth_x[i] + v[i] * a.depth_y[i]).collect();
-    Flow { u: u.to_vec(), v: v.to_vec(), w, report, residual_rms }
+    let w: Vec<f64> = (0..n).into_par_iter().map(|i| ht[i] + u[i] * a.depth_x[i] + v[i] * a.depth_y[i]).collect();
+    Flow { u, v, w, report, residual_rms }
 }
 
 /// Level of the river bed under height field `h`: `bed_depth` below its lowest point. The
