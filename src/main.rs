@@ -209,16 +209,16 @@ struct SynthArgs {
     #[arg(long, value_parser = parse_size)]
     size: Option<(u32, u32)>,
     /// Light slant in degrees (with --tilt; default: the preset's light).
-    #[arg(long, requires = "tilt")]
+    #[arg(long, requires = "tilt", value_parser = parse_slant)]
     slant: Option<f64>,
     /// Light tilt in degrees.
-    #[arg(long, requires = "slant")]
+    #[arg(long, requires = "slant", value_parser = parse_finite)]
     tilt: Option<f64>,
     /// Gaussian sensor noise, standard deviation in grey levels.
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, value_parser = parse_non_negative)]
     noise: f64,
     /// Relative amplitude of a global luminance drift.
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, value_parser = parse_finite)]
     drift: f64,
     /// Seed of the waves and the noise.
     #[arg(long, default_value_t = 1)]
@@ -242,6 +242,19 @@ fn parse_size(s: &str) -> Result<(u32, u32), String> {
         return Err("width and height must be >= 1".into());
     }
     Ok((w, h))
+}
+
+fn parse_finite(s: &str) -> Result<f64, String> {
+    s.parse::<f64>().ok().filter(|v| v.is_finite()).ok_or_else(|| format!("`{s}` is not a finite number"))
+}
+
+fn parse_non_negative(s: &str) -> Result<f64, String> {
+    parse_finite(s).and_then(|v| if v >= 0.0 { Ok(v) } else { Err("must be >= 0".into()) })
+}
+
+fn parse_slant(s: &str) -> Result<f64, String> {
+    parse_finite(s)
+        .and_then(|v| if (0.0..90.0).contains(&v) { Ok(v) } else { Err("must be in [0, 90) degrees".into()) })
 }
 
 fn load_scene(path: Option<&Path>) -> Result<Scene> {
@@ -336,11 +349,8 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 (spec.width, spec.height) = (w, h);
             }
             if let (Some(s), Some(t)) = (a.slant, a.tilt) {
-                anyhow::ensure!((0.0..90.0).contains(&s), "--slant {s}: must be in [0, 90)");
                 spec.light = LightGradient::from_angles(s.to_radians(), t.to_radians());
             }
-            anyhow::ensure!(a.noise >= 0.0 && a.noise.is_finite(), "--noise {}: must be >= 0", a.noise);
-            anyhow::ensure!(a.drift.is_finite(), "--drift {}: must be a number", a.drift);
             (spec.noise, spec.drift) = (a.noise, a.drift);
             let n = vsph::synth::write(&spec, &a.out)?;
             eprintln!("wrote {n} synthetic frames ({}) to {}", spec.describe(), a.out.display());

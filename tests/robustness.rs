@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::{assert_clean_error, scratch, vsph};
+use common::{assert_clean_error, scratch, stderr, vsph};
 use vsph::artifact::{Artifact, RgbImage};
 use vsph::log::reader::LogReader;
 use vsph::log::recorder::Recorder;
@@ -68,6 +68,21 @@ fn bad_scenes_are_refused_naming_key_and_range() {
     let o = vsph(&dir, &["scene", "--default"]);
     std::fs::write(dir.join("default.toml"), &o.stdout).unwrap();
     assert!(vsph(&dir, &["scene", "--check", "default.toml"]).status.success());
+}
+
+#[test]
+fn impossible_synth_parameters_are_refused_by_flag() {
+    let dir = scratch("bad_synth");
+    for (args, flag, why) in [
+        (&["--noise=-1"][..], "--noise", "must be >= 0"),
+        (&["--drift", "nan"], "--drift", "not a finite number"),
+        (&["--slant", "90", "--tilt", "0"], "--slant", "must be in [0, 90)"),
+    ] {
+        let o = vsph(&dir, &[&["synth", "--out", "clip"][..], args].concat());
+        let err = stderr(&o);
+        assert!(!o.status.success() && err.contains(flag) && err.contains(why), "{args:?}: {err}");
+        assert!(!dir.join("clip").exists(), "{args:?} wrote frames");
+    }
 }
 
 #[test]
