@@ -198,7 +198,7 @@ pub struct SphReport {
 }
 
 pub fn sph(scene: &Scene, columns: (usize, usize), layers: usize, steps: u32) -> SphReport {
-    use crate::sim::fluid::{Fluid, FluidParams, FluidState};
+    use crate::sim::fluid::{Fluid, FluidParams, FluidState, Water};
     let s = 2.0 * scene.volume.radius as f32;
     let mut pos = Vec::with_capacity(columns.0 * columns.1 * layers);
     for k in 0..layers {
@@ -215,10 +215,7 @@ pub fn sph(scene: &Scene, columns: (usize, usize), layers: usize, steps: u32) ->
     let params = FluidParams::new(
         s,
         sp.support_factor as f32,
-        sp.rest_density as f32,
-        sp.speed_of_sound as f32,
-        sp.gamma as f32,
-        sp.viscosity as f32,
+        Water::from(sp),
         gravity,
         ([0.0; 3], hi),
         (sp.wall_stiffness as f32, sp.wall_damping as f32),

@@ -42,7 +42,7 @@ fn surge_front_follows_martin_and_moyce() {
     let count = pos.len();
     let domain = ([0.0; 3], [6.0 * a, ny as f32 * s, 400.0]);
     let c = 5000.0; // ≥ 10 × sqrt(2 g · 2a)
-    let params = FluidParams::new(s, 2.0, 1000.0, c, 7.0, 40.0, [0.0, 0.0, -g], domain, (2e5, 200.0));
+    let params = FluidParams::new(s, 2.0, common::water(1000.0, c, 40.0), [0.0, 0.0, -g], domain, (2e5, 200.0));
     let mut fluid = Fluid::new(params, FluidState::new(pos, vec![[0.0; 3]; count]));
     let dt = 0.0004;
     let t_scale = (2.0 * g / a).sqrt();

@@ -14,7 +14,7 @@ fn hydrostatic_column() {
     let width = n[0] as f32 * s;
     let domain = ([0.0; 3], [width, width, 400.0]);
     // c_s = 3000 px/s ≥ 10 × sqrt(2 g · 60 px); dt = 0.5 ms below 0.4 h / c_s = 0.8 ms.
-    let params = FluidParams::new(s, 2.0, rho0, 3000.0, 7.0, 200.0, [0.0, 0.0, -g], domain, (2e5, 200.0));
+    let params = FluidParams::new(s, 2.0, common::water(rho0, 3000.0, 200.0), [0.0, 0.0, -g], domain, (2e5, 200.0));
     let mut fluid = Fluid::new(params, FluidState::new(pos, vec![[0.0; 3]; count]));
     let h = fluid.params.kernels.h;
     fluid.update_density();

@@ -15,7 +15,7 @@ fn settle(relative_density: f64) -> (f64, f64, f64) {
     let count = pos.len();
     let width = n as f32 * s;
     let domain = ([0.0; 3], [width, width, 400.0]);
-    let params = FluidParams::new(s, 2.0, 1000.0, 3000.0, 7.0, 40.0, [0.0, 0.0, -g], domain, (2e5, 200.0));
+    let params = FluidParams::new(s, 2.0, common::water(1000.0, 3000.0, 40.0), [0.0, 0.0, -g], domain, (2e5, 200.0));
     let fluid_mass = params.mass;
     let mut fluid = Fluid::new(params, FluidState::new(pos, vec![[0.0; 3]; count]));
     let toml = format!(
@@ -68,7 +68,7 @@ fn momentum_of_fluid_and_solid_is_conserved() {
     let pos = common::block([10, 10, 10], s, [60.0; 3]);
     let count = pos.len();
     let domain = ([0.0; 3], [160.0, 160.0, 160.0]);
-    let params = FluidParams::new(s, 2.0, 1000.0, 2000.0, 7.0, 40.0, [0.0; 3], domain, (2e5, 200.0));
+    let params = FluidParams::new(s, 2.0, common::water(1000.0, 2000.0, 40.0), [0.0; 3], domain, (2e5, 200.0));
     let fluid_mass = params.mass;
     let mut fluid = Fluid::new(params, FluidState::new(pos, vec![[0.0; 3]; count]));
     let scene = Scene::from_toml_str(

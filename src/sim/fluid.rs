@@ -67,21 +67,39 @@ pub struct FluidParams {
     pub wall_particles: bool,
 }
 
+/// The water's material: rest density ρ₀ [kg/px³], Tait equation (c_s [px/s], γ) and
+/// kinematic viscosity ν [px²/s].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Water {
+    pub rest_density: f32,
+    pub speed_of_sound: f32,
+    pub gamma: f32,
+    pub viscosity: f32,
+}
+
+impl From<&crate::scene::Sph> for Water {
+    fn from(s: &crate::scene::Sph) -> Self {
+        Self {
+            rest_density: s.rest_density as f32,
+            speed_of_sound: s.speed_of_sound as f32,
+            gamma: s.gamma as f32,
+            viscosity: s.viscosity as f32,
+        }
+    }
+}
+
 impl FluidParams {
     /// Parameters for particles `spacing` apart with kernel support `support_factor × spacing`;
-    /// the mass makes the density of a cubic lattice ρ₀.
-    #[allow(clippy::too_many_arguments)]
+    /// the mass makes the density of a cubic lattice ρ₀. `walls` = (stiffness, damping).
     pub fn new(
         spacing: f32,
         support_factor: f32,
-        rest_density: f32,
-        speed_of_sound: f32,
-        gamma: f32,
-        viscosity: f32,
+        water: Water,
         gravity: [f32; 3],
         domain: ([f32; 3], [f32; 3]),
         walls: (f32, f32),
     ) -> Self {
+        let Water { rest_density, speed_of_sound, gamma, viscosity } = water;
         let kernels = Kernels::new(support_factor * spacing);
         let reach = support_factor.ceil() as i32;
         let (mut lattice_sum, mut gradient_sum) = (0.0f64, 0.0f64);

@@ -16,7 +16,7 @@
 
 use anyhow::{Result, anyhow, bail};
 
-use super::fluid::{Fluid, FluidParams, FluidState};
+use super::fluid::{Fluid, FluidParams, FluidState, Water};
 use super::grid::{bounds, clear_of};
 use super::solid::RigidBody;
 use crate::artifact::{Artifact, ParticleKind, ParticleSet, RigidTransform};
@@ -49,10 +49,7 @@ impl SphStage {
         let params = FluidParams::new(
             2.0 * radius,
             sph.support_factor as f32,
-            sph.rest_density as f32,
-            sph.speed_of_sound as f32,
-            sph.gamma as f32,
-            sph.viscosity as f32,
+            Water::from(sph),
             gravity,
             domain,
             (sph.wall_stiffness as f32, sph.wall_damping as f32),

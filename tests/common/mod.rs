@@ -59,3 +59,9 @@ pub fn block(n: [usize; 3], s: f32, origin: [f32; 3]) -> Vec<[f32; 3]> {
     }
     out
 }
+
+/// Water of rest density `rest_density`, speed of sound `speed_of_sound`, Tait γ = 7 and
+/// kinematic viscosity `viscosity`.
+pub fn water(rest_density: f32, speed_of_sound: f32, viscosity: f32) -> vsph::sim::fluid::Water {
+    vsph::sim::fluid::Water { rest_density, speed_of_sound, gamma: 7.0, viscosity }
+}
