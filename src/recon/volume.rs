@@ -174,9 +174,17 @@ impl Columns<'_> {
 
     /// A surface value of each particle's column times the particle's factor.
     fn scaled(&self, pick: fn(&ColumnTop) -> [f64; 3]) -> Vec<[f32; 3]> {
-        (0..self.tops.len())
-            .flat_map(|c| self.range(c).map(move |i| pick(&self.tops[c]).map(|x| (x * self.factor[i]) as f32)))
-            .collect()
+        let mut out = vec![[0f32; 3]; self.z.len()];
+        per_task(&mut out, self.start).into_par_iter().for_each(|(cols, out)| {
+            let first = self.start[cols.start];
+            for c in cols {
+                let top = pick(&self.tops[c]);
+                for i in self.range(c) {
+                    out[i - first] = top.map(|x| (x * self.factor[i]) as f32);
+                }
+            }
+        });
+        out
     }
 }
 
