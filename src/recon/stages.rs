@@ -22,7 +22,10 @@ fn plane<'a>(f: &'a Field, name: &str, topic: &str, frame: u32) -> Result<&'a [f
     let Some(p) = f.plane(name) else {
         bail!("{topic} frame {frame} has no field `{name}` (fields: {})", f.names.join(", "));
     };
-    if let Some(i) = p.iter().position(|v| v.is_nan()) {
+    // A branch-free scan (it vectorises) first; the position only for the message.
+    if p.iter().fold(false, |nan, v| nan | v.is_nan())
+        && let Some(i) = p.iter().position(|v| v.is_nan())
+    {
         let w = f.width as usize;
         bail!("{topic} frame {frame}: NaN in field `{name}` at row {}, column {}", i / w, i % w);
     }
