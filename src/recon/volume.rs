@@ -200,13 +200,13 @@ fn smooth(col: &Columns, columns_x: usize, column_spacing: f64, sigma: f64) -> (
     let neighbours = NeighbourColumns::new(col, columns_x, column_spacing, sigma);
     per_task(&mut vel, col.start).into_par_iter().zip(per_task(&mut acc, col.start)).for_each_init(
         Vec::new,
-        |reach, ((cols, vel), (_, acc))| {
+        |in_reach, ((cols, vel), (_, acc))| {
             let first = col.start[cols.start];
             for c in cols {
-                neighbours.of(c, reach);
+                neighbours.of(c, in_reach);
                 let range = col.range(c);
                 let at = range.start - first..range.end - first;
-                smooth_column(col, c, reach, sigma, &mut vel[at.clone()], &mut acc[at]);
+                smooth_column(col, c, in_reach, sigma, &mut vel[at.clone()], &mut acc[at]);
             }
         },
     );
