@@ -6,7 +6,8 @@
 //! difference gradient G with natural (Neumann) boundaries, i.e. Σ over the 4-neighbours of
 //! (zᵢ − zⱼ). Differences are divided by the grid spacing (1 px on the image grid, more on the
 //! coarse grids of the velocity solver). All are parallel over rows and write every output
-//! element once.
+//! element once; each has a row kernel (`*_row`) through which callers fuse several operators
+//! into one pass over the rows (the normal operators of the global SFS and of eq. 7).
 
 use rayon::prelude::*;
 
