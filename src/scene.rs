@@ -194,6 +194,8 @@ pub struct Sph {
     pub wall_damping: f64,
     /// β of the contact impulses (eq. 17).
     pub contact_beta: f64,
+    /// Contact distance of the impulses, in particle radii R (the paper's: 2).
+    pub contact_distance: f64,
     pub on_cfl_violation: OnCflViolation,
     pub max_speed: f64,
 }
@@ -404,6 +406,7 @@ impl Scene {
         c.at_least("sph.wall_damping", p.wall_damping, 0.0);
         c.positive("sph.max_speed", p.max_speed);
         c.range("sph.contact_beta", p.contact_beta, 0.0, 1.0);
+        c.range("sph.contact_distance", p.contact_distance, 0.0, 2.0);
         if self.video.fps.is_finite() && p.dt.is_finite() && p.dt > 1.0 / self.video.fps {
             c.fail(format!("sph.dt = {}: must not exceed one frame (1/video.fps = {})", p.dt, 1.0 / self.video.fps));
         }

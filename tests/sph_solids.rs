@@ -1,14 +1,34 @@
-//! Rigid solids in the SPH fluid (paper §5.2): Archimedes. A box of half the water's density
-//! floats half submerged; a box of twice its density sinks to the bed.
+//! Rigid solids in the SPH fluid (paper §5.2): Archimedes. A box floats with the fraction of its
+//! volume its relative density gives under the water around it; a box of twice the water's
+//! density sinks to the bed; fluid and solid conserve momentum.
 
 mod common;
 
 use vsph::scene::Scene;
 use vsph::sim::fluid::{Fluid, FluidParams, FluidState};
+use vsph::sim::gauge::{SurfaceGauge, horizontal_reach, submerged_fraction};
 use vsph::sim::solid::RigidBody;
 
-/// Water 20 × 20 × 12 particles (60 × 60 × 36 px) in a tank, a 15 px box dropped on it.
-fn settle(relative_density: f64) -> (f64, f64, f64) {
+/// How a box settled in a still tank.
+struct Floating {
+    /// The water level around the box by volume (gauge ring), time-averaged [px].
+    level: f64,
+    /// The surface height around the box (gauge ring), time-averaged [px].
+    surface: f64,
+    /// The level a volume count gives: floor + (N·(2R)³ + submerged solid volume) / area [px].
+    volume_level: f64,
+    /// The mean of the 2R cells' highest particles + R, for comparison [px].
+    cell_level: f64,
+    /// Submerged volume fraction against `level`, time-averaged.
+    submerged: f64,
+    /// Mean vertical fluid force over the box's weight.
+    force_ratio: f64,
+    speed: f64,
+}
+
+/// Water 20 × 20 × 12 particles (60 × 60 × 36 px) in a tank, a 15 px box dropped on it, damped
+/// for 1.2 s and then left free for 0.3 s; the last 0.2 s are averaged.
+fn settle(relative_density: f64) -> Floating {
     let (s, g) = (3.0f32, 981.0f32);
     let (n, layers) = (20usize, 12usize);
     let pos = common::block([n, n, layers], s, [s / 2.0; 3]);
@@ -23,40 +43,85 @@ fn settle(relative_density: f64) -> (f64, f64, f64) {
     );
     let scene = Scene::from_toml_str(&toml).unwrap();
     fluid.bodies.push(RigidBody::sample(&scene.solids[0], f64::from(s), 1000.0, fluid_mass).unwrap());
+    let weight = fluid.bodies[0].mass * f64::from(g);
+    let (mut level, mut surface, mut cell_level, mut submerged, mut force, mut samples) =
+        (0.0, 0.0, 0.0, 0.0, 0.0, 0usize);
     for step in 0..3000 {
         fluid.step(0.0005);
         if step < 2400 {
             fluid.state.velocity.iter_mut().flatten().for_each(|v| *v *= 0.995);
         }
+        if step >= 2600 && step % 10 == 0 {
+            let body = &fluid.bodies[0];
+            let points = body.points();
+            let centre = [body.position.x as f32, body.position.y as f32];
+            let gauge = SurfaceGauge::new(&fluid.state.position, s);
+            let reach = horizontal_reach(&points, centre, s);
+            let h = fluid.params.kernels.h;
+            let l = gauge.ring_volume_level(centre, reach + h, reach + 3.0 * h, 2.0 * h).unwrap();
+            level += f64::from(l);
+            surface += f64::from(gauge.ring_level(centre, reach + h, reach + 3.0 * h).unwrap());
+            submerged += f64::from(submerged_fraction(&points, l, s));
+            force += (body.force.z + weight) / weight;
+            // The cells' tops away from the box.
+            let mut tops = std::collections::BTreeMap::new();
+            for p in fluid.state.position.iter().filter(|p| (p[0] - 30.0).abs() > 15.0 || (p[1] - 30.0).abs() > 15.0) {
+                let top = tops.entry(((p[0] / s).floor() as i32, (p[1] / s).floor() as i32)).or_insert(f32::MIN);
+                *top = top.max(p[2]);
+            }
+            cell_level += f64::from(tops.values().sum::<f32>() / tops.len() as f32 + s / 2.0);
+            samples += 1;
+        }
     }
-    let body = &fluid.bodies[0];
-    // The free surface away from the box: the top particles' centres + R.
-    let level = fluid
-        .state
-        .position
-        .iter()
-        .filter(|p| (p[0] - 30.0).abs() > 15.0 || (p[1] - 30.0).abs() > 15.0)
-        .map(|p| p[2])
-        .fold(f32::MIN, f32::max)
-        + s / 2.0;
-    let bottom = body.position.z - 7.5;
-    (f64::from(level), bottom, body.velocity.norm())
+    let k = samples as f64;
+    let (level, submerged) = (level / k, submerged / k);
+    let solid_volume = 15.0f64.powi(3);
+    let volume_level = (count as f64 * f64::from(s).powi(3) + submerged * solid_volume) / f64::from(width * width);
+    Floating {
+        level,
+        surface: surface / k,
+        volume_level,
+        cell_level: cell_level / k,
+        submerged,
+        force_ratio: force / k,
+        speed: fluid.bodies[0].velocity.norm(),
+    }
 }
 
+/// Archimedes across densities: the submerged volume fraction, measured against the water
+/// level around the box, is the relative density within 0.05; the fluid carries the weight.
 #[test]
-fn a_light_box_floats_half_submerged() {
-    let (level, bottom, speed) = settle(0.5);
-    let submerged = (level - bottom) / 15.0;
-    eprintln!(
-        "density 0.5: water level {level:.2} px, box bottom {bottom:.2} px, submerged fraction {submerged:.3}, speed {speed:.2} px/s"
-    );
-    assert!((submerged - 0.5).abs() <= 0.1, "submerged fraction {submerged}");
+fn a_floating_box_is_submerged_by_its_relative_density() {
+    for density in [0.2, 0.36, 0.5, 0.8] {
+        let f = settle(density);
+        eprintln!(
+            "density {density}: submerged {:.3}; level by volume {:.2} px (surface {:.2}, tank volume {:.2}, cells' tops {:.2}); fluid force / weight {:.3}; speed {:.2} px/s",
+            f.submerged, f.level, f.surface, f.volume_level, f.cell_level, f.force_ratio, f.speed
+        );
+        assert!((f.submerged - density).abs() <= 0.05, "density {density}: submerged fraction {}", f.submerged);
+        assert!((f.force_ratio - 1.0).abs() <= 0.05, "density {density}: fluid force / weight {}", f.force_ratio);
+    }
 }
 
 #[test]
 fn a_heavy_box_sinks_to_the_bed() {
-    let (level, bottom, speed) = settle(2.0);
-    eprintln!("density 2: water level {level:.2} px, box bottom {bottom:.2} px, speed {speed:.2} px/s");
+    let (s, g) = (3.0f32, 981.0f32);
+    let pos = common::block([20, 20, 12], s, [s / 2.0; 3]);
+    let count = pos.len();
+    let domain = ([0.0; 3], [60.0, 60.0, 400.0]);
+    let params = FluidParams::new(s, 2.0, common::water(1000.0, 3000.0, 40.0), [0.0, 0.0, -g], domain, (2e5, 200.0));
+    let fluid_mass = params.mass;
+    let mut fluid = Fluid::new(params, FluidState::new(pos, vec![[0.0; 3]; count]));
+    let scene = Scene::from_toml_str(
+        "[[solid]]\nname = \"box\"\nshape = \"box\"\nsize = [15.0, 15.0, 15.0]\nrelative_density = 2.0\nposition = [30.0, 30.0, 44.0]\n",
+    )
+    .unwrap();
+    fluid.bodies.push(RigidBody::sample(&scene.solids[0], f64::from(s), 1000.0, fluid_mass).unwrap());
+    for _ in 0..3000 {
+        fluid.step(0.0005);
+    }
+    let bottom = fluid.bodies[0].position.z - 7.5;
+    eprintln!("density 2: box bottom {bottom:.2} px");
     assert!(bottom < 3.0, "the box rests {bottom} px above the bed");
 }
 

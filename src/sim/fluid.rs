@@ -266,6 +266,9 @@ pub struct Fluid {
     pub bodies: Vec<RigidBody>,
     /// β of the contact impulses (eq. 17): the share of tangential relative velocity kept.
     pub contact_beta: f32,
+    /// Centre distance below which a fluid particle moving into a solid sample gets the contact
+    /// impulse [px] (see [`Fluid::contacts`]).
+    pub contact_distance: f32,
     grid: NeighbourGrid,
     /// `NEIGHBOUR_CAPACITY` slots per particle, filled by `update_density`.
     neighbours: Vec<u32>,
@@ -280,6 +283,10 @@ struct Samples {
     position: Vec<[f32; 3]>,
     psi: Vec<f32>,
     body: Vec<u32>,
+    /// Each body's linear acceleration of the last step, for the pressure extrapolation.
+    body_acceleration: Vec<[f32; 3]>,
+    /// p_b/ρ_b² of each sample, extrapolated from the fluid around it (Adami et al. 2012).
+    pressure_term: Vec<f32>,
 }
 
 impl Samples {
@@ -289,6 +296,8 @@ impl Samples {
             position: Vec::new(),
             psi: Vec::new(),
             body: Vec::new(),
+            body_acceleration: Vec::new(),
+            pressure_term: Vec::new(),
         }
     }
 
@@ -304,6 +313,38 @@ impl Samples {
         self.position = order.iter().map(|&i| position[i as usize]).collect();
         self.psi = order.iter().map(|&i| psi[i as usize]).collect();
         self.body = order.iter().map(|&i| body[i as usize]).collect();
+        self.body_acceleration = bodies.iter().map(|b| (b.force / b.mass).map(|v| v as f32).into()).collect();
+    }
+
+    /// The pressure of each sample extrapolated from the fluid within the support (Adami, Hu &
+    /// Adams 2012, eq. 27): p_b = (Σ_f p_f W_bf + (g − a_b)·Σ_f ρ_f (x_b − x_f) W_bf) / Σ_f W_bf,
+    /// at least 0; ρ_b from the Tait equation. Stored as p_b/ρ_b².
+    fn extrapolate_pressure(&mut self, p: &FluidParams, grid: &NeighbourGrid, st: &FluidState) {
+        let (position, body, acc) = (&self.position, &self.body, &self.body_acceleration);
+        let b_stiffness = p.stiffness();
+        self.pressure_term = (0..position.len())
+            .into_par_iter()
+            .map(|b| {
+                let xb = position[b];
+                let a = acc[body[b] as usize];
+                let ga = [p.gravity[0] - a[0], p.gravity[1] - a[1], p.gravity[2] - a[2]];
+                let (mut sw, mut sp) = (0.0f32, 0.0f32);
+                grid.for_each_near(xb, |f| {
+                    let d = sub(xb, st.position[f]);
+                    let w = p.kernels.poly6(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+                    if w > 0.0 {
+                        sw += w;
+                        sp += w * (st.pressure[f] + st.density[f] * (ga[0] * d[0] + ga[1] * d[1] + ga[2] * d[2]));
+                    }
+                });
+                if sw <= 0.0 {
+                    return 0.0;
+                }
+                let pb = (sp / sw).max(0.0);
+                let rho = p.rest_density * (pb / b_stiffness + 1.0).powf(1.0 / p.gamma);
+                pb / (rho * rho)
+            })
+            .collect();
     }
 }
 
@@ -313,6 +354,7 @@ fn sub(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
 
 impl Fluid {
     pub fn new(params: FluidParams, state: FluidState) -> Self {
+        let contact_distance = 0.75 * params.spacing;
         let grid = NeighbourGrid::new(params.kernels.h, params.domain_lo, params.domain_hi);
         let samples = Samples::new(&params);
         Self {
@@ -320,6 +362,7 @@ impl Fluid {
             state,
             bodies: Vec::new(),
             contact_beta: 0.5,
+            contact_distance,
             grid,
             neighbours: Vec::new(),
             neighbour_count: Vec::new(),
@@ -373,6 +416,9 @@ impl Fluid {
                 *rho = p.mass * sum + solid;
                 *pr = (b * ((*rho * inv_rho0).powf(p.gamma) - 1.0)).max(0.0);
             });
+        if !self.samples.position.is_empty() {
+            self.samples.extrapolate_pressure(&self.params, &self.grid, &self.state);
+        }
     }
 
     /// Accelerations (pressure, viscosity, gravity, walls) from the current state.
@@ -424,10 +470,11 @@ impl Fluid {
                 }
             });
             if !samples.position.is_empty() {
-                let push = p.pressure_scale * 2.0 * pr[i] / (rho[i] * rho[i]);
+                let own = pr[i] / (rho[i] * rho[i]);
                 samples.grid.for_each_near(xi, |b| {
                     let d = sub(xi, samples.position[b]);
                     let r = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+                    let push = p.pressure_scale * (own + samples.pressure_term[b]);
                     let g = push * samples.psi[b] * p.kernels.spiky_grad_over_r(r);
                     for k in 0..3 {
                         a[k] += g * d[k];
@@ -449,7 +496,8 @@ impl Fluid {
                 self.grid.for_each_near(xb, |i| {
                     let d = sub(st.position[i], xb);
                     let r = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
-                    let push = p.pressure_scale * 2.0 * st.pressure[i] / (st.density[i] * st.density[i]);
+                    let push = p.pressure_scale
+                        * (st.pressure[i] / (st.density[i] * st.density[i]) + samples.pressure_term[b]);
                     let g = f64::from(p.mass * push * samples.psi[b] * p.kernels.spiky_grad_over_r(r));
                     for k in 0..3 {
                         f[k] -= g * f64::from(d[k]);
@@ -486,13 +534,18 @@ impl Fluid {
         }
     }
 
-    /// Contact impulses (eq. 15–17) for fluid particles closer than 2R to a solid sample,
-    /// applied one after another in particle order, nearest sample first.
+    /// Contact impulses (eq. 15–17) for fluid particles closer than `contact_distance` to a solid
+    /// sample, applied one after another in particle order, nearest sample first. The paper
+    /// detects contact at 2R, the rest spacing, where the pressure coupling already holds the
+    /// water: there every particle at rest touches, and the inelastic impulses carried 7–14 % of
+    /// a floating box's weight (tests/sph_solids.rs, measured) and lifted it; at the default 1.5R
+    /// they only stop the particles that the pressure did not keep out.
     fn contacts(&mut self) {
         if self.bodies.is_empty() {
             return;
         }
-        let (s2, samples, pos) = (self.params.spacing * self.params.spacing, &self.samples, &self.state.position);
+        let reach = self.contact_distance;
+        let (s2, samples, pos) = (reach * reach, &self.samples, &self.state.position);
         let touching: Vec<(usize, usize)> = (0..pos.len())
             .into_par_iter()
             .filter_map(|i| {

@@ -5,16 +5,22 @@
 //! from x_o, the orientation and their stored offsets every step, so the shape is kept exactly.
 //!
 //! Coupling follows Akinci et al. (2012): each sample b is a boundary particle with a
-//! fluid-equivalent mass ψ_b; it adds ψ_b·W to the density of the fluid around it and pushes
-//! fluid particle i with the mirrored pressure, −2·ψ_b·pᵢ/ρᵢ²·∇W_ib, and the fluid pushes back
-//! on b with the opposite force, so momentum is conserved. On top of that pressure coupling,
-//! a fluid particle closer than 2R to a sample and moving into it gets the paper's contact
-//! impulse (eq. 15–17, [`RigidBody::contact`]), which keeps it out of the solid. Akinci's ψ_b = ρ₀/Σ_k W_bk is made
-//! for a single layer of boundary samples; a solid sampled full at the fluid's spacing continues
-//! the fluid's rest lattice, so ψ_b is the fluid particle's mass (with Akinci's ψ, which doubles
-//! on the surface layer, a box of density 0.5 floated only 0.375 submerged: measured). The paper's contact
-//! impulses (eq. 15–17) are not used: carried by contacts alone, pressure does not reach the
-//! solid, and Archimedes' buoyancy needs it.
+//! fluid-equivalent mass ψ_b; it adds ψ_b·W to the density of the fluid around it. Akinci's
+//! ψ_b = ρ₀/Σ_k W_bk is made for a single layer of boundary samples; a solid sampled full at the
+//! fluid's spacing continues the fluid's rest lattice, so ψ_b is the fluid particle's mass (with
+//! Akinci's ψ, which doubles on the surface layer, a box of density 0.5 floated only 0.375
+//! submerged: measured). A sample pushes fluid particle i with the symmetric pressure force
+//! −ψ_b (pᵢ/ρᵢ² + p_b/ρ_b²) ∇W_ib, and the fluid pushes back on b with the opposite force, so
+//! momentum is conserved. The sample's pressure p_b is extrapolated from the fluid around it
+//! (Adami, Hu & Adams 2012), not mirrored (p_b = pᵢ, Akinci's): the mirror gives the solid the
+//! pressure of the fluid particle's depth, R below the solid's face, and so ρ₀gR too much
+//! buoyancy per area. Fluid particles closer than
+//! `sph.contact_distance` to a sample and moving into it also get the paper's contact impulse
+//! (eq. 15–17, [`RigidBody::contact`]), which keeps them out of the solid where the pressure near
+//! the free surface is too small to. With the mirror and contacts at the paper's 2R, 15 px boxes
+//! of density 0.36 / 0.5 / 0.8 floated 0.329 / 0.456 / 0.737 submerged with 7–14 % of their
+//! weight carried by the impulses; with both changed, 0.344 / 0.509 / 0.807 with the fluid's
+//! pressure carrying 99–101.5 % (tests/sph_solids.rs, measured against the level by volume).
 
 use anyhow::{Context, Result, bail};
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};

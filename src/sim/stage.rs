@@ -68,6 +68,7 @@ impl SphStage {
         let mut fluid = Fluid::new(params, state);
         fluid.bodies = bodies;
         fluid.contact_beta = sph.contact_beta as f32;
+        fluid.contact_distance = (sph.contact_distance * self.scene.volume.radius) as f32;
         fluid.update_density();
         Ok(fluid)
     }
