@@ -193,6 +193,10 @@ struct InspectArgs {
     /// Also print the recorded scene.
     #[arg(long)]
     scene: bool,
+    /// Print the per-frame statistics of the `/…/stats` channels starting with this prefix
+    /// as a table instead (e.g. `/correct/prediction`, `/sph/solid/box`).
+    #[arg(long, value_name = "PREFIX")]
+    stats: Option<String>,
 }
 
 #[derive(Args)]
@@ -334,12 +338,16 @@ fn run(cli: Cli) -> Result<ExitCode> {
             }
         }
         Command::Inspect(a) => {
-            let i = vsph::log::inspect::inspect(&a.file)?;
-            print!("{i}");
-            if a.scene
-                && let Some(r) = &i.run
-            {
-                println!("\n{}", r.scene_toml);
+            if let Some(prefix) = &a.stats {
+                print!("{}", vsph::log::inspect::stats_table(&a.file, prefix)?);
+            } else {
+                let i = vsph::log::inspect::inspect(&a.file)?;
+                print!("{i}");
+                if a.scene
+                    && let Some(r) = &i.run
+                {
+                    println!("\n{}", r.scene_toml);
+                }
             }
         }
         Command::Synth(a) => {

@@ -205,6 +205,13 @@ pub struct Sph {
 #[serde(deny_unknown_fields)]
 pub struct Correct {
     pub enabled: bool,
+    pub mode: CorrectMode,
+    /// "nudge": frames over which a height error is relaxed away.
+    pub height_relaxation: f64,
+    /// "nudge": frames over which the depth-averaged flow is relaxed to its target (≥ 1).
+    pub velocity_relaxation: f64,
+    /// "nudge": the forcing is 0 within this of a solid horizontally, full at twice it [px].
+    pub taper: f64,
     pub icp_points: IcpPoints,
     pub icp_max_iterations: u32,
     pub icp_tolerance: f64,
@@ -214,6 +221,16 @@ pub struct Correct {
     pub match_radius: f64,
     pub splash_threshold: f64,
     pub solid_margin: f64,
+}
+
+/// How `[correct]` couples the video to the simulation.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum CorrectMode {
+    /// Forces relax the simulated surface and flow toward the video's; no position is set.
+    Nudge,
+    /// The paper's Algorithm 1: ICP and the merge replace the state by the video's particles.
+    Replace,
 }
 
 /// Which particles `[correct]` aligns by ICP.
@@ -419,6 +436,9 @@ impl Scene {
         c.positive("correct.match_radius", co.match_radius);
         c.positive("correct.splash_threshold", co.splash_threshold);
         c.at_least("correct.solid_margin", co.solid_margin, 0.0);
+        c.positive("correct.height_relaxation", co.height_relaxation);
+        c.at_least("correct.velocity_relaxation", co.velocity_relaxation, 1.0);
+        c.at_least("correct.taper", co.taper, 0.0);
         let m = &self.mesh;
         c.positive("mesh.cell_size", m.cell_size);
         c.range("mesh.iso", m.iso, 1e-6, 1e6);

@@ -1,6 +1,8 @@
-//! Algorithm 1 end to end (paper §5.3): the simulation corrected every frame against the video's
-//! volume particles follows the video's surface, and with a floating box the deviation from the
-//! video gathers around the box.
+//! The coupling end to end (paper §5.3). `"replace"` (Algorithm 1): the simulation corrected
+//! every frame against the video's volume particles follows the video's surface, and with a
+//! floating box the deviation from the video gathers around the box. `"nudge"`: a floating box
+//! rides as it would without correction, the water around it keeps its particles, the
+//! simulation keeps its volume, and what ICP would still add is measured.
 
 mod common;
 
@@ -11,7 +13,7 @@ use vsph::artifact::{Artifact, ParticleKind, ParticleSet};
 use vsph::log::codec::ChannelKind;
 use vsph::log::reader::LogReader;
 use vsph::pipeline::{self, Input, Output};
-use vsph::scene::Scene;
+use vsph::scene::{CorrectMode, Scene};
 
 /// Records `frames` frames of a `w`×`h` cut of the demo's waves under `scene`.
 fn record(name: &str, scene: &Scene, w: u32, h: u32, frames: u32) -> LogReader {
@@ -66,6 +68,7 @@ fn rms(d: &[((i32, i32), f32)]) -> f32 {
 #[test]
 fn the_corrected_fluid_follows_the_video_surface() {
     let mut scene = pipeline::demo_scene();
+    scene.correct.mode = CorrectMode::Replace;
     scene.solids.clear();
     let log = record("tracking", &scene, 72, 48, 25);
     let radius = scene.volume.radius as f32;
@@ -98,6 +101,7 @@ fn the_corrected_fluid_follows_the_video_surface() {
 #[test]
 fn with_a_floating_box_the_deviation_gathers_around_the_box() {
     let mut scene = pipeline::demo_scene();
+    scene.correct.mode = CorrectMode::Replace;
     let (w, h) = (96u32, 64u32);
     let solid = &mut scene.solids[0];
     solid.size = Some([12.0, 12.0, 9.0]);
@@ -136,4 +140,68 @@ fn with_a_floating_box_the_deviation_gathers_around_the_box() {
         assert!(total > 0.0, "the box must displace water");
         assert!(after > 0.5, "frame {k}: only {after} of the deviation near the box");
     }
+}
+
+/// Per-frame statistics `name` of the stats channel `topic`.
+fn stat(log: &LogReader, topic: &str, name: &str) -> BTreeMap<u32, f64> {
+    let kind = vsph::log::topics::kind_of(topic).unwrap();
+    log.read(topic, &kind)
+        .unwrap()
+        .into_iter()
+        .map(|(k, a)| match a {
+            Artifact::Json(j) => (k, j["stats"][name].as_f64().unwrap_or(f64::NAN)),
+            _ => panic!("{topic}: json expected"),
+        })
+        .collect()
+}
+
+/// The demo's scene with a 15×15×9 px box of half the water's density on a 96×64 cut.
+fn box_scene(mode: Option<CorrectMode>) -> Scene {
+    let mut scene = pipeline::demo_scene();
+    let solid = &mut scene.solids[0];
+    solid.size = Some([15.0, 15.0, 9.0]);
+    solid.position = [48.0, 32.0, 0.0];
+    match mode {
+        Some(m) => scene.correct.mode = m,
+        None => scene.correct.enabled = false,
+    }
+    scene
+}
+
+#[test]
+fn a_nudged_box_rides_as_it_would_uncorrected_and_keeps_its_water() {
+    let frames = 20;
+    let free = record("box_free", &box_scene(None), 96, 64, frames);
+    let nudged = record("box_nudged", &box_scene(Some(CorrectMode::Nudge)), 96, 64, frames);
+    let topic = "/sph/solid/box/stats";
+    let (z_free, z) = (stat(&free, topic, "z_px"), stat(&nudged, topic, "z_px"));
+    let (force, near) = (stat(&nudged, topic, "fluid_fz_over_weight"), stat(&nudged, topic, "water_nearby"));
+    let near_free = stat(&free, topic, "water_nearby");
+    let (sub, prediction) = (stat(&nudged, topic, "submerged_fraction"), "/correct/prediction/stats");
+    let (ratio, particles) = (stat(&nudged, prediction, "volume_ratio"), stat(&nudged, prediction, "fluid_particles"));
+    eprintln!("frame  z free  z nudged  submerged  fluid force/weight  water within 4h (free)  V_sim/V_video");
+    let mut deviation = Vec::new();
+    for k in 1..frames {
+        let d = z[&k] - z_free[&k];
+        deviation.push(d.abs());
+        eprintln!(
+            "{k:>5} {:>7.2} {:>9.2} {:>10.3} {:>19.3} {:>15} ({:>5}) {:>14.4}",
+            z_free[&k], z[&k], sub[&k], force[&k], near[&k], near_free[&k], ratio[&k]
+        );
+        assert!(d.abs() <= 3.0, "frame {k}: the nudged box is {d} px from its uncorrected path");
+        assert!((ratio[&k] - 1.0).abs() <= 0.01, "frame {k}: V_sim / V_video = {}", ratio[&k]);
+        assert_eq!(particles[&k], particles[&1], "frame {k}: the particle count changed");
+    }
+    let mean = deviation.iter().sum::<f64>() / deviation.len() as f64;
+    let mean_force = (2..frames).map(|k| force[&k]).sum::<f64>() / f64::from(frames - 2);
+    // The water within 4h changes as the box heaves; against the uncorrected run it must not drain.
+    let kept = (1..frames).map(|k| near[&k] / near_free[&k] - 1.0).fold(0.0f64, |m, d| m.max(d.abs()));
+    eprintln!(
+        "mean |Δz| {mean:.3} px; mean fluid force / weight (frames 2–{}) {mean_force:.3}; water within 4h within {:.2} % of the uncorrected run's",
+        frames - 1,
+        100.0 * kept
+    );
+    assert!(mean <= 1.0, "mean deviation {mean} px");
+    assert!((mean_force - 1.0).abs() <= 0.1, "mean fluid force / weight {mean_force}");
+    assert!(kept <= 0.02, "the water within 4h changed by {kept}");
 }

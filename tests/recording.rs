@@ -82,7 +82,9 @@ fn same_demo_is_byte_identical_at_any_thread_count() {
     let b = std::fs::read(record_demo_all(&dir, "b.mcap", &[("RAYON_NUM_THREADS", "2")])).unwrap();
     let c = std::fs::read(record_demo_all(&dir, "c.mcap", &[])).unwrap();
     let channels = inspect(&dir.join("a.mcap")).unwrap().channels;
-    for topic in ["/sph/state", "/correct/state", "/correct/icp", "/mesh/fluid", "/mesh/solid/box", "/render/frame"] {
+    for topic in
+        ["/sph/state", "/correct/nudge", "/correct/prediction/stats", "/mesh/fluid", "/mesh/solid/box", "/render/frame"]
+    {
         assert!(channels.iter().any(|c| c.info.topic == topic && c.info.message_count > 0), "{topic}");
     }
     assert!(a == b && b == c, "recordings differ");

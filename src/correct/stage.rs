@@ -1,6 +1,15 @@
-//! The `correct` pipeline stage (paper §5.3, Algorithm 1 lines 12–17): each simulated state
-//! `/sph/state` of frame k (after the substeps from k − 1) is corrected against the video's
-//! volume particles of the same frame, `/recon/volume` k:
+//! The `correct` pipeline stage (paper §5.3): each simulated state `/sph/state` of frame k (after
+//! the substeps from k − 1) is coupled to the video's volume particles of the same frame,
+//! `/recon/volume` k, in one of two modes (`correct.mode`), and measured against it either way
+//! (`/correct/prediction/stats`, [`super::diagnose`]).
+//!
+//! `"nudge"` (the default): the relaxation forces of [`super::nudge`] for the frame after k,
+//! `/correct/nudge` (Field on the column lattice) with `/correct/nudge/stats` (RMS and mean of
+//! the height error, CG iterations and residual, the largest forcing); the sph stage applies
+//! them (the runner's feedback edge). No particle is set; ICP is not run (what it would add
+//! there was measured: tests/correct_loop.rs).
+//!
+//! `"replace"`, the paper's Algorithm 1 lines 12–17:
 //!
 //! 1. the water around the solids is left to the simulation: video and SPH particles inside a
 //!    solid (closer than 2R to a sample) or within `correct.solid_margin` of one horizontally
@@ -27,12 +36,15 @@ use std::collections::BTreeMap;
 use anyhow::{Result, bail};
 use nalgebra::Point3;
 
+use super::diagnose::Diagnostics;
 use super::icp::{self, IcpParams};
 use super::merge::{MergeCounts, merge};
+use super::nudge::{NudgeParams, nudge};
 use crate::artifact::{Artifact, ParticleKind, ParticleSet, RigidTransform};
-use crate::log::topics::{CORRECT_ICP, CORRECT_STATE, RECON_VOLUME, SPH_STATE};
+use crate::log::topics::{CORRECT_ICP, CORRECT_NUDGE, CORRECT_PREDICTION, CORRECT_STATE, RECON_VOLUME, SPH_STATE};
 use crate::pipeline::stage::{Outbox, Stage, stats_record};
-use crate::scene::{IcpPoints, Scene};
+use crate::scene::{CorrectMode, IcpPoints, Scene};
+use crate::sim::forcing::ColumnLattice;
 use crate::sim::grid::clear_of;
 
 /// The largest condition number written to the statistics: an unconstrained direction (a flat
@@ -63,6 +75,8 @@ pub struct CorrectParams {
     pub spacing: f32,
     /// Horizontal reach of the zone around each solid left to the simulation [px].
     pub solid_margin: f32,
+    pub mode: CorrectMode,
+    pub nudge: NudgeParams,
 }
 
 impl CorrectParams {
@@ -81,6 +95,12 @@ impl CorrectParams {
             splash_threshold: c.splash_threshold as f32,
             spacing: (2.0 * scene.volume.radius) as f32,
             solid_margin: c.solid_margin as f32,
+            mode: c.mode,
+            nudge: NudgeParams {
+                height_relaxation: c.height_relaxation / scene.video.fps,
+                velocity_relaxation: c.velocity_relaxation / scene.video.fps,
+                solid_margin: c.taper as f32,
+            },
         }
     }
 }
@@ -207,13 +227,15 @@ pub struct CorrectStage {
     /// runner may deliver either first: the volume reaches the sph stage before this one).
     volumes: BTreeMap<u32, ParticleSet>,
     states: BTreeMap<u32, ParticleSet>,
+    /// The video's surface heights of the last frames, for the no-motion baseline.
+    heights: BTreeMap<u32, Vec<Option<f32>>>,
     started: bool,
 }
 
 impl CorrectStage {
     pub fn new(scene: &Scene) -> Self {
         let params = CorrectParams::new(scene);
-        Self { params, volumes: BTreeMap::new(), states: BTreeMap::new(), started: false }
+        Self { params, volumes: BTreeMap::new(), states: BTreeMap::new(), heights: BTreeMap::new(), started: false }
     }
 
     fn emit(frame: u32, c: &Correction, out: &mut Outbox) {
@@ -278,8 +300,34 @@ impl Stage for CorrectStage {
             return Ok(());
         };
         let (state, video) = if topic == SPH_STATE { (p, &partner) } else { (&partner, p) };
-        let c = correct(state, video, &self.params)?;
-        Self::emit(frame, &c, out);
+        let lattice = ColumnLattice::of(&video.position, self.params.spacing)?;
+        let seen = lattice.heights(&video.position);
+        // The frame before: measured when it was corrected, or the simulation's start.
+        let previous = frame.checked_sub(1);
+        let before = previous.and_then(|k| {
+            self.heights.get(&k).cloned().or_else(|| self.volumes.get(&k).map(|v| lattice.heights(&v.position)))
+        });
+        let d = Diagnostics::measure(state, video, &lattice, &seen, before.as_deref(), self.params.splash_threshold);
+        out.push(format!("{CORRECT_PREDICTION}/stats"), frame, stats_record(frame, &d.values()));
+        self.heights.retain(|&k, _| k >= frame);
+        self.heights.insert(frame, seen);
+        match self.params.mode {
+            CorrectMode::Replace => Self::emit(frame, &correct(state, video, &self.params)?, out),
+            CorrectMode::Nudge => {
+                let bed = video.position.iter().map(|x| x[2]).fold(f32::MAX, f32::min);
+                let n = nudge(state, video, &lattice, bed, &self.params.nudge);
+                let largest = n.field.planes[0].iter().chain(&n.field.planes[1]).fold(0.0f32, |m, a| m.max(a.abs()));
+                let stats = [
+                    ("error_rms_px", n.error_rms),
+                    ("error_mean_px", n.error_mean),
+                    ("cg_iterations", f64::from(n.solve.iterations)),
+                    ("cg_relative_residual", n.solve.relative_residual),
+                    ("max_acceleration", f64::from(largest)),
+                ];
+                out.push(CORRECT_NUDGE, frame, Artifact::Field(n.field));
+                out.push(format!("{CORRECT_NUDGE}/stats"), frame, stats_record(frame, &stats));
+            }
+        }
         // Volumes of frames the simulation skipped (its first) are not waited for.
         self.volumes.retain(|&k, _| k > frame);
         Ok(())

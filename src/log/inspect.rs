@@ -103,3 +103,63 @@ impl fmt::Display for Inspection {
         Ok(())
     }
 }
+
+/// The per-frame statistics of the `/…/stats` channels whose topic starts with `prefix`, as a
+/// table: one row per frame, one column per channel and value (`vsph inspect --stats PREFIX`).
+pub fn stats_table(path: &Path, prefix: &str) -> Result<String> {
+    let log = LogReader::open(path)?;
+    let topics: Vec<String> = log
+        .channels()
+        .into_iter()
+        .map(|c| c.topic)
+        .filter(|t| t.starts_with(prefix) && t.ends_with("/stats"))
+        .collect();
+    if topics.is_empty() {
+        anyhow::bail!("{} has no statistics channel starting with `{prefix}`", path.display());
+    }
+    let mut columns: Vec<String> = Vec::new();
+    let mut rows: BTreeMap<u32, BTreeMap<String, f64>> = BTreeMap::new();
+    for topic in &topics {
+        let kind = topics::kind_of(topic).expect("a stats channel");
+        for (frame, a) in log.read(topic, &kind)? {
+            let Artifact::Json(v) = a else { continue };
+            let Some(stats) = v["stats"].as_object() else { continue };
+            let short = topic.strip_suffix("/stats").unwrap_or(topic).rsplit('/').next().unwrap_or(topic);
+            for (name, value) in stats {
+                let column = if topics.len() > 1 { format!("{short}.{name}") } else { name.clone() };
+                if !columns.contains(&column) {
+                    columns.push(column.clone());
+                }
+                rows.entry(frame).or_default().insert(column, value.as_f64().unwrap_or(f64::NAN));
+            }
+        }
+    }
+    let mut out = format!("{:>5}", "frame");
+    for c in &columns {
+        out += &format!(" {:>w$}", c, w = c.len().max(10));
+    }
+    out.push('\n');
+    for (frame, values) in &rows {
+        out += &format!("{frame:>5}");
+        for c in &columns {
+            let w = c.len().max(10);
+            match values.get(c) {
+                Some(v) => out += &format!(" {:>w$}", format_value(*v)),
+                None => out += &format!(" {:>w$}", "-"),
+            }
+        }
+        out.push('\n');
+    }
+    Ok(out)
+}
+
+/// A statistic in at most ten characters.
+fn format_value(v: f64) -> String {
+    if v == v.trunc() && v.abs() < 1e9 {
+        format!("{v:.0}")
+    } else if v.abs() >= 1e5 || (v != 0.0 && v.abs() < 1e-3) {
+        format!("{v:.3e}")
+    } else {
+        format!("{v:.4}")
+    }
+}

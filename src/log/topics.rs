@@ -16,6 +16,8 @@ pub const SPH_STATE: &str = "/sph/state";
 pub const SPH_SOLID_PREFIX: &str = "/sph/solid/";
 pub const CORRECT_ICP: &str = "/correct/icp";
 pub const CORRECT_STATE: &str = "/correct/state";
+pub const CORRECT_NUDGE: &str = "/correct/nudge";
+pub const CORRECT_PREDICTION: &str = "/correct/prediction";
 pub const MESH_FLUID: &str = "/mesh/fluid";
 pub const MESH_SOLID_PREFIX: &str = "/mesh/solid/";
 pub const RENDER_FRAME: &str = "/render/frame";
@@ -42,7 +44,9 @@ pub const FRAME_STATS_SCHEMA: JsonSchema =
 pub fn kind_of(topic: &str) -> Option<ChannelKind> {
     let kind = match topic {
         VIDEO_FRAME | RECON_REMAP | RENDER_FRAME => ChannelKind::Image,
-        TRUTH_HEIGHT | TRUTH_VELOCITY | RECON_HEIGHT_RAW | RECON_HEIGHT | RECON_VELOCITY => ChannelKind::Field,
+        TRUTH_HEIGHT | TRUTH_VELOCITY | RECON_HEIGHT_RAW | RECON_HEIGHT | RECON_VELOCITY | CORRECT_NUDGE => {
+            ChannelKind::Field
+        }
         RECON_VOLUME | SPH_STATE | CORRECT_STATE => ChannelKind::Particles,
         CORRECT_ICP => ChannelKind::Transform,
         MESH_FLUID => ChannelKind::Mesh,

@@ -34,6 +34,7 @@ use rayon::prelude::*;
 
 use nalgebra::Vector3;
 
+use super::forcing::ColumnForcing;
 use super::grid::NeighbourGrid;
 use super::kernels::Kernels;
 use super::solid::RigidBody;
@@ -269,6 +270,8 @@ pub struct Fluid {
     /// Centre distance below which a fluid particle moving into a solid sample gets the contact
     /// impulse [px] (see [`Fluid::contacts`]).
     pub contact_distance: f32,
+    /// Horizontal accelerations by column added to every particle's (the coupling's nudge).
+    pub forcing: Option<ColumnForcing>,
     grid: NeighbourGrid,
     /// `NEIGHBOUR_CAPACITY` slots per particle, filled by `update_density`.
     neighbours: Vec<u32>,
@@ -363,6 +366,7 @@ impl Fluid {
             bodies: Vec::new(),
             contact_beta: 0.5,
             contact_distance,
+            forcing: None,
             grid,
             neighbours: Vec::new(),
             neighbour_count: Vec::new(),
@@ -577,11 +581,14 @@ impl Fluid {
         }
     }
 
-    /// One symplectic Euler step of `dt` seconds: forces, solids, fluid velocities, contacts,
-    /// positions.
+    /// One symplectic Euler step of `dt` seconds: forces (and the column forcing, if any),
+    /// solids, fluid velocities, contacts, positions.
     pub fn step(&mut self, dt: f32) {
         self.update_density();
         self.update_acceleration();
+        if let Some(f) = &self.forcing {
+            f.apply(&self.state.position, &mut self.state.acceleration);
+        }
         self.move_bodies(dt);
         let s = &mut self.state;
         s.velocity.par_iter_mut().zip(&s.acceleration).for_each(|(v, a)| {

@@ -3,6 +3,7 @@
 //! to it two ways (`solid`) and the pipeline stage (`stage`).
 
 pub mod fluid;
+pub mod forcing;
 pub mod gauge;
 pub mod grid;
 pub mod kernels;

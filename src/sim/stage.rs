@@ -3,9 +3,20 @@
 //! frame, 1/(fps·dt) substeps, after which the state is logged (`/sph/state`, PointCloud: id,
 //! position, velocity, density, pressure, kind) with statistics (`/sph/state/stats`).
 //!
-//! With correction on, each `/correct/state` (the frame's particles merged with the video's,
-//! Algorithm 1 lines 12–17) replaces the fluid particles before the next frame; the solids
-//! keep their own state.
+//! With correction on, each `/correct/state` (`correct.mode = "replace"`: the frame's particles
+//! merged with the video's, Algorithm 1 lines 12–17) replaces the fluid particles before the next
+//! frame, the solids keeping their own state; each `/correct/nudge` (`"nudge"`) is the column
+//! forcing of the next frame's substeps ([`ColumnForcing`], on the column lattice of the first
+//! volume).
+//!
+//! Diagnostics of the coupling, per frame: in `/sph/state/stats` `probe_pressure_ratio`, the
+//! mean of p/(ρ₀·g·d) over the particles deeper than 2h in a probe column (the domain's centre
+//! without solids, else the first of its quarter points clear of them by 4h; d below the
+//! column's surface by [`SurfaceGauge`]); in `/sph/solid/<name>/stats` `water_level_px` (the
+//! water around the solid by volume, [`SurfaceGauge::ring_volume_level`], over a ring from h to
+//! 3h beyond the solid's reach), `draft_px` (that level minus the solid's lowest point),
+//! `submerged_fraction`, `fluid_fz_over_weight` (the vertical force of the fluid, averaged over
+//! the frame's substeps, over the solid's weight) and `water_nearby` (fluid particles within 4h of a sample).
 //!
 //! The domain is the box around the first volume (its columns R inside the walls, the bed R
 //! below the lowest particle; the top is open). Every frame the time step is checked against
@@ -17,22 +28,28 @@
 use anyhow::{Result, anyhow, bail};
 
 use super::fluid::{Fluid, FluidParams, FluidState, Water};
+use super::forcing::{ColumnForcing, ColumnLattice};
+use super::gauge::{SurfaceGauge, horizontal_reach, submerged_fraction};
 use super::grid::{bounds, clear_of};
 use super::solid::RigidBody;
 use crate::artifact::{Artifact, ParticleKind, ParticleSet, RigidTransform};
-use crate::log::topics::{CORRECT_STATE, RECON_VOLUME, SPH_SOLID_PREFIX, SPH_STATE};
+use crate::log::topics::{CORRECT_NUDGE, CORRECT_STATE, RECON_VOLUME, SPH_SOLID_PREFIX, SPH_STATE};
 use crate::pipeline::stage::{Outbox, Stage, stats_record};
 use crate::scene::{Boundary, OnCflViolation, Scene};
 
 pub struct SphStage {
     scene: Scene,
     fluid: Option<Fluid>,
+    /// The first volume's column lattice, for the nudge's forcing.
+    lattice: Option<ColumnLattice>,
+    /// Each solid's force (gravity included) averaged over the last frame's substeps.
+    mean_force: Vec<nalgebra::Vector3<f64>>,
     last_frame: u32,
 }
 
 impl SphStage {
     pub fn new(scene: &Scene) -> Self {
-        Self { scene: scene.clone(), fluid: None, last_frame: 0 }
+        Self { scene: scene.clone(), fluid: None, lattice: None, mean_force: Vec::new(), last_frame: 0 }
     }
 
     fn start(&self, p: &ParticleSet) -> Result<Fluid> {
@@ -138,6 +155,7 @@ impl SphStage {
             set.kind.as_mut().expect("set").extend(std::iter::repeat_n(ParticleKind::Solid, n));
         }
         out.push(SPH_STATE, frame, Artifact::Particles(set));
+        let gauge = SurfaceGauge::new(&st.position, fluid.params.spacing);
         let stats = stats_record(
             frame,
             &[
@@ -147,10 +165,11 @@ impl SphStage {
                 ("max_density_error", err_max),
                 ("kinetic_energy_j", ke),
                 ("cfl", cfl),
+                ("probe_pressure_ratio", probe_pressure_ratio(fluid, &gauge)),
             ],
         );
         out.push(format!("{SPH_STATE}/stats"), frame, stats);
-        for body in &fluid.bodies {
+        for (bi, body) in fluid.bodies.iter().enumerate() {
             let topic = format!("{SPH_SOLID_PREFIX}{}", body.name);
             let q = body.orientation.coords;
             out.push(
@@ -167,7 +186,17 @@ impl SphStage {
             let mpp = self.scene.video.metres_per_pixel;
             let (v, w, f, t) =
                 (body.velocity, body.angular_velocity, body.force * mpp.powi(4), body.torque * mpp.powi(5));
+            let force = self.mean_force.get(bi).copied().unwrap_or(body.force);
+            let solid = solid_diagnostics(fluid, body, force, &gauge);
             let values = [
+                ("x_px", body.position.x),
+                ("y_px", body.position.y),
+                ("z_px", body.position.z),
+                ("water_level_px", solid.level),
+                ("draft_px", solid.draft),
+                ("submerged_fraction", solid.submerged),
+                ("fluid_fz_over_weight", solid.force_ratio),
+                ("water_nearby", solid.nearby),
                 ("vx", v.x),
                 ("vy", v.y),
                 ("vz", v.z),
@@ -192,8 +221,12 @@ impl SphStage {
         let dt = (1.0 / (self.scene.video.fps * f64::from(n))) as f32;
         let max_speed = self.scene.sph.max_speed as f32;
         let fluid = self.fluid.as_mut().expect("started");
+        self.mean_force = vec![nalgebra::Vector3::zeros(); fluid.bodies.len()];
         for _ in 0..n {
             fluid.step(dt);
+            for (sum, b) in self.mean_force.iter_mut().zip(&fluid.bodies) {
+                *sum += b.force / f64::from(n);
+            }
             let bad = fluid.state.velocity.iter().position(|v| {
                 let s2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
                 !s2.is_finite() || s2 > max_speed * max_speed
@@ -215,9 +248,28 @@ impl Stage for SphStage {
         "sph"
     }
     fn consumes(&self, topic: &str) -> bool {
-        topic == RECON_VOLUME || topic == CORRECT_STATE
+        topic == RECON_VOLUME || topic == CORRECT_STATE || topic == CORRECT_NUDGE
     }
     fn on_message(&mut self, topic: &str, frame: u32, artifact: &Artifact, out: &mut Outbox) -> Result<()> {
+        if topic == CORRECT_NUDGE {
+            let Artifact::Field(f) = artifact else { bail!("{topic} does not carry a field") };
+            let (fluid, lattice) = match (self.fluid.as_mut(), self.lattice) {
+                (Some(fl), Some(l)) => (fl, l),
+                _ => bail!("{topic} before the simulation started"),
+            };
+            if (f.width as usize, f.height as usize) != (lattice.dims[0], lattice.dims[1]) || f.planes.len() < 2 {
+                bail!(
+                    "{topic}: a {}×{} field with {} planes for a {}×{} column lattice",
+                    f.width,
+                    f.height,
+                    f.planes.len(),
+                    lattice.dims[0],
+                    lattice.dims[1]
+                );
+            }
+            fluid.forcing = Some(ColumnForcing { lattice, ax: f.planes[0].clone(), ay: f.planes[1].clone() });
+            return Ok(());
+        }
         let Artifact::Particles(p) = artifact else {
             bail!("{topic} does not carry particles");
         };
@@ -230,6 +282,7 @@ impl Stage for SphStage {
         }
         if self.fluid.is_none() {
             self.fluid = Some(self.start(p)?);
+            self.lattice = Some(ColumnLattice::of(&p.position, 2.0 * self.scene.volume.radius as f32)?);
         } else {
             for _ in self.last_frame..frame {
                 self.advance(frame)?;
@@ -238,4 +291,61 @@ impl Stage for SphStage {
         self.last_frame = frame;
         self.emit(frame, out)
     }
+}
+
+/// A solid's coupling figures (see the module doc).
+struct SolidDiagnostics {
+    level: f64,
+    draft: f64,
+    submerged: f64,
+    force_ratio: f64,
+    nearby: f64,
+}
+
+fn solid_diagnostics(
+    fluid: &Fluid,
+    body: &RigidBody,
+    force: nalgebra::Vector3<f64>,
+    gauge: &SurfaceGauge,
+) -> SolidDiagnostics {
+    let (s, h) = (fluid.params.spacing, fluid.params.kernels.h);
+    let points = body.points();
+    let centre = [body.position.x as f32, body.position.y as f32];
+    let reach = horizontal_reach(&points, centre, s);
+    let level = gauge.ring_volume_level(centre, reach + h, reach + 3.0 * h, 2.0 * h);
+    let bottom = points.iter().map(|p| p[2]).fold(f32::MAX, f32::min) - s / 2.0;
+    let weight = body.mass * -f64::from(fluid.params.gravity[2]);
+    let fluid_fz = force.z + weight;
+    let nearby = fluid.state.len() - clear_of(&points, &fluid.state.position, 4.0 * h).len();
+    SolidDiagnostics {
+        level: level.map_or(f64::NAN, f64::from),
+        draft: level.map_or(f64::NAN, |l| f64::from(l - bottom)),
+        submerged: level.map_or(0.0, |l| f64::from(submerged_fraction(&points, l, s))),
+        force_ratio: if weight > 0.0 { fluid_fz / weight } else { 0.0 },
+        nearby: nearby as f64,
+    }
+}
+
+/// The probe column's mean p/(ρ₀·g·d) below 2h (see the module doc); 0 where it has no water
+/// that deep.
+fn probe_pressure_ratio(fluid: &Fluid, gauge: &SurfaceGauge) -> f64 {
+    let (p, st) = (&fluid.params, &fluid.state);
+    let (lo, hi) = (p.domain_lo, p.domain_hi);
+    let at = |fx: f32, fy: f32| [lo[0] + fx * (hi[0] - lo[0]), lo[1] + fy * (hi[1] - lo[1]), 0.0];
+    let samples: Vec<[f32; 3]> = fluid.bodies.iter().flat_map(RigidBody::points).map(|q| [q[0], q[1], 0.0]).collect();
+    let candidates = [at(0.5, 0.5), at(0.25, 0.25), at(0.75, 0.25), at(0.25, 0.75), at(0.75, 0.75)];
+    let clear = clear_of(&samples, &candidates, 4.0 * p.kernels.h);
+    let Some(&first) = clear.first() else { return 0.0 };
+    let axis = candidates[first];
+    let Some(surface) = gauge.height(axis[0], axis[1]) else { return 0.0 };
+    let g = -p.gravity[2];
+    let (mut sum, mut n) = (0.0f64, 0usize);
+    for (x, pr) in st.position.iter().zip(&st.pressure) {
+        let d = surface - x[2];
+        if (x[0] - axis[0]).hypot(x[1] - axis[1]) <= p.radius && d > 2.0 * p.kernels.h {
+            sum += f64::from(*pr / (p.rest_density * g * d));
+            n += 1;
+        }
+    }
+    if n == 0 { 0.0 } else { sum / n as f64 }
 }

@@ -1,6 +1,6 @@
 //! The `mesh` pipeline stage (paper §5.4): per frame the fluid surface of the particles that
-//! enter the next frame — `/correct/state` when correction runs (and the first `/sph/state`,
-//! the simulation's start), else every `/sph/state` (fluid and splash particles, never the
+//! enter the next frame — `/correct/state` when correction replaces the state (`correct.mode =
+//! "replace"`; and the first `/sph/state`, the simulation's start), else every `/sph/state` (fluid and splash particles, never the
 //! solids' samples; with `mesh.particles = "band"` only the surface band of them) — as
 //! `/mesh/fluid`, and each solid's own mesh at its pose from
 //! `/sph/solid/<name>` as `/mesh/solid/<name>`. Statistics: `/mesh/fluid/stats` (particles,
@@ -27,7 +27,7 @@ impl MeshStage {
     pub fn new(scene: &Scene) -> Result<Self> {
         Ok(Self {
             params: SurfaceParams::new(scene),
-            corrected: scene.correct.enabled,
+            corrected: scene.correct.enabled && scene.correct.mode == crate::scene::CorrectMode::Replace,
             bodies: scene.solids.iter().map(body_mesh).collect::<Result<_>>()?,
             first_state_seen: false,
         })

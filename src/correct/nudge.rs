@@ -1,0 +1,276 @@
+//! The video coupled by relaxation forces (`correct.mode = "nudge"`): Newtonian relaxation, or
+//! nudging, as ocean and weather models assimilate observations (the reading in design.md's
+//! coupling notes), in place of the paper's §5.3 replacement of the state (Algorithm 1, the
+//! `"replace"` mode). No particle is moved, added or removed: the pressure field the simulation
+//! built stays consistent, and the water around a solid keeps its particles.
+//!
+//! After the substeps that reach frame k, per column c of the video's 2R lattice:
+//!
+//! 1. the height error e_c = w_c (H_c − S_c) between the video's surface H and the simulated
+//!    one S (both read by [`SurfaceGauge`], so they share its bias), less w_c·ē (ē = Σe/Σw) so
+//!    that the correction moves water and creates none: the particle count is fixed;
+//! 2. the depth-uniform horizontal velocity change Δū = ∇φ whose shallow-water divergence
+//!    (paper eq. 4, linearised about the simulated depth D) removes the error over τ_h:
+//!    −∇·(D ∇φ) = e/τ_h, five-point, zero flux at the border, solved by the conjugate gradients
+//!    of the reconstruction (deterministic reductions);
+//! 3. the target flow ū_video + Δū, with ū_video the horizontal velocity of the video column's
+//!    top particle (the surface value of the velocity stage's eq. 4 flow in either volume
+//!    profile), and the column's acceleration a_c = w_c (ū_video + Δū − ū_sim)/τ_v, ū_sim the
+//!    mean horizontal velocity of the simulated particles in the column.
+//!
+//! The sph stage applies a_c to every fluid particle of the column, at any depth (a
+//! depth-uniform forcing; the vertical motion follows from the fluid's own pressure), for the
+//! substeps to frame k + 1: the forcing is held for a frame, so τ_v is at least one frame.
+//! The weight w_c tapers from 0 within `correct.taper` of a solid horizontally to 1 at
+//! twice that: the water a solid displaces and the waves it makes are the simulation's own, not
+//! errors. Output: a [`Field`] on the column lattice (row j at the j-th lowest y), planes `ax`,
+//! `ay` [px/s²], `e` [px] and `w`.
+
+use crate::artifact::{Field, ParticleKind, ParticleSet};
+use crate::recon::cg;
+use crate::sim::forcing::ColumnLattice;
+use crate::sim::grid::NeighbourGrid;
+
+/// Nudging settings (scene `[correct]`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct NudgeParams {
+    /// τ_h [s].
+    pub height_relaxation: f64,
+    /// τ_v [s].
+    pub velocity_relaxation: f64,
+    /// The taper's inner radius around solids [px] (0 within, 1 beyond twice it).
+    pub solid_margin: f32,
+}
+
+/// What one nudge computed.
+#[derive(Clone, Debug)]
+pub struct Nudge {
+    /// `ax`, `ay`, `e`, `w` on the lattice.
+    pub field: Field,
+    /// The CG solve of step 2.
+    pub solve: cg::CgReport,
+    /// RMS of the weighted height error e [px].
+    pub error_rms: f64,
+    /// The mean height error ē removed from it [px] (the volume's drift per area).
+    pub error_mean: f64,
+}
+
+/// The forcing for the frame after `state` (simulated: fluid, splash and solid particles) from the
+/// `video` volume of the same frame, whose river bed is at `bed` (see the module doc).
+pub fn nudge(state: &ParticleSet, video: &ParticleSet, lattice: &ColumnLattice, bed: f32, p: &NudgeParams) -> Nudge {
+    let kind = |i: usize| state.kind.as_ref().map_or(ParticleKind::Fluid, |k| k[i]);
+    let (mut water, mut samples) = (Vec::new(), Vec::new());
+    for i in 0..state.len() {
+        if kind(i) == ParticleKind::Solid { samples.push(state.position[i]) } else { water.push(i) }
+    }
+    let water_at: Vec<[f32; 3]> = water.iter().map(|&i| state.position[i]).collect();
+    let (sim, seen) = (lattice.heights(&water_at), lattice.heights(&video.position));
+    let n = lattice.len();
+    let weight = taper(lattice, &samples, p.solid_margin);
+    // 1. The weighted height error, less its weighted mean.
+    let mut e: Vec<f64> = (0..n)
+        .map(|c| match (seen[c], sim[c]) {
+            (Some(h), Some(s)) => weight[c] * f64::from(h - s),
+            _ => 0.0,
+        })
+        .collect();
+    let total_weight: f64 = weight.iter().sum();
+    let error_mean = if total_weight > 0.0 { e.iter().sum::<f64>() / total_weight } else { 0.0 };
+    e.iter_mut().zip(&weight).for_each(|(e, w)| *e -= w * error_mean);
+    let error_rms = (e.iter().map(|e| e * e).sum::<f64>() / n.max(1) as f64).sqrt();
+    // 2. −∇·(D∇φ) = e/τ_h.
+    let depth: Vec<f64> = (0..n)
+        .map(|c| f64::from(sim[c].or(seen[c]).map_or(lattice.spacing, |s| (s - bed).max(lattice.spacing))))
+        .collect();
+    let rhs: Vec<f64> = e.iter().map(|e| e / p.height_relaxation).collect();
+    let (phi, solve) = solve_divergence(lattice, &depth, &rhs);
+    // 3. Target flow and the acceleration toward it.
+    let video_flow = top_velocities(lattice, video);
+    let sim_flow = mean_velocities(lattice, state, &water);
+    let [nx, ny] = lattice.dims;
+    let s = f64::from(lattice.spacing);
+    let gradient = |c: usize, axis: usize| -> f64 {
+        let (i, j) = (c % nx, c / nx);
+        let (k, len, step) = if axis == 0 { (i, nx, 1) } else { (j, ny, nx) };
+        let lo = if k > 0 { c - step } else { c };
+        let hi = if k + 1 < len { c + step } else { c };
+        if lo == hi { 0.0 } else { (phi[hi] - phi[lo]) / (s * (hi - lo) as f64 / step as f64) }
+    };
+    let mut field = Field::zeros(nx as u32, ny as u32, &["ax", "ay", "e", "w"]);
+    for c in 0..n {
+        for axis in 0..2 {
+            let target = f64::from(video_flow[c][axis]) + gradient(c, axis);
+            let a = weight[c] * (target - f64::from(sim_flow[c][axis])) / p.velocity_relaxation;
+            field.planes[axis][c] = a as f32;
+        }
+        field.planes[2][c] = e[c] as f32;
+        field.planes[3][c] = weight[c] as f32;
+    }
+    Nudge { field, solve, error_rms, error_mean }
+}
+
+/// Per column, 0 within `margin` of a solid sample horizontally, rising linearly to 1 at twice
+/// it; 1 everywhere without solids.
+fn taper(lattice: &ColumnLattice, samples: &[[f32; 3]], margin: f32) -> Vec<f64> {
+    if samples.is_empty() {
+        return vec![1.0; lattice.len()];
+    }
+    let flat: Vec<[f32; 3]> = samples.iter().map(|p| [p[0], p[1], 0.0]).collect();
+    let reach = 2.0 * margin.max(lattice.spacing);
+    let (lo, hi) = crate::sim::grid::bounds(&flat);
+    let mut grid = NeighbourGrid::new(reach, [lo[0] - reach, lo[1] - reach, -1.0], [hi[0] + reach, hi[1] + reach, 1.0]);
+    grid.build(&flat);
+    (0..lattice.len())
+        .map(|c| {
+            let a = lattice.axis(c);
+            let mut d2 = f32::MAX;
+            let inside = (0..2).all(|k| a[k] > lo[k] - reach && a[k] < hi[k] + reach);
+            if inside {
+                grid.for_each_near([a[0], a[1], 0.0], |slot| {
+                    let q = flat[grid.particle(slot)];
+                    d2 = d2.min((q[0] - a[0]).powi(2) + (q[1] - a[1]).powi(2));
+                });
+            }
+            let d = f64::from(d2.sqrt());
+            let m = f64::from(margin.max(lattice.spacing));
+            ((d - m) / m).clamp(0.0, 1.0)
+        })
+        .collect()
+}
+
+/// The horizontal velocity of each video column's top particle.
+fn top_velocities(lattice: &ColumnLattice, video: &ParticleSet) -> Vec<[f32; 2]> {
+    let mut top = vec![(f32::MIN, [0.0f32; 2]); lattice.len()];
+    for (x, v) in video.position.iter().zip(&video.velocity) {
+        let c = lattice.column(x[0], x[1]);
+        if x[2] > top[c].0 {
+            top[c] = (x[2], [v[0], v[1]]);
+        }
+    }
+    top.into_iter().map(|(_, v)| v).collect()
+}
+
+/// The mean horizontal velocity of the particles `water` of `state` in each column (0 where
+/// none), summed in particle order.
+fn mean_velocities(lattice: &ColumnLattice, state: &ParticleSet, water: &[usize]) -> Vec<[f32; 2]> {
+    let mut sum = vec![([0.0f64; 2], 0u32); lattice.len()];
+    for &i in water {
+        let (x, v) = (state.position[i], state.velocity[i]);
+        let cell = &mut sum[lattice.column(x[0], x[1])];
+        cell.0[0] += f64::from(v[0]);
+        cell.0[1] += f64::from(v[1]);
+        cell.1 += 1;
+    }
+    sum.into_iter()
+        .map(|(s, k)| if k == 0 { [0.0; 2] } else { [(s[0] / f64::from(k)) as f32, (s[1] / f64::from(k)) as f32] })
+        .collect()
+}
+
+/// Solves −∇·(D∇φ) = rhs on the lattice (five-point, zero flux at the border; the constant is
+/// fixed by a small multiple of φ added to the operator) by preconditioned CG.
+fn solve_divergence(lattice: &ColumnLattice, depth: &[f64], rhs: &[f64]) -> (Vec<f64>, cg::CgReport) {
+    let [nx, ny] = lattice.dims;
+    let inv_s2 = 1.0 / f64::from(lattice.spacing).powi(2);
+    let mean_depth = depth.iter().sum::<f64>() / depth.len().max(1) as f64;
+    let shift = 1e-6 * mean_depth * inv_s2;
+    let faces = |c: usize| -> [Option<usize>; 4] {
+        let (i, j) = (c % nx, c / nx);
+        [(i > 0).then(|| c - 1), (i + 1 < nx).then(|| c + 1), (j > 0).then(|| c - nx), (j + 1 < ny).then(|| c + nx)]
+    };
+    let diag: Vec<f64> = (0..nx * ny)
+        .map(|c| shift + faces(c).iter().flatten().map(|&m| 0.5 * (depth[c] + depth[m]) * inv_s2).sum::<f64>())
+        .collect();
+    let apply = |v: &[f64], out: &mut [f64]| {
+        use rayon::prelude::*;
+        out.par_iter_mut().enumerate().for_each(|(c, o)| {
+            let mut a = shift * v[c];
+            for &m in faces(c).iter().flatten() {
+                a += 0.5 * (depth[c] + depth[m]) * inv_s2 * (v[c] - v[m]);
+            }
+            *o = a;
+        });
+    };
+    let mut phi = vec![0.0; nx * ny];
+    let report = cg::solve(apply, &diag, rhs, &mut phi, 1e-6, 500);
+    (phi, report)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A still column lattice of `nx`×`ny` columns at 3 px with tops at `top(i, j)`.
+    fn volume(nx: usize, ny: usize, top: impl Fn(usize, usize) -> f32) -> ParticleSet {
+        let mut position = Vec::new();
+        for j in 0..ny {
+            for i in 0..nx {
+                let t = top(i, j);
+                let mut z = t;
+                while z > 0.0 {
+                    position.push([1.0 + 3.0 * i as f32, 1.0 + 3.0 * j as f32, z]);
+                    z -= 3.0;
+                }
+            }
+        }
+        let n = position.len();
+        ParticleSet { id: (0..n as u32).collect(), position, velocity: vec![[0.0; 3]; n], ..Default::default() }
+    }
+
+    #[test]
+    fn the_forcing_moves_water_from_high_to_low_and_its_divergence_is_the_error() {
+        // The simulation is flat at 30 px; the video has a hump of 2 px in the middle.
+        let (nx, ny) = (24, 16);
+        let sim = volume(nx, ny, |_, _| 30.0);
+        let hump = |i: usize, j: usize| {
+            let r2 = (i as f32 - 12.0).powi(2) + (j as f32 - 8.0).powi(2);
+            30.0 + 2.0 * (-r2 / 8.0).exp()
+        };
+        let video = volume(nx, ny, hump);
+        let lattice = ColumnLattice::of(&video.position, 3.0).unwrap();
+        assert_eq!(lattice.dims, [nx, ny]);
+        let p = NudgeParams { height_relaxation: 0.2, velocity_relaxation: 0.04, solid_margin: 12.0 };
+        let out = nudge(&sim, &video, &lattice, 0.0, &p);
+        assert!(out.solve.converged, "{:?}", out.solve);
+        let (ax, ay) = (&out.field.planes[0], &out.field.planes[1]);
+        // Water flows toward the hump: left of it the forcing points +x, right of it −x.
+        assert!(ax[8 * nx + 9] > 0.0 && ax[8 * nx + 15] < 0.0, "{} {}", ax[8 * nx + 9], ax[8 * nx + 15]);
+        assert!(ay[5 * nx + 12] > 0.0 && ay[11 * nx + 12] < 0.0);
+        // With ū_sim = ū_video = 0, a·τ_v = ∇φ: its discrete divergence −∇·(D a τ_v) returns
+        // e/τ_h where the error lives (central differences of the centred gradient, so compare
+        // the integrals over the hump rather than point values).
+        let e = &out.field.planes[2];
+        let (mut lifted, mut wanted) = (0.0f64, 0.0f64);
+        for j in 1..ny - 1 {
+            for i in 1..nx - 1 {
+                let c = j * nx + i;
+                let div = (f64::from(ax[c + 1] - ax[c - 1]) + f64::from(ay[c + nx] - ay[c - nx])) / 6.0;
+                if e[c] > 0.1 {
+                    lifted += -30.0 * div * p.velocity_relaxation;
+                    wanted += f64::from(e[c]) / p.height_relaxation;
+                }
+            }
+        }
+        assert!((lifted / wanted - 1.0).abs() < 0.2, "lifted {lifted}, wanted {wanted}");
+        // No net source: the error's weighted mean is removed.
+        assert!(e.iter().map(|&v| f64::from(v)).sum::<f64>().abs() < 1e-3);
+    }
+
+    #[test]
+    fn the_forcing_vanishes_near_a_solid_and_without_error() {
+        let (nx, ny) = (20, 20);
+        let flat = volume(nx, ny, |_, _| 20.0);
+        let mut sim = flat.clone();
+        sim.kind = Some(vec![ParticleKind::Fluid; sim.len()]);
+        sim.position.push([31.0, 31.0, 20.0]);
+        sim.velocity.push([0.0; 3]);
+        sim.id.push(99_999);
+        sim.kind.as_mut().unwrap().push(ParticleKind::Solid);
+        let lattice = ColumnLattice::of(&flat.position, 3.0).unwrap();
+        let p = NudgeParams { height_relaxation: 0.2, velocity_relaxation: 0.04, solid_margin: 9.0 };
+        let out = nudge(&sim, &flat, &lattice, 0.0, &p);
+        assert!(out.field.planes[0].iter().chain(&out.field.planes[1]).all(|a| a.abs() < 1e-6));
+        let w = &out.field.planes[3];
+        assert_eq!(w[lattice.column(31.0, 31.0)], 0.0);
+        assert_eq!(w[lattice.column(1.0, 1.0)], 1.0);
+    }
+}
