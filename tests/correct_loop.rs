@@ -205,3 +205,45 @@ fn a_nudged_box_rides_as_it_would_uncorrected_and_keeps_its_water() {
     assert!((mean_force - 1.0).abs() <= 0.1, "mean fluid force / weight {mean_force}");
     assert!(kept <= 0.02, "the water within 4h changed by {kept}");
 }
+
+/// Waves without solids under the nudge: the simulation keeps its particles and its volume,
+/// throws no spray, and its one-frame prediction of the video is printed beside no motion's.
+#[test]
+fn nudged_waves_keep_their_volume_and_throw_no_spray() {
+    let mut scene = pipeline::demo_scene();
+    scene.solids.clear();
+    let frames = 25;
+    let log = record("waves_nudged", &scene, 72, 48, frames);
+    let topic = "/correct/prediction/stats";
+    let (rms, mean) = (stat(&log, topic, "prediction_rms_px"), stat(&log, topic, "prediction_mean_px"));
+    let (still, ratio) = (stat(&log, topic, "still_rms_px"), stat(&log, topic, "volume_ratio"));
+    let (spray, count) = (stat(&log, topic, "spray"), stat(&log, topic, "fluid_particles"));
+    eprintln!("frame  prediction RMS [px]  signed mean [px]  no motion RMS [px]  V_sim/V_video  spray");
+    for k in 1..frames {
+        eprintln!(
+            "{k:>5} {:>20.3} {:>17.3} {:>19.3} {:>14.4} {:>6}",
+            rms[&k], mean[&k], still[&k], ratio[&k], spray[&k]
+        );
+        assert!((ratio[&k] - 1.0).abs() <= 0.01, "frame {k}: V_sim / V_video = {}", ratio[&k]);
+        assert!(spray[&k] <= 0.001 * count[&k], "frame {k}: {} spray particles", spray[&k]);
+        assert_eq!(count[&k], count[&1], "frame {k}: the particle count changed");
+    }
+    // What ICP would still add: the rigid drift between the video's volume and the nudged
+    // state (the "replace" mode's ICP, the scene's settings).
+    let (video, sim) = (particles(&log, "/recon/volume"), particles(&log, "/sph/state"));
+    let c = &scene.correct;
+    let params = vsph::correct::icp::IcpParams {
+        max_iterations: c.icp_max_iterations,
+        tolerance: c.icp_tolerance,
+        max_correspondence: c.max_correspondence,
+        trim_fraction: c.trim_fraction,
+    };
+    for k in [8, 16, 24] {
+        let target = &sim[&k].position;
+        let normals = vsph::correct::icp::normals(target, c.normal_neighbours as usize).unwrap();
+        let (m, _) = vsph::correct::icp::align(&video[&k].position, target, &normals, &params).unwrap();
+        let (t, angle) = (m.translation.vector, m.rotation.angle());
+        eprintln!("frame {k}: ICP would move the video by {:.3} px and {:.5} rad", t.norm(), angle);
+        assert!(t.norm() <= 1.0 && angle <= 0.01, "frame {k}: a rigid drift of {} px, {angle} rad", t.norm());
+    }
+}

@@ -3,8 +3,9 @@
 //! prediction of no motion, and whether it keeps its water.
 //!
 //! - `prediction_rms_px`, `prediction_mean_px`: the simulated surface of frame k (after the
-//!   substeps from k − 1, before any correction) minus the video's surface of frame k, over the
-//!   columns where both have water, read by the same gauge ([`SurfaceGauge`]);
+//!   substeps from k − 1, before any correction; its bulk, without spray, [`super::nudge::bulk`])
+//!   minus the video's surface of frame k, over the columns where both have water, read by the
+//!   same gauge ([`crate::sim::gauge::SurfaceGauge`]);
 //! - `still_rms_px`, `still_mean_px`: the video's frame k − 1 against its frame k (no motion);
 //! - `fluid_particles`, `volume_ratio`: the simulated water (fluid and splash) and its particle
 //!   count over the video's, leaving out the video particles inside a solid (closer than 2R to a
@@ -46,13 +47,15 @@ impl Diagnostics {
         seen: &[Option<f32>],
         before: Option<&[Option<f32>]>,
         splash_threshold: f32,
+        rest_density: f32,
     ) -> Self {
         let kind = |i: usize| state.kind.as_ref().map_or(ParticleKind::Fluid, |k| k[i]);
-        let (mut water, mut samples) = (Vec::new(), Vec::new());
+        let (mut water_index, mut samples) = (Vec::new(), Vec::new());
         for i in 0..state.len() {
-            if kind(i) == ParticleKind::Solid { samples.push(state.position[i]) } else { water.push(state.position[i]) }
+            if kind(i) == ParticleKind::Solid { samples.push(state.position[i]) } else { water_index.push(i) }
         }
-        let simulated = lattice.heights(&water);
+        let water: Vec<[f32; 3]> = water_index.iter().map(|&i| state.position[i]).collect();
+        let simulated = lattice.heights(&super::nudge::bulk(state, &water_index, rest_density));
         let video_water = clear_of(&samples, &video.position, lattice.spacing).len();
         Self {
             prediction: surface_error(&simulated, seen),

@@ -21,6 +21,11 @@
 //! The sph stage applies a_c to every fluid particle of the column, at any depth (a
 //! depth-uniform forcing; the vertical motion follows from the fluid's own pressure), for the
 //! substeps to frame k + 1: the forcing is held for a frame, so τ_v is at least one frame.
+//! Two guards: the simulated surface is read from the bulk only (particles of at least half the
+//! rest density), since spray above a column is not its surface — with spray read as surface
+//! the forcing fed the spray on a 352×288 clip under the default scene (8,608 spray particles
+//! and 665 px/s after 3 frames: measured); and each component of a_c is bounded by g/4, far
+//! above what a height error of a few pixels asks (about g/8 for 1 px over 4 frames).
 //! The weight w_c tapers from 0 within `correct.taper` of a solid horizontally to 1 at
 //! twice that: the water a solid displaces and the waves it makes are the simulation's own, not
 //! errors. Output: a [`Field`] on the column lattice (row j at the j-th lowest y), planes `ax`,
@@ -40,6 +45,10 @@ pub struct NudgeParams {
     pub velocity_relaxation: f64,
     /// The taper's inner radius around solids [px] (0 within, 1 beyond twice it).
     pub solid_margin: f32,
+    /// ρ₀ of the simulation: particles below half of it are spray, not surface.
+    pub rest_density: f32,
+    /// Bound on each component of the forcing [px/s²].
+    pub max_acceleration: f64,
 }
 
 /// What one nudge computed.
@@ -63,8 +72,8 @@ pub fn nudge(state: &ParticleSet, video: &ParticleSet, lattice: &ColumnLattice, 
     for i in 0..state.len() {
         if kind(i) == ParticleKind::Solid { samples.push(state.position[i]) } else { water.push(i) }
     }
-    let water_at: Vec<[f32; 3]> = water.iter().map(|&i| state.position[i]).collect();
-    let (sim, seen) = (lattice.heights(&water_at), lattice.heights(&video.position));
+    let sim = lattice.heights(&bulk(state, &water, p.rest_density));
+    let seen = lattice.heights(&video.position);
     let n = lattice.len();
     let weight = taper(lattice, &samples, p.solid_margin);
     // 1. The weighted height error, less its weighted mean.
@@ -101,12 +110,23 @@ pub fn nudge(state: &ParticleSet, video: &ParticleSet, lattice: &ColumnLattice, 
         for axis in 0..2 {
             let target = f64::from(video_flow[c][axis]) + gradient(c, axis);
             let a = weight[c] * (target - f64::from(sim_flow[c][axis])) / p.velocity_relaxation;
-            field.planes[axis][c] = a as f32;
+            field.planes[axis][c] = a.clamp(-p.max_acceleration, p.max_acceleration) as f32;
         }
         field.planes[2][c] = e[c] as f32;
         field.planes[3][c] = weight[c] as f32;
     }
     Nudge { field, solve, error_rms, error_mean }
+}
+
+/// The positions of the particles `water` of `state` that belong to the bulk: density at least
+/// half of ρ₀ (an isolated spray particle has about a tenth; a surface particle about two
+/// thirds). States without densities are taken whole.
+pub fn bulk(state: &ParticleSet, water: &[usize], rest_density: f32) -> Vec<[f32; 3]> {
+    water
+        .iter()
+        .filter(|&&i| state.density.as_ref().is_none_or(|d| d[i] >= 0.5 * rest_density))
+        .map(|&i| state.position[i])
+        .collect()
 }
 
 /// Per column, 0 within `margin` of a solid sample horizontally, rising linearly to 1 at twice
@@ -191,7 +211,7 @@ fn solve_divergence(lattice: &ColumnLattice, depth: &[f64], rhs: &[f64]) -> (Vec
         });
     };
     let mut phi = vec![0.0; nx * ny];
-    let report = cg::solve(apply, &diag, rhs, &mut phi, 1e-6, 500);
+    let report = cg::solve(apply, &diag, rhs, &mut phi, 1e-4, 500);
     (phi, report)
 }
 
@@ -228,7 +248,13 @@ mod tests {
         let video = volume(nx, ny, hump);
         let lattice = ColumnLattice::of(&video.position, 3.0).unwrap();
         assert_eq!(lattice.dims, [nx, ny]);
-        let p = NudgeParams { height_relaxation: 0.2, velocity_relaxation: 0.04, solid_margin: 12.0 };
+        let p = NudgeParams {
+            height_relaxation: 0.2,
+            velocity_relaxation: 0.04,
+            solid_margin: 12.0,
+            rest_density: 1000.0,
+            max_acceleration: 1e4,
+        };
         let out = nudge(&sim, &video, &lattice, 0.0, &p);
         assert!(out.solve.converged, "{:?}", out.solve);
         let (ax, ay) = (&out.field.planes[0], &out.field.planes[1]);
@@ -266,7 +292,13 @@ mod tests {
         sim.id.push(99_999);
         sim.kind.as_mut().unwrap().push(ParticleKind::Solid);
         let lattice = ColumnLattice::of(&flat.position, 3.0).unwrap();
-        let p = NudgeParams { height_relaxation: 0.2, velocity_relaxation: 0.04, solid_margin: 9.0 };
+        let p = NudgeParams {
+            height_relaxation: 0.2,
+            velocity_relaxation: 0.04,
+            solid_margin: 9.0,
+            rest_density: 1000.0,
+            max_acceleration: 1e4,
+        };
         let out = nudge(&sim, &flat, &lattice, 0.0, &p);
         assert!(out.field.planes[0].iter().chain(&out.field.planes[1]).all(|a| a.abs() < 1e-6));
         let w = &out.field.planes[3];

@@ -100,6 +100,9 @@ impl CorrectParams {
                 height_relaxation: c.height_relaxation / scene.video.fps,
                 velocity_relaxation: c.velocity_relaxation / scene.video.fps,
                 solid_margin: c.taper as f32,
+                rest_density: scene.sph.rest_density as f32,
+                max_acceleration: 0.25 * scene.sph.gravity.iter().map(|g| g * g).sum::<f64>().sqrt()
+                    / scene.video.metres_per_pixel,
             },
         }
     }
@@ -307,7 +310,15 @@ impl Stage for CorrectStage {
         let before = previous.and_then(|k| {
             self.heights.get(&k).cloned().or_else(|| self.volumes.get(&k).map(|v| lattice.heights(&v.position)))
         });
-        let d = Diagnostics::measure(state, video, &lattice, &seen, before.as_deref(), self.params.splash_threshold);
+        let d = Diagnostics::measure(
+            state,
+            video,
+            &lattice,
+            &seen,
+            before.as_deref(),
+            self.params.splash_threshold,
+            self.params.nudge.rest_density,
+        );
         out.push(format!("{CORRECT_PREDICTION}/stats"), frame, stats_record(frame, &d.values()));
         self.heights.retain(|&k, _| k >= frame);
         self.heights.insert(frame, seen);
