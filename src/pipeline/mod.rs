@@ -113,8 +113,9 @@ impl Runner {
     }
 
     /// Delivers a message to the stages that consume it, in pipeline order. Messages flow
-    /// downstream, except the one feedback edge of Algorithm 1: `/correct/state` goes back to
-    /// the sph stage, which continues from it in the next round.
+    /// downstream, except the coupling's feedback edge: `/correct/nudge` (the forcing) or
+    /// `/correct/state` (Algorithm 1's replaced state) goes back to the sph stage, which uses it
+    /// in the next round.
     fn deliver(&mut self, producer: Option<usize>, topic: &str, frame: u32, artifact: &Artifact) -> Result<()> {
         for i in 0..self.stages.len() {
             if Some(i) == producer || !self.stages[i].consumes(topic) {
