@@ -26,16 +26,15 @@ struct Floating {
     speed: f64,
 }
 
-/// Water 20 × 20 × 12 particles (60 × 60 × 36 px) in a tank, a 15 px box dropped on it, damped
-/// for 1.2 s and then left free for 0.3 s; the last 0.2 s are averaged.
-fn settle(relative_density: f64) -> Floating {
-    let (s, g) = (3.0f32, 981.0f32);
-    let (n, layers) = (20usize, 12usize);
-    let pos = common::block([n, n, layers], s, [s / 2.0; 3]);
+/// Water 20 × 20 × 12 particles (60 × 60 × 36 px) in a tank with a 15 px box of
+/// `relative_density` dropped on it.
+fn tank_with_box(relative_density: f64) -> Fluid {
+    let s = 3.0f32;
+    let pos = common::block([20, 20, 12], s, [s / 2.0; 3]);
     let count = pos.len();
-    let width = n as f32 * s;
-    let domain = ([0.0; 3], [width, width, 400.0]);
-    let params = FluidParams::new(s, 2.0, common::water(1000.0, 3000.0, 40.0), [0.0, 0.0, -g], domain, (2e5, 200.0));
+    let domain = ([0.0; 3], [60.0, 60.0, 400.0]);
+    let params =
+        FluidParams::new(s, 2.0, common::water(1000.0, 3000.0, 40.0), [0.0, 0.0, -981.0], domain, (2e5, 200.0));
     let fluid_mass = params.mass;
     let mut fluid = Fluid::new(params, FluidState::new(pos, vec![[0.0; 3]; count]));
     let toml = format!(
@@ -43,6 +42,15 @@ fn settle(relative_density: f64) -> Floating {
     );
     let scene = Scene::from_toml_str(&toml).unwrap();
     fluid.bodies.push(RigidBody::sample(&scene.solids[0], f64::from(s), 1000.0, fluid_mass).unwrap());
+    fluid
+}
+
+/// The tank of [`tank_with_box`], damped for 1.2 s and then left free for 0.3 s; the last 0.2 s
+/// are averaged.
+fn settle(relative_density: f64) -> Floating {
+    let (s, g, width) = (3.0f32, 981.0f32, 60.0f32);
+    let mut fluid = tank_with_box(relative_density);
+    let count = fluid.state.len();
     let weight = fluid.bodies[0].mass * f64::from(g);
     let (mut level, mut surface, mut cell_level, mut submerged, mut force, mut samples) =
         (0.0, 0.0, 0.0, 0.0, 0.0, 0usize);
@@ -105,18 +113,7 @@ fn a_floating_box_is_submerged_by_its_relative_density() {
 
 #[test]
 fn a_heavy_box_sinks_to_the_bed() {
-    let (s, g) = (3.0f32, 981.0f32);
-    let pos = common::block([20, 20, 12], s, [s / 2.0; 3]);
-    let count = pos.len();
-    let domain = ([0.0; 3], [60.0, 60.0, 400.0]);
-    let params = FluidParams::new(s, 2.0, common::water(1000.0, 3000.0, 40.0), [0.0, 0.0, -g], domain, (2e5, 200.0));
-    let fluid_mass = params.mass;
-    let mut fluid = Fluid::new(params, FluidState::new(pos, vec![[0.0; 3]; count]));
-    let scene = Scene::from_toml_str(
-        "[[solid]]\nname = \"box\"\nshape = \"box\"\nsize = [15.0, 15.0, 15.0]\nrelative_density = 2.0\nposition = [30.0, 30.0, 44.0]\n",
-    )
-    .unwrap();
-    fluid.bodies.push(RigidBody::sample(&scene.solids[0], f64::from(s), 1000.0, fluid_mass).unwrap());
+    let mut fluid = tank_with_box(2.0);
     for _ in 0..3000 {
         fluid.step(0.0005);
     }
