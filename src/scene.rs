@@ -162,6 +162,9 @@ pub enum Layers {
     /// round(depth/2R) + 1 particles evenly from the bed to the surface: no close pair under the
     /// top, so the start is nearer SPH equilibrium (spacing 2R·(1 ± 1/(2·layers))).
     Even,
+    /// As `Even`, with the layers pre-compressed to the hydrostatic density of `[sph]`'s
+    /// equation of state at their depth.
+    Hydrostatic,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]

@@ -122,6 +122,7 @@ fn velocity_is_finite_and_converges_at_extreme_alpha() {
 fn volume_of_a_flat_surface_matches_the_closed_form() {
     for smoothing in [0.0, 6.0] {
         let mut scene = Scene::default();
+        scene.volume.layers = vsph::scene::Layers::Lattice;
         scene.volume.smoothing_radius = smoothing;
         check_flat_volume(&scene);
     }

@@ -58,3 +58,67 @@ fn hydrostatic_column() {
     assert!(density_error <= 0.01, "mean density error {density_error}");
     assert!((pressure_ratio - 1.0).abs() <= 0.05, "pressure / hydrostatic = {pressure_ratio}");
 }
+
+/// Video water in equilibrium (paper §4.4 handed to §5.1): flat water laid by the volume stage,
+/// 16 × 16 columns between the walls (which continue the lattice, so this is
+/// a column among its like), run for one video frame under the default scene's water; the tops
+/// of the columns 2h or more from the walls are followed, at the default depth and at a depth
+/// half a layer off (61.5 px), where the rest-spacing layerings must stretch their columns.
+#[test]
+fn video_columns_start_in_equilibrium() {
+    use vsph::recon::volume::{ColumnTop, Compression, Layering, fill};
+    const N: usize = 16;
+    let (s, g, c) = (3.0f32, 981.0f32, 2000.0f32);
+    let eos = Compression::new(f64::from(g), f64::from(c), 7.0, f64::from(s), 2.0);
+    eprintln!("kappa = {:.4}", eos.response);
+    let run = |layers: Layering, depth: f64| -> (f64, f64) {
+        let tops: Vec<ColumnTop> = (0..N * N)
+            .map(|k| ColumnTop {
+                x: 1.0 + 3.0 * (k % N) as f64,
+                y: 1.0 + 3.0 * (k / N) as f64,
+                z: depth,
+                ..Default::default()
+            })
+            .collect();
+        let p = fill(&tops, N, 0.0, 1.5, 0.0, layers);
+        let r = s / 2.0;
+        let far = 1.0 + 3.0 * (N - 1) as f32;
+        let domain = ([1.0 - r, 1.0 - r, -r], [far + r, far + r, 400.0]);
+        let params = FluidParams::new(s, 2.0, common::water(1000.0, c, 40.0), [0.0, 0.0, -g], domain, (2e5, 200.0));
+        let mut fluid = Fluid::new(params, FluidState::new(p.position.clone(), p.velocity.clone()));
+        for _ in 0..40 {
+            fluid.step(0.001);
+        }
+        // The top particle of each column two kernel radii (4 columns) or more from the walls,
+        // by id (the state is sorted by cell as it runs; every column holds as many).
+        let inner = |k: usize| (4..N - 4).contains(&(k % N)) && (4..N - 4).contains(&(k / N));
+        let per_column = p.len() / (N * N);
+        let top_ids: Vec<usize> = (0..N * N).filter(|&k| inner(k)).map(|k| (k + 1) * per_column - 1).collect();
+        let moved: Vec<f64> = top_ids
+            .iter()
+            .map(|&id| {
+                let i = fluid.state.id.iter().position(|&x| x as usize == id).unwrap();
+                f64::from(fluid.state.position[i][2]) - f64::from(p.position[id][2])
+            })
+            .collect();
+        let mean = moved.iter().sum::<f64>() / moved.len() as f64;
+        (mean, f64::from(fluid.max_speed()))
+    };
+    let mut moved = std::collections::BTreeMap::new();
+    for depth in [60.0, 61.5] {
+        for (name, layers) in
+            [("lattice", Layering::Lattice), ("even", Layering::Even), ("hydrostatic", Layering::Hydrostatic(eos))]
+        {
+            let (m, speed) = run(layers, depth);
+            eprintln!("depth {depth} px, {name:>11}: top moved {m:+.3} px in one frame, largest speed {speed:.1} px/s");
+            moved.insert((depth.to_string(), name), m);
+        }
+    }
+    // Pre-compressed, the column moves a sixth of what the rest-spacing layerings do, at either
+    // depth (the 0.05 px is not reached: the lattice is only metastable in WCSPH).
+    for depth in ["60", "61.5"] {
+        let (even, hydrostatic) = (moved[&(depth.to_string(), "even")], moved[&(depth.to_string(), "hydrostatic")]);
+        assert!(hydrostatic.abs() <= 0.2, "depth {depth}: the hydrostatic column's top moved {hydrostatic} px");
+        assert!(hydrostatic.abs() <= even.abs() / 3.0, "depth {depth}: hydrostatic {hydrostatic} px, even {even} px");
+    }
+}

@@ -11,7 +11,7 @@ use super::{clean, remap, sfs, velocity, volume};
 use crate::artifact::{Artifact, Field, RgbImage};
 use crate::log::topics::{RECON_HEIGHT, RECON_HEIGHT_RAW, RECON_REMAP, RECON_VELOCITY, RECON_VOLUME, VIDEO_FRAME};
 use crate::pipeline::stage::{Outbox, Stage, stats_record as stats};
-use crate::scene::{Layers, Scene};
+use crate::scene::Scene;
 
 fn stats_topic(topic: &str) -> String {
     format!("{topic}/stats")
@@ -335,7 +335,7 @@ pub struct VolumeStage {
     /// The river bed, fixed at the first frame (see [`velocity::bed_level`]).
     bed: Option<f64>,
     sigma: f64,
-    layers: Layers,
+    layers: volume::Layering,
     join: Join<Field, Field>,
 }
 
@@ -347,7 +347,11 @@ impl VolumeStage {
             bed_depth: v.bed_depth,
             bed: None,
             sigma: v.smoothing_radius,
-            layers: v.layers,
+            layers: volume::Layering::new(v.layers, {
+                let s = &scene.sph;
+                let g = s.gravity.iter().map(|g| g * g).sum::<f64>().sqrt() / scene.video.metres_per_pixel;
+                volume::Compression::new(g, s.speed_of_sound, s.gamma, 2.0 * v.radius, s.support_factor)
+            }),
             join: Join::new(),
         }
     }

@@ -7,7 +7,21 @@
 //! particles at z_b + 2R·m while they stay at least R below the surface, and a top particle
 //! exactly on it (`layers = "lattice"`, the paper's); or, with `layers = "even"`,
 //! round(depth/2R) + 1 particles evenly from the bed to the surface, which avoids the lattice's
-//! close pair under the top (a gap anywhere in [R, 3R)) and so the SPH pressure spike there. A particle's velocity and acceleration are the surface values times
+//! close pair under the top (a gap anywhere in [R, 3R)) and so the SPH pressure spike there; or,
+//! with `layers = "hydrostatic"`, as "even" but with the layers pre-compressed to the density the
+//! simulation's equation of state gives at their depth, so that the column starts in
+//! hydrostatic equilibrium: at depth d the Tait equation asks ρ/ρ₀ = (1 + γgd/c_s²)^(1/γ) = 1 + δ,
+//! and the layers stand s(1 − δ/κ) apart, d measured from the column's top, with κ the
+//! strain response at which the simulation's own discrete forces balance gravity
+//! ([`Compression::new`]; 1.06 at the defaults). A column holds the nearest
+//! whole number of such gaps and stands on the bed, so its top lies within half a gap of the
+//! surface instead of on it: stretching the column to the surface, as "even" does, leaves its
+//! mean density at ρ₀ and it then sinks by g·D²/(2κc_s²) (0.4 px at the defaults) and rings.
+//! Measured on flat water 60 px deep (tests/sph_fluid.rs), one frame after the start: the tops
+//! of "lattice" and "even" columns fell 0.74 px and "hydrostatic" ones 0.13 px; 61.5 px deep,
+//! "lattice" threw its tops 30 px up (737 px/s, the close pair under the top), "even" lifted
+//! them 1.4 px, "hydrostatic" 0.13 px down.
+//! A particle's velocity and acceleration are the surface values times
 //! (z − z_b)/(s − z_b), 1 at the surface and 0 at the bed, then averaged over the neighbours
 //! within the smoothing radius σ with the weights of eq. 8, W(d) = 1 − 3d/(2σ) + d³/(2σ³); the
 //! bed layer stays at rest (no slip). Positions are in the world frame (x = column, y = height −
@@ -18,6 +32,114 @@ use rayon::prelude::*;
 
 use crate::artifact::ParticleSet;
 use crate::scene::Layers;
+
+/// The equation of state that `layers = "hydrostatic"` pre-compresses the columns for.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Compression {
+    /// γ·g/c_s² [1/px]: the Tait equation's ρ₀gd/B per pixel of depth.
+    pub head: f64,
+    pub gamma: f64,
+    /// κ: the strain of the layers is −δ/κ for the density excess δ the Tait equation asks.
+    pub response: f64,
+}
+
+impl Compression {
+    /// For gravity `g` [px/s²], speed of sound `c` [px/s], Tait γ, particle spacing `spacing`
+    /// [px] and kernel support `support_factor` × the spacing; κ from [`balanced_response`].
+    pub fn new(g: f64, c: f64, gamma: f64, spacing: f64, support_factor: f64) -> Self {
+        let mut eos = Self { head: gamma * g / (c * c), gamma, response: 1.0 };
+        eos.response = balanced_response(&eos, g, c, spacing, support_factor);
+        eos
+    }
+
+    /// The spacing of layers at depth `depth` [px] for the rest spacing `spacing`.
+    fn spacing(&self, spacing: f64, depth: f64) -> f64 {
+        let delta = (1.0 + self.head * depth.max(0.0)).powf(1.0 / self.gamma) - 1.0;
+        spacing * (1.0 - delta / self.response)
+    }
+}
+
+/// The κ at which the simulation's own discrete forces hold a layer of a pre-compressed lattice
+/// at rest: the z-acceleration (gravity plus the symmetric pressure force with its gradient
+/// normalisation, sim/fluid.rs) of a particle 30 px deep in a laterally infinite lattice whose
+/// layers stand s(1 − δ(d)/κ) apart, found by bisection: 1.059 at the defaults, near the
+/// kernel-sum density's own response 6 Σ z²(h² − r²)² / Σ (h² − r²)³ = 1.055.
+fn balanced_response(eos: &Compression, g: f64, c: f64, spacing: f64, support_factor: f64) -> f64 {
+    use crate::sim::fluid::{FluidParams, Water};
+    let water = Water { rest_density: 1000.0, speed_of_sound: c as f32, gamma: eos.gamma as f32, viscosity: 0.0 };
+    let p = FluidParams::new(spacing as f32, support_factor as f32, water, [0.0; 3], ([0.0; 3], [1.0; 3]), (0.0, 0.0));
+    let (s, h) = (spacing, f64::from(p.kernels.h));
+    let reach = (h / s).ceil() as i64;
+    let depth = 30.0;
+    let acceleration = |kappa: f64| -> f64 {
+        let trial = Compression { response: kappa, ..*eos };
+        // Layers k = −2·reach..=2·reach around the probe at z = 0, `depth` below the surface.
+        let n = 2 * reach;
+        let mut z = vec![0.0; (2 * n + 1) as usize];
+        for k in 1..=n as usize {
+            let (up, down) = (n as usize + k, n as usize - k);
+            z[up] = z[up - 1] + trial.spacing(s, depth - z[up - 1] - s / 2.0);
+            z[down] = z[down + 1] - trial.spacing(s, depth - z[down + 1] + s / 2.0);
+        }
+        let lateral = |dz: f64, f: &mut dyn FnMut(f64, f64)| {
+            for i in -reach..=reach {
+                for j in -reach..=reach {
+                    let r2 = ((i * i + j * j) as f64) * s * s + dz * dz;
+                    if r2 < h * h {
+                        f(r2, dz);
+                    }
+                }
+            }
+        };
+        let density = |k: usize| -> f64 {
+            let mut sum = 0.0;
+            for zk in &z {
+                lateral(z[k] - zk, &mut |r2, _| sum += f64::from(p.kernels.poly6(r2 as f32)));
+            }
+            f64::from(p.mass) * sum
+        };
+        let pressure = |rho: f64| f64::from(p.stiffness()) * ((rho / 1000.0).powf(eos.gamma) - 1.0);
+        let centre = n as usize;
+        let (rho0, p0) = (density(centre), pressure(density(centre)));
+        let mut a = -g;
+        for k in (centre - reach as usize)..=(centre + reach as usize) {
+            let (rho_k, p_k) = (density(k), pressure(density(k)));
+            let w = p0 / (rho0 * rho0) + p_k / (rho_k * rho_k);
+            lateral(z[centre] - z[k], &mut |r2, dz| {
+                if r2 > 0.0 {
+                    let grad = f64::from(p.kernels.spiky_grad_over_r(r2.sqrt() as f32));
+                    a += f64::from(p.pressure_scale) * f64::from(p.mass) * w * grad * dz;
+                }
+            });
+        }
+        a
+    };
+    // Too little compression (large κ) lets the layer fall.
+    let (mut lo, mut hi) = (0.2, 4.0);
+    for _ in 0..60 {
+        let mid = 0.5 * (lo + hi);
+        if acceleration(mid) < 0.0 { hi = mid } else { lo = mid }
+    }
+    0.5 * (lo + hi)
+}
+
+/// `volume.layers` with what it needs.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Layering {
+    Lattice,
+    Even,
+    Hydrostatic(Compression),
+}
+
+impl Layering {
+    pub fn new(layers: Layers, compression: Compression) -> Self {
+        match layers {
+            Layers::Lattice => Self::Lattice,
+            Layers::Even => Self::Even,
+            Layers::Hydrostatic => Self::Hydrostatic(compression),
+        }
+    }
+}
 
 /// Surface values of one particle column.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -74,14 +196,53 @@ pub fn column_count(depth: f64, radius: f64) -> usize {
     if depth < radius { 1 } else { ((depth - radius) / (2.0 * radius)).floor() as usize + 2 }
 }
 
-/// The particle count of a column of `depth` and the spacing of its layers below the top.
-pub fn column_layers(depth: f64, radius: f64, layers: Layers) -> (usize, f64) {
+/// The particle count of a column of `depth` and the spacing of its layers below the top
+/// (for "hydrostatic": the height of its top above the bed).
+pub fn column_layers(depth: f64, radius: f64, layers: Layering) -> (usize, f64) {
     let spacing = 2.0 * radius;
     match layers {
-        Layers::Lattice => (column_count(depth, radius), spacing),
-        Layers::Even => {
+        Layering::Lattice => (column_count(depth, radius), spacing),
+        Layering::Even => {
             let gaps = (depth / spacing).round();
             if gaps < 1.0 { (1, spacing) } else { (gaps as usize + 1, depth / gaps) }
+        }
+        Layering::Hydrostatic(eos) => {
+            // Compressed gaps from the surface down, the last one fractional.
+            let (mut d, mut gaps) = (0.0, 0.0);
+            while d < depth {
+                let step = eos.spacing(spacing, d + spacing / 2.0);
+                gaps += ((depth - d) / step).min(1.0);
+                d += step;
+            }
+            let whole = gaps.round();
+            if whole < 1.0 {
+                return (1, depth);
+            }
+            let mut d = 0.0;
+            for _ in 0..whole as usize {
+                d += eos.spacing(spacing, d + spacing / 2.0);
+            }
+            (whole as usize + 1, d)
+        }
+    }
+}
+
+/// Heights above the bed of the `n` particles of a column of `depth`, bottom up, into `out`
+/// (`param` from [`column_layers`]); the top is on the surface but for "hydrostatic".
+fn column_heights(depth: f64, n: usize, param: f64, radius: f64, layers: Layering, out: &mut Vec<f64>) {
+    out.clear();
+    match layers {
+        Layering::Lattice | Layering::Even => {
+            out.extend((0..n).map(|m| if m + 1 == n { depth } else { param * m as f64 }))
+        }
+        Layering::Hydrostatic(eos) => {
+            let spacing = 2.0 * radius;
+            let mut d = 0.0;
+            out.resize(n, 0.0);
+            for u in 0..n {
+                out[n - 1 - u] = (param - d).max(0.0);
+                d += eos.spacing(spacing, d + spacing / 2.0);
+            }
         }
     }
 }
@@ -97,7 +258,7 @@ pub fn kernel(d: f64, sigma: f64) -> f64 {
 }
 
 /// The volume particles under `tops` with the bed at `bed` (see the module doc).
-pub fn fill(tops: &[ColumnTop], columns_x: usize, bed: f64, radius: f64, sigma: f64, layers: Layers) -> ParticleSet {
+pub fn fill(tops: &[ColumnTop], columns_x: usize, bed: f64, radius: f64, sigma: f64, layers: Layering) -> ParticleSet {
     let layout: Vec<(usize, f64)> = tops.par_iter().map(|t| column_layers(t.z - bed, radius, layers)).collect();
     let mut start = Vec::with_capacity(tops.len() + 1);
     start.push(0);
@@ -111,12 +272,14 @@ pub fn fill(tops: &[ColumnTop], columns_x: usize, bed: f64, radius: f64, sigma: 
         .zip(per_task(&mut factor, &start))
         .zip(per_task(&mut position, &start))
         .for_each(|(((cols, z), (_, factor)), (_, position))| {
-            let mut i = 0;
+            let (mut i, mut heights) = (0, Vec::new());
             for c in cols {
-                let (t, (n, spacing)) = (&tops[c], layout[c]);
+                let (t, (n, param)) = (&tops[c], layout[c]);
                 let depth = t.z - bed;
-                for m in 0..n {
-                    let zm = if m + 1 == n { t.z } else { bed + spacing * m as f64 };
+                column_heights(depth, n, param, radius, layers, &mut heights);
+                let on_surface = !matches!(layers, Layering::Hydrostatic(_));
+                for (m, &above) in heights.iter().enumerate() {
+                    let zm = if m + 1 == n && on_surface { t.z } else { bed + above };
                     z[i] = zm;
                     factor[i] = if depth > 0.0 { ((zm - bed) / depth).clamp(0.0, 1.0) } else { 1.0 };
                     position[i] = [t.x as f32, t.y as f32, zm as f32];
@@ -301,5 +464,30 @@ impl<'a> NeighbourColumns<'a> {
                 }
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn hydrostatic_columns_stand_on_the_bed_compressed_with_depth() {
+        let eos = Compression::new(981.0, 2000.0, 7.0, 3.0, 2.0);
+        assert!((eos.response - 1.059).abs() < 0.01, "κ = {}", eos.response);
+        let layers = Layering::Hydrostatic(eos);
+        let (n, top) = column_layers(60.0, 1.5, layers);
+        // 20.13 compressed gaps in 60 px: 20 of them, the top 0.4 px under the surface.
+        assert_eq!(n, 21);
+        assert!((top - 59.6).abs() < 0.05, "top {top}");
+        let mut z = Vec::new();
+        column_heights(60.0, n, top, 1.5, layers, &mut z);
+        assert_eq!((z[0], z[n - 1]), (0.0, top));
+        let gaps: Vec<f64> = z.windows(2).map(|w| w[1] - w[0]).collect();
+        assert!(gaps.windows(2).all(|g| g[0] < g[1]), "deeper gaps are closer: {gaps:?}");
+        // The deepest gap: the Tait density at 60 px, (1 + γg·60/c²)^(1/γ) − 1 = 1.41 %, over κ.
+        assert!((gaps[0] / 3.0 - (1.0 - 0.01412 / eos.response)).abs() < 1e-3, "{}", gaps[0]);
+        // Shallow water: one particle.
+        assert_eq!(column_layers(1.0, 1.5, layers), (1, 1.0));
     }
 }
