@@ -65,12 +65,11 @@ pub fn demo_spec() -> SynthSpec {
 
 /// The scene of the built-in demo: the defaults with the demo's light, the global SFS method
 /// (Tsai–Shah recovers little of a wave's height: r ≈ 0.1 against 0.99, tests/recon_sfs.rs),
-/// `velocity.magnitude_weight = 0.01` (else eq. 7 returns the waves' phase velocity), and a box of half the water's density floating in the middle.
+/// and a box of half the water's density floating in the middle.
 pub fn demo_scene() -> Scene {
     let mut scene = Scene::default();
     scene.sfs.light = crate::synth::scene_light(&demo_spec());
     scene.sfs.method = crate::scene::SfsMethod::Global;
-    scene.velocity.magnitude_weight = 0.01;
     // 8× coarser flow: 30× faster, correlation with the water's flow 0.901 against 0.904.
     scene.velocity.coarsening = 3;
     scene.volume.layers = crate::scene::Layers::Even;
