@@ -3,13 +3,18 @@
 //! prediction of no motion, and whether it keeps its water.
 //!
 //! - `prediction_rms_px`, `prediction_mean_px`: the simulated surface of frame k (after the
-//!   substeps from k − 1, before any correction; its bulk, without spray, [`super::nudge::bulk`])
-//!   minus the video's surface of frame k, over the columns where both have water, read by the
-//!   same gauge ([`crate::sim::gauge::SurfaceGauge`]);
-//! - `still_rms_px`, `still_mean_px`: the video's frame k − 1 against its frame k (no motion);
-//! - `fluid_particles`, `volume_ratio`: the simulated water (fluid and splash) and its particle
-//!   count over the video's, leaving out the video particles inside a solid (closer than 2R to a
-//!   sample), since the simulation displaced those when it started;
+//!   substeps from k − 1, before any correction; its bulk, without spray, [`super::nudge::bulk`],
+//!   read by [`crate::sim::gauge::SurfaceGauge`]) minus the video's surface of frame k (its
+//!   height field `/recon/height` read alike, [`ColumnLattice::surface`]: not its particles,
+//!   whose tops a layering may place up to half a layer off the surface);
+//! - `still_rms_px`, `still_mean_px`: the video's surface of frame k − 1 against its frame k
+//!   (the prediction of no motion);
+//! - `fluid_particles`, `volume_ratio`: the simulated water (fluid and splash) and its volume
+//!   over the video's: N·(2R)³ plus the solids' samples below the video's surface, each (2R)³,
+//!   over Σ_c (h_c − z_bed + 2R)·(2R)², the water the video's surface holds above the bed
+//!   (its particles stand from the bed to the surface, the bottom and top ones half outside);
+//!   the particle counts of the layerings round each column to whole layers, which moved the
+//!   count-based ratio by up to 1.2 % over 10 frames of gentle waves (measured);
 //! - `spray`: simulated particles farther than `correct.splash_threshold` from every video
 //!   particle (water thrown out of the video's volume).
 
@@ -40,12 +45,17 @@ pub struct Diagnostics {
 impl Diagnostics {
     /// `state` (simulated, with its solids' samples) against `video` of the same frame, whose
     /// surface heights are `seen`; `before`: the video's heights one frame earlier.
+    /// `columns`: the video's block-mean surface heights (`recon::volume::surface_columns`) over
+    /// its bed at `bed`.
+    #[allow(clippy::too_many_arguments)]
     pub fn measure(
         state: &ParticleSet,
         video: &ParticleSet,
         lattice: &ColumnLattice,
         seen: &[Option<f32>],
         before: Option<&[Option<f32>]>,
+        columns: &[([f64; 2], f64)],
+        bed: f32,
         splash_threshold: f32,
         rest_density: f32,
     ) -> Self {
@@ -56,12 +66,19 @@ impl Diagnostics {
         }
         let water: Vec<[f32; 3]> = water_index.iter().map(|&i| state.position[i]).collect();
         let simulated = lattice.heights(&super::nudge::bulk(state, &water_index, rest_density));
-        let video_water = clear_of(&samples, &video.position, lattice.spacing).len();
+        let s = f64::from(lattice.spacing);
+        let video_volume: f64 = columns.iter().map(|(_, h)| (h - f64::from(bed) + s).max(0.0) * s * s).sum();
+        let mut level = vec![f64::NEG_INFINITY; lattice.len()];
+        for (axis, h) in columns {
+            level[lattice.column(axis[0] as f32, axis[1] as f32)] = *h;
+        }
+        let displaced = samples.iter().filter(|q| f64::from(q[2]) < level[lattice.column(q[0], q[1])]).count();
+        let simulated_volume = (water.len() + displaced) as f64 * s * s * s;
         Self {
             prediction: surface_error(&simulated, seen),
             still: before.map(|b| surface_error(b, seen)),
             fluid_particles: water.len(),
-            volume_ratio: water.len() as f64 / video_water.max(1) as f64,
+            volume_ratio: simulated_volume / video_volume.max(f64::MIN_POSITIVE),
             spray: clear_of(&video.position, &water, splash_threshold).len(),
         }
     }

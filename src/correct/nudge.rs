@@ -6,8 +6,9 @@
 //!
 //! After the substeps that reach frame k, per column c of the video's 2R lattice:
 //!
-//! 1. the height error e_c = w_c (H_c − S_c) between the video's surface H and the simulated
-//!    one S (both read by [`SurfaceGauge`], so they share its bias), less w_c·ē (ē = Σe/Σw) so
+//! 1. the height error e_c = w_c (H_c − S_c) between the video's surface H (the height field,
+//!    read on the lattice as the simulated one S is read from its particles by
+//!    [`crate::sim::gauge::SurfaceGauge`], so they share its bias) less w_c·ē (ē = Σe/Σw) so
 //!    that the correction moves water and creates none: the particle count is fixed;
 //! 2. the depth-uniform horizontal velocity change Δū = ∇φ whose shallow-water divergence
 //!    (paper eq. 4, linearised about the simulated depth D) removes the error over τ_h:
@@ -65,15 +66,22 @@ pub struct Nudge {
 }
 
 /// The forcing for the frame after `state` (simulated: fluid, splash and solid particles) from the
-/// `video` volume of the same frame, whose river bed is at `bed` (see the module doc).
-pub fn nudge(state: &ParticleSet, video: &ParticleSet, lattice: &ColumnLattice, bed: f32, p: &NudgeParams) -> Nudge {
+/// video of the same frame: its surface `seen` on the lattice ([`ColumnLattice::surface`]) and
+/// its `video` volume (the flow), whose river bed is at `bed` (see the module doc).
+pub fn nudge(
+    state: &ParticleSet,
+    seen: &[Option<f32>],
+    video: &ParticleSet,
+    lattice: &ColumnLattice,
+    bed: f32,
+    p: &NudgeParams,
+) -> Nudge {
     let kind = |i: usize| state.kind.as_ref().map_or(ParticleKind::Fluid, |k| k[i]);
     let (mut water, mut samples) = (Vec::new(), Vec::new());
     for i in 0..state.len() {
         if kind(i) == ParticleKind::Solid { samples.push(state.position[i]) } else { water.push(i) }
     }
     let sim = lattice.heights(&bulk(state, &water, p.rest_density));
-    let seen = lattice.heights(&video.position);
     let n = lattice.len();
     let weight = taper(lattice, &samples, p.solid_margin);
     // 1. The weighted height error, less its weighted mean.
@@ -255,7 +263,8 @@ mod tests {
             rest_density: 1000.0,
             max_acceleration: 1e4,
         };
-        let out = nudge(&sim, &video, &lattice, 0.0, &p);
+        let seen = lattice.heights(&video.position);
+        let out = nudge(&sim, &seen, &video, &lattice, 0.0, &p);
         assert!(out.solve.converged, "{:?}", out.solve);
         let (ax, ay) = (&out.field.planes[0], &out.field.planes[1]);
         // Water flows toward the hump: left of it the forcing points +x, right of it −x.
@@ -299,7 +308,8 @@ mod tests {
             rest_density: 1000.0,
             max_acceleration: 1e4,
         };
-        let out = nudge(&sim, &flat, &lattice, 0.0, &p);
+        let seen = lattice.heights(&flat.position);
+        let out = nudge(&sim, &seen, &flat, &lattice, 0.0, &p);
         assert!(out.field.planes[0].iter().chain(&out.field.planes[1]).all(|a| a.abs() < 1e-6));
         let w = &out.field.planes[3];
         assert_eq!(w[lattice.column(31.0, 31.0)], 0.0);

@@ -1,7 +1,7 @@
 //! The `correct` pipeline stage (paper §5.3): each simulated state `/sph/state` of frame k (after
 //! the substeps from k − 1) is coupled to the video's volume particles of the same frame,
-//! `/recon/volume` k, in one of two modes (`correct.mode`), and measured against it either way
-//! (`/correct/prediction/stats`, [`super::diagnose`]).
+//! `/recon/volume` k and its surface `/recon/height` k, in one of two modes (`correct.mode`),
+//! and measured against it either way (`/correct/prediction/stats`, [`super::diagnose`]).
 //!
 //! `"nudge"` (the default): the relaxation forces of [`super::nudge`] for the frame after k,
 //! `/correct/nudge` (Field on the column lattice) with `/correct/nudge/stats` (RMS and mean of
@@ -41,8 +41,11 @@ use super::icp::{self, IcpParams};
 use super::merge::{MergeCounts, merge};
 use super::nudge::{NudgeParams, nudge};
 use crate::artifact::{Artifact, ParticleKind, ParticleSet, RigidTransform};
-use crate::log::topics::{CORRECT_ICP, CORRECT_NUDGE, CORRECT_PREDICTION, CORRECT_STATE, RECON_VOLUME, SPH_STATE};
+use crate::log::topics::{
+    CORRECT_ICP, CORRECT_NUDGE, CORRECT_PREDICTION, CORRECT_STATE, RECON_HEIGHT, RECON_VOLUME, SPH_STATE,
+};
 use crate::pipeline::stage::{Outbox, Stage, stats_record};
+use crate::recon::volume::surface_columns;
 use crate::scene::{CorrectMode, IcpPoints, Scene};
 use crate::sim::forcing::ColumnLattice;
 use crate::sim::grid::clear_of;
@@ -230,8 +233,8 @@ pub struct CorrectStage {
     /// runner may deliver either first: the volume reaches the sph stage before this one).
     volumes: BTreeMap<u32, ParticleSet>,
     states: BTreeMap<u32, ParticleSet>,
-    /// The video's surface heights of the last frames, for the no-motion baseline.
-    heights: BTreeMap<u32, Vec<Option<f32>>>,
+    /// The video's height fields (`/recon/height`) of this frame and the one before.
+    heights: BTreeMap<u32, crate::artifact::Field>,
     started: bool,
 }
 
@@ -284,9 +287,14 @@ impl Stage for CorrectStage {
         "correct"
     }
     fn consumes(&self, topic: &str) -> bool {
-        topic == RECON_VOLUME || topic == SPH_STATE
+        topic == RECON_VOLUME || topic == SPH_STATE || topic == RECON_HEIGHT
     }
     fn on_message(&mut self, topic: &str, frame: u32, artifact: &Artifact, out: &mut Outbox) -> Result<()> {
+        if topic == RECON_HEIGHT {
+            let Artifact::Field(f) = artifact else { bail!("{topic} does not carry a field") };
+            self.heights.insert(frame, f.clone());
+            return Ok(());
+        }
         let Artifact::Particles(p) = artifact else {
             bail!("{topic} does not carry particles");
         };
@@ -304,29 +312,36 @@ impl Stage for CorrectStage {
         };
         let (state, video) = if topic == SPH_STATE { (p, &partner) } else { (&partner, p) };
         let lattice = ColumnLattice::of(&video.position, self.params.spacing)?;
-        let seen = lattice.heights(&video.position);
-        // The frame before: measured when it was corrected, or the simulation's start.
-        let previous = frame.checked_sub(1);
-        let before = previous.and_then(|k| {
-            self.heights.get(&k).cloned().or_else(|| self.volumes.get(&k).map(|v| lattice.heights(&v.position)))
-        });
+        let spacing = f64::from(self.params.spacing);
+        let columns_of = |f: &crate::artifact::Field| -> Result<Vec<([f64; 2], f64)>> {
+            let h = f.plane("h").ok_or_else(|| anyhow::anyhow!("{RECON_HEIGHT} has no plane `h`"))?;
+            Ok(surface_columns(h, f.width as usize, f.height as usize, spacing))
+        };
+        let Some(now) = self.heights.get(&frame) else {
+            bail!("frame {frame}: {RECON_HEIGHT} is missing (the correct stage reads the video's surface from it)");
+        };
+        let columns = columns_of(now)?;
+        let seen = lattice.surface(&columns);
+        let before = frame.checked_sub(1).and_then(|k| self.heights.get(&k)).map(columns_of).transpose()?;
+        let before = before.map(|c| lattice.surface(&c));
+        let bed = video.position.iter().map(|x| x[2]).fold(f32::MAX, f32::min);
         let d = Diagnostics::measure(
             state,
             video,
             &lattice,
             &seen,
             before.as_deref(),
+            &columns,
+            bed,
             self.params.splash_threshold,
             self.params.nudge.rest_density,
         );
         out.push(format!("{CORRECT_PREDICTION}/stats"), frame, stats_record(frame, &d.values()));
         self.heights.retain(|&k, _| k >= frame);
-        self.heights.insert(frame, seen);
         match self.params.mode {
             CorrectMode::Replace => Self::emit(frame, &correct(state, video, &self.params)?, out),
             CorrectMode::Nudge => {
-                let bed = video.position.iter().map(|x| x[2]).fold(f32::MAX, f32::min);
-                let n = nudge(state, video, &lattice, bed, &self.params.nudge);
+                let n = nudge(state, &seen, video, &lattice, bed, &self.params.nudge);
                 let largest = n.field.planes[0].iter().chain(&n.field.planes[1]).fold(0.0f32, |m, a| m.max(a.abs()));
                 let stats = [
                     ("error_rms_px", n.error_rms),

@@ -72,7 +72,6 @@ pub fn demo_scene() -> Scene {
     scene.sfs.method = crate::scene::SfsMethod::Global;
     // 8× coarser flow: 30× faster, correlation with the water's flow 0.901 against 0.904.
     scene.velocity.coarsening = 3;
-    scene.volume.layers = crate::scene::Layers::Even;
     let spec = demo_spec();
     scene.solids.push(crate::scene::Solid {
         name: "box".into(),

@@ -190,6 +190,21 @@ pub fn column_tops(h: &[f32], planes: [&[f32]; 6], w: usize, hh: usize, spacing:
         .collect()
 }
 
+/// The block-mean surface height of each particle column and its axis (x, y) in the world,
+/// in the order and at the places of [`column_tops`].
+pub fn surface_columns(h: &[f32], w: usize, hh: usize, spacing: f64) -> Vec<([f64; 2], f64)> {
+    let (cols, rows) = (blocks(w, spacing), blocks(hh, spacing));
+    rows.iter()
+        .flat_map(|&(r0, r1)| {
+            cols.iter().map(move |&(c0, c1)| {
+                let sum: f64 = (r0..r1).flat_map(|r| &h[r * w + c0..r * w + c1]).map(|&v| f64::from(v)).sum();
+                let axis = [(c0 + c1 - 1) as f64 / 2.0, hh as f64 - 1.0 - (r0 + r1 - 1) as f64 / 2.0];
+                (axis, sum / ((r1 - r0) * (c1 - c0)) as f64)
+            })
+        })
+        .collect()
+}
+
 /// Particles per column for a surface `depth` above the bed at radius R: the layers
 /// z_b + 2R·m ≤ s − R, and the top.
 pub fn column_count(depth: f64, radius: f64) -> usize {

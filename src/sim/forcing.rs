@@ -53,6 +53,37 @@ impl ColumnLattice {
         at(y, 1) * self.dims[0] + at(x, 0)
     }
 
+    /// The surface heights `columns` (axis, height; the video's own surface, as
+    /// `recon::volume::surface_columns` gives it) read as [`SurfaceGauge::height`] reads
+    /// particles on the surface: the highest within one spacing of each axis, plus R.
+    pub fn surface(&self, columns: &[([f64; 2], f64)]) -> Vec<Option<f32>> {
+        let mut at = vec![None::<f32>; self.len()];
+        for (axis, z) in columns {
+            let c = self.column(axis[0] as f32, axis[1] as f32);
+            at[c] = Some(*z as f32);
+        }
+        let [nx, ny] = self.dims;
+        (0..self.len())
+            .map(|c| {
+                let (i, j) = (c % nx, c / nx);
+                let mut near = vec![at[c]];
+                if i > 0 {
+                    near.push(at[c - 1]);
+                }
+                if i + 1 < nx {
+                    near.push(at[c + 1]);
+                }
+                if j > 0 {
+                    near.push(at[c - nx]);
+                }
+                if j + 1 < ny {
+                    near.push(at[c + nx]);
+                }
+                near.into_iter().flatten().reduce(f32::max).map(|z| z + self.spacing / 2.0)
+            })
+            .collect()
+    }
+
     /// The surface height over every axis ([`SurfaceGauge::height`]).
     pub fn heights(&self, points: &[[f32; 3]]) -> Vec<Option<f32>> {
         let gauge = SurfaceGauge::new(points, self.spacing);
