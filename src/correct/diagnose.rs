@@ -2,10 +2,11 @@
 //! in either mode: how well the simulation predicts the video one frame on, against the
 //! prediction of no motion, and whether it keeps its water.
 //!
-//! - `prediction_rms_px`, `prediction_mean_px`: the simulated surface of frame k (after the
+//! - `prediction_rms_px`, `prediction_mean_px`: away from solids (where the taper of
+//!   [`super::nudge`] is not 0), the simulated surface of frame k (after the
 //!   substeps from k − 1, before any correction; its bulk, without spray, [`super::nudge::bulk`],
 //!   read by [`crate::sim::gauge::SurfaceGauge`]) minus the video's surface of frame k (its
-//!   height field `/recon/height` read alike, [`ColumnLattice::surface`]: not its particles,
+//!   height field `/recon/height` read alike, [`crate::sim::forcing::ColumnLattice::surface`]: not its particles,
 //!   whose tops a layering may place up to half a layer off the surface);
 //! - `still_rms_px`, `still_mean_px`: the video's surface of frame k − 1 against its frame k
 //!   (the prediction of no motion);
@@ -18,8 +19,8 @@
 //! - `spray`: simulated particles farther than `correct.splash_threshold` from every video
 //!   particle (water thrown out of the video's volume).
 
-use crate::artifact::{ParticleKind, ParticleSet};
-use crate::sim::forcing::ColumnLattice;
+use super::nudge::FrameSurfaces;
+use crate::artifact::ParticleSet;
 use crate::sim::grid::clear_of;
 
 /// RMS and mean of a − b over the columns where both have water (0, 0 where none do).
@@ -43,29 +44,24 @@ pub struct Diagnostics {
 }
 
 impl Diagnostics {
-    /// `state` (simulated, with its solids' samples) against `video` of the same frame, whose
-    /// surface heights are `seen`; `before`: the video's heights one frame earlier.
-    /// `columns`: the video's block-mean surface heights (`recon::volume::surface_columns`) over
-    /// its bed at `bed`.
-    #[allow(clippy::too_many_arguments)]
+    /// `state` (simulated, with its solids' samples) against `video` of the same frame by their
+    /// `surfaces`; `before`: the video's surface one frame earlier; `columns`: the video's
+    /// block-mean surface heights (`recon::volume::surface_columns`) over its bed at `bed`.
+    /// The surfaces are compared where the taper is not 0 (a solid's footprint has its own).
     pub fn measure(
         state: &ParticleSet,
         video: &ParticleSet,
-        lattice: &ColumnLattice,
-        seen: &[Option<f32>],
+        surfaces: &FrameSurfaces,
         before: Option<&[Option<f32>]>,
         columns: &[([f64; 2], f64)],
         bed: f32,
         splash_threshold: f32,
-        rest_density: f32,
     ) -> Self {
-        let kind = |i: usize| state.kind.as_ref().map_or(ParticleKind::Fluid, |k| k[i]);
-        let (mut water_index, mut samples) = (Vec::new(), Vec::new());
-        for i in 0..state.len() {
-            if kind(i) == ParticleKind::Solid { samples.push(state.position[i]) } else { water_index.push(i) }
-        }
-        let water: Vec<[f32; 3]> = water_index.iter().map(|&i| state.position[i]).collect();
-        let simulated = lattice.heights(&super::nudge::bulk(state, &water_index, rest_density));
+        let FrameSurfaces { lattice, seen, simulated, weight, water, samples } = surfaces;
+        let water: Vec<[f32; 3]> = water.iter().map(|&i| state.position[i]).collect();
+        let free = |v: &[Option<f32>]| -> Vec<Option<f32>> {
+            v.iter().zip(weight).map(|(h, &w)| if w > 0.0 { *h } else { None }).collect()
+        };
         let s = f64::from(lattice.spacing);
         let video_volume: f64 = columns.iter().map(|(_, h)| (h - f64::from(bed) + s).max(0.0) * s * s).sum();
         let mut level = vec![f64::NEG_INFINITY; lattice.len()];
@@ -75,8 +71,8 @@ impl Diagnostics {
         let displaced = samples.iter().filter(|q| f64::from(q[2]) < level[lattice.column(q[0], q[1])]).count();
         let simulated_volume = (water.len() + displaced) as f64 * s * s * s;
         Self {
-            prediction: surface_error(&simulated, seen),
-            still: before.map(|b| surface_error(b, seen)),
+            prediction: surface_error(&free(simulated), seen),
+            still: before.map(|b| surface_error(&free(b), seen)),
             fluid_particles: water.len(),
             volume_ratio: simulated_volume / video_volume.max(f64::MIN_POSITIVE),
             spray: clear_of(&video.position, &water, splash_threshold).len(),

@@ -65,25 +65,39 @@ pub struct Nudge {
     pub error_mean: f64,
 }
 
-/// The forcing for the frame after `state` (simulated: fluid, splash and solid particles) from the
-/// video of the same frame: its surface `seen` on the lattice ([`ColumnLattice::surface`]) and
-/// its `video` volume (the flow), whose river bed is at `bed` (see the module doc).
-pub fn nudge(
-    state: &ParticleSet,
-    seen: &[Option<f32>],
-    video: &ParticleSet,
-    lattice: &ColumnLattice,
-    bed: f32,
-    p: &NudgeParams,
-) -> Nudge {
-    let kind = |i: usize| state.kind.as_ref().map_or(ParticleKind::Fluid, |k| k[i]);
-    let (mut water, mut samples) = (Vec::new(), Vec::new());
-    for i in 0..state.len() {
-        if kind(i) == ParticleKind::Solid { samples.push(state.position[i]) } else { water.push(i) }
+/// One frame's surfaces on the column lattice, shared by the forcing and the diagnostics.
+pub struct FrameSurfaces {
+    pub lattice: ColumnLattice,
+    /// The video's surface ([`ColumnLattice::surface`]).
+    pub seen: Vec<Option<f32>>,
+    /// The simulated surface: its bulk's ([`bulk`]), by [`ColumnLattice::heights`].
+    pub simulated: Vec<Option<f32>>,
+    /// The taper: 0 near solids, 1 away from them.
+    pub weight: Vec<f64>,
+    /// The simulation's water (fluid and splash) and its solids' samples.
+    pub water: Vec<usize>,
+    pub samples: Vec<[f32; 3]>,
+}
+
+impl FrameSurfaces {
+    pub fn new(state: &ParticleSet, seen: Vec<Option<f32>>, lattice: ColumnLattice, p: &NudgeParams) -> Self {
+        let kind = |i: usize| state.kind.as_ref().map_or(ParticleKind::Fluid, |k| k[i]);
+        let (mut water, mut samples) = (Vec::new(), Vec::new());
+        for i in 0..state.len() {
+            if kind(i) == ParticleKind::Solid { samples.push(state.position[i]) } else { water.push(i) }
+        }
+        let simulated = lattice.heights(&bulk(state, &water, p.rest_density));
+        let weight = taper(&lattice, &samples, p.solid_margin);
+        Self { lattice, seen, simulated, weight, water, samples }
     }
-    let sim = lattice.heights(&bulk(state, &water, p.rest_density));
+}
+
+/// The forcing for the frame after `state` (simulated: fluid, splash and solid particles) from the
+/// video of the same frame: the `surfaces` of both and its `video` volume (the flow), whose
+/// river bed is at `bed` (see the module doc).
+pub fn nudge(state: &ParticleSet, surfaces: &FrameSurfaces, video: &ParticleSet, bed: f32, p: &NudgeParams) -> Nudge {
+    let FrameSurfaces { lattice, seen, simulated: sim, weight, water, .. } = surfaces;
     let n = lattice.len();
-    let weight = taper(lattice, &samples, p.solid_margin);
     // 1. The weighted height error, less its weighted mean.
     let mut e: Vec<f64> = (0..n)
         .map(|c| match (seen[c], sim[c]) {
@@ -93,7 +107,7 @@ pub fn nudge(
         .collect();
     let total_weight: f64 = weight.iter().sum();
     let error_mean = if total_weight > 0.0 { e.iter().sum::<f64>() / total_weight } else { 0.0 };
-    e.iter_mut().zip(&weight).for_each(|(e, w)| *e -= w * error_mean);
+    e.iter_mut().zip(weight).for_each(|(e, w)| *e -= w * error_mean);
     let error_rms = (e.iter().map(|e| e * e).sum::<f64>() / n.max(1) as f64).sqrt();
     // 2. −∇·(D∇φ) = e/τ_h.
     let depth: Vec<f64> = (0..n)
@@ -103,7 +117,7 @@ pub fn nudge(
     let (phi, solve) = solve_divergence(lattice, &depth, &rhs);
     // 3. Target flow and the acceleration toward it.
     let video_flow = top_velocities(lattice, video);
-    let sim_flow = mean_velocities(lattice, state, &water);
+    let sim_flow = mean_velocities(lattice, state, water);
     let [nx, ny] = lattice.dims;
     let s = f64::from(lattice.spacing);
     let gradient = |c: usize, axis: usize| -> f64 {
@@ -263,8 +277,8 @@ mod tests {
             rest_density: 1000.0,
             max_acceleration: 1e4,
         };
-        let seen = lattice.heights(&video.position);
-        let out = nudge(&sim, &seen, &video, &lattice, 0.0, &p);
+        let surfaces = FrameSurfaces::new(&sim, lattice.heights(&video.position), lattice, &p);
+        let out = nudge(&sim, &surfaces, &video, 0.0, &p);
         assert!(out.solve.converged, "{:?}", out.solve);
         let (ax, ay) = (&out.field.planes[0], &out.field.planes[1]);
         // Water flows toward the hump: left of it the forcing points +x, right of it −x.
@@ -308,8 +322,8 @@ mod tests {
             rest_density: 1000.0,
             max_acceleration: 1e4,
         };
-        let seen = lattice.heights(&flat.position);
-        let out = nudge(&sim, &seen, &flat, &lattice, 0.0, &p);
+        let surfaces = FrameSurfaces::new(&sim, lattice.heights(&flat.position), lattice, &p);
+        let out = nudge(&sim, &surfaces, &flat, 0.0, &p);
         assert!(out.field.planes[0].iter().chain(&out.field.planes[1]).all(|a| a.abs() < 1e-6));
         let w = &out.field.planes[3];
         assert_eq!(w[lattice.column(31.0, 31.0)], 0.0);

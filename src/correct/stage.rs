@@ -39,7 +39,7 @@ use nalgebra::Point3;
 use super::diagnose::Diagnostics;
 use super::icp::{self, IcpParams};
 use super::merge::{MergeCounts, merge};
-use super::nudge::{NudgeParams, nudge};
+use super::nudge::{FrameSurfaces, NudgeParams, nudge};
 use crate::artifact::{Artifact, ParticleKind, ParticleSet, RigidTransform};
 use crate::log::topics::{
     CORRECT_ICP, CORRECT_NUDGE, CORRECT_PREDICTION, CORRECT_STATE, RECON_HEIGHT, RECON_VOLUME, SPH_STATE,
@@ -321,27 +321,25 @@ impl Stage for CorrectStage {
             bail!("frame {frame}: {RECON_HEIGHT} is missing (the correct stage reads the video's surface from it)");
         };
         let columns = columns_of(now)?;
-        let seen = lattice.surface(&columns);
         let before = frame.checked_sub(1).and_then(|k| self.heights.get(&k)).map(columns_of).transpose()?;
         let before = before.map(|c| lattice.surface(&c));
         let bed = video.position.iter().map(|x| x[2]).fold(f32::MAX, f32::min);
+        let surfaces = FrameSurfaces::new(state, lattice.surface(&columns), lattice, &self.params.nudge);
         let d = Diagnostics::measure(
             state,
             video,
-            &lattice,
-            &seen,
+            &surfaces,
             before.as_deref(),
             &columns,
             bed,
             self.params.splash_threshold,
-            self.params.nudge.rest_density,
         );
         out.push(format!("{CORRECT_PREDICTION}/stats"), frame, stats_record(frame, &d.values()));
         self.heights.retain(|&k, _| k >= frame);
         match self.params.mode {
             CorrectMode::Replace => Self::emit(frame, &correct(state, video, &self.params)?, out),
             CorrectMode::Nudge => {
-                let n = nudge(state, &seen, video, &lattice, bed, &self.params.nudge);
+                let n = nudge(state, &surfaces, video, bed, &self.params.nudge);
                 let largest = n.field.planes[0].iter().chain(&n.field.planes[1]).fold(0.0f32, |m, a| m.max(a.abs()));
                 let stats = [
                     ("error_rms_px", n.error_rms),
