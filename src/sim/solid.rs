@@ -38,7 +38,8 @@ pub struct RigidBody {
     pub offsets: Vec<Vector3<f64>>,
     /// Fluid-equivalent mass ψ_b per sample.
     pub psi: Vec<f32>,
-    /// Total mass (density × volume of the shape).
+    /// Total mass: the relative density times ρ₀ times the samples' volume (one spacing cubed
+    /// each), the volume the fluid sees displaced.
     pub mass: f64,
     pub inertia_body: Matrix3<f64>,
     pub position: Vector3<f64>,
@@ -54,18 +55,14 @@ impl RigidBody {
     /// Samples `solid` at `spacing` [px] in a fluid of rest density ρ₀ whose particles weigh
     /// `fluid_mass`.
     pub fn sample(solid: &Solid, spacing: f64, rest_density: f64, fluid_mass: f32) -> Result<Self> {
-        let (extent, volume, inside): (Vector3<f64>, f64, Inside) = match solid.shape {
+        let (extent, inside): (Vector3<f64>, Inside) = match solid.shape {
             SolidShape::Box => {
                 let s = Vector3::from(solid.size.unwrap_or([0.0; 3]));
-                (s / 2.0, s.x * s.y * s.z, Box::new(move |p: &Vector3<f64>| (0..3).all(|k| p[k].abs() <= s[k] / 2.0)))
+                (s / 2.0, Box::new(move |p: &Vector3<f64>| (0..3).all(|k| p[k].abs() <= s[k] / 2.0)))
             }
             SolidShape::Sphere => {
                 let r = solid.radius.unwrap_or(0.0);
-                (
-                    Vector3::repeat(r),
-                    4.0 / 3.0 * std::f64::consts::PI * r.powi(3),
-                    Box::new(move |p: &Vector3<f64>| p.norm() <= r),
-                )
+                (Vector3::repeat(r), Box::new(move |p: &Vector3<f64>| p.norm() <= r))
             }
             SolidShape::Mesh => {
                 let path = solid.path.as_deref().unwrap_or("");
@@ -73,8 +70,7 @@ impl RigidBody {
                     ObjMesh::read(std::path::Path::new(path)).with_context(|| format!("solid `{}`", solid.name))?;
                 let (lo, hi) = mesh.bounds();
                 let centre = (lo + hi) / 2.0;
-                let volume = mesh.volume();
-                ((hi - lo) / 2.0, volume, Box::new(move |p: &Vector3<f64>| mesh.contains(&(p + centre))))
+                ((hi - lo) / 2.0, Box::new(move |p: &Vector3<f64>| mesh.contains(&(p + centre))))
             }
         };
         // A lattice centred on the shape's centre.
@@ -97,7 +93,11 @@ impl RigidBody {
         if offsets.is_empty() {
             offsets.push(Vector3::zeros());
         }
-        let mass = solid.relative_density * rest_density * volume.max(spacing.powi(3));
+        // The fluid sees the samples, each a cube of one spacing: the body displaces their volume,
+        // not the shape's. A 7.5 px sphere at 3 px holds more sample volume than its own and,
+        // weighed by its own, floated 0.49–0.62 submerged for a relative density of 0.7; weighed
+        // by its samples, 0.65–0.70 (still-water clip, measured).
+        let mass = solid.relative_density * rest_density * offsets.len() as f64 * spacing.powi(3);
         let m = mass / offsets.len() as f64;
         let inertia_body = offsets
             .iter()
@@ -252,18 +252,6 @@ impl ObjMesh {
         (lo, hi)
     }
 
-    /// Enclosed volume by the divergence theorem (signed tetrahedra from the origin).
-    pub fn volume(&self) -> f64 {
-        self.triangles
-            .iter()
-            .map(|t| {
-                let [a, b, c] = t.map(|i| self.vertices[i]);
-                a.dot(&b.cross(&c)) / 6.0
-            })
-            .sum::<f64>()
-            .abs()
-    }
-
     /// Whether `p` is inside: an odd number of crossings of a ray from `p` (Möller–Trumbore; the
     /// ray leans off the axes so that it misses edges and vertices of axis-aligned meshes).
     pub fn contains(&self, p: &Vector3<f64>) -> bool {
@@ -302,7 +290,6 @@ mod tests {
     #[test]
     fn obj_cube_volume_and_inside() {
         let m = ObjMesh::parse(CUBE).unwrap();
-        assert!((m.volume() - 8.0).abs() < 1e-12);
         assert!(m.contains(&Vector3::new(0.3, -0.2, 0.9)));
         assert!(!m.contains(&Vector3::new(1.2, 0.0, 0.0)));
         assert!(!m.contains(&Vector3::new(0.0, 0.0, -1.5)));
