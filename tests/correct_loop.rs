@@ -17,8 +17,12 @@ use vsph::scene::{CorrectMode, Scene};
 
 /// Records `frames` frames of a `w`×`h` cut of the demo's waves under `scene`.
 fn record(name: &str, scene: &Scene, w: u32, h: u32, frames: u32) -> LogReader {
+    record_clip(name, scene, pipeline::demo_spec(), w, h, frames)
+}
+
+/// Records `frames` frames of a `w`×`h` cut of the synthetic clip `spec` under `scene`.
+fn record_clip(name: &str, scene: &Scene, mut spec: vsph::synth::SynthSpec, w: u32, h: u32, frames: u32) -> LogReader {
     let dir = scratch(name);
-    let mut spec = pipeline::demo_spec();
     (spec.width, spec.height, spec.frames) = (w, h, frames);
     let out = Output { path: dir.join("run.mcap"), ..Default::default() };
     pipeline::record(&Input::Synth(spec), scene, None, &out).unwrap();
@@ -246,4 +250,35 @@ fn nudged_waves_keep_their_volume_and_throw_no_spray() {
         eprintln!("frame {k}: ICP would move the video by {:.3} px and {:.5} rad", t.norm(), angle);
         assert!(t.norm() <= 1.0 && angle <= 0.01, "frame {k}: a rigid drift of {} px, {angle} rad", t.norm());
     }
+}
+
+/// A sphere of 0.7·ρ₀ in a still-water clip (a uniformly shaded plane: flat water) under the
+/// default scene with the clip's light: after settling (frames 5–19) it floats with 0.7 of its
+/// volume below the water around it, within 0.05 on average. Frame by frame it strays further,
+/// and its height and the water's speeds drift, as still water rearranges its particles
+/// (README, known limitations); they are printed.
+#[test]
+fn a_sphere_in_still_water_floats_by_its_density() {
+    let spec = vsph::synth::SynthSpec::preset(vsph::synth::Preset::Plane);
+    let mut scene = Scene::default();
+    scene.sfs.light = vsph::synth::scene_light(&spec);
+    scene.solids = Scene::from_toml_str(
+        "[[solid]]\nname = \"ball\"\nshape = \"sphere\"\nradius = 7.5\nrelative_density = 0.7\nposition = [32.0, 32.0, 0.0]\n",
+    )
+    .unwrap()
+    .solids;
+    let frames = 20;
+    let log = record_clip("still_sphere", &scene, spec, 64, 64, frames);
+    let topic = "/sph/solid/ball/stats";
+    let (z, sub) = (stat(&log, topic, "z_px"), stat(&log, topic, "submerged_fraction"));
+    let speed = stat(&log, "/sph/state/stats", "max_speed");
+    for k in 0..frames {
+        eprintln!(
+            "frame {k:>2}: centre z {:+.2} px, submerged {:.3}, water's largest speed {:.1} px/s",
+            z[&k], sub[&k], speed[&k]
+        );
+    }
+    let settled = (5..frames).map(|k| sub[&k]).sum::<f64>() / f64::from(frames - 5);
+    eprintln!("mean submerged fraction over frames 5–{}: {settled:.3}", frames - 1);
+    assert!((settled - 0.7).abs() <= 0.05, "mean submerged fraction {settled}");
 }
