@@ -166,3 +166,41 @@ fn ctrl_c_finishes_the_file_with_the_completed_frames() {
     let log = LogReader::open(&dir.join("live.mcap")).unwrap();
     assert_eq!(log.raw_messages(Some(&[VIDEO_FRAME])).unwrap().len(), 4);
 }
+
+/// `vsph inspect --stats PREFIX` prints a recording's per-frame statistics as a table (here the
+/// golden recording's coupling diagnostics), and a prefix with no statistics is an error
+/// naming it.
+#[test]
+fn inspect_prints_statistics_as_a_table() {
+    let dir = scratch("stats_table");
+    let golden = concat!(env!("CARGO_MANIFEST_DIR"), "/fixtures/recon-48x40.mcap");
+    let o = vsph(&dir, &["inspect", golden, "--stats", "/correct/prediction"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = common::stdout(&o);
+    let rows: Vec<&str> = text.lines().collect();
+    assert!(
+        rows[0].split_whitespace().eq([
+            "frame",
+            "fluid_particles",
+            "prediction_mean_px",
+            "prediction_rms_px",
+            "spray",
+            "still_mean_px",
+            "still_rms_px",
+            "volume_ratio"
+        ]
+        .into_iter()),
+        "{text}"
+    );
+    // One row per corrected frame (1–3 of the 4 recorded), every value a number.
+    assert_eq!(rows.len(), 4, "{text}");
+    for (k, row) in rows[1..].iter().enumerate() {
+        let cells: Vec<&str> = row.split_whitespace().collect();
+        assert_eq!(cells[0], (k + 1).to_string());
+        assert!(cells[1..].iter().all(|c| c.parse::<f64>().is_ok_and(f64::is_finite)), "{row}");
+    }
+    assert_clean_error(
+        &vsph(&dir, &["inspect", golden, "--stats", "/nothing"]),
+        "no statistics channel starting with `/nothing`",
+    );
+}
