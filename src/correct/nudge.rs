@@ -1,6 +1,6 @@
 //! The video coupled by relaxation forces (`correct.mode = "nudge"`): Newtonian relaxation, or
-//! nudging, as ocean and weather models assimilate observations (the reading in design.md's
-//! coupling notes), in place of the paper's §5.3 replacement of the state (Algorithm 1, the
+//! nudging, as ocean and weather models assimilate observations, in place of the paper's §5.3
+//! replacement of the state (Algorithm 1, the
 //! `"replace"` mode). No particle is moved, added or removed: the pressure field the simulation
 //! built stays consistent, and the water around a solid keeps its particles.
 //!
@@ -23,10 +23,11 @@
 //! depth-uniform forcing; the vertical motion follows from the fluid's own pressure), for the
 //! substeps to frame k + 1: the forcing is held for a frame, so τ_v is at least one frame.
 //! Two guards: the simulated surface is read from the bulk only (particles of at least half the
-//! rest density), since spray above a column is not its surface — with spray read as surface
-//! the forcing fed the spray on a 352×288 clip under the default scene (8,608 spray particles
-//! and 665 px/s after 3 frames: measured); and each component of a_c is bounded by g/4, far
-//! above what a height error of a few pixels asks (about g/8 for 1 px over 4 frames).
+//! rest density), since spray above a column is not its surface — read as surface, it made the
+//! forcing feed the spray (a 352×288 wave clip under the landed default scene: 8,608 spray
+//! particles after 3 frames, 6,433 with this guard, 6,325 without any forcing; measured); and
+//! each component of a_c is bounded by g/4, above what a height error of a few pixels asks
+//! (about g/8 for 1 px over 4 frames, computed).
 //! The weight w_c tapers from 0 within `correct.taper` of a solid horizontally to 1 at
 //! twice that: the water a solid displaces and the waves it makes are the simulation's own, not
 //! errors. Output: a [`Field`] on the column lattice (row j at the j-th lowest y), planes `ax`,
