@@ -242,6 +242,17 @@ fn solve_divergence(lattice: &ColumnLattice, depth: &[f64], rhs: &[f64]) -> (Vec
 mod tests {
     use super::*;
 
+    /// Relaxation over 0.2 s (height) and 0.04 s (flow), the taper's inner radius `margin`.
+    fn params(margin: f32) -> NudgeParams {
+        NudgeParams {
+            height_relaxation: 0.2,
+            velocity_relaxation: 0.04,
+            solid_margin: margin,
+            rest_density: 1000.0,
+            max_acceleration: 1e4,
+        }
+    }
+
     /// A still column lattice of `nx`×`ny` columns at 3 px with tops at `top(i, j)`.
     fn volume(nx: usize, ny: usize, top: impl Fn(usize, usize) -> f32) -> ParticleSet {
         let mut position = Vec::new();
@@ -271,13 +282,7 @@ mod tests {
         let video = volume(nx, ny, hump);
         let lattice = ColumnLattice::of(&video.position, 3.0).unwrap();
         assert_eq!(lattice.dims, [nx, ny]);
-        let p = NudgeParams {
-            height_relaxation: 0.2,
-            velocity_relaxation: 0.04,
-            solid_margin: 12.0,
-            rest_density: 1000.0,
-            max_acceleration: 1e4,
-        };
+        let p = params(12.0);
         let surfaces = FrameSurfaces::new(&sim, lattice.heights(&video.position), lattice, &p);
         let out = nudge(&sim, &surfaces, &video, 0.0, &p);
         assert!(out.solve.converged, "{:?}", out.solve);
@@ -316,13 +321,7 @@ mod tests {
         sim.id.push(99_999);
         sim.kind.as_mut().unwrap().push(ParticleKind::Solid);
         let lattice = ColumnLattice::of(&flat.position, 3.0).unwrap();
-        let p = NudgeParams {
-            height_relaxation: 0.2,
-            velocity_relaxation: 0.04,
-            solid_margin: 9.0,
-            rest_density: 1000.0,
-            max_acceleration: 1e4,
-        };
+        let p = params(9.0);
         let surfaces = FrameSurfaces::new(&sim, lattice.heights(&flat.position), lattice, &p);
         let out = nudge(&sim, &surfaces, &flat, 0.0, &p);
         assert!(out.field.planes[0].iter().chain(&out.field.planes[1]).all(|a| a.abs() < 1e-6));
