@@ -351,6 +351,11 @@ impl Default for Scene {
 }
 
 impl Scene {
+    /// The magnitude of `sph.gravity` in pixels per second squared.
+    pub fn gravity_px(&self) -> f64 {
+        self.sph.gravity.iter().map(|g| g * g).sum::<f64>().sqrt() / self.video.metres_per_pixel
+    }
+
     /// Parses a scene from TOML laid over the defaults, and validates it.
     pub fn from_toml_str(text: &str) -> Result<Self> {
         let mut base: toml::Table = DEFAULT_SCENE_TOML.parse().expect("default scene parses");

@@ -104,8 +104,7 @@ impl CorrectParams {
                 velocity_relaxation: c.velocity_relaxation / scene.video.fps,
                 solid_margin: c.taper as f32,
                 rest_density: scene.sph.rest_density as f32,
-                max_acceleration: 0.25 * scene.sph.gravity.iter().map(|g| g * g).sum::<f64>().sqrt()
-                    / scene.video.metres_per_pixel,
+                max_acceleration: 0.25 * scene.gravity_px(),
             },
         }
     }

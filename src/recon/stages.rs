@@ -349,8 +349,13 @@ impl VolumeStage {
             sigma: v.smoothing_radius,
             layers: volume::Layering::new(v.layers, {
                 let s = &scene.sph;
-                let g = s.gravity.iter().map(|g| g * g).sum::<f64>().sqrt() / scene.video.metres_per_pixel;
-                volume::Compression::new(g, s.speed_of_sound, s.gamma, 2.0 * v.radius, s.support_factor)
+                volume::Compression::new(
+                    scene.gravity_px(),
+                    s.speed_of_sound,
+                    s.gamma,
+                    2.0 * v.radius,
+                    s.support_factor,
+                )
             }),
             join: Join::new(),
         }

@@ -100,10 +100,12 @@ fn balanced_response(eos: &Compression, g: f64, c: f64, spacing: f64, support_fa
         };
         let pressure = |rho: f64| f64::from(p.stiffness()) * ((rho / 1000.0).powf(eos.gamma) - 1.0);
         let centre = n as usize;
-        let (rho0, p0) = (density(centre), pressure(density(centre)));
+        let rho0 = density(centre);
+        let p0 = pressure(rho0);
         let mut a = -g;
         for k in (centre - reach as usize)..=(centre + reach as usize) {
-            let (rho_k, p_k) = (density(k), pressure(density(k)));
+            let rho_k = density(k);
+            let p_k = pressure(rho_k);
             let w = p0 / (rho0 * rho0) + p_k / (rho_k * rho_k);
             lateral(z[centre] - z[k], &mut |r2, dz| {
                 if r2 > 0.0 {

@@ -6,6 +6,7 @@ use anyhow::{Result, bail};
 use rayon::prelude::*;
 
 use super::gauge::SurfaceGauge;
+use super::grid::bounds;
 
 /// The video's column lattice: axes at `origin` + (i, j)·spacing.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -21,15 +22,9 @@ impl ColumnLattice {
         if volume.is_empty() {
             bail!("no video particles to take the column lattice from");
         }
-        let (mut lo, mut hi) = ([f32::MAX; 2], [f32::MIN; 2]);
-        for p in volume {
-            for a in 0..2 {
-                lo[a] = lo[a].min(p[a]);
-                hi[a] = hi[a].max(p[a]);
-            }
-        }
+        let (lo, hi) = bounds(volume);
         let dims = [0, 1].map(|a| ((hi[a] - lo[a]) / spacing).round() as usize + 1);
-        Ok(Self { origin: lo, spacing, dims })
+        Ok(Self { origin: [lo[0], lo[1]], spacing, dims })
     }
 
     pub fn len(&self) -> usize {
@@ -66,20 +61,15 @@ impl ColumnLattice {
         (0..self.len())
             .map(|c| {
                 let (i, j) = (c % nx, c / nx);
-                let mut near = vec![at[c]];
-                if i > 0 {
-                    near.push(at[c - 1]);
-                }
-                if i + 1 < nx {
-                    near.push(at[c + 1]);
-                }
-                if j > 0 {
-                    near.push(at[c - nx]);
-                }
-                if j + 1 < ny {
-                    near.push(at[c + nx]);
-                }
-                near.into_iter().flatten().reduce(f32::max).map(|z| z + self.spacing / 2.0)
+                // The column and its four neighbours: the lattice points within one spacing.
+                let near = [
+                    Some(c),
+                    (i > 0).then(|| c - 1),
+                    (i + 1 < nx).then(|| c + 1),
+                    (j > 0).then(|| c - nx),
+                    (j + 1 < ny).then(|| c + nx),
+                ];
+                near.into_iter().flatten().filter_map(|m| at[m]).reduce(f32::max).map(|z| z + self.spacing / 2.0)
             })
             .collect()
     }
