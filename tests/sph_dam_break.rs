@@ -1,10 +1,9 @@
 //! Dam break against Martin & Moyce (1952): a water column of width a and height 2a collapses
 //! in a tank; the surge front Z = x/a against T = t·sqrt(2g/a).
 //!
-//! Measured (a = 60 px, 20 × 8 × 40 particles, no-slip walls): the largest deviation for
-//! T ≤ 2.5 is +6.8 % at ν = 40 px²/s, the value used; +9.3 % at ν = 20, +11.0 % at ν = 10 (the
-//! front runs ahead with less dissipation); with only 4 particles between the side walls their
-//! drag slows the front by up to 26 % at ν = 100.
+//! Measured (a = 60 px, 20 × 8 × 40 particles, no-slip walls, the Wendland kernel): the largest
+//! deviation for T ≤ 2.5 is −7.8 % at ν = 80 px²/s, the default; +9.3 % at ν = 40 and +6.6 % at
+//! 60 (the front runs ahead with less dissipation), −10.4 % at 100 (the side walls' drag slows it).
 
 mod common;
 
@@ -42,7 +41,7 @@ fn surge_front_follows_martin_and_moyce() {
     let count = pos.len();
     let domain = ([0.0; 3], [6.0 * a, ny as f32 * s, 400.0]);
     let c = 5000.0; // ≥ 10 × sqrt(2 g · 2a)
-    let params = FluidParams::new(s, 2.0, common::water(1000.0, c, 40.0), [0.0, 0.0, -g], domain, (2e5, 200.0));
+    let params = FluidParams::new(s, 2.0, common::water(1000.0, c, 80.0), [0.0, 0.0, -g], domain, (2e5, 200.0));
     let mut fluid = Fluid::new(params, FluidState::new(pos, vec![[0.0; 3]; count]));
     let dt = 0.0004;
     let t_scale = (2.0 * g / a).sqrt();

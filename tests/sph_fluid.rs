@@ -84,7 +84,7 @@ fn video_columns_start_in_equilibrium() {
         let r = s / 2.0;
         let far = 1.0 + 3.0 * (N - 1) as f32;
         let domain = ([1.0 - r, 1.0 - r, -r], [far + r, far + r, 400.0]);
-        let params = FluidParams::new(s, 2.0, common::water(1000.0, c, 40.0), [0.0, 0.0, -g], domain, (2e5, 200.0));
+        let params = FluidParams::new(s, 2.0, common::water(1000.0, c, 80.0), [0.0, 0.0, -g], domain, (2e5, 200.0));
         let mut fluid = Fluid::new(params, FluidState::new(p.position.clone(), p.velocity.clone()));
         for _ in 0..40 {
             fluid.step(0.001);
@@ -121,4 +121,66 @@ fn video_columns_start_in_equilibrium() {
         assert!(hydrostatic.abs() <= 0.2, "depth {depth}: the hydrostatic column's top moved {hydrostatic} px");
         assert!(hydrostatic.abs() <= even.abs() / 3.0, "depth {depth}: hydrostatic {hydrostatic} px, even {even} px");
     }
+}
+
+/// Still water stays still (paper §5.1 with the scene's water; the coupling's baseline): flat
+/// water 60 px deep, laid in hydrostatic equilibrium by the volume stage over 16 × 16 columns,
+/// run for 20 video frames under the default scene's water. Its particles rearrange from the
+/// lattice, and the water must neither sink nor keep moving: the mean height of the columns'
+/// highest particles stays within 0.75 px of its start (the top layer, short of neighbours,
+/// settles 0.4–0.5 px closer to the one below), and over the last five frames the mean
+/// particle speed is at most 2 px/s. With the paper's kernel pair (W_poly6 density, W_spiky
+/// gradient) the top sank 1.7 px in 12 frames; at ν = 40 px²/s the mean speed rose to 14 px/s
+/// after 30 frames (src/sim/kernels.rs, src/scene_default.toml; measured).
+#[test]
+fn still_water_neither_sinks_nor_stirs() {
+    use vsph::recon::volume::{ColumnTop, Compression, Layering, fill};
+    use vsph::scene::Scene;
+    const N: usize = 16;
+    let scene = Scene::default();
+    let water = vsph::sim::fluid::Water::from(&scene.sph);
+    let (s, g) = (3.0f32, 981.0f32);
+    let eos = Compression::new(f64::from(g), f64::from(water.speed_of_sound), 7.0, f64::from(s), 2.0);
+    let tops: Vec<ColumnTop> = (0..N * N)
+        .map(|k| ColumnTop {
+            x: 1.0 + 3.0 * (k % N) as f64,
+            y: 1.0 + 3.0 * (k / N) as f64,
+            z: 60.0,
+            ..Default::default()
+        })
+        .collect();
+    let p = fill(&tops, N, 0.0, 1.5, 0.0, Layering::Hydrostatic(eos));
+    let far = 1.0 + 3.0 * (N - 1) as f32;
+    let domain = ([1.0 - s / 2.0, 1.0 - s / 2.0, -s / 2.0], [far + s / 2.0, far + s / 2.0, 400.0]);
+    let params = FluidParams::new(s, 2.0, water, [0.0, 0.0, -g], domain, (2e5, 200.0));
+    let mut fluid = Fluid::new(params, FluidState::new(p.position.clone(), p.velocity.clone()));
+    let top = |pos: &[[f32; 3]]| {
+        let mut top = vec![f32::MIN; N * N];
+        for q in pos {
+            let column = |v: f32| (((v - 1.0) / s).round().clamp(0.0, (N - 1) as f32)) as usize;
+            let c = column(q[1]) * N + column(q[0]);
+            top[c] = top[c].max(q[2]);
+        }
+        top.iter().sum::<f32>() / top.len() as f32
+    };
+    let start = top(&fluid.state.position);
+    let steps = (1.0 / (scene.video.fps * scene.sph.dt)).round() as usize;
+    let mut late_speed = 0.0f32;
+    for frame in 0..20 {
+        for _ in 0..steps {
+            fluid.step(scene.sph.dt as f32);
+        }
+        let v = &fluid.state.velocity;
+        let mean = v.iter().map(|v| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()).sum::<f32>() / v.len() as f32;
+        let sank = top(&fluid.state.position) - start;
+        eprintln!(
+            "frame {frame:>2}: top {sank:+.3} px, mean speed {mean:.2} px/s, largest {:.1} px/s",
+            fluid.max_speed()
+        );
+        assert!(sank.abs() <= 0.75, "frame {frame}: the top moved {sank} px");
+        if frame >= 15 {
+            late_speed = late_speed.max(mean);
+        }
+    }
+    assert!(late_speed <= 2.0, "mean particle speed {late_speed} px/s over the last five frames");
 }

@@ -34,7 +34,7 @@ fn tank_with_box(relative_density: f64) -> Fluid {
     let count = pos.len();
     let domain = ([0.0; 3], [60.0, 60.0, 400.0]);
     let params =
-        FluidParams::new(s, 2.0, common::water(1000.0, 3000.0, 40.0), [0.0, 0.0, -981.0], domain, (2e5, 200.0));
+        FluidParams::new(s, 2.0, common::water(1000.0, 3000.0, 80.0), [0.0, 0.0, -981.0], domain, (2e5, 200.0));
     let fluid_mass = params.mass;
     let mut fluid = Fluid::new(params, FluidState::new(pos, vec![[0.0; 3]; count]));
     let toml = format!(
@@ -45,8 +45,8 @@ fn tank_with_box(relative_density: f64) -> Fluid {
     fluid
 }
 
-/// The tank of [`tank_with_box`], damped for 1.2 s and then left free for 0.3 s; the last 0.2 s
-/// are averaged.
+/// The tank of [`tank_with_box`], damped for 1.2 s and then left free for 0.5 s; the last 0.4 s
+/// are averaged (released, a light box still heaves at up to 5 px/s).
 fn settle(relative_density: f64) -> Floating {
     let (s, g, width) = (3.0f32, 981.0f32, 60.0f32);
     let mut fluid = tank_with_box(relative_density);
@@ -54,7 +54,7 @@ fn settle(relative_density: f64) -> Floating {
     let weight = fluid.bodies[0].mass * f64::from(g);
     let (mut level, mut surface, mut cell_level, mut submerged, mut force, mut samples) =
         (0.0, 0.0, 0.0, 0.0, 0.0, 0usize);
-    for step in 0..3000 {
+    for step in 0..3400 {
         fluid.step(0.0005);
         if step < 2400 {
             fluid.state.velocity.iter_mut().flatten().for_each(|v| *v *= 0.995);
@@ -100,12 +100,14 @@ fn settle(relative_density: f64) -> Floating {
 /// level around the box, is the relative density within 0.05; the fluid carries the weight.
 #[test]
 fn a_floating_box_is_submerged_by_its_relative_density() {
-    for density in [0.2, 0.36, 0.5, 0.8] {
-        let f = settle(density);
+    let settled: Vec<(f64, Floating)> = [0.2, 0.36, 0.5, 0.8].into_iter().map(|d| (d, settle(d))).collect();
+    for (density, f) in &settled {
         eprintln!(
             "density {density}: submerged {:.3}; level by volume {:.2} px (surface {:.2}, tank volume {:.2}, cells' tops {:.2}); fluid force / weight {:.3}; speed {:.2} px/s",
             f.submerged, f.level, f.surface, f.volume_level, f.cell_level, f.force_ratio, f.speed
         );
+    }
+    for (density, f) in settled {
         assert!((f.submerged - density).abs() <= 0.05, "density {density}: submerged fraction {}", f.submerged);
         assert!((f.force_ratio - 1.0).abs() <= 0.05, "density {density}: fluid force / weight {}", f.force_ratio);
     }

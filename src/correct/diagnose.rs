@@ -3,13 +3,14 @@
 //! prediction of no motion, and whether it keeps its water.
 //!
 //! - `prediction_rms_px`, `prediction_mean_px`: away from solids (where the taper of
-//!   [`super::nudge`] is not 0), the simulated surface of frame k (after the
-//!   substeps from k − 1, before any correction; its bulk, without spray, [`super::nudge::bulk`],
-//!   read by [`crate::sim::gauge::SurfaceGauge`]) minus the video's surface of frame k (its
-//!   height field `/recon/height` read alike, [`crate::sim::forcing::ColumnLattice::surface`]: not its particles,
-//!   whose tops a layering may place up to half a layer off the surface);
+//!   [`super::nudge`] is not 0), the simulated level of frame k (after the substeps from
+//!   k − 1, before any correction; the level by volume of its bulk, without spray,
+//!   [`super::nudge::bulk`], [`crate::sim::forcing::ColumnLattice::level_of`]) minus the
+//!   video's level of frame k (its height field `/recon/height` smoothed alike,
+//!   [`crate::sim::forcing::ColumnLattice::level`]: not its particles, whose tops a layering
+//!   may place up to half a layer off the surface);
 //! - `still_rms_px`, `still_mean_px`: the video's surface of frame k − 1 against its frame k
-//!   (the prediction of no motion);
+//!   (the prediction of no motion), read alike;
 //! - `fluid_particles`, `volume_ratio`: the simulated water (fluid and splash) and its volume
 //!   over the video's: N·(2R)³ plus the solids' samples below the video's surface, each (2R)³,
 //!   over Σ_c (h_c − z_bed + 2R)·(2R)², the water the video's surface holds above the bed

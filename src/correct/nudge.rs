@@ -6,10 +6,11 @@
 //!
 //! After the substeps that reach frame k, per column c of the video's 2R lattice:
 //!
-//! 1. the height error e_c = w_c (H_c − S_c) between the video's surface H (the height field,
-//!    read on the lattice as the simulated one S is read from its particles by
-//!    [`crate::sim::gauge::SurfaceGauge`], so they share its bias) less w_c·ē (ē = Σe/Σw) so
-//!    that the correction moves water and creates none: the particle count is fixed;
+//! 1. the height error e_c = w_c (H_c − S_c) between the video's level H (its height field
+//!    smoothed over the lattice, [`ColumnLattice::level`]) and the simulated level by volume S
+//!    ([`ColumnLattice::level_of`]: the particles per column, which the flow of step 2 moves),
+//!    less w_c·ē (ē = Σe/Σw) so that the correction moves water and creates none: the
+//!    particle count is fixed;
 //! 2. the depth-uniform horizontal velocity change Δū = ∇φ whose shallow-water divergence
 //!    (paper eq. 4, linearised about the simulated depth D) removes the error over τ_h:
 //!    −∇·(D ∇φ) = e/τ_h, five-point, zero flux at the border, solved by the conjugate gradients
@@ -69,9 +70,9 @@ pub struct Nudge {
 /// One frame's surfaces on the column lattice, shared by the forcing and the diagnostics.
 pub struct FrameSurfaces {
     pub lattice: ColumnLattice,
-    /// The video's surface ([`ColumnLattice::surface`]).
+    /// The video's level ([`ColumnLattice::level`]).
     pub seen: Vec<Option<f32>>,
-    /// The simulated surface: its bulk's ([`bulk`]), by [`ColumnLattice::heights`].
+    /// The simulated level: its bulk's ([`bulk`]), by [`ColumnLattice::level_of`].
     pub simulated: Vec<Option<f32>>,
     /// The taper: 0 near solids, 1 away from them.
     pub weight: Vec<f64>,
@@ -81,13 +82,14 @@ pub struct FrameSurfaces {
 }
 
 impl FrameSurfaces {
-    pub fn new(state: &ParticleSet, seen: Vec<Option<f32>>, lattice: ColumnLattice, p: &NudgeParams) -> Self {
+    /// `seen`: the video's level; `bed`: the lowest particle centres of the video's volume.
+    pub fn new(state: &ParticleSet, seen: Vec<Option<f32>>, lattice: ColumnLattice, bed: f32, p: &NudgeParams) -> Self {
         let kind = |i: usize| state.kind.as_ref().map_or(ParticleKind::Fluid, |k| k[i]);
         let (mut water, mut samples) = (Vec::new(), Vec::new());
         for i in 0..state.len() {
             if kind(i) == ParticleKind::Solid { samples.push(state.position[i]) } else { water.push(i) }
         }
-        let simulated = lattice.heights(&bulk(state, &water, p.rest_density));
+        let simulated = lattice.level_of(&bulk(state, &water, p.rest_density), bed);
         let weight = taper(&lattice, &samples, p.solid_margin);
         Self { lattice, seen, simulated, weight, water, samples }
     }
@@ -283,7 +285,14 @@ mod tests {
         let lattice = ColumnLattice::of(&video.position, 3.0).unwrap();
         assert_eq!(lattice.dims, [nx, ny]);
         let p = params(12.0);
-        let surfaces = FrameSurfaces::new(&sim, lattice.heights(&video.position), lattice, &p);
+        // The video's surface as the height field gives it (its particles hold whole layers).
+        let columns: Vec<([f64; 2], f64)> = (0..lattice.len())
+            .map(|c| {
+                let a = lattice.axis(c);
+                ([f64::from(a[0]), f64::from(a[1])], f64::from(hump(c % nx, c / nx)))
+            })
+            .collect();
+        let surfaces = FrameSurfaces::new(&sim, lattice.level(&columns), lattice, 3.0, &p);
         let out = nudge(&sim, &surfaces, &video, 0.0, &p);
         assert!(out.solve.converged, "{:?}", out.solve);
         let (ax, ay) = (&out.field.planes[0], &out.field.planes[1]);
@@ -322,7 +331,7 @@ mod tests {
         sim.kind.as_mut().unwrap().push(ParticleKind::Solid);
         let lattice = ColumnLattice::of(&flat.position, 3.0).unwrap();
         let p = params(9.0);
-        let surfaces = FrameSurfaces::new(&sim, lattice.heights(&flat.position), lattice, &p);
+        let surfaces = FrameSurfaces::new(&sim, lattice.level_of(&flat.position, 2.0), lattice, 2.0, &p);
         let out = nudge(&sim, &surfaces, &flat, 0.0, &p);
         assert!(out.field.planes[0].iter().chain(&out.field.planes[1]).all(|a| a.abs() < 1e-6));
         let w = &out.field.planes[3];

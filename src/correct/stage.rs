@@ -321,9 +321,9 @@ impl Stage for CorrectStage {
         };
         let columns = columns_of(now)?;
         let before = frame.checked_sub(1).and_then(|k| self.heights.get(&k)).map(columns_of).transpose()?;
-        let before = before.map(|c| lattice.surface(&c));
+        let before = before.map(|c| lattice.level(&c));
         let bed = video.position.iter().map(|x| x[2]).fold(f32::MAX, f32::min);
-        let surfaces = FrameSurfaces::new(state, lattice.surface(&columns), lattice, &self.params.nudge);
+        let surfaces = FrameSurfaces::new(state, lattice.level(&columns), lattice, bed, &self.params.nudge);
         let d = Diagnostics::measure(
             state,
             video,

@@ -62,8 +62,9 @@ impl Compression {
 /// The κ at which the simulation's own discrete forces hold a layer of a pre-compressed lattice
 /// at rest: the z-acceleration (gravity plus the symmetric pressure force with its gradient
 /// normalisation, sim/fluid.rs) of a particle 30 px deep in a laterally infinite lattice whose
-/// layers stand s(1 − δ(d)/κ) apart, found by bisection: 1.059 at the defaults, near the
-/// kernel-sum density's own response 6 Σ z²(h² − r²)² / Σ (h² − r²)³ = 1.055.
+/// layers stand s(1 − δ(d)/κ) apart, found by bisection: 0.970 at the defaults, near the
+/// kernel-sum density's own response to a uniaxial strain on the lattice,
+/// Σ z²·|∇W|/r / Σ W = 0.950.
 fn balanced_response(eos: &Compression, g: f64, c: f64, spacing: f64, support_factor: f64) -> f64 {
     use crate::sim::fluid::{FluidParams, Water};
     let water = Water { rest_density: 1000.0, speed_of_sound: c as f32, gamma: eos.gamma as f32, viscosity: 0.0 };
@@ -94,7 +95,7 @@ fn balanced_response(eos: &Compression, g: f64, c: f64, spacing: f64, support_fa
         let density = |k: usize| -> f64 {
             let mut sum = 0.0;
             for zk in &z {
-                lateral(z[k] - zk, &mut |r2, _| sum += f64::from(p.kernels.poly6(r2 as f32)));
+                lateral(z[k] - zk, &mut |r2, _| sum += f64::from(p.kernels.w(r2 as f32)));
             }
             f64::from(p.mass) * sum
         };
@@ -109,7 +110,7 @@ fn balanced_response(eos: &Compression, g: f64, c: f64, spacing: f64, support_fa
             let w = p0 / (rho0 * rho0) + p_k / (rho_k * rho_k);
             lateral(z[centre] - z[k], &mut |r2, dz| {
                 if r2 > 0.0 {
-                    let grad = f64::from(p.kernels.spiky_grad_over_r(r2.sqrt() as f32));
+                    let grad = f64::from(p.kernels.grad_over_r(r2.sqrt() as f32));
                     a += f64::from(p.pressure_scale) * f64::from(p.mass) * w * grad * dz;
                 }
             });
@@ -491,10 +492,10 @@ mod tests {
     #[test]
     fn hydrostatic_columns_stand_on_the_bed_compressed_with_depth() {
         let eos = Compression::new(981.0, 2000.0, 7.0, 3.0, 2.0);
-        assert!((eos.response - 1.059).abs() < 0.01, "κ = {}", eos.response);
+        assert!((eos.response - 0.970).abs() < 0.01, "κ = {}", eos.response);
         let layers = Layering::Hydrostatic(eos);
         let (n, top) = column_layers(60.0, 1.5, layers);
-        // 20.13 compressed gaps in 60 px: 20 of them, the top 0.4 px under the surface.
+        // 20.15 compressed gaps in 60 px: 20 of them, the top 0.44 px under the surface.
         assert_eq!(n, 21);
         assert!((top - 59.6).abs() < 0.05, "top {top}");
         let mut z = Vec::new();

@@ -1,17 +1,18 @@
 //! Weakly compressible SPH fluid (paper §5.1, eq. 9–12; Becker & Teschner 2007).
 //!
-//! Density ρᵢ = Σⱼ m W_poly6(rᵢⱼ) (eq. 9–10); pressure by the Tait equation
+//! Density ρᵢ = Σⱼ m W(rᵢⱼ) (eq. 9; W the Wendland C2 kernel in place of eq. 10's W_poly6 and
+//! eq. 11's W_spiky, for the reason given in [`super::kernels`]); pressure by the Tait equation
 //! pᵢ = B((ρᵢ/ρ₀)^γ − 1), B = ρ₀c_s²/γ, clamped at 0 (a free surface pulls nothing);
 //! acceleration
 //!
-//!   aᵢ = g − Σⱼ m (pᵢ/ρᵢ² + pⱼ/ρⱼ²) ∇W_spiky(xᵢ − xⱼ) + μ Σⱼ m (vⱼ − vᵢ)/(ρᵢρⱼ) ∇²W_visc(rᵢⱼ).
+//!   aᵢ = g − Σⱼ m (pᵢ/ρᵢ² + pⱼ/ρⱼ²) ∇W(xᵢ − xⱼ) + μ Σⱼ m (vⱼ − vᵢ)/(ρᵢρⱼ) ∇²W_visc(rᵢⱼ).
 //!
 //! Eq. 12 as printed differs in two places. Its pressure sum has a minus with (xᵢ − xⱼ), which
 //! would pull neighbours together; and its weight (pᵢ + pⱼ)/(2ρᵢρⱼ) estimates half the pressure
 //! gradient (Σⱼ Vⱼ pᵢ ∇W vanishes inside the fluid and Σⱼ Vⱼ (pⱼ − pᵢ)/2 ∇W is ∇p/2), so a column
 //! at rest settled at 2.2 × ρ₀·g·d (measured). The momentum-conserving symmetric form of Monaghan
 //! (1992) above is the consistent reading, and the one used. On the particle lattice
-//! (support 2 × spacing) the discrete kernel gradient recovers 0.9 of a linear field's gradient
+//! (support 2 × spacing) the discrete kernel gradient recovers 0.95 of a linear field's gradient
 //! (Σⱼ Vⱼ (xⱼ − xᵢ) ⊗ ∇Wᵢⱼ ≠ I), which the pressure force divides out (`pressure_scale`, the
 //! scalar form of Bonet & Lok's gradient correction, for the rest lattice). μ is the kinematic
 //! viscosity ν times ρ₀.
@@ -24,7 +25,7 @@
 //! each wall therefore also acts as a frozen half-lattice of particles continuing the fluid's rest lattice behind it (as boundary
 //! particles do, Akinci et al. 2012, generated on the fly where a particle is within h of a wall,
 //! each point behind a corner counted once): it adds its density m·Σ_b W(r_b) and, mirroring
-//! the particle's own pressure (p_b = pᵢ, ρ_b = ρᵢ), the force −2m·pᵢ/ρᵢ²·Σ_b ∇W_spiky, and,
+//! the particle's own pressure (p_b = pᵢ, ρ_b = ρᵢ), the force −2m·pᵢ/ρᵢ²·Σ_b ∇W, and,
 //! at rest (v_b = 0, ρ_b = ρ₀), the viscous drag of eq. 12: a no-slip wall.
 //!
 //! Time integration is symplectic Euler. Every per-particle loop is parallel and reads only the
@@ -108,9 +109,9 @@ impl FluidParams {
             for j in -reach..=reach {
                 for k in -reach..=reach {
                     let r2 = ((i * i + j * j + k * k) as f32) * spacing * spacing;
-                    lattice_sum += f64::from(kernels.poly6(r2));
+                    lattice_sum += f64::from(kernels.w(r2));
                     let dz = k as f32 * spacing;
-                    gradient_sum += f64::from(kernels.spiky_grad_over_r(r2.sqrt()) * dz * dz);
+                    gradient_sum += f64::from(kernels.grad_over_r(r2.sqrt()) * dz * dz);
                 }
             }
         }
@@ -334,7 +335,7 @@ impl Samples {
                 let (mut sw, mut sp) = (0.0f32, 0.0f32);
                 grid.for_each_near(xb, |f| {
                     let d = sub(xb, st.position[f]);
-                    let w = p.kernels.poly6(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+                    let w = p.kernels.w(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
                     if w > 0.0 {
                         sw += w;
                         sp += w * (st.pressure[f] + st.density[f] * (ga[0] * d[0] + ga[1] * d[1] + ga[2] * d[2]));
@@ -399,7 +400,7 @@ impl Fluid {
                     let d = sub(xi, pos[j]);
                     let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
                     if r2 < h2 {
-                        sum += p.kernels.poly6(r2);
+                        sum += p.kernels.w(r2);
                         if j != i {
                             if n < NEIGHBOUR_CAPACITY {
                                 list[n] = j as u32;
@@ -409,12 +410,12 @@ impl Fluid {
                     }
                 });
                 *count = if n <= NEIGHBOUR_CAPACITY { n as u16 } else { OVERFLOW };
-                p.for_each_wall_point(xi, |d| sum += p.kernels.poly6(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]));
+                p.for_each_wall_point(xi, |d| sum += p.kernels.w(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]));
                 let mut solid = 0.0;
                 if !samples.position.is_empty() {
                     samples.grid.for_each_near(xi, |b| {
                         let d = sub(xi, samples.position[b]);
-                        solid += samples.psi[b] * p.kernels.poly6(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+                        solid += samples.psi[b] * p.kernels.w(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
                     });
                 }
                 *rho = p.mass * sum + solid;
@@ -450,7 +451,7 @@ impl Fluid {
                 let fp = p.pressure_scale
                     * p.mass
                     * (pr[i] / (rho[i] * rho[i]) + pr[j] / (rho[j] * rho[j]))
-                    * p.kernels.spiky_grad_over_r(r);
+                    * p.kernels.grad_over_r(r);
                 let fv = mu * p.mass * inv * p.kernels.visc_laplacian(r);
                 for k in 0..3 {
                     a[k] += fp * d[k] + fv * (vel[j][k] - vi[k]);
@@ -468,7 +469,7 @@ impl Fluid {
             let drag = mu * p.mass / (rho[i] * p.rest_density);
             p.for_each_wall_point(xi, |d| {
                 let r = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
-                let (g, v) = (push * p.kernels.spiky_grad_over_r(r), drag * p.kernels.visc_laplacian(r));
+                let (g, v) = (push * p.kernels.grad_over_r(r), drag * p.kernels.visc_laplacian(r));
                 for k in 0..3 {
                     a[k] += g * d[k] - v * vi[k];
                 }
@@ -479,7 +480,7 @@ impl Fluid {
                     let d = sub(xi, samples.position[b]);
                     let r = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
                     let push = p.pressure_scale * (own + samples.pressure_term[b]);
-                    let g = push * samples.psi[b] * p.kernels.spiky_grad_over_r(r);
+                    let g = push * samples.psi[b] * p.kernels.grad_over_r(r);
                     for k in 0..3 {
                         a[k] += g * d[k];
                     }
@@ -502,7 +503,7 @@ impl Fluid {
                     let r = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
                     let push = p.pressure_scale
                         * (st.pressure[i] / (st.density[i] * st.density[i]) + samples.pressure_term[b]);
-                    let g = f64::from(p.mass * push * samples.psi[b] * p.kernels.spiky_grad_over_r(r));
+                    let g = f64::from(p.mass * push * samples.psi[b] * p.kernels.grad_over_r(r));
                     for k in 0..3 {
                         f[k] -= g * f64::from(d[k]);
                     }

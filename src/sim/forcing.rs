@@ -5,7 +5,6 @@
 use anyhow::{Result, bail};
 use rayon::prelude::*;
 
-use super::gauge::SurfaceGauge;
 use super::grid::bounds;
 
 /// The video's column lattice: axes at `origin` + (i, j)·spacing.
@@ -48,36 +47,72 @@ impl ColumnLattice {
         at(y, 1) * self.dims[0] + at(x, 0)
     }
 
-    /// The surface heights `columns` (axis, height; the video's own surface, as
-    /// `recon::volume::surface_columns` gives it) read as [`SurfaceGauge::height`] reads
-    /// particles on the surface: the highest within one spacing of each axis, plus R.
-    pub fn surface(&self, columns: &[([f64; 2], f64)]) -> Vec<Option<f32>> {
-        let mut at = vec![None::<f32>; self.len()];
-        for (axis, z) in columns {
-            let c = self.column(axis[0] as f32, axis[1] as f32);
-            at[c] = Some(*z as f32);
-        }
-        let [nx, ny] = self.dims;
-        (0..self.len())
-            .map(|c| {
-                let (i, j) = (c % nx, c / nx);
-                // The column and its four neighbours: the lattice points within one spacing.
-                let near = [
-                    Some(c),
-                    (i > 0).then(|| c - 1),
-                    (i + 1 < nx).then(|| c + 1),
-                    (j > 0).then(|| c - nx),
-                    (j + 1 < ny).then(|| c + nx),
-                ];
-                near.into_iter().flatten().filter_map(|m| at[m]).reduce(f32::max).map(|z| z + self.spacing / 2.0)
-            })
+    /// The water's level by volume over every axis, from the video's surface `columns` (axis,
+    /// height of the top particle's centre: `recon::volume::surface_columns`): h + R, smoothed
+    /// as [`Self::level_of`] smooths particles.
+    pub fn level(&self, columns: &[([f64; 2], f64)]) -> Vec<Option<f32>> {
+        let r = f64::from(self.spacing) / 2.0;
+        let spread = self.spread(columns.iter().map(|(a, h)| ([a[0] as f32, a[1] as f32], h + r)));
+        spread.iter().map(|&(kv, k)| (k > 0.0).then(|| (kv / k) as f32)).collect()
+    }
+
+    /// The level by volume of the water `points` standing on a bed whose lowest particle
+    /// centres lie at `bed`, over every axis: bed − R + 2R·N(c), N(c) the particles per column
+    /// around the axis, Σᵢ K(xᵢ − a_c) / Σ_m K(a_m − a_c) with the horizontal kernel K of
+    /// [`Self::spread`], two spacings each way (a rearranged lattice puts a column's particles
+    /// at either side of its axis; the demo's waves are 40 px and longer); `None` where no water
+    /// is within its reach.
+    ///
+    /// The highest particle is not the level: in WCSPH the top layer, short of neighbours, has
+    /// no pressure and sits closer to the layer below, and where the lattice has rearranged a
+    /// column's highest particle is any of several. Read that way ([`super::gauge::SurfaceGauge::height`]),
+    /// the simulated surface of the demo's waves lay 0.45 px under the video's with the water
+    /// settled, and its RMS error was 0.6 px where the waves moved 0.1–0.4 px a frame
+    /// (measured). The level by volume is what the shallow-water divergence of the nudge moves
+    /// (∂H/∂t = −∇·(D ū)).
+    pub fn level_of(&self, points: &[[f32; 3]], bed: f32) -> Vec<Option<f32>> {
+        let norm = self.spread((0..self.len()).map(|c| (self.axis(c), 1.0)));
+        let spread = self.spread(points.iter().map(|p| ([p[0], p[1]], 1.0)));
+        let (s, base) = (f64::from(self.spacing), f64::from(bed) - f64::from(self.spacing) / 2.0);
+        spread
+            .iter()
+            .zip(&norm)
+            .map(|(&(n, _), &(lattice, _))| (n > 0.0).then(|| (base + s * n / lattice) as f32))
             .collect()
     }
 
-    /// The surface height over every axis ([`SurfaceGauge::height`]).
-    pub fn heights(&self, points: &[[f32; 3]]) -> Vec<Option<f32>> {
-        let gauge = SurfaceGauge::new(points, self.spacing);
-        (0..self.len()).map(|c| self.axis(c)).map(|a| gauge.height(a[0], a[1])).collect()
+    /// Per column, (Σ K·v, Σ K) over `sources` (horizontal position, value v), summed in the
+    /// sources' order; K(x, y) = B(x/s)·B(y/s) with B the cubic B-spline, which sums to 1 over
+    /// the lattice wherever a source sits (a particle between axes is counted whole).
+    fn spread(&self, sources: impl Iterator<Item = ([f32; 2], f64)>) -> Vec<(f64, f64)> {
+        let [nx, ny] = self.dims.map(|d| d as i64);
+        let mut out = vec![(0.0f64, 0.0f64); self.len()];
+        for (x, v) in sources {
+            let (u, w) = ((x[0] - self.origin[0]) / self.spacing, (x[1] - self.origin[1]) / self.spacing);
+            let (ci, cj) = (u.floor() as i64, w.floor() as i64);
+            for j in (cj - 1).max(0)..=(cj + 2).min(ny - 1) {
+                let bj = cubic_bspline(f64::from(w) - j as f64);
+                for i in (ci - 1).max(0)..=(ci + 2).min(nx - 1) {
+                    let k = cubic_bspline(f64::from(u) - i as f64) * bj;
+                    let o = &mut out[(j * nx + i) as usize];
+                    o.0 += k * v;
+                    o.1 += k;
+                }
+            }
+        }
+        out
+    }
+}
+
+/// The cubic B-spline, support (−2, 2): its integer shifts sum to 1 everywhere.
+fn cubic_bspline(t: f64) -> f64 {
+    let t = t.abs();
+    if t < 1.0 {
+        (4.0 - 6.0 * t * t + 3.0 * t * t * t) / 6.0
+    } else if t < 2.0 {
+        (2.0 - t).powi(3) / 6.0
+    } else {
+        0.0
     }
 }
 
@@ -117,5 +152,48 @@ mod tests {
         forcing.apply(&[[7.2, 4.1, 30.0], [1.0, 1.0, 0.0]], &mut acc);
         assert_eq!(acc, vec![[5.0, -1.0, -9.0], [0.0, -1.0, -9.0]]);
         assert!(ColumnLattice::of(&[], 3.0).is_err());
+    }
+
+    #[test]
+    fn the_level_by_volume_counts_the_layers_wherever_the_particles_sit() {
+        // 12 × 10 columns of 7 particles 3 px apart over a bed at z = 2: the water's top is at
+        // 2 − 1.5 + 7·3 = 21.5, on every column, the border ones included.
+        let stack = |dx: f32, dy: f32| -> Vec<[f32; 3]> {
+            let mut p = Vec::new();
+            for j in 0..10 {
+                for i in 0..12 {
+                    for k in 0..7 {
+                        p.push([1.0 + 3.0 * i as f32 + dx, 1.0 + 3.0 * j as f32 + dy, 2.0 + 3.0 * k as f32]);
+                    }
+                }
+            }
+            p
+        };
+        let lattice = ColumnLattice::of(&stack(0.0, 0.0), 3.0).unwrap();
+        let level = lattice.level_of(&stack(0.0, 0.0), 2.0);
+        assert!(level.iter().all(|l| (l.unwrap() - 21.5).abs() < 1e-4), "{level:?}");
+        // Shifted off the axes by part of a spacing, the interior reads the same.
+        let shifted = lattice.level_of(&stack(1.1, -0.7), 2.0);
+        for (c, l) in shifted.iter().enumerate() {
+            let (i, j) = (c % 12, c / 12);
+            if (3..9).contains(&i) && (3..7).contains(&j) {
+                assert!((l.unwrap() - 21.5).abs() < 1e-3, "column {c}: {l:?}");
+            }
+        }
+        // A plane surface h = 10 + 0.2 x − 0.1 y is its own level (h + R) away from the border.
+        let plane: Vec<([f64; 2], f64)> = (0..lattice.len())
+            .map(|c| {
+                let a = lattice.axis(c).map(f64::from);
+                (a, 10.0 + 0.2 * a[0] - 0.1 * a[1])
+            })
+            .collect();
+        let seen = lattice.level(&plane);
+        for c in 0..lattice.len() {
+            let (i, j) = (c % 12, c / 12);
+            if (3..9).contains(&i) && (3..7).contains(&j) {
+                assert!((f64::from(seen[c].unwrap()) - plane[c].1 - 1.5).abs() < 1e-4, "column {c}");
+            }
+        }
+        assert!(lattice.level_of(&[], 2.0).iter().all(Option::is_none));
     }
 }
