@@ -12,11 +12,11 @@
 //! - `still_rms_px`, `still_mean_px`: the video's surface of frame k − 1 against its frame k
 //!   (the prediction of no motion), read alike;
 //! - `fluid_particles`, `volume_ratio`: the simulated water (fluid and splash) and its volume
-//!   over the video's: N·(2R)³ plus the solids' samples below the video's surface, each (2R)³,
-//!   over Σ_c (h_c − z_bed + 2R)·(2R)², the water the video's surface holds above the bed
-//!   (its particles stand from the bed to the surface, the bottom and top ones half outside);
-//!   the particle counts of the layerings round each column to whole layers, which moved the
-//!   count-based ratio by up to 1.2 % over 10 frames of gentle waves (measured);
+//!   over the video's, both in particles at rest spacing: N plus the solids' samples below the
+//!   video's surface (each (2R)³ of displaced water), over Σ_c (gaps(h_c − z_bed) + 1), the
+//!   particles the video's columns hold with fractional layers (`recon::volume::Layering::gaps`;
+//!   the volume stage rounds them to whole layers with error diffusion, so its own count is
+//!   within a few particles of this);
 //! - `spray`: simulated particles farther than `correct.splash_threshold` from every video
 //!   particle (water thrown out of the video's volume).
 
@@ -46,16 +46,17 @@ pub struct Diagnostics {
 
 impl Diagnostics {
     /// `state` (simulated, with its solids' samples) against `video` of the same frame by their
-    /// `surfaces`; `before`: the video's surface one frame earlier; `columns`: the video's
-    /// block-mean surface heights (`recon::volume::surface_columns`) over its bed at `bed`.
-    /// The surfaces are compared where the taper is not 0 (a solid's footprint has its own).
+    /// `surfaces`; `before`: the video's level one frame earlier; `columns`: the video's
+    /// block-mean surface heights (`recon::volume::surface_columns`), which hold `video_count`
+    /// particles (see the module doc). The levels are compared where the taper is not 0 (a
+    /// solid's footprint has its own).
     pub fn measure(
         state: &ParticleSet,
         video: &ParticleSet,
         surfaces: &FrameSurfaces,
         before: Option<&[Option<f32>]>,
         columns: &[([f64; 2], f64)],
-        bed: f32,
+        video_count: f64,
         splash_threshold: f32,
     ) -> Self {
         let FrameSurfaces { lattice, seen, simulated, weight, water, samples } = surfaces;
@@ -63,19 +64,17 @@ impl Diagnostics {
         let free = |v: &[Option<f32>]| -> Vec<Option<f32>> {
             v.iter().zip(weight).map(|(h, &w)| if w > 0.0 { *h } else { None }).collect()
         };
-        let s = f64::from(lattice.spacing);
-        let video_volume: f64 = columns.iter().map(|(_, h)| (h - f64::from(bed) + s).max(0.0) * s * s).sum();
         let mut level = vec![f64::NEG_INFINITY; lattice.len()];
         for (axis, h) in columns {
             level[lattice.column(axis[0] as f32, axis[1] as f32)] = *h;
         }
         let displaced = samples.iter().filter(|q| f64::from(q[2]) < level[lattice.column(q[0], q[1])]).count();
-        let simulated_volume = (water.len() + displaced) as f64 * s * s * s;
+        let particles = (water.len() + displaced) as f64;
         Self {
             prediction: surface_error(&free(simulated), seen),
             still: before.map(|b| surface_error(&free(b), seen)),
             fluid_particles: water.len(),
-            volume_ratio: simulated_volume / video_volume.max(f64::MIN_POSITIVE),
+            volume_ratio: particles / video_count.max(f64::MIN_POSITIVE),
             spray: clear_of(&video.position, &water, splash_threshold).len(),
         }
     }

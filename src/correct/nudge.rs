@@ -292,7 +292,7 @@ mod tests {
                 ([f64::from(a[0]), f64::from(a[1])], f64::from(hump(c % nx, c / nx)))
             })
             .collect();
-        let surfaces = FrameSurfaces::new(&sim, lattice.level(&columns), lattice, 3.0, &p);
+        let surfaces = FrameSurfaces::new(&sim, lattice.level(&columns, 3.0, |d| d / 3.0), lattice, 3.0, &p);
         let out = nudge(&sim, &surfaces, &video, 0.0, &p);
         assert!(out.solve.converged, "{:?}", out.solve);
         let (ax, ay) = (&out.field.planes[0], &out.field.planes[1]);

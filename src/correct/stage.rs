@@ -45,7 +45,7 @@ use crate::log::topics::{
     CORRECT_ICP, CORRECT_NUDGE, CORRECT_PREDICTION, CORRECT_STATE, RECON_HEIGHT, RECON_VOLUME, SPH_STATE,
 };
 use crate::pipeline::stage::{Outbox, Stage, stats_record};
-use crate::recon::volume::surface_columns;
+use crate::recon::volume::{Layering, surface_columns};
 use crate::scene::{CorrectMode, IcpPoints, Scene};
 use crate::sim::forcing::ColumnLattice;
 use crate::sim::grid::clear_of;
@@ -80,6 +80,8 @@ pub struct CorrectParams {
     pub solid_margin: f32,
     pub mode: CorrectMode,
     pub nudge: NudgeParams,
+    /// How the volume stage layers the video's columns: how many particles a depth holds.
+    pub layers: Layering,
 }
 
 impl CorrectParams {
@@ -106,6 +108,7 @@ impl CorrectParams {
                 rest_density: scene.sph.rest_density as f32,
                 max_acceleration: 0.25 * scene.gravity_px(),
             },
+            layers: Layering::of_scene(scene),
         }
     }
 }
@@ -321,16 +324,18 @@ impl Stage for CorrectStage {
         };
         let columns = columns_of(now)?;
         let before = frame.checked_sub(1).and_then(|k| self.heights.get(&k)).map(columns_of).transpose()?;
-        let before = before.map(|c| lattice.level(&c));
         let bed = video.position.iter().map(|x| x[2]).fold(f32::MAX, f32::min);
-        let surfaces = FrameSurfaces::new(state, lattice.level(&columns), lattice, bed, &self.params.nudge);
+        let (layers, radius) = (self.params.layers, f64::from(self.params.spacing) / 2.0);
+        let level = |c: &[([f64; 2], f64)]| lattice.level(c, bed, |d| layers.gaps(d, radius));
+        let before = before.map(|c| level(&c));
+        let surfaces = FrameSurfaces::new(state, level(&columns), lattice, bed, &self.params.nudge);
         let d = Diagnostics::measure(
             state,
             video,
             &surfaces,
             before.as_deref(),
             &columns,
-            bed,
+            columns.iter().map(|(_, h)| layers.gaps((h - f64::from(bed)).max(0.0), radius) + 1.0).sum(),
             self.params.splash_threshold,
         );
         out.push(format!("{CORRECT_PREDICTION}/stats"), frame, stats_record(frame, &d.values()));

@@ -347,16 +347,7 @@ impl VolumeStage {
             bed_depth: v.bed_depth,
             bed: None,
             sigma: v.smoothing_radius,
-            layers: volume::Layering::new(v.layers, {
-                let s = &scene.sph;
-                volume::Compression::new(
-                    scene.gravity_px(),
-                    s.speed_of_sound,
-                    s.gamma,
-                    2.0 * v.radius,
-                    s.support_factor,
-                )
-            }),
+            layers: volume::Layering::of_scene(scene),
             join: Join::new(),
         }
     }

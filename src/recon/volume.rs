@@ -13,14 +13,16 @@
 //! hydrostatic equilibrium: at depth d the Tait equation asks ρ/ρ₀ = (1 + γgd/c_s²)^(1/γ) = 1 + δ,
 //! and the layers stand s(1 − δ/κ) apart, d measured from the column's top, with κ the
 //! strain response at which the simulation's own discrete forces balance gravity
-//! ([`Compression::new`]; 1.06 at the defaults). A column holds the nearest
-//! whole number of such gaps and stands on the bed, so its top lies within half a gap of the
-//! surface instead of on it: stretching the column to the surface, as "even" does, leaves its
-//! mean density at ρ₀ and it then sinks by g·D²/(2κc_s²) (0.4 px at the defaults) and rings.
+//! ([`Compression::new`]; 0.97 at the defaults). A column holds a whole number of such gaps
+//! and stands on the bed, so its top lies within a gap of the surface instead of on it:
+//! stretching the column to the surface, as "even" does, leaves its mean density at ρ₀ and it
+//! then sinks by g·D²/(2κc_s²) (0.4 px at the defaults) and rings. The whole numbers are the
+//! fractional gap counts rounded with error diffusion across the columns ([`diffuse`]), so that
+//! any few neighbouring columns hold the water of their surface.
 //! Measured on flat water 60 px deep (tests/sph_fluid.rs), one frame after the start: the tops
-//! of "lattice" and "even" columns fell 0.74 px and "hydrostatic" ones 0.13 px; 61.5 px deep,
-//! "lattice" threw its tops 30 px up (737 px/s, the close pair under the top), "even" lifted
-//! them 1.4 px, "hydrostatic" 0.13 px down.
+//! of "lattice" and "even" columns fell 0.76 px and "hydrostatic" ones 0.12 px; 61.5 px deep,
+//! "lattice" threw its tops 42 px up (1028 px/s, the close pair under the top), "even" lifted
+//! them 1.3 px, "hydrostatic" 0.12 px down.
 //! A particle's velocity and acceleration are the surface values times
 //! (z − z_b)/(s − z_b), 1 at the surface and 0 at the bed, then averaged over the neighbours
 //! within the smoothing radius σ with the weights of eq. 8, W(d) = 1 − 3d/(2σ) + d³/(2σ³); the
@@ -215,24 +217,21 @@ pub fn column_count(depth: f64, radius: f64) -> usize {
 }
 
 /// The particle count of a column of `depth` and the spacing of its layers below the top
-/// (for "hydrostatic": the height of its top above the bed).
+/// (for "hydrostatic": the height of its top above the bed), the gaps rounded.
 pub fn column_layers(depth: f64, radius: f64, layers: Layering) -> (usize, f64) {
+    match layers {
+        Layering::Lattice => (column_count(depth, radius), 2.0 * radius),
+        Layering::Even | Layering::Hydrostatic(_) => {
+            layers_of(depth, layers.gaps(depth, radius).round(), radius, layers)
+        }
+    }
+}
+
+/// [`column_layers`] for "even" and "hydrostatic" with `whole` gaps.
+fn layers_of(depth: f64, whole: f64, radius: f64, layers: Layering) -> (usize, f64) {
     let spacing = 2.0 * radius;
     match layers {
-        Layering::Lattice => (column_count(depth, radius), spacing),
-        Layering::Even => {
-            let gaps = (depth / spacing).round();
-            if gaps < 1.0 { (1, spacing) } else { (gaps as usize + 1, depth / gaps) }
-        }
         Layering::Hydrostatic(eos) => {
-            // Compressed gaps from the surface down, the last one fractional.
-            let (mut d, mut gaps) = (0.0, 0.0);
-            while d < depth {
-                let step = eos.spacing(spacing, d + spacing / 2.0);
-                gaps += ((depth - d) / step).min(1.0);
-                d += step;
-            }
-            let whole = gaps.round();
             if whole < 1.0 {
                 return (1, depth);
             }
@@ -242,7 +241,68 @@ pub fn column_layers(depth: f64, radius: f64, layers: Layering) -> (usize, f64) 
             }
             (whole as usize + 1, d)
         }
+        _ if whole < 1.0 => (1, spacing),
+        _ => (whole as usize + 1, depth / whole),
     }
+}
+
+impl Layering {
+    /// The layering the scene's `[volume]` asks for, compressed for its `[sph]` water.
+    pub fn of_scene(scene: &crate::scene::Scene) -> Self {
+        let (v, s) = (&scene.volume, &scene.sph);
+        let eos = Compression::new(scene.gravity_px(), s.speed_of_sound, s.gamma, 2.0 * v.radius, s.support_factor);
+        Self::new(v.layers, eos)
+    }
+
+    /// The gaps between layers a column of `depth` holds, fractional: depth/2R, or for
+    /// "hydrostatic" the compressed gaps from the surface down, the last one in part.
+    pub fn gaps(&self, depth: f64, radius: f64) -> f64 {
+        let spacing = 2.0 * radius;
+        match self {
+            Self::Lattice | Self::Even => depth / spacing,
+            Self::Hydrostatic(eos) => {
+                let (mut d, mut gaps) = (0.0, 0.0);
+                while d < depth {
+                    let step = eos.spacing(spacing, d + spacing / 2.0);
+                    gaps += ((depth - d) / step).min(1.0);
+                    d += step;
+                }
+                gaps
+            }
+        }
+    }
+}
+
+/// Whole gap counts for `gaps` (row-major, `columns_x` per row) by error diffusion (Floyd &
+/// Steinberg 1976): each column's rounding error is passed on to the columns not yet rounded
+/// (7/16 to the next in the row, 3/16, 5/16 and 1/16 to the three below), so that the particle
+/// count over any few columns matches the video's water. Rounding each column alone turns a
+/// smooth surface into terraces a layer high whose errors do not average out: on the demo's
+/// waves the volume's level by volume then lay 0.66 px RMS from the video's (measured).
+fn diffuse(gaps: &[f64], columns_x: usize) -> Vec<f64> {
+    let mut carry = vec![0.0; gaps.len()];
+    let mut whole = vec![0.0; gaps.len()];
+    for c in 0..gaps.len() {
+        let wanted = gaps[c] + carry[c];
+        let w = wanted.round().max(0.0);
+        whole[c] = w;
+        let e = wanted - w;
+        let (i, last) = (c % columns_x, c + columns_x >= gaps.len());
+        let mut pass = |to: usize, share: f64| carry[to] += e * share;
+        if i + 1 < columns_x {
+            pass(c + 1, 7.0 / 16.0);
+        }
+        if !last {
+            if i > 0 {
+                pass(c + columns_x - 1, 3.0 / 16.0);
+            }
+            pass(c + columns_x, 5.0 / 16.0);
+            if i + 1 < columns_x {
+                pass(c + columns_x + 1, 1.0 / 16.0);
+            }
+        }
+    }
+    whole
 }
 
 /// Heights above the bed of the `n` particles of a column of `depth`, bottom up, into `out`
@@ -277,7 +337,14 @@ pub fn kernel(d: f64, sigma: f64) -> f64 {
 
 /// The volume particles under `tops` with the bed at `bed` (see the module doc).
 pub fn fill(tops: &[ColumnTop], columns_x: usize, bed: f64, radius: f64, sigma: f64, layers: Layering) -> ParticleSet {
-    let layout: Vec<(usize, f64)> = tops.par_iter().map(|t| column_layers(t.z - bed, radius, layers)).collect();
+    let layout: Vec<(usize, f64)> = match layers {
+        Layering::Hydrostatic(_) => {
+            let gaps: Vec<f64> = tops.par_iter().map(|t| layers.gaps(t.z - bed, radius)).collect();
+            let whole = diffuse(&gaps, columns_x);
+            tops.par_iter().zip(whole).map(|(t, w)| layers_of(t.z - bed, w, radius, layers)).collect()
+        }
+        _ => tops.par_iter().map(|t| column_layers(t.z - bed, radius, layers)).collect(),
+    };
     let mut start = Vec::with_capacity(tops.len() + 1);
     start.push(0);
     for &(n, _) in &layout {
@@ -507,5 +574,43 @@ mod tests {
         assert!((gaps[0] / 3.0 - (1.0 - 0.01412 / eos.response)).abs() < 1e-3, "{}", gaps[0]);
         // Shallow water: one particle.
         assert_eq!(column_layers(1.0, 1.5, layers), (1, 1.0));
+    }
+
+    #[test]
+    fn hydrostatic_columns_hold_the_water_of_their_neighbourhood() {
+        // A swell 2 px high over 32 × 24 columns 60 px deep: rounded alone, neighbouring
+        // columns round alike; diffused, any 4 × 4 block holds the particles its water asks.
+        let layers = Layering::Hydrostatic(Compression::new(981.0, 2000.0, 7.0, 3.0, 2.0));
+        let (nx, ny) = (32usize, 24usize);
+        let tops: Vec<ColumnTop> = (0..nx * ny)
+            .map(|c| {
+                let (x, y) = (1.0 + 3.0 * (c % nx) as f64, 1.0 + 3.0 * (c / nx) as f64);
+                ColumnTop { x, y, z: 60.0 + 2.0 * (x / 15.0).sin() * (y / 20.0).cos(), ..Default::default() }
+            })
+            .collect();
+        let p = fill(&tops, nx, 0.0, 1.5, 0.0, layers);
+        let mut count = vec![0.0f64; nx * ny];
+        for q in &p.position {
+            count[((q[1] - 1.0) / 3.0).round() as usize * nx + ((q[0] - 1.0) / 3.0).round() as usize] += 1.0;
+        }
+        let wanted: Vec<f64> = tops.iter().map(|t| layers.gaps(t.z, 1.5) + 1.0).collect();
+        let rounded: Vec<f64> = tops.iter().map(|t| column_layers(t.z, 1.5, layers).0 as f64).collect();
+        let block_error = |n: &[f64]| -> f64 {
+            let mut worst = 0.0f64;
+            for j in (0..ny).step_by(4) {
+                for i in (0..nx).step_by(4) {
+                    let sum = |v: &[f64]| (0..16).map(|k| v[(j + k / 4) * nx + i + k % 4]).sum::<f64>();
+                    worst = worst.max((sum(n) - sum(&wanted)).abs());
+                }
+            }
+            worst
+        };
+        let (diffused, alone) = (block_error(&count), block_error(&rounded));
+        eprintln!("largest 4×4 block error: {diffused:.2} particles diffused, {alone:.2} rounded alone");
+        assert!(diffused <= 2.5 && diffused < alone / 2.0, "a block is {diffused} particles off ({alone} rounded)");
+        assert!(p.position.iter().all(|q| q[2] >= 0.0));
+        let total: f64 = wanted.iter().sum();
+        // What is lost is the error carried off the last row and column.
+        assert!((p.len() as f64 / total - 1.0).abs() <= 1e-3, "{} particles for {total}", p.len());
     }
 }

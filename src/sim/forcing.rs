@@ -47,12 +47,15 @@ impl ColumnLattice {
         at(y, 1) * self.dims[0] + at(x, 0)
     }
 
-    /// The water's level by volume over every axis, from the video's surface `columns` (axis,
-    /// height of the top particle's centre: `recon::volume::surface_columns`): h + R, smoothed
-    /// as [`Self::level_of`] smooths particles.
-    pub fn level(&self, columns: &[([f64; 2], f64)]) -> Vec<Option<f32>> {
-        let r = f64::from(self.spacing) / 2.0;
-        let spread = self.spread(columns.iter().map(|(a, h)| ([a[0] as f32, a[1] as f32], h + r)));
+    /// The video's level by volume over every axis, from its surface `columns` (axis, height of
+    /// the top particle's centre: `recon::volume::surface_columns`) over the bed at `bed`: the
+    /// level by volume ([`Self::level_of`]) of the particles a column of each depth d holds,
+    /// `gaps(d)` + 1 of them (fractional; `recon::volume::Layering::gaps`), smoothed alike. For
+    /// layers at rest spacing that is h + R; pre-compressed ("hydrostatic") columns hold more.
+    pub fn level(&self, columns: &[([f64; 2], f64)], bed: f32, gaps: impl Fn(f64) -> f64) -> Vec<Option<f32>> {
+        let (s, bed) = (f64::from(self.spacing), f64::from(bed));
+        let level = |h: f64| bed - s / 2.0 + s * (gaps((h - bed).max(0.0)) + 1.0);
+        let spread = self.spread(columns.iter().map(|(a, h)| ([a[0] as f32, a[1] as f32], level(*h))));
         spread.iter().map(|&(kv, k)| (k > 0.0).then(|| (kv / k) as f32)).collect()
     }
 
@@ -187,7 +190,7 @@ mod tests {
                 (a, 10.0 + 0.2 * a[0] - 0.1 * a[1])
             })
             .collect();
-        let seen = lattice.level(&plane);
+        let seen = lattice.level(&plane, 2.0, |d| d / 3.0);
         for c in 0..lattice.len() {
             let (i, j) = (c % 12, c / 12);
             if (3..9).contains(&i) && (3..7).contains(&j) {
