@@ -186,3 +186,68 @@ fn still_water_neither_sinks_nor_stirs() {
     }
     assert!(late_speed <= 4.0, "mean particle speed {late_speed} px/s over the last five frames");
 }
+
+/// Gravity waves (paper §5.1 against linear (Airy) wave theory): a standing wave of one
+/// wavelength λ = 120 px across a tank 60 px deep (kD = π, so ω² = g k tanh(kD): a period of
+/// 0.878 s, 22.0 video frames), 6 px high, released at rest under the default scene's water.
+/// Its amplitude is the cos(kx) component of the columns' level by volume. Measured: a period
+/// of 19.3 frames (12 % short of Airy's) and a first trough at 0.42 of the start, the next crest
+/// at 0.74 of that: the simulation's own waves run fast and lose most of their height within a
+/// period at 20 particles per depth, which bounds how well it can carry the video's waves from
+/// one frame to the next (src/correct/diagnose.rs). Asserted: the period within 15 % of
+/// Airy's, the first trough at least 0.35 of the start.
+#[test]
+fn a_standing_wave_keeps_airys_period() {
+    use vsph::recon::volume::{ColumnTop, Compression, Layering, fill};
+    use vsph::scene::Scene;
+    use vsph::sim::forcing::ColumnLattice;
+    let (nx, ny, s, depth, height) = (40usize, 8usize, 3.0f64, 60.0f64, 6.0f64);
+    let scene = Scene::default();
+    let water = vsph::sim::fluid::Water::from(&scene.sph);
+    let g = scene.gravity_px();
+    let length = nx as f64 * s;
+    let k = std::f64::consts::TAU / length;
+    let eos = Compression::new(g, f64::from(water.speed_of_sound), 7.0, s, 2.0);
+    let tops: Vec<ColumnTop> = (0..nx * ny)
+        .map(|c| {
+            let x = s / 2.0 + s * (c % nx) as f64;
+            ColumnTop { x, y: s / 2.0 + s * (c / nx) as f64, z: depth + height * (k * x).cos(), ..Default::default() }
+        })
+        .collect();
+    let p = fill(&tops, nx, 0.0, s / 2.0, 0.0, Layering::Hydrostatic(eos));
+    let domain = ([0.0, 0.0, -s as f32 / 2.0], [length as f32, (ny as f64 * s) as f32, 400.0]);
+    let params = FluidParams::new(s as f32, 2.0, water, [0.0, 0.0, -g as f32], domain, (2e5, 200.0));
+    let mut fluid = Fluid::new(params, FluidState::new(p.position.clone(), p.velocity.clone()));
+    let lattice = ColumnLattice::of(&p.position, s as f32).unwrap();
+    let amplitude = |pos: &[[f32; 3]]| -> f64 {
+        let level = lattice.level_of(pos, 0.0);
+        let (mut projected, mut norm) = (0.0, 0.0);
+        for (c, l) in level.iter().enumerate() {
+            let w = (k * f64::from(lattice.axis(c)[0])).cos();
+            projected += f64::from(l.expect("water on every column")) * w;
+            norm += w * w;
+        }
+        projected / norm
+    };
+    let airy = std::f64::consts::TAU / (g * k * (k * depth).tanh()).sqrt() * scene.video.fps;
+    let steps = (1.0 / (scene.video.fps * scene.sph.dt)).round() as usize;
+    let mut a = vec![amplitude(&fluid.state.position)];
+    for _ in 0..18 {
+        for _ in 0..steps {
+            fluid.step(scene.sph.dt as f32);
+        }
+        a.push(amplitude(&fluid.state.position));
+    }
+    eprintln!("amplitude by frame [px]: {:?}", a.iter().map(|v| (v * 100.0).round() / 100.0).collect::<Vec<_>>());
+    // The first two zero crossings, linearly interpolated, are half a period apart.
+    let crossings: Vec<f64> = (1..a.len())
+        .filter(|&f| a[f - 1].signum() != a[f].signum())
+        .map(|f| f as f64 - 1.0 + a[f - 1] / (a[f - 1] - a[f]))
+        .collect();
+    assert!(crossings.len() >= 2, "fewer than two zero crossings in 18 frames: {a:?}");
+    let period = 2.0 * (crossings[1] - crossings[0]);
+    let trough = a.iter().copied().fold(f64::MAX, f64::min) / a[0];
+    eprintln!("period {period:.1} frames (Airy {airy:.1}); first trough {trough:.2} of the start");
+    assert!((period / airy - 1.0).abs() <= 0.15, "period {period} frames against Airy's {airy}");
+    assert!(-trough >= 0.35, "the first trough is {trough} of the start");
+}
