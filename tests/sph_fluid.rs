@@ -190,12 +190,14 @@ fn still_water_neither_sinks_nor_stirs() {
 /// Gravity waves (paper §5.1 against linear (Airy) wave theory): a standing wave of one
 /// wavelength λ = 120 px across a tank 60 px deep (kD = π, so ω² = g k tanh(kD): a period of
 /// 0.878 s, 22.0 video frames), 6 px high, released at rest under the default scene's water.
-/// Its amplitude is the cos(kx) component of the columns' level by volume. Measured: a period
-/// of 19.3 frames (12 % short of Airy's) and a first trough at 0.42 of the start, the next crest
-/// at 0.74 of that: the simulation's own waves run fast and lose most of their height within a
-/// period at 20 particles per depth, which bounds how well it can carry the video's waves from
-/// one frame to the next (src/correct/diagnose.rs). Asserted: the period within 15 % of
-/// Airy's, the first trough at least 0.35 of the start.
+/// Its amplitude is the cos(kx) component of the columns' level by volume. Measured: the first
+/// trough 10.7 frames after the release (a period of 21.5 frames, 2.3 % short of Airy's) at
+/// 0.42 of the start, the next crest at 0.74 of that (viscous decay at ν = 80 px²/s would leave
+/// 0.91 per half period; at ν = 20 the trough is 0.66): the simulation's own waves lose more
+/// than half their height within a period at 20 particles per depth in this narrow tank, which
+/// bounds how well it carries the video's waves from one frame to the next
+/// (src/correct/diagnose.rs). Asserted: the period within 10 % of Airy's, the first trough at
+/// least 0.35 of the start.
 #[test]
 fn a_standing_wave_keeps_airys_period() {
     use vsph::recon::volume::{ColumnTop, Compression, Layering, fill};
@@ -239,15 +241,13 @@ fn a_standing_wave_keeps_airys_period() {
         a.push(amplitude(&fluid.state.position));
     }
     eprintln!("amplitude by frame [px]: {:?}", a.iter().map(|v| (v * 100.0).round() / 100.0).collect::<Vec<_>>());
-    // The first two zero crossings, linearly interpolated, are half a period apart.
-    let crossings: Vec<f64> = (1..a.len())
-        .filter(|&f| a[f - 1].signum() != a[f].signum())
-        .map(|f| f as f64 - 1.0 + a[f - 1] / (a[f - 1] - a[f]))
-        .collect();
-    assert!(crossings.len() >= 2, "fewer than two zero crossings in 18 frames: {a:?}");
-    let period = 2.0 * (crossings[1] - crossings[0]);
-    let trough = a.iter().copied().fold(f64::MAX, f64::min) / a[0];
+    // The first trough, at the vertex of the parabola through the lowest frame and its two
+    // neighbours, is half a period after the release.
+    let low = (1..a.len() - 1).min_by(|&i, &j| a[i].total_cmp(&a[j])).expect("frames");
+    let offset = 0.5 * (a[low - 1] - a[low + 1]) / (a[low - 1] - 2.0 * a[low] + a[low + 1]);
+    let period = 2.0 * (low as f64 + offset);
+    let trough = a[low] / a[0];
     eprintln!("period {period:.1} frames (Airy {airy:.1}); first trough {trough:.2} of the start");
-    assert!((period / airy - 1.0).abs() <= 0.15, "period {period} frames against Airy's {airy}");
+    assert!((period / airy - 1.0).abs() <= 0.1, "period {period} frames against Airy's {airy}");
     assert!(-trough >= 0.35, "the first trough is {trough} of the start");
 }
