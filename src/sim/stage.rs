@@ -10,7 +10,7 @@
 //! volume).
 //!
 //! Diagnostics of the coupling, per frame: in `/sph/state/stats` `probe_pressure_ratio`, the
-//! mean of p/(ρ₀·g·d) over the particles deeper than 2h in a probe column (the domain's centre
+//! mean of p/(ρ₀·g·d) over the particles deeper than 2h within 2R of a probe axis (the domain's centre
 //! without solids, else the first of its quarter points clear of them by 4h; d below the
 //! column's surface by [`SurfaceGauge`]); in `/sph/solid/<name>/stats` `water_level_px` (the
 //! water around the solid by volume, [`SurfaceGauge::ring_volume_level`], over a ring from h to
@@ -342,7 +342,7 @@ fn probe_pressure_ratio(fluid: &Fluid, gauge: &SurfaceGauge) -> f64 {
     let (mut sum, mut n) = (0.0f64, 0usize);
     for (x, pr) in st.position.iter().zip(&st.pressure) {
         let d = surface - x[2];
-        if (x[0] - axis[0]).hypot(x[1] - axis[1]) <= p.radius && d > 2.0 * p.kernels.h {
+        if (x[0] - axis[0]).hypot(x[1] - axis[1]) <= p.spacing && d > 2.0 * p.kernels.h {
             sum += f64::from(*pr / (p.rest_density * g * d));
             n += 1;
         }
