@@ -27,8 +27,9 @@
 //! rest density), since spray above a column is not its surface — read as surface, it made the
 //! forcing feed the spray (a 352×288 wave clip under the landed default scene: 8,608 spray
 //! particles after 3 frames, 6,433 with this guard, 6,325 without any forcing; measured); and
-//! each component of a_c is bounded by g/4, above what a height error of a few pixels asks
-//! (about g/8 for 1 px over 4 frames, computed).
+//! each component of a_c is bounded by g/4: about twice what a 1 px height error asks over
+//! τ_h = 4 frames (computed); at the default τ_h of one frame the bound is reached on most of
+//! the demo's frames (measured), so there it sets how fast the error goes.
 //! The weight w_c tapers from 0 within `correct.taper` of a solid horizontally to 1 at
 //! twice that: the water a solid displaces and the waves it makes are the simulation's own, not
 //! errors. Output: a [`Field`] on the column lattice (row j at the j-th lowest y), planes `ax`,
