@@ -68,11 +68,11 @@ impl ColumnLattice {
     ///
     /// The highest particle is not the level: in WCSPH the top layer, short of neighbours, has
     /// no pressure and sits closer to the layer below, and where the lattice has rearranged a
-    /// column's highest particle is any of several. Read that way ([`super::gauge::SurfaceGauge::height`]),
-    /// the simulated surface of the demo's waves lay 0.45 px under the video's with the water
-    /// settled, and its RMS error was 0.6 px where the waves moved 0.1–0.4 px a frame
-    /// (measured). The level by volume is what the shallow-water divergence of the nudge moves
-    /// (∂H/∂t = −∇·(D ū)).
+    /// column's highest particle is any of several. Read that way
+    /// ([`super::gauge::SurfaceGauge::height`]), the nudged surface of a 72×48 cut of the demo's
+    /// waves lay 0.38–0.50 px under the video's over frames 17–24, its RMS error 0.58–0.70 px
+    /// where the waves moved 0.08–0.16 px a frame (measured). The level by volume is what the
+    /// shallow-water divergence of the nudge moves (∂H/∂t = −∇·(D ū)).
     pub fn level_of(&self, points: &[[f32; 3]], bed: f32) -> Vec<Option<f32>> {
         let norm = self.spread((0..self.len()).map(|c| (self.axis(c), 1.0)));
         let spread = self.spread(points.iter().map(|p| ([p[0], p[1]], 1.0)));
