@@ -198,7 +198,8 @@ fn still_water_neither_sinks_nor_stirs() {
 /// (R = 0.75 px, 24 px wide) 0.29 with the period at 21.8 frames: the simulation's own waves
 /// lose a quarter of their height in half a period without viscosity and its viscosity damps
 /// them about twice as fast as Lamb's, which bounds how well it carries the video's waves from
-/// one frame to the next (src/correct/diagnose.rs). Asserted: the period within 10 % of Airy's, the first
+/// one frame to the next (src/correct/diagnose.rs). Free-slip walls left 0.62 in the wide tank
+/// but stirred still water to 5–6 px/s. Asserted: the period within 10 % of Airy's, the first
 /// trough at least 0.35 of the start.
 #[test]
 fn a_standing_wave_keeps_airys_period() {
