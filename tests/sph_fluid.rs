@@ -192,14 +192,17 @@ fn still_water_neither_sinks_nor_stirs() {
 /// 0.878 s, 22.0 video frames), 6 px high, released at rest under the default scene's water.
 /// Its amplitude is the cos(kx) component of the columns' level by volume. Measured: the first
 /// trough 10.7 frames after the release (a period of 21.5 frames, 2.3 % short of Airy's) at
-/// 0.42 of the start, the next crest at 0.74 of that. Lamb's viscous decay, e^(−2νk²t), would
-/// leave 0.83 per half period at ν = 80 px²/s; in a tank 96 px wide the trough is 0.51 at
-/// ν = 80, 0.68 at 20 and 0.77 at 0 (Lamb: 0.83, 0.95, 1), and at twice the resolution
-/// (R = 0.75 px, 24 px wide) 0.29 with the period at 21.8 frames: the simulation's own waves
-/// lose a quarter of their height in half a period without viscosity and its viscosity damps
-/// them about twice as fast as Lamb's, which bounds how well it carries the video's waves from
-/// one frame to the next (src/correct/diagnose.rs). Free-slip walls left 0.62 in the wide tank
-/// but stirred still water to 5–6 px/s. Asserted: the period within 10 % of Airy's, the first
+/// 0.42 of the start. Lamb's viscous decay, e^(−2νk²t), leaves 0.83 per half period at
+/// ν = 80 px²/s. In a tank 96 px wide over 44 frames the extremes fall by 0.51, then 0.90,
+/// 0.77 and 0.66 per half period: after the first, near Lamb's. Without viscosity the first
+/// falls by 0.77 and the next ones beat (0.66, then 1.67): the first half period's loss is the
+/// start, not damping. The columns are laid hydrostatic, each for its own depth, which is
+/// shallow-water pressure; a wave with kD = π has its pressure decay with depth, so the start
+/// puts energy into other modes. The video's waves (40–200 px over 60 px, kD = 1.9–9.4) are
+/// laid and forced the same way (src/correct/diagnose.rs). At twice the resolution (R = 0.75 px,
+/// 24 px wide) the first trough is 0.29 and the period 21.8 frames; free-slip walls left 0.62
+/// in the wide tank but stirred still water to 5–6 px/s. Asserted: the period within 10 % of
+/// Airy's, the first
 /// trough at least 0.35 of the start.
 #[test]
 fn a_standing_wave_keeps_airys_period() {
