@@ -195,11 +195,11 @@ fn still_water_neither_sinks_nor_stirs() {
 /// 0.42 of the start. Lamb's viscous decay, e^(−2νk²t), leaves 0.83 per half period at
 /// ν = 80 px²/s. In a tank 96 px wide over 44 frames the extremes fall by 0.51, then 0.90,
 /// 0.77 and 0.66 per half period: after the first, near Lamb's. Without viscosity the first
-/// falls by 0.77 and the next ones beat (0.66, then 1.67): the first half period's loss is the
-/// start, not damping. The columns are laid hydrostatic, each for its own depth, which is
-/// shallow-water pressure; a wave with kD = π has its pressure decay with depth, so the start
-/// puts energy into other modes. The video's waves (40–200 px over 60 px, kD = 1.9–9.4) are
-/// laid and forced the same way (src/correct/diagnose.rs). At twice the resolution (R = 0.75 px,
+/// falls by 0.77 and the next ones beat (0.66, then 1.67). The first half period's loss is not
+/// the columns' hydrostatic (shallow-water) compression: laid for the wave's own pressure
+/// (p/ρg = d + η(e^{k(η−d)} − 1)) the first trough is the same, 0.51 (measured), as the
+/// pressure adjusts within D/c_s = 30 ms anyway; it coincides with the lattice's rearrangement
+/// in the first frames (src/correct/diagnose.rs). At twice the resolution (R = 0.75 px,
 /// 24 px wide) the first trough is 0.29 and the period 21.8 frames; free-slip walls left 0.62
 /// in the wide tank but stirred still water to 5–6 px/s. Asserted: the period within 10 % of
 /// Airy's, the first
