@@ -198,8 +198,11 @@ fn still_water_neither_sinks_nor_stirs() {
 /// falls by 0.77 and the next ones beat (0.66, then 1.67). The first half period's loss is not
 /// the columns' hydrostatic (shallow-water) compression: laid for the wave's own pressure
 /// (p/ρg = d + η(e^{k(η−d)} − 1)) the first trough is the same, 0.51 (measured), as the
-/// pressure adjusts within D/c_s = 30 ms anyway; it coincides with the lattice's rearrangement
-/// in the first frames (src/correct/diagnose.rs). At twice the resolution (R = 0.75 px,
+/// pressure adjusts within D/c_s = 30 ms anyway. Nor is it the lattice's rearrangement: the
+/// same wave started by Airy's velocity field instead, on fresh water or on water relaxed for
+/// 20 frames alike, peaks at 4.66 px a quarter period on where Lamb leaves 5.5, then decays by
+/// 0.83 and 0.77 per half period. Its cause is open; it bounds how well freshly laid water
+/// carries the video's waves (src/correct/diagnose.rs). At twice the resolution (R = 0.75 px,
 /// 24 px wide) the first trough is 0.29 and the period 21.8 frames; free-slip walls left 0.62
 /// in the wide tank but stirred still water to 5–6 px/s. Asserted: the period within 10 % of
 /// Airy's, the first
