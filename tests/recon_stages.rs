@@ -243,3 +243,51 @@ fn velocity_of_travelling_waves_with_and_without_the_magnitude_term() {
         assert!(r.0 < truth_rms && r.1 >= 0.85, "with the magnitude term (case {i}): {r:?}");
     }
 }
+
+/// The flow is taken at the frame's time (issue 11, item 2): the velocity stage solves eq. 7
+/// between frames k and k + 1, which is the flow at k + ½; frame k's volume gets the mean of
+/// the flows at k − ½ and k + ½. On travelling waves (true heights) the emitted flow of frames
+/// 1–4 is compared with the water's depth-averaged flow at the frames' own times: correlation
+/// 0.924–0.930 along x and 0.798–0.830 along y (the flow of k + ½, emitted before: 0.900–0.914
+/// and 0.801–0.836; the waves travel within 30° of x). Asserted: at least 0.92 along x, 0.78
+/// along y.
+#[test]
+fn the_flow_is_taken_at_the_frames_time() {
+    use vsph::recon::stages::VelocityStage;
+    let spec = SynthSpec::preset(Preset::Waves);
+    let rendered: Vec<_> = (0..6).map(|k| spec.render(k)).collect();
+    let scene = Scene::default();
+    let mut stage = VelocityStage::new(&scene);
+    let mut out = Outbox::default();
+    for (k, f) in rendered.iter().enumerate() {
+        let h = Field {
+            width: spec.width,
+            height: spec.height,
+            names: vec!["h".into()],
+            planes: vec![f.height.planes[0].clone()],
+        };
+        stage.on_message("/recon/height", k as u32, &Artifact::Field(h), &mut out).unwrap();
+    }
+    stage.finish(&mut out).unwrap();
+    let flows: std::collections::BTreeMap<u32, Field> = out
+        .messages
+        .into_iter()
+        .filter(|(topic, _, _)| topic == "/recon/velocity")
+        .map(|(_, k, a)| match a {
+            Artifact::Field(f) => (k, f),
+            _ => panic!("a field expected"),
+        })
+        .collect();
+    let corr = |u: &[f32], truth: &[f32]| {
+        let (u, t): (Vec<f64>, Vec<f64>) = u.iter().zip(truth).map(|(&a, &b)| (f64::from(a), f64::from(b))).unzip();
+        vsph::recon::remap::pearson(&u, &t)
+    };
+    for k in 1..5u32 {
+        let truth = rendered[k as usize].velocity.as_ref().unwrap();
+        let (um, vm) = (truth.plane("um").unwrap(), truth.plane("vm").unwrap());
+        let f = &flows[&k];
+        let (cu, cv) = (corr(&f.planes[0], um), corr(&f.planes[1], vm));
+        eprintln!("frame {k}: corr(u, ū) {cu:.3}, corr(v, v̄) {cv:.3}");
+        assert!(cu >= 0.92 && cv >= 0.78, "frame {k}: corr(u, ū) {cu}, corr(v, v̄) {cv}");
+    }
+}

@@ -184,7 +184,8 @@ struct Solved {
 }
 
 /// `velocity`: consecutive `/recon/height` fields → `/recon/velocity`. Frame k is emitted once
-/// frame k + 2 has arrived (its acceleration needs the flow of k + 1), the last two at the end.
+/// frame k + 2 has arrived (the first frame's acceleration needs the flow between frames 1
+/// and 2), the last two at the end.
 pub struct VelocityStage {
     fps: f64,
     solver: velocity::SolverSettings,
@@ -249,28 +250,32 @@ impl VelocityStage {
         self.flows.insert(k, Solved { u: f.u, v: f.v, w: f.w });
     }
 
-    /// Emits frame `k` with accelerations from its neighbours in time: central differences,
-    /// one-sided at the ends (zero for a clip of one frame).
+    /// Emits frame `k`: the flow solved between k and k + 1 is the flow at k + ½, so frame k
+    /// takes the mean of the flows at k − ½ and k + ½ (at the first frame, the one at ½), and
+    /// their difference over a frame as its acceleration (one-sided at the ends, zero for a clip
+    /// of one frame).
     fn emit(&mut self, k: u32, out: &mut Outbox) {
         let cur = &self.flows[&k];
         let prev = k.checked_sub(1).and_then(|p| self.flows.get(&p));
-        let next = self.flows.get(&(k + 1));
-        let (a, b, dt) = match (prev, next) {
-            (Some(p), Some(n)) => (p, n, 2.0 / self.fps),
-            (None, Some(n)) => (cur, n, 1.0 / self.fps),
-            (Some(p), None) => (p, cur, 1.0 / self.fps),
-            (None, None) => (cur, cur, 1.0 / self.fps),
+        let (a, b) = match (prev, self.flows.get(&(k + 1))) {
+            (Some(p), _) => (p, cur),
+            (None, Some(n)) => (cur, n),
+            (None, None) => (cur, cur),
         };
-        let f32s = |v: &[f64]| v.par_iter().map(|&x| x as f32).collect::<Vec<f32>>();
-        let rate = |x: &[f64], y: &[f64]| x.par_iter().zip(y).map(|(x, y)| ((y - x) / dt) as f32).collect::<Vec<f32>>();
+        let mean =
+            |x: &[f64], y: &[f64]| x.par_iter().zip(y).map(|(x, y)| (0.5 * (x + y)) as f32).collect::<Vec<f32>>();
+        let fps = self.fps;
+        let rate =
+            |x: &[f64], y: &[f64]| x.par_iter().zip(y).map(|(x, y)| ((y - x) * fps) as f32).collect::<Vec<f32>>();
+        let at = prev.unwrap_or(cur);
         let field = Field {
             width: self.size.0,
             height: self.size.1,
             names: ["u", "v", "w", "ax", "ay", "az"].map(String::from).to_vec(),
             planes: vec![
-                f32s(&cur.u),
-                f32s(&cur.v),
-                f32s(&cur.w),
+                mean(&at.u, &cur.u),
+                mean(&at.v, &cur.v),
+                mean(&at.w, &cur.w),
                 rate(&a.u, &b.u),
                 rate(&a.v, &b.v),
                 rate(&a.w, &b.w),

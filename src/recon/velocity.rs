@@ -15,8 +15,11 @@
 //! uniform flow that moves its pattern at the phase speed; the smoothness term costs nothing
 //! for the latter, so eq. 7 alone returns the phase velocity (measured on the synthetic waves:
 //! about 160 px/s against the water's 8.7 px/s). γ > 0 prefers the smaller flow. The vertical velocity is the
-//! kinematic surface condition w = h_t + u·h_x + v·h_y; accelerations are central differences
-//! of consecutive fields over time (one-sided at the ends). Velocities are in image axes
+//! kinematic surface condition w = h_t + u·h_x + v·h_y. The flow solved from frames k and k + 1
+//! is the flow at k + ½: the velocity stage gives frame k the mean of the flows at k − ½ and
+//! k + ½, and their difference over a frame as its acceleration (one-sided at the ends; along
+//! x, 0.924–0.930 correlation with the waves' flow at the frame against 0.900–0.914 for the
+//! flow of k + ½, tests/recon_stages.rs). Velocities are in image axes
 //! (u along columns, v along rows) in px/s. Output: `/recon/velocity` (Grid u, v, w, ax, ay, az)
 //! and `/recon/velocity/stats` (CG iterations and relative residual, RMS of eq. 4).
 
