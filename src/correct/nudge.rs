@@ -286,14 +286,15 @@ mod tests {
         let lattice = ColumnLattice::of(&video.position, 3.0).unwrap();
         assert_eq!(lattice.dims, [nx, ny]);
         let p = params(12.0);
-        // The video's surface as the height field gives it (its particles hold whole layers).
-        let columns: Vec<([f64; 2], f64)> = (0..lattice.len())
+        // The particles the video's surface holds, as its height field gives them (its own
+        // particles hold whole layers).
+        let held: Vec<([f64; 2], f64)> = (0..lattice.len())
             .map(|c| {
                 let a = lattice.axis(c);
-                ([f64::from(a[0]), f64::from(a[1])], f64::from(hump(c % nx, c / nx)))
+                ([f64::from(a[0]), f64::from(a[1])], (f64::from(hump(c % nx, c / nx)) - 3.0) / 3.0 + 1.0)
             })
             .collect();
-        let surfaces = FrameSurfaces::new(&sim, lattice.level(&columns, 3.0, |d| d / 3.0), lattice, 3.0, &p);
+        let surfaces = FrameSurfaces::new(&sim, lattice.level(&held, 3.0), lattice, 3.0, &p);
         let out = nudge(&sim, &surfaces, &video, 0.0, &p);
         assert!(out.solve.converged, "{:?}", out.solve);
         let (ax, ay) = (&out.field.planes[0], &out.field.planes[1]);

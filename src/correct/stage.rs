@@ -326,16 +326,20 @@ impl Stage for CorrectStage {
         let before = frame.checked_sub(1).and_then(|k| self.heights.get(&k)).map(columns_of).transpose()?;
         let bed = video.position.iter().map(|x| x[2]).fold(f32::MAX, f32::min);
         let (layers, radius) = (self.params.layers, f64::from(self.params.spacing) / 2.0);
-        let level = |c: &[([f64; 2], f64)]| lattice.level(c, bed, |d| layers.gaps(d, radius));
-        let before = before.map(|c| level(&c));
-        let surfaces = FrameSurfaces::new(state, level(&columns), lattice, bed, &self.params.nudge);
+        // Per column, the particles its surface holds over the bed.
+        let held = |c: &[([f64; 2], f64)]| -> Vec<([f64; 2], f64)> {
+            c.iter().map(|&(a, h)| (a, layers.gaps((h - f64::from(bed)).max(0.0), radius) + 1.0)).collect()
+        };
+        let held_now = held(&columns);
+        let before = before.map(|c| lattice.level(&held(&c), bed));
+        let surfaces = FrameSurfaces::new(state, lattice.level(&held_now, bed), lattice, bed, &self.params.nudge);
         let d = Diagnostics::measure(
             state,
             video,
             &surfaces,
             before.as_deref(),
             &columns,
-            columns.iter().map(|(_, h)| layers.gaps((h - f64::from(bed)).max(0.0), radius) + 1.0).sum(),
+            held_now.iter().map(|(_, n)| n).sum(),
             self.params.splash_threshold,
         );
         out.push(format!("{CORRECT_PREDICTION}/stats"), frame, stats_record(frame, &d.values()));

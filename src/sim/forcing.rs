@@ -47,15 +47,14 @@ impl ColumnLattice {
         at(y, 1) * self.dims[0] + at(x, 0)
     }
 
-    /// The video's level by volume over every axis, from its surface `columns` (axis, height of
-    /// the top particle's centre: `recon::volume::surface_columns`) over the bed at `bed`: the
-    /// level by volume ([`Self::level_of`]) of the particles a column of each depth d holds,
-    /// `gaps(d)` + 1 of them (fractional; `recon::volume::Layering::gaps`), smoothed alike. For
-    /// layers at rest spacing that is h + R; pre-compressed ("hydrostatic") columns hold more.
-    pub fn level(&self, columns: &[([f64; 2], f64)], bed: f32, gaps: impl Fn(f64) -> f64) -> Vec<Option<f32>> {
-        let (s, bed) = (f64::from(self.spacing), f64::from(bed));
-        let level = |h: f64| bed - s / 2.0 + s * (gaps((h - bed).max(0.0)) + 1.0);
-        let spread = self.spread(columns.iter().map(|(a, h)| ([a[0] as f32, a[1] as f32], level(*h))));
+    /// The video's level by volume over every axis, from `held`: per column (axis, the
+    /// particles a column of its depth holds, fractional: `gaps` + 1 by
+    /// `recon::volume::Layering::gaps`), over the bed at `bed`. The level by volume
+    /// ([`Self::level_of`]) of that many particles, smoothed alike: for layers at rest spacing
+    /// h + R; pre-compressed ("hydrostatic") columns hold more.
+    pub fn level(&self, held: &[([f64; 2], f64)], bed: f32) -> Vec<Option<f32>> {
+        let (s, base) = (f64::from(self.spacing), f64::from(bed) - f64::from(self.spacing) / 2.0);
+        let spread = self.spread(held.iter().map(|(a, n)| ([a[0] as f32, a[1] as f32], base + s * n)));
         spread.iter().map(|&(kv, k)| (k > 0.0).then(|| (kv / k) as f32)).collect()
     }
 
@@ -190,7 +189,8 @@ mod tests {
                 (a, 10.0 + 0.2 * a[0] - 0.1 * a[1])
             })
             .collect();
-        let seen = lattice.level(&plane, 2.0, |d| d / 3.0);
+        let held: Vec<([f64; 2], f64)> = plane.iter().map(|&(a, h)| (a, (h - 2.0) / 3.0 + 1.0)).collect();
+        let seen = lattice.level(&held, 2.0);
         for c in 0..lattice.len() {
             let (i, j) = (c % 12, c / 12);
             if (3..9).contains(&i) && (3..7).contains(&j) {
