@@ -209,10 +209,12 @@ pub struct Sph {
 pub struct Correct {
     pub enabled: bool,
     pub mode: CorrectMode,
-    /// "nudge": frames over which a height error is relaxed away.
+    /// "nudge": frames over which a height error is drifted away (≥ 1).
     pub height_relaxation: f64,
-    /// "nudge": frames over which the depth-averaged flow is relaxed to its target (≥ 1).
+    /// "nudge": frames over which the depth-averaged flow is relaxed toward the video's (≥ 1).
     pub velocity_relaxation: f64,
+    /// Knot spacing of the levels' horizontal B-spline, in column spacings (≥ 1).
+    pub level_smoothing: f64,
     /// "nudge": the forcing is 0 within this of a solid horizontally, full at twice it [px].
     pub taper: f64,
     pub icp_points: IcpPoints,
@@ -230,7 +232,8 @@ pub struct Correct {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum CorrectMode {
-    /// Forces relax the simulated surface and flow toward the video's; no position is set.
+    /// A drift restores the video's surface and forces relax the flow toward the video's; no
+    /// particle is replaced.
     Nudge,
     /// The paper's Algorithm 1: ICP and the merge replace the state by the video's particles.
     Replace,
@@ -444,7 +447,8 @@ impl Scene {
         c.positive("correct.match_radius", co.match_radius);
         c.positive("correct.splash_threshold", co.splash_threshold);
         c.at_least("correct.solid_margin", co.solid_margin, 0.0);
-        c.positive("correct.height_relaxation", co.height_relaxation);
+        c.at_least("correct.height_relaxation", co.height_relaxation, 1.0);
+        c.at_least("correct.level_smoothing", co.level_smoothing, 1.0);
         c.at_least("correct.velocity_relaxation", co.velocity_relaxation, 1.0);
         c.at_least("correct.taper", co.taper, 0.0);
         let m = &self.mesh;

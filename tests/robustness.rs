@@ -187,17 +187,23 @@ fn inspect_prints_statistics_as_a_table() {
             "spray",
             "still_mean_px",
             "still_rms_px",
-            "volume_ratio"
+            "volume_ratio",
+            "change_correlation",
+            "change_gain",
+            "handoff_rms_px"
         ]
         .into_iter()),
         "{text}"
     );
-    // One row per corrected frame (1–3 of the 4 recorded), every value a number.
+    // One row per corrected frame (1–3 of the 4 recorded), every value a number; the split of
+    // the error into hand-off and change needs a frame before (a `-` on the first).
     assert_eq!(rows.len(), 4, "{text}");
     for (k, row) in rows[1..].iter().enumerate() {
         let cells: Vec<&str> = row.split_whitespace().collect();
         assert_eq!(cells[0], (k + 1).to_string());
-        assert!(cells[1..].iter().all(|c| c.parse::<f64>().is_ok_and(f64::is_finite)), "{row}");
+        let numbers = if k == 0 { &cells[1..8] } else { &cells[1..] };
+        assert!(numbers.iter().all(|c| c.parse::<f64>().is_ok_and(f64::is_finite)), "{row}");
+        assert!(k > 0 || cells[8..].iter().all(|c| *c == "-"), "{row}");
     }
     assert_clean_error(
         &vsph(&dir, &["inspect", golden, "--stats", "/nothing"]),

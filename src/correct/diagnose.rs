@@ -18,7 +18,14 @@
 //!   the volume stage rounds them to whole layers with error diffusion, so its own count is
 //!   within a few particles of this);
 //! - `spray`: simulated particles farther than `correct.splash_threshold` from every video
-//!   particle (water thrown out of the video's volume).
+//!   particle (water thrown out of the video's volume);
+//! - `handoff_rms_px`, `change_gain`, `change_correlation`: the prediction error split in two,
+//!   e_k = (s_{k−1} − v_{k−1}) + (Δs − Δv), with s_{k−1} the level of the state the simulation
+//!   went on from at k − 1 (the corrected state under `"replace"`, the simulated one under
+//!   `"nudge"`), Δs = s_k − s_{k−1} and Δv = v_k − v_{k−1}: the RMS of the first term (what
+//!   the hand-off left), and the regression slope Σ Δs·Δv / Σ Δv² and correlation of the
+//!   simulated change on the video's (1 and 1 for a simulation that moves as the video does;
+//!   a gain below 1 is motion lost within the frame).
 
 use super::nudge::FrameSurfaces;
 use crate::artifact::ParticleSet;
@@ -42,6 +49,37 @@ pub struct Diagnostics {
     pub fluid_particles: usize,
     pub volume_ratio: f64,
     pub spray: usize,
+    pub change: Option<Change>,
+}
+
+/// The hand-off and the change over one frame (see the module doc).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Change {
+    pub handoff_rms: f64,
+    pub gain: f64,
+    pub correlation: f64,
+}
+
+impl Change {
+    /// `s`, `v`: the simulated and video levels of frame k; `s0`, `v0`: of frame k − 1 (`s0` the
+    /// state handed on), over the columns where all four have water. None where there are none.
+    pub fn of(s: &[Option<f32>], v: &[Option<f32>], s0: &[Option<f32>], v0: &[Option<f32>]) -> Option<Self> {
+        let (mut handoff, mut ss, mut sv, mut vv, mut n) = (0.0, 0.0, 0.0, 0.0, 0usize);
+        for k in 0..s.len().min(v.len()).min(s0.len()).min(v0.len()) {
+            let (Some(a), Some(b), Some(a0), Some(b0)) = (s[k], v[k], s0[k], v0[k]) else { continue };
+            let (ds, dv) = (f64::from(a - a0), f64::from(b - b0));
+            handoff += f64::from(a0 - b0).powi(2);
+            ss += ds * ds;
+            sv += ds * dv;
+            vv += dv * dv;
+            n += 1;
+        }
+        (n > 0).then(|| Self {
+            handoff_rms: (handoff / n as f64).sqrt(),
+            gain: sv / vv.max(f64::MIN_POSITIVE),
+            correlation: sv / (ss * vv).sqrt().max(f64::MIN_POSITIVE),
+        })
+    }
 }
 
 impl Diagnostics {
@@ -49,12 +87,15 @@ impl Diagnostics {
     /// `surfaces`; `before`: the video's level one frame earlier; `columns`: the video's
     /// block-mean surface heights (`recon::volume::surface_columns`), which hold `video_count`
     /// particles (see the module doc). The levels are compared where the taper is not 0 (a
-    /// solid's footprint has its own).
+    /// solid's footprint has its own). `handed`: the level of the state the simulation went on
+    /// from at k − 1.
+    #[allow(clippy::too_many_arguments)]
     pub fn measure(
         state: &ParticleSet,
         video: &ParticleSet,
         surfaces: &FrameSurfaces,
         before: Option<&[Option<f32>]>,
+        handed: Option<&[Option<f32>]>,
         columns: &[([f64; 2], f64)],
         video_count: f64,
         splash_threshold: f32,
@@ -70,12 +111,14 @@ impl Diagnostics {
         }
         let displaced = samples.iter().filter(|q| f64::from(q[2]) < level[lattice.column(q[0], q[1])]).count();
         let particles = (water.len() + displaced) as f64;
+        let change = before.zip(handed).and_then(|(v0, s0)| Change::of(&free(simulated), seen, s0, v0));
         Self {
             prediction: surface_error(&free(simulated), seen),
             still: before.map(|b| surface_error(&free(b), seen)),
             fluid_particles: water.len(),
             volume_ratio: particles / video_count.max(f64::MIN_POSITIVE),
             spray: clear_of(&video.position, &water, splash_threshold).len(),
+            change,
         }
     }
 
@@ -90,6 +133,13 @@ impl Diagnostics {
             ("volume_ratio", self.volume_ratio),
             ("spray", self.spray as f64),
         ]);
+        if let Some(c) = self.change {
+            v.extend([
+                ("handoff_rms_px", c.handoff_rms),
+                ("change_gain", c.gain),
+                ("change_correlation", c.correlation),
+            ]);
+        }
         v
     }
 }
@@ -105,5 +155,16 @@ mod tests {
         let (rms, mean) = surface_error(&a, &b);
         assert!((rms - 1.0).abs() < 1e-12 && mean.abs() < 1e-12);
         assert_eq!(surface_error(&[None], &[Some(1.0)]), (0.0, 0.0));
+    }
+
+    #[test]
+    fn the_change_is_split_from_the_hand_off() {
+        // The video rises by 1 and 2 px; the simulation, handed on 0.5 px high, rises by half.
+        let (v0, v) = ([Some(0.0), Some(0.0)], [Some(1.0), Some(2.0)]);
+        let (s0, s) = ([Some(0.5), Some(0.5)], [Some(1.0), Some(1.5)]);
+        let c = Change::of(&s, &v, &s0, &v0).expect("columns");
+        assert!((c.handoff_rms - 0.5).abs() < 1e-9, "{c:?}");
+        assert!((c.gain - 0.5).abs() < 1e-9 && (c.correlation - 1.0).abs() < 1e-9, "{c:?}");
+        assert_eq!(Change::of(&[None], &v, &s0, &v0), None);
     }
 }

@@ -8,32 +8,43 @@
 //!
 //! 1. the height error e_c = w_c (H_c − S_c) between the video's level H (its height field
 //!    smoothed over the lattice, [`ColumnLattice::level`]) and the simulated level by volume S
-//!    ([`ColumnLattice::level_of`]: the particles per column, which the flow of step 2 moves),
+//!    ([`ColumnLattice::level_of`]: the particles per column, which the drift of step 2 moves),
 //!    less w_c·ē (ē = Σe/Σw) so that the correction moves water and creates none: the
 //!    particle count is fixed;
-//! 2. the depth-uniform horizontal velocity change Δū = ∇φ whose shallow-water divergence
-//!    (paper eq. 4, linearised about the simulated depth D) removes the error over τ_h:
+//! 2. the depth-uniform horizontal velocity Δū = ∇φ whose shallow-water divergence (paper
+//!    eq. 4, linearised about the simulated depth D) removes the error over τ_h:
 //!    −∇·(D ∇φ) = e/τ_h, five-point, zero flux at the border, solved by the conjugate gradients
-//!    of the reconstruction (deterministic reductions);
-//! 3. the target flow ū_video + Δū, with ū_video the horizontal velocity of the video column's
-//!    top particle (the surface value of the velocity stage's eq. 4 flow in either volume
-//!    profile), and the column's acceleration a_c = w_c (ū_video + Δū − ū_sim)/τ_v, ū_sim the
-//!    mean horizontal velocity of the simulated particles in the column.
+//!    of the reconstruction (deterministic reductions). It is applied as a **drift**: a rate
+//!    added to the particles' positions over the next frame's substeps and not to their
+//!    momentum (incremental analysis update, in data assimilation's terms), horizontal w_c·Δū
+//!    at every depth and vertical −ζ·w_c∇²φ at a height ζ over the bed, so that the drift is
+//!    divergence-free and moves water between columns without compressing it;
+//! 3. the flow: a_c = w_c (ū_video − ū_sim)/τ_v, with ū_video the horizontal velocity of the
+//!    video column's top particle (the surface value of the velocity stage's eq. 4 flow) and
+//!    ū_sim the mean horizontal velocity of the simulated particles in the column, each
+//!    component bounded by g/4.
 //!
-//! The sph stage applies a_c to every fluid particle of the column, at any depth (a
-//! depth-uniform forcing; the vertical motion follows from the fluid's own pressure), for the
-//! substeps to frame k + 1: the forcing is held for a frame, so τ_v is at least one frame.
-//! Two guards: the simulated surface is read from the bulk only (particles of at least half the
+//! The sph stage applies the drift and a_c to every fluid particle of the column, at any depth
+//! (the vertical motion follows from the drift and the fluid's own pressure), for the substeps
+//! to frame k + 1: held for a frame, so τ_h and τ_v are at least one frame.
+//! Why a drift and not a force: Δū as a velocity target of the flow's relaxation (the landed
+//! design) reaches the water only as fast as τ_v lets it and then stays in its momentum, so the
+//! height error lagged and persisted. On 24 frames of 176×144 demo waves without solids the
+//! simulated frame then predicted the video at 0.61 px RMS against 0.57 for no motion (below it
+//! on 6 of 22 frames); with the drift, 0.36 px, at most 0.8 × no motion on 21 of 22 frames
+//! (τ_v = 4 frames; measured). τ_h = ½ frame overshoots and grows (1.8 px), 2 frames lags
+//! (0.52 px). The flow's relaxation toward the video's costs prediction where the water moves
+//! (0.44 px at τ_v = 1 frame, 0.35 px without it) and keeps still water still (a flat 72×48
+//! clip at frame 24: 0.21 px at 1 frame, 0.26 px without it, 0.49 px uncorrected): the default τ_v is
+//! 4 frames.
+//! One guard: the simulated surface is read from the bulk only (particles of at least half the
 //! rest density), since spray above a column is not its surface — read as surface, it made the
 //! forcing feed the spray (a 352×288 wave clip under the landed default scene: 8,608 spray
-//! particles after 3 frames, 6,433 with this guard, 6,325 without any forcing; measured); and
-//! each component of a_c is bounded by g/4: about twice what a 1 px height error asks over
-//! τ_h = 4 frames (computed); at the default τ_h of one frame the bound is reached on most of
-//! the demo's frames (measured), so there it sets how fast the error goes.
+//! particles after 3 frames, 6,433 with this guard, 6,325 without any forcing; measured).
 //! The weight w_c tapers from 0 within `correct.taper` of a solid horizontally to 1 at
 //! twice that: the water a solid displaces and the waves it makes are the simulation's own, not
 //! errors. Output: a [`Field`] on the column lattice (row j at the j-th lowest y), planes `ax`,
-//! `ay` [px/s²], `e` [px] and `w`.
+//! `ay` [px/s²], `ux`, `uy` [px/s], `div` [1/s], `e` [px] and `w`.
 
 use crate::artifact::{Field, ParticleKind, ParticleSet};
 use crate::recon::cg;
@@ -51,14 +62,14 @@ pub struct NudgeParams {
     pub solid_margin: f32,
     /// ρ₀ of the simulation: particles below half of it are spray, not surface.
     pub rest_density: f32,
-    /// Bound on each component of the forcing [px/s²].
+    /// Bound on each component of the flow's acceleration [px/s²].
     pub max_acceleration: f64,
 }
 
 /// What one nudge computed.
 #[derive(Clone, Debug)]
 pub struct Nudge {
-    /// `ax`, `ay`, `e`, `w` on the lattice.
+    /// `ax`, `ay`, `ux`, `uy`, `div`, `e`, `w` on the lattice.
     pub field: Field,
     /// The CG solve of step 2.
     pub solve: cg::CgReport,
@@ -119,7 +130,7 @@ pub fn nudge(state: &ParticleSet, surfaces: &FrameSurfaces, video: &ParticleSet,
         .collect();
     let rhs: Vec<f64> = e.iter().map(|e| e / p.height_relaxation).collect();
     let (phi, solve) = solve_divergence(lattice, &depth, &rhs);
-    // 3. Target flow and the acceleration toward it.
+    // 3. The acceleration of the flow toward the video's.
     let video_flow = top_velocities(lattice, video);
     let sim_flow = mean_velocities(lattice, state, water);
     let [nx, ny] = lattice.dims;
@@ -131,15 +142,23 @@ pub fn nudge(state: &ParticleSet, surfaces: &FrameSurfaces, video: &ParticleSet,
         let hi = if k + 1 < len { c + step } else { c };
         if lo == hi { 0.0 } else { (phi[hi] - phi[lo]) / (s * (hi - lo) as f64 / step as f64) }
     };
-    let mut field = Field::zeros(nx as u32, ny as u32, &["ax", "ay", "e", "w"]);
+    // 4. The drift ∇φ and its divergence ∇²φ (five-point, zero flux at the border), tapered.
+    let laplacian = |c: usize| -> f64 {
+        let (i, j) = (c % nx, c / nx);
+        let faces =
+            [(i > 0, c.wrapping_sub(1)), (i + 1 < nx, c + 1), (j > 0, c.wrapping_sub(nx)), (j + 1 < ny, c + nx)];
+        faces.iter().filter(|(inside, _)| *inside).map(|&(_, m)| phi[m] - phi[c]).sum::<f64>() / (s * s)
+    };
+    let mut field = Field::zeros(nx as u32, ny as u32, &["ax", "ay", "ux", "uy", "div", "e", "w"]);
     for c in 0..n {
         for axis in 0..2 {
-            let target = f64::from(video_flow[c][axis]) + gradient(c, axis);
-            let a = weight[c] * (target - f64::from(sim_flow[c][axis])) / p.velocity_relaxation;
+            let a = weight[c] * f64::from(video_flow[c][axis] - sim_flow[c][axis]) / p.velocity_relaxation;
             field.planes[axis][c] = a.clamp(-p.max_acceleration, p.max_acceleration) as f32;
+            field.planes[2 + axis][c] = (weight[c] * gradient(c, axis)) as f32;
         }
-        field.planes[2][c] = e[c] as f32;
-        field.planes[3][c] = weight[c] as f32;
+        field.planes[4][c] = (weight[c] * laplacian(c)) as f32;
+        field.planes[5][c] = e[c] as f32;
+        field.planes[6][c] = weight[c] as f32;
     }
     Nudge { field, solve, error_rms, error_mean }
 }
@@ -244,6 +263,7 @@ fn solve_divergence(lattice: &ColumnLattice, depth: &[f64], rhs: &[f64]) -> (Vec
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::sim::forcing::ColumnForcing;
 
     /// Relaxation over 0.2 s (height) and 0.04 s (flow), the taper's inner radius `margin`.
     fn params(margin: f32) -> NudgeParams {
@@ -274,7 +294,7 @@ mod tests {
     }
 
     #[test]
-    fn the_forcing_moves_water_from_high_to_low_and_its_divergence_is_the_error() {
+    fn the_drift_moves_the_water_to_the_video_level_in_its_relaxation_time() {
         // The simulation is flat at 30 px; the video has a hump of 2 px in the middle.
         let (nx, ny) = (24, 16);
         let sim = volume(nx, ny, |_, _| 30.0);
@@ -283,7 +303,7 @@ mod tests {
             30.0 + 2.0 * (-r2 / 8.0).exp()
         };
         let video = volume(nx, ny, hump);
-        let lattice = ColumnLattice::of(&video.position, 3.0).unwrap();
+        let lattice = ColumnLattice::of(&video.position, 3.0).unwrap().smoothed(2.0);
         assert_eq!(lattice.dims, [nx, ny]);
         let p = params(12.0);
         // The particles the video's surface holds, as its height field gives them (its own
@@ -294,30 +314,44 @@ mod tests {
                 ([f64::from(a[0]), f64::from(a[1])], (f64::from(hump(c % nx, c / nx)) - 3.0) / 3.0 + 1.0)
             })
             .collect();
-        let surfaces = FrameSurfaces::new(&sim, lattice.level(&held, 3.0), lattice, 3.0, &p);
-        let out = nudge(&sim, &surfaces, &video, 0.0, &p);
+        let seen = lattice.level(&held, 3.0);
+        let surfaces = FrameSurfaces::new(&sim, seen.clone(), lattice, 3.0, &p);
+        let out = nudge(&sim, &surfaces, &video, 3.0, &p);
         assert!(out.solve.converged, "{:?}", out.solve);
-        let (ax, ay) = (&out.field.planes[0], &out.field.planes[1]);
-        // Water flows toward the hump: left of it the forcing points +x, right of it −x.
-        assert!(ax[8 * nx + 9] > 0.0 && ax[8 * nx + 15] < 0.0, "{} {}", ax[8 * nx + 9], ax[8 * nx + 15]);
-        assert!(ay[5 * nx + 12] > 0.0 && ay[11 * nx + 12] < 0.0);
-        // With ū_sim = ū_video = 0, a·τ_v = ∇φ: its discrete divergence −∇·(D a τ_v) returns
-        // e/τ_h where the error lives (central differences of the centred gradient, so compare
-        // the integrals over the hump rather than point values).
-        let e = &out.field.planes[2];
-        let (mut lifted, mut wanted) = (0.0f64, 0.0f64);
-        for j in 1..ny - 1 {
-            for i in 1..nx - 1 {
-                let c = j * nx + i;
-                let div = (f64::from(ax[c + 1] - ax[c - 1]) + f64::from(ay[c + nx] - ay[c - nx])) / 6.0;
-                if e[c] > 0.1 {
-                    lifted += -30.0 * div * p.velocity_relaxation;
-                    wanted += f64::from(e[c]) / p.height_relaxation;
-                }
+        let plane = |name: &str| out.field.plane(name).unwrap().to_vec();
+        let (ux, uy) = (plane("ux"), plane("uy"));
+        // Water drifts toward the hump: left of it +x, right of it −x; still water is not pushed.
+        assert!(ux[8 * nx + 9] > 0.0 && ux[8 * nx + 15] < 0.0, "{} {}", ux[8 * nx + 9], ux[8 * nx + 15]);
+        assert!(uy[5 * nx + 12] > 0.0 && uy[11 * nx + 12] < 0.0);
+        assert!(plane("ax").iter().chain(&plane("ay")).all(|a| *a == 0.0));
+        // Drifted for τ_h, the particles stand at the video's level: the error falls by more than
+        // 80 % (86 % measured; the centred gradient is not quite the five-point operator's).
+        let forcing =
+            ColumnForcing { lattice, ax: plane("ax"), ay: plane("ay"), ux, uy, div: plane("div"), floor: 3.0 - 1.5 };
+        let mut moved = sim.position.clone();
+        let steps = 200;
+        let dt = (p.height_relaxation / f64::from(steps)) as f32;
+        for _ in 0..steps {
+            for x in &mut moved {
+                let d = forcing.drift(*x);
+                (0..3).for_each(|k| x[k] += d[k] * dt);
             }
         }
-        assert!((lifted / wanted - 1.0).abs() < 0.2, "lifted {lifted}, wanted {wanted}");
+        let error = |level: &[Option<f32>]| -> f64 {
+            let d: Vec<f64> = level.iter().zip(&seen).map(|(a, b)| f64::from(a.unwrap() - b.unwrap())).collect();
+            let mean = d.iter().sum::<f64>() / d.len() as f64;
+            (d.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / d.len() as f64).sqrt()
+        };
+        let (before, after) = (error(&lattice.level_of(&sim.position, 3.0)), error(&lattice.level_of(&moved, 3.0)));
+        assert!(before > 0.2 && after < 0.2 * before, "level error {before} px before, {after} px after");
+        // The hump's column rises with the water drifting in (the vertical drift lifts it).
+        let top = |x: &[[f32; 3]], c: usize| {
+            x.iter().filter(|q| lattice.column(q[0], q[1]) == c).fold(0.0f32, |m, q| m.max(q[2]))
+        };
+        let c = 8 * nx + 12;
+        assert!(top(&moved, c) > top(&sim.position, c) + 0.5, "the hump's column rose {}", top(&moved, c));
         // No net source: the error's weighted mean is removed.
+        let e = plane("e");
         assert!(e.iter().map(|&v| f64::from(v)).sum::<f64>().abs() < 1e-3);
     }
 
@@ -335,8 +369,8 @@ mod tests {
         let p = params(9.0);
         let surfaces = FrameSurfaces::new(&sim, lattice.level_of(&flat.position, 2.0), lattice, 2.0, &p);
         let out = nudge(&sim, &surfaces, &flat, 0.0, &p);
-        assert!(out.field.planes[0].iter().chain(&out.field.planes[1]).all(|a| a.abs() < 1e-6));
-        let w = &out.field.planes[3];
+        assert!(out.field.planes[..5].iter().flatten().all(|a| a.abs() < 1e-6));
+        let w = out.field.plane("w").unwrap();
         assert_eq!(w[lattice.column(31.0, 31.0)], 0.0);
         assert_eq!(w[lattice.column(1.0, 1.0)], 1.0);
     }

@@ -82,6 +82,8 @@ pub struct CorrectParams {
     pub nudge: NudgeParams,
     /// How the volume stage layers the video's columns: how many particles a depth holds.
     pub layers: Layering,
+    /// The knot spacing of the levels' B-spline, in column spacings.
+    pub level_smoothing: f32,
 }
 
 impl CorrectParams {
@@ -109,6 +111,7 @@ impl CorrectParams {
                 max_acceleration: 0.25 * scene.gravity_px(),
             },
             layers: Layering::of_scene(scene),
+            level_smoothing: c.level_smoothing as f32,
         }
     }
 }
@@ -237,13 +240,22 @@ pub struct CorrectStage {
     states: BTreeMap<u32, ParticleSet>,
     /// The video's height fields (`/recon/height`) of this frame and the one before.
     heights: BTreeMap<u32, crate::artifact::Field>,
+    /// The level of the state the simulation went on from, and its frame.
+    handed: Option<(u32, Vec<Option<f32>>)>,
     started: bool,
 }
 
 impl CorrectStage {
     pub fn new(scene: &Scene) -> Self {
         let params = CorrectParams::new(scene);
-        Self { params, volumes: BTreeMap::new(), states: BTreeMap::new(), heights: BTreeMap::new(), started: false }
+        Self {
+            params,
+            volumes: BTreeMap::new(),
+            states: BTreeMap::new(),
+            heights: BTreeMap::new(),
+            handed: None,
+            started: false,
+        }
     }
 
     fn emit(frame: u32, c: &Correction, out: &mut Outbox) {
@@ -313,7 +325,7 @@ impl Stage for CorrectStage {
             return Ok(());
         };
         let (state, video) = if topic == SPH_STATE { (p, &partner) } else { (&partner, p) };
-        let lattice = ColumnLattice::of(&video.position, self.params.spacing)?;
+        let lattice = ColumnLattice::of(&video.position, self.params.spacing)?.smoothed(self.params.level_smoothing);
         let spacing = f64::from(self.params.spacing);
         let columns_of = |f: &crate::artifact::Field| -> Result<Vec<([f64; 2], f64)>> {
             let h = f.plane("h").ok_or_else(|| anyhow::anyhow!("{RECON_HEIGHT} has no plane `h`"))?;
@@ -338,6 +350,7 @@ impl Stage for CorrectStage {
             video,
             &surfaces,
             before.as_deref(),
+            self.handed.as_ref().filter(|(k, _)| k + 1 == frame).map(|(_, l)| l.as_slice()),
             &columns,
             held_now.iter().map(|(_, n)| n).sum(),
             self.params.splash_threshold,
@@ -345,8 +358,13 @@ impl Stage for CorrectStage {
         out.push(format!("{CORRECT_PREDICTION}/stats"), frame, stats_record(frame, &d.values()));
         self.heights.retain(|&k, _| k >= frame);
         match self.params.mode {
-            CorrectMode::Replace => Self::emit(frame, &correct(state, video, &self.params)?, out),
+            CorrectMode::Replace => {
+                let c = correct(state, video, &self.params)?;
+                self.handed = Some((frame, surfaces.lattice.level_of(&c.state.position, bed)));
+                Self::emit(frame, &c, out);
+            }
             CorrectMode::Nudge => {
+                self.handed = Some((frame, surfaces.simulated.clone()));
                 let n = nudge(state, &surfaces, video, bed, &self.params.nudge);
                 let largest = n.field.planes[0].iter().chain(&n.field.planes[1]).fold(0.0f32, |m, a| m.max(a.abs()));
                 let stats = [

@@ -271,7 +271,7 @@ pub struct Fluid {
     /// Centre distance below which a fluid particle moving into a solid sample gets the contact
     /// impulse [px] (see [`Fluid::contacts`]).
     pub contact_distance: f32,
-    /// Horizontal accelerations by column added to every particle's (the coupling's nudge).
+    /// Accelerations and drifts by column added to every particle's (the coupling's nudge).
     pub forcing: Option<ColumnForcing>,
     grid: NeighbourGrid,
     /// `NEIGHBOUR_CAPACITY` slots per particle, filled by `update_density`.
@@ -583,7 +583,7 @@ impl Fluid {
     }
 
     /// One symplectic Euler step of `dt` seconds: forces (and the column forcing, if any),
-    /// solids, fluid velocities, contacts, positions.
+    /// solids, fluid velocities, contacts, positions (with the column forcing's drift).
     pub fn step(&mut self, dt: f32) {
         self.update_density();
         self.update_acceleration();
@@ -599,9 +599,11 @@ impl Fluid {
         });
         self.contacts();
         let s = &mut self.state;
+        let forcing = self.forcing.as_ref();
         s.position.par_iter_mut().zip(&s.velocity).for_each(|(x, v)| {
+            let d = forcing.map_or([0.0; 3], |f| f.drift(*x));
             for k in 0..3 {
-                x[k] += v[k] * dt;
+                x[k] += (v[k] + d[k]) * dt;
             }
         });
     }

@@ -1,6 +1,7 @@
-//! External forcing of the fluid by columns (the coupling of paper §5.3 as relaxation forces,
-//! `correct.mode = "nudge"`, src/correct/nudge.rs): a horizontal acceleration per column of the
-//! video's 2R lattice, applied to every fluid particle whose axis is nearest, at any depth.
+//! External forcing of the fluid by columns (the coupling of paper §5.3 by relaxation,
+//! `correct.mode = "nudge"`, src/correct/nudge.rs): per column of the video's 2R lattice, a
+//! horizontal acceleration and a kinematic drift, applied to every fluid particle whose axis is
+//! nearest, at any depth; and the level by volume that both sides of the coupling are read by.
 
 use anyhow::{Result, bail};
 use rayon::prelude::*;
@@ -13,6 +14,9 @@ pub struct ColumnLattice {
     pub origin: [f32; 2],
     pub spacing: f32,
     pub dims: [usize; 2],
+    /// The knot spacing of the levels' horizontal B-spline, in column spacings (1 from
+    /// [`Self::of`]; see [`Self::level_of`]).
+    pub smoothing: f32,
 }
 
 impl ColumnLattice {
@@ -23,7 +27,13 @@ impl ColumnLattice {
         }
         let (lo, hi) = bounds(volume);
         let dims = [0, 1].map(|a| ((hi[a] - lo[a]) / spacing).round() as usize + 1);
-        Ok(Self { origin: [lo[0], lo[1]], spacing, dims })
+        Ok(Self { origin: [lo[0], lo[1]], spacing, dims, smoothing: 1.0 })
+    }
+
+    /// The same lattice with the levels read through a B-spline of knots `smoothing` column
+    /// spacings apart (at least 1).
+    pub fn smoothed(self, smoothing: f32) -> Self {
+        Self { smoothing: smoothing.max(1.0), ..self }
     }
 
     pub fn len(&self) -> usize {
@@ -61,9 +71,16 @@ impl ColumnLattice {
     /// The level by volume of the water `points` standing on a bed whose lowest particle
     /// centres lie at `bed`, over every axis: bed − R + 2R·N(c), N(c) the particles per column
     /// around the axis, Σᵢ K(xᵢ − a_c) / Σ_m K(a_m − a_c) with the horizontal kernel K of
-    /// [`Self::spread`], two spacings each way (a rearranged lattice puts a column's particles
-    /// at either side of its axis; the demo's waves are 40 px and longer); `None` where no water
-    /// is within its reach.
+    /// [`Self::spread`], 2·`smoothing` spacings each way (a rearranged lattice puts a column's
+    /// particles at either side of its axis); `None` where no water is within its reach.
+    ///
+    /// A column holds a whole number of particles, so a volume laid from a height field (its
+    /// counts rounded with error diffusion, `recon::volume::diffuse`) reads that field's level
+    /// only to within the rounding the kernel leaves: at knots one spacing apart the kernel is
+    /// three columns wide and the demo's volume read 0.38 px RMS from its own height field's
+    /// level; two spacings apart 0.11 px, three 0.07 px (measured: `handoff_rms_px` of the
+    /// `"replace"` mode, whose corrected state is the video's volume; 176×144 demo waves). The
+    /// demo's waves are 40 px and longer; a 12 px knot spacing keeps 86 % of a 40 px wave.
     ///
     /// The highest particle is not the level: in WCSPH the top layer, short of neighbours, has
     /// no pressure and sits closer to the layer below, and where the lattice has rearranged a
@@ -84,18 +101,23 @@ impl ColumnLattice {
     }
 
     /// Per column, (Σ K·v, Σ K) over `sources` (horizontal position, value v), summed in the
-    /// sources' order; K(x, y) = B(x/s)·B(y/s) with B the cubic B-spline, which sums to 1 over
-    /// the lattice wherever a source sits (a particle between axes is counted whole).
+    /// sources' order; K(x, y) = B(x/ms)·B(y/ms) with B the cubic B-spline and m the
+    /// `smoothing`, whose shifts by 1/m sum to m wherever a source sits (a particle between axes
+    /// is counted whole).
     fn spread(&self, sources: impl Iterator<Item = ([f32; 2], f64)>) -> Vec<(f64, f64)> {
         let [nx, ny] = self.dims.map(|d| d as i64);
+        let m = f64::from(self.smoothing);
+        // The axes within 2m spacings of t (the kernel's support).
+        let reach =
+            |t: f64, n: i64| ((t - 2.0 * m).floor() as i64 + 1).max(0)..=((t + 2.0 * m).floor() as i64).min(n - 1);
         let mut out = vec![(0.0f64, 0.0f64); self.len()];
         for (x, v) in sources {
-            let (u, w) = ((x[0] - self.origin[0]) / self.spacing, (x[1] - self.origin[1]) / self.spacing);
-            let (ci, cj) = (u.floor() as i64, w.floor() as i64);
-            for j in (cj - 1).max(0)..=(cj + 2).min(ny - 1) {
-                let bj = cubic_bspline(f64::from(w) - j as f64);
-                for i in (ci - 1).max(0)..=(ci + 2).min(nx - 1) {
-                    let k = cubic_bspline(f64::from(u) - i as f64) * bj;
+            let u = f64::from((x[0] - self.origin[0]) / self.spacing);
+            let w = f64::from((x[1] - self.origin[1]) / self.spacing);
+            for j in reach(w, ny) {
+                let bj = cubic_bspline((w - j as f64) / m);
+                for i in reach(u, nx) {
+                    let k = cubic_bspline((u - i as f64) / m) * bj;
                     let o = &mut out[(j * nx + i) as usize];
                     o.0 += k * v;
                     o.1 += k;
@@ -118,12 +140,19 @@ fn cubic_bspline(t: f64) -> f64 {
     }
 }
 
-/// A horizontal acceleration per lattice column [px/s²].
+/// Per lattice column, a horizontal acceleration (ax, ay) [px/s²] and a drift [px/s]: a
+/// rate added to the positions and not to the momentum, horizontal (ux, uy) at every depth and
+/// vertical −ζ·div, ζ the height over the `floor`. With div the divergence of (ux, uy) the
+/// drift is divergence-free: it moves water between columns without compressing it.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ColumnForcing {
     pub lattice: ColumnLattice,
     pub ax: Vec<f32>,
     pub ay: Vec<f32>,
+    pub ux: Vec<f32>,
+    pub uy: Vec<f32>,
+    pub div: Vec<f32>,
+    pub floor: f32,
 }
 
 impl ColumnForcing {
@@ -134,6 +163,12 @@ impl ColumnForcing {
             a[0] += self.ax[c];
             a[1] += self.ay[c];
         });
+    }
+
+    /// The drift at `x`.
+    pub fn drift(&self, x: [f32; 3]) -> [f32; 3] {
+        let c = self.lattice.column(x[0], x[1]);
+        [self.ux[c], self.uy[c], -(x[2] - self.floor).max(0.0) * self.div[c]]
     }
 }
 
@@ -149,10 +184,22 @@ mod tests {
         assert_eq!(lattice.column(2.4, 1.0), 0);
         assert_eq!(lattice.column(2.6, 1.0), 1);
         assert_eq!(lattice.column(-50.0, 90.0), 3);
-        let forcing = ColumnForcing { lattice, ax: (0..6).map(|c| c as f32).collect(), ay: vec![-1.0; 6] };
+        let ramp: Vec<f32> = (0..6).map(|c| c as f32).collect();
+        let forcing = ColumnForcing {
+            lattice,
+            ax: ramp.clone(),
+            ay: vec![-1.0; 6],
+            ux: ramp,
+            uy: vec![2.0; 6],
+            div: vec![0.5; 6],
+            floor: -2.0,
+        };
         let mut acc = vec![[0.0, 0.0, -9.0]; 2];
         forcing.apply(&[[7.2, 4.1, 30.0], [1.0, 1.0, 0.0]], &mut acc);
         assert_eq!(acc, vec![[5.0, -1.0, -9.0], [0.0, -1.0, -9.0]]);
+        // The drift: the column's horizontal rate, and −(z − floor)·div (none below the floor).
+        assert_eq!(forcing.drift([7.2, 4.1, 30.0]), [5.0, 2.0, -16.0]);
+        assert_eq!(forcing.drift([1.0, 1.0, -3.0]), [0.0, 2.0, 0.0]);
         assert!(ColumnLattice::of(&[], 3.0).is_err());
     }
 

@@ -257,17 +257,26 @@ impl Stage for SphStage {
                 (Some(fl), Some(l)) => (fl, l),
                 _ => bail!("{topic} before the simulation started"),
             };
-            if (f.width as usize, f.height as usize) != (lattice.dims[0], lattice.dims[1]) || f.planes.len() < 2 {
+            if (f.width as usize, f.height as usize) != (lattice.dims[0], lattice.dims[1]) {
                 bail!(
-                    "{topic}: a {}×{} field with {} planes for a {}×{} column lattice",
+                    "{topic}: a {}×{} field for a {}×{} column lattice",
                     f.width,
                     f.height,
-                    f.planes.len(),
                     lattice.dims[0],
                     lattice.dims[1]
                 );
             }
-            fluid.forcing = Some(ColumnForcing { lattice, ax: f.planes[0].clone(), ay: f.planes[1].clone() });
+            let plane =
+                |name: &str| f.plane(name).map(<[f32]>::to_vec).ok_or_else(|| anyhow!("{topic} has no plane `{name}`"));
+            fluid.forcing = Some(ColumnForcing {
+                lattice,
+                ax: plane("ax")?,
+                ay: plane("ay")?,
+                ux: plane("ux")?,
+                uy: plane("uy")?,
+                div: plane("div")?,
+                floor: fluid.params.domain_lo[2],
+            });
             return Ok(());
         }
         let Artifact::Particles(p) = artifact else {
