@@ -272,7 +272,9 @@ fn both_modes_predict_the_video_better_than_no_motion() {
         let (rms, mean) = (stat(&log, topic, "prediction_rms_px"), stat(&log, topic, "prediction_mean_px"));
         let (still, handoff) = (stat(&log, topic, "still_rms_px"), stat(&log, topic, "handoff_rms_px"));
         let (gain, correlation) = (stat(&log, topic, "change_gain"), stat(&log, topic, "change_correlation"));
-        eprintln!("{mode:?}: frame  prediction RMS  signed mean  no motion RMS  ratio  hand-off RMS  change gain  correlation [px]");
+        eprintln!(
+            "{mode:?}: frame  prediction RMS  signed mean  no motion RMS  ratio  hand-off RMS  change gain  correlation [px]"
+        );
         let mut within = 0;
         for k in 2..frames {
             let ratio = rms[&k] / still[&k];

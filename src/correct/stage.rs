@@ -3,10 +3,10 @@
 //! `/recon/volume` k and its surface `/recon/height` k, in one of two modes (`correct.mode`),
 //! and measured against it either way (`/correct/prediction/stats`, [`super::diagnose`]).
 //!
-//! `"nudge"` (the default): the relaxation forces of [`super::nudge`] for the frame after k,
+//! `"nudge"` (the default): the drift and relaxation forces of [`super::nudge`] for the frame after k,
 //! `/correct/nudge` (Field on the column lattice) with `/correct/nudge/stats` (RMS and mean of
 //! the height error, CG iterations and residual, the largest forcing); the sph stage applies
-//! them (the runner's feedback edge). No particle is set; ICP is not run (what it would add
+//! them (the runner's feedback edge). No particle is replaced; ICP is not run (what it would add
 //! there was measured: tests/correct_loop.rs).
 //!
 //! `"replace"`, the paper's Algorithm 1 lines 12–17:
