@@ -317,7 +317,7 @@ pub fn icp(dir: &std::path::Path) -> anyhow::Result<IcpBench> {
                 [y.x as f32, y.y as f32, y.z as f32]
             })
             .collect();
-        let _ = crate::correct::merge::merge(&sph, &video, &aligned, 1.5, 3.0);
+        let _ = crate::correct::merge::merge(&sph, &video, &aligned, 1.5, 3.0, false);
         let merge_ms = start.elapsed().as_secs_f64() * 1e3;
         let e = m.to_homogeneous() * t_gt;
         let cos = ((e[(0, 0)] + e[(1, 1)] + e[(2, 2)] - 1.0) / 2.0).clamp(-1.0, 1.0);

@@ -225,7 +225,18 @@ pub struct Correct {
     pub trim_fraction: f64,
     pub match_radius: f64,
     pub splash_threshold: f64,
+    pub merged_velocity: MergedVelocity,
     pub solid_margin: f64,
+}
+
+/// The velocity a matched pair of `"replace"`'s merge takes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum MergedVelocity {
+    /// The mean of the simulated and the video particle's (the paper's).
+    Mean,
+    /// The video particle's.
+    Video,
 }
 
 /// How `[correct]` couples the video to the simulation.

@@ -5,7 +5,10 @@
 //! indices), comparing the SPH positions with `aligned`, the video positions moved by ICP; a
 //! matched pair becomes one particle at the video's own position (the data, so the correction
 //! anchors the simulation to the video and ICP transforms do not accumulate from frame to frame)
-//! with the mean velocity and acceleration, keeping the SPH id. The splash test measures the
+//! with the mean velocity and acceleration (the paper's), or the video's
+//! (`correct.merged_velocity`), keeping the SPH id. Measured on 24 frames of demo waves
+//! without solids, the prediction one frame on: 176×144, 0.275 px RMS with the mean and 0.290
+//! with the video's; 72×48, 0.112 and 0.105 (no motion: 0.571 and 0.189). The splash test measures the
 //! distance to the video particles where they will be (their own positions), so no splash
 //! particle is kept on top of one. An unmatched SPH particle nearer than
 //! `splash_threshold` to any video particle is dropped (the video's particle there replaces
@@ -31,14 +34,16 @@ fn d2(a: [f32; 3], b: [f32; 3]) -> f32 {
 }
 
 /// Merges `sph` (fluid and splash particles) with `video` (the next frame's volume), matched
-/// at the `aligned` video positions (one per video particle). Also returns the indices of the
-/// dropped SPH particles.
+/// at the `aligned` video positions (one per video particle); a matched pair takes the video's
+/// velocity and acceleration with `video_velocity`, else the pair's mean. Also returns the
+/// indices of the dropped SPH particles.
 pub fn merge(
     sph: &ParticleSet,
     video: &ParticleSet,
     aligned: &[[f32; 3]],
     match_radius: f32,
     splash_threshold: f32,
+    video_velocity: bool,
 ) -> (ParticleSet, MergeCounts, Vec<usize>) {
     assert_eq!(aligned.len(), video.len(), "one aligned position per video particle");
     let (lo, hi) = bounds(sph.position.iter().chain(aligned));
@@ -94,7 +99,11 @@ pub fn merge(
         match *matched {
             Some(j) => {
                 counts.matched += 1;
-                let (v, a) = (mean(sph.velocity[i], video.velocity[j]), mean(acc(sph, i), acc(video, j)));
+                let (v, a) = if video_velocity {
+                    (video.velocity[j], acc(video, j))
+                } else {
+                    (mean(sph.velocity[i], video.velocity[j]), mean(acc(sph, i), acc(video, j)))
+                };
                 push(&mut out, sph.id[i], video.position[j], v, a, ParticleKind::Fluid);
             }
             None => {
@@ -144,11 +153,14 @@ mod tests {
         let sph = layer(10, 10, 0.0, [2.0, 0.0, 0.0]);
         let mut video = layer(10, 10, 0.0, [0.0, 0.0, 4.0]);
         video.position.iter_mut().for_each(|p| p[0] += 0.5);
-        let (out, c, _) = merge(&sph, &video, &video.position, 1.5, 3.0);
+        let (out, c, _) = merge(&sph, &video, &video.position, 1.5, 3.0, false);
         assert_eq!(c, MergeCounts { matched: 100, dropped: 0, added: 0, splash: 0 });
         assert_eq!(out.position, video.position);
         assert!(out.velocity.iter().all(|v| *v == [1.0, 0.0, 2.0]));
         assert_eq!(out.id, sph.id);
+        // With the video's velocity, the pairs take it whole.
+        let (out, _, _) = merge(&sph, &video, &video.position, 1.5, 3.0, true);
+        assert!(out.velocity.iter().all(|v| *v == [0.0, 0.0, 4.0]));
     }
 
     #[test]
@@ -164,7 +176,7 @@ mod tests {
         // The video lacks the first row of the SPH layer but has a row beyond its last.
         let mut video = layer(10, 10, 0.0, [0.0; 3]);
         video.position.iter_mut().for_each(|p| p[1] += 3.0);
-        let (out, c, dropped) = merge(&sph, &video, &video.position, 1.5, 4.0);
+        let (out, c, dropped) = merge(&sph, &video, &video.position, 1.5, 4.0, false);
         assert_eq!(dropped, (0..10).collect::<Vec<_>>(), "the first row");
         assert_eq!(c, MergeCounts { matched: 90, dropped: 10, added: 10, splash: 3 });
         let kinds = out.kind.as_ref().unwrap();

@@ -46,7 +46,7 @@ use crate::log::topics::{
 };
 use crate::pipeline::stage::{Outbox, Stage, stats_record};
 use crate::recon::volume::{Layering, surface_columns};
-use crate::scene::{CorrectMode, IcpPoints, Scene};
+use crate::scene::{CorrectMode, IcpPoints, MergedVelocity, Scene};
 use crate::sim::forcing::ColumnLattice;
 use crate::sim::grid::clear_of;
 
@@ -74,6 +74,8 @@ pub struct CorrectParams {
     pub normal_neighbours: usize,
     pub match_radius: f32,
     pub splash_threshold: f32,
+    /// Matched pairs take the video's velocity (else the pair's mean).
+    pub video_velocity: bool,
     /// Particle spacing 2R: video particles this close to a solid sample are inside it.
     pub spacing: f32,
     /// Horizontal reach of the zone around each solid left to the simulation [px].
@@ -100,6 +102,7 @@ impl CorrectParams {
             normal_neighbours: c.normal_neighbours as usize,
             match_radius: c.match_radius as f32,
             splash_threshold: c.splash_threshold as f32,
+            video_velocity: c.merged_velocity == MergedVelocity::Video,
             spacing: (2.0 * scene.volume.radius) as f32,
             solid_margin: c.solid_margin as f32,
             mode: c.mode,
@@ -157,7 +160,8 @@ pub fn correct(state: &ParticleSet, video: &ParticleSet, p: &CorrectParams) -> R
             [y.x as f32, y.y as f32, y.z as f32]
         })
         .collect();
-    let (mut merged, counts, dropped) = merge(&sph, &video, &aligned, p.match_radius, p.splash_threshold);
+    let (mut merged, counts, dropped) =
+        merge(&sph, &video, &aligned, p.match_radius, p.splash_threshold, p.video_velocity);
     // The water around the solids goes on as simulated, and so do the dropped SPH particles at
     // its seam that no video particle replaced (the video's were left out there): else the
     // water around a solid drains away through the seam, frame by frame.
