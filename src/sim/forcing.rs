@@ -80,7 +80,8 @@ impl ColumnLattice {
     /// three columns wide and the demo's volume read 0.38 px RMS from its own height field's
     /// level; two spacings apart 0.11 px, three 0.07 px (measured: `handoff_rms_px` of the
     /// `"replace"` mode, whose corrected state is the video's volume; 176×144 demo waves). The
-    /// demo's waves are 40 px and longer; a 12 px knot spacing keeps 86 % of a 40 px wave.
+    /// demo's waves are 40 px and longer; knots 6 px apart (2R = 3 px) keep 86 % of a 40 px
+    /// wave's height (the kernel's transfer sinc⁴(6/40), computed).
     ///
     /// The highest particle is not the level: in WCSPH the top layer, short of neighbours, has
     /// no pressure and sits closer to the layer below, and where the lattice has rearranged a
@@ -111,13 +112,17 @@ impl ColumnLattice {
         let reach =
             |t: f64, n: i64| ((t - 2.0 * m).floor() as i64 + 1).max(0)..=((t + 2.0 * m).floor() as i64).min(n - 1);
         let mut out = vec![(0.0f64, 0.0f64); self.len()];
+        // The kernel is separable: one row of x weights per source, reused for every y.
+        let mut bx: Vec<(i64, f64)> = Vec::new();
         for (x, v) in sources {
             let u = f64::from((x[0] - self.origin[0]) / self.spacing);
             let w = f64::from((x[1] - self.origin[1]) / self.spacing);
+            bx.clear();
+            bx.extend(reach(u, nx).map(|i| (i, cubic_bspline((u - i as f64) / m))));
             for j in reach(w, ny) {
                 let bj = cubic_bspline((w - j as f64) / m);
-                for i in reach(u, nx) {
-                    let k = cubic_bspline((u - i as f64) / m) * bj;
+                for &(i, b) in &bx {
+                    let k = b * bj;
                     let o = &mut out[(j * nx + i) as usize];
                     o.0 += k * v;
                     o.1 += k;
