@@ -2,8 +2,11 @@
 //! in a tank; the surge front Z = x/a against T = t·sqrt(2g/a).
 //!
 //! Measured (a = 60 px, 20 × 8 × 40 particles, no-slip walls, the Wendland kernel): the largest
-//! deviation for T ≤ 2.5 is −7.8 % at ν = 80 px²/s, the default; +9.3 % at ν = 40 and +6.6 % at
-//! 60 (the front runs ahead with less dissipation), −10.4 % at 100 (the side walls' drag slows it).
+//! deviation for T ≤ 2.5 is −8.9 % at ν = 80 px²/s, the default. With the walls' pressure
+//! mirrored (src/sim/fluid.rs) it was −7.8 %, and +9.3 % at ν = 40 and +6.6 % at 60 (the front
+//! runs ahead with less dissipation), −10.4 % at 100 (the side walls' drag slows it); with the
+//! hydrostatic pressure of each column's level on the walls, +16 % (the column's back wall
+//! pushed as if the water stood still).
 
 mod common;
 

@@ -129,9 +129,10 @@ fn video_columns_start_in_equilibrium() {
 /// lattice, and the water must neither sink nor keep moving: the mean height of the columns'
 /// highest particles stays within 0.75 px of its start (the top layer, short of neighbours,
 /// settles 0.4–0.6 px closer to the one below), and over the last five frames the mean
-/// particle speed is at most 4 px/s: 2.8–3.4 px/s measured, where the error diffusion of the
-/// layer counts gives 15 % of the columns a layer more than their neighbours (rounded alike,
-/// 1.3–2.0 px/s). With the paper's kernel pair (W_poly6 density, W_spiky
+/// particle speed is at most 4 px/s and the largest at most 12 px/s: 0.7–1.3 and 4.6–8.2 px/s
+/// measured, where the error diffusion of the layer counts gives 15 % of the columns a layer
+/// more than their neighbours. With the walls' pressure mirrored (src/sim/fluid.rs) they were
+/// 2.6–3.3 and 28–37 px/s, the fastest particles at the walls. With the paper's kernel pair (W_poly6 density, W_spiky
 /// gradient) the top sank 1.7 px in 12 frames; at ν = 40 px²/s the mean speed rose to 14 px/s
 /// after 30 frames (src/sim/kernels.rs, src/scene_default.toml; measured).
 #[test]
@@ -167,7 +168,7 @@ fn still_water_neither_sinks_nor_stirs() {
     };
     let start = top(&fluid.state.position);
     let steps = (1.0 / (scene.video.fps * scene.sph.dt)).round() as usize;
-    let mut late_speed = 0.0f32;
+    let (mut late_speed, mut late_largest) = (0.0f32, 0.0f32);
     for frame in 0..20 {
         for _ in 0..steps {
             fluid.step(scene.sph.dt as f32);
@@ -182,17 +183,22 @@ fn still_water_neither_sinks_nor_stirs() {
         assert!(sank.abs() <= 0.75, "frame {frame}: the top moved {sank} px");
         if frame >= 15 {
             late_speed = late_speed.max(mean);
+            late_largest = late_largest.max(fluid.max_speed());
         }
     }
     assert!(late_speed <= 4.0, "mean particle speed {late_speed} px/s over the last five frames");
+    assert!(late_largest <= 12.0, "largest particle speed {late_largest} px/s over the last five frames");
 }
 
 /// Gravity waves (paper §5.1 against linear (Airy) wave theory): a standing wave of one
 /// wavelength λ = 120 px across a tank 60 px deep (kD = π, so ω² = g k tanh(kD): a period of
-/// 0.878 s, 22.0 video frames), 6 px high, released at rest under the default scene's water.
-/// Its amplitude is the cos(kx) component of the columns' level by volume. Measured: the first
-/// trough 10.7 frames after the release (a period of 21.5 frames, 2.3 % short of Airy's) at
-/// 0.42 of the start. Lamb's viscous decay, e^(−2νk²t), leaves 0.83 per half period at
+/// 0.878 s, 22.0 video frames), 6 px high, released at rest under the default scene's water,
+/// in a tank 48 px wide. Its amplitude is the cos(kx) component of the columns' level by
+/// volume. Measured: the first trough 10.8 frames after the release (a period of 21.6 frames,
+/// 1.8 % short of Airy's) at 0.43 of the start. The figures below were measured with the
+/// walls' pressure mirrored (src/sim/fluid.rs) in a tank 24 px wide, where the first trough
+/// was 0.42 (with the walls' pressure the particle's own alone, 0.35; the side walls' no-slip
+/// drag reaches more of the water in the narrow tank). Lamb's viscous decay, e^(−2νk²t), leaves 0.83 per half period at
 /// ν = 80 px²/s. In a tank 96 px wide over 44 frames the extremes fall by 0.51, then 0.90,
 /// 0.77 and 0.66 per half period: after the first, near Lamb's. Without viscosity the first
 /// falls by 0.77 and the next ones beat (0.66, then 1.67). The first half period's loss is not
@@ -204,15 +210,16 @@ fn still_water_neither_sinks_nor_stirs() {
 /// 0.83 and 0.77 per half period. Its cause is open; it bounds how well freshly laid water
 /// carries the video's waves (src/correct/diagnose.rs). At twice the resolution (R = 0.75 px,
 /// 24 px wide) the first trough is 0.29 and the period 21.8 frames; free-slip walls left 0.62
-/// in the wide tank but stirred still water to 5–6 px/s. Asserted: the period within 10 % of
-/// Airy's, the first
-/// trough at least 0.35 of the start.
+/// in the wide tank but stirred still water to 5–6 px/s (with the present walls, 0.54 at 24 px
+/// wide with the particle's own pressure on the walls, and still water's mean speed swung between
+/// 1.2 and 4.8 px/s). Asserted: the period
+/// within 10 % of Airy's, the first trough at least 0.35 of the start.
 #[test]
 fn a_standing_wave_keeps_airys_period() {
     use vsph::recon::volume::{ColumnTop, Compression, Layering, fill};
     use vsph::scene::Scene;
     use vsph::sim::forcing::ColumnLattice;
-    let (nx, ny, s, depth, height) = (40usize, 8usize, 3.0f64, 60.0f64, 6.0f64);
+    let (nx, ny, s, depth, height) = (40usize, 16usize, 3.0f64, 60.0f64, 6.0f64);
     let scene = Scene::default();
     let water = vsph::sim::fluid::Water::from(&scene.sph);
     let g = scene.gravity_px();

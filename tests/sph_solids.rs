@@ -27,10 +27,21 @@ struct Floating {
 }
 
 /// Water 20 × 20 × 12 particles (60 × 60 × 36 px) in a tank with a 15 px box of
-/// `relative_density` dropped on it.
+/// `relative_density` dropped on it. The particles start off the lattice by up to ±0.1
+/// spacing (a fixed pseudo-random sequence), so that the water is a liquid: on the perfect
+/// lattice, which calm water keeps, the level cannot rise by a fraction of a layer; the water
+/// the box displaces packed into the columns beside it (13–15 particles where the others held
+/// 12, their tops no higher) and a box of 0.8·ρ₀ floated at 0.732 (measured).
 fn tank_with_box(relative_density: f64) -> Fluid {
     let s = 3.0f32;
-    let pos = common::block([20, 20, 12], s, [s / 2.0; 3]);
+    let mut pos = common::block([20, 20, 12], s, [s / 2.0; 3]);
+    let mut state = 0x9e3779b97f4a7c15u64;
+    for p in &mut pos {
+        for c in p.iter_mut() {
+            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            *c += s * 0.2 * (((state >> 40) as f32 / (1u64 << 24) as f32) - 0.5);
+        }
+    }
     let count = pos.len();
     let domain = ([0.0; 3], [60.0, 60.0, 400.0]);
     let params =

@@ -20,9 +20,9 @@
 //! fractional gap counts rounded with error diffusion across the columns ([`diffuse`]), so that
 //! any few neighbouring columns hold the water of their surface.
 //! Measured on flat water 60 px deep (tests/sph_fluid.rs), one frame after the start: the tops
-//! of "lattice" and "even" columns fell 0.76 px and "hydrostatic" ones 0.12 px; 61.5 px deep,
+//! of "lattice" and "even" columns fell 0.75 px and "hydrostatic" ones 0.06 px; 61.5 px deep,
 //! "lattice" threw its tops 42 px up (1028 px/s, the close pair under the top), "even" lifted
-//! them 1.3 px, "hydrostatic" 0.12 px down.
+//! them 1.3 px, "hydrostatic" 0.06 px down.
 //! A particle's velocity and acceleration are the surface values times
 //! (z − z_b)/(s − z_b), 1 at the surface and 0 at the bed, then averaged over the neighbours
 //! within the smoothing radius σ with the weights of eq. 8, W(d) = 1 − 3d/(2σ) + d³/(2σ³); the

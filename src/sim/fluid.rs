@@ -24,9 +24,22 @@
 //! lower, measured); with `wall_particles` (scene `sph.boundary = "particles"`, the default)
 //! each wall therefore also acts as a frozen half-lattice of particles continuing the fluid's rest lattice behind it (as boundary
 //! particles do, Akinci et al. 2012, generated on the fly where a particle is within h of a wall,
-//! each point behind a corner counted once): it adds its density m·Σ_b W(r_b) and, mirroring
-//! the particle's own pressure (p_b = pᵢ, ρ_b = ρᵢ), the force −2m·pᵢ/ρᵢ²·Σ_b ∇W, and,
-//! at rest (v_b = 0, ρ_b = ρ₀), the viscous drag of eq. 12: a no-slip wall.
+//! each point behind a corner counted once): it adds its density m·Σ_b W(r_b), the pressure
+//! force −m·Σ_b (pᵢ + p_b)/ρᵢ² ∇W, and, at rest (v_b = 0, ρ_b = ρ₀), the viscous drag of
+//! eq. 12: a no-slip wall. A wall point's pressure is extrapolated from the fluid as Adami, Hu &
+//! Adams (2012, eq. 27) do for boundary particles: p_b = p̄ᵢ + ρᵢ g·(x_b − xᵢ), at least 0, with
+//! p̄ᵢ the Shepard mean Σⱼ pⱼWᵢⱼ / Σⱼ Wᵢⱼ over the particle and its neighbours. The
+//! hydrostatic term gives a particle beside a side wall the vertical support its missing
+//! neighbours would, and the floor its full weight; the mean keeps the wall's push from
+//! following the particle's own pressure. Mirroring that pressure instead (p_b = pᵢ, Akinci et
+//! al. 2012) pumped energy into still water: on a flat 72×48 clip 60 px deep, left uncorrected
+//! under the default scene, its kinetic energy fell to 0.04 J by frame 10 and grew to 0.18 J by
+//! frame 24, the fastest particles (up to 51 px/s) in the columns at the walls, which sank
+//! 1.1 px below the rest. Extrapolated from pᵢ alone, the energy grew faster (0.39 J at frame
+//! 24); with only the particle's own term (the gradient of its energy, −m·pᵢ/ρᵢ²·Σ_b ∇W) the
+//! water calmed (0.007 J) but rested on the springs, its bottom layer 0.5 px into the floor of
+//! a 36 px tank. With the mean: 0.002 J at frame 24, the wall columns within 0.14 px of the
+//! rest (measured).
 //!
 //! Time integration is symplectic Euler. Every per-particle loop is parallel and reads only the
 //! previous state, so results do not depend on the thread count.
@@ -190,6 +203,11 @@ impl FluidParams {
                 }
             }
         }
+    }
+
+    /// Whether `x` is within the kernel support of a wall backed by boundary points.
+    fn near_wall(&self, x: [f32; 3]) -> bool {
+        self.wall_particles && self.walls().iter().any(|&(axis, sign, at)| (x[axis] - at) * sign < self.kernels.h)
     }
 
     /// Tait stiffness B = ρ₀c_s²/γ.
@@ -437,6 +455,11 @@ impl Fluid {
         self.state.acceleration.par_iter_mut().enumerate().for_each(|(i, acc)| {
             let (xi, vi) = (pos[i], vel[i]);
             let mut a = p.gravity;
+            // Next to a wall, the Shepard mean of the pressure around the particle (itself
+            // included) for the wall's pressure.
+            let near_wall = p.near_wall(xi);
+            let w0 = p.kernels.w(0.0);
+            let (mut sum_w, mut sum_wp) = (w0, w0 * pr[i]);
             let mut pair = |j: usize| {
                 if j == i {
                     return;
@@ -445,6 +468,11 @@ impl Fluid {
                 let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
                 if r2 >= h2 || r2 == 0.0 {
                     return;
+                }
+                if near_wall {
+                    let w = p.kernels.w(r2);
+                    sum_w += w;
+                    sum_wp += w * pr[j];
                 }
                 let r = r2.sqrt();
                 let inv = 1.0 / (rho[i] * rho[j]);
@@ -465,10 +493,15 @@ impl Fluid {
                     .for_each(|&j| pair(j as usize)),
             }
             wall_acceleration(p, xi, vi, &mut a);
-            let push = p.pressure_scale * 2.0 * p.mass * pr[i] / (rho[i] * rho[i]);
+            let inv_rho2 = 1.0 / (rho[i] * rho[i]);
+            let mean_pressure = sum_wp / sum_w;
             let drag = mu * p.mass / (rho[i] * p.rest_density);
             p.for_each_wall_point(xi, |d| {
                 let r = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+                // p_b = p̄ᵢ + ρᵢ g·(x_b − xᵢ), x_b − xᵢ = −d.
+                let g_d = p.gravity[0] * d[0] + p.gravity[1] * d[1] + p.gravity[2] * d[2];
+                let wall_pressure = (mean_pressure - rho[i] * g_d).max(0.0);
+                let push = p.pressure_scale * p.mass * (pr[i] + wall_pressure) * inv_rho2;
                 let (g, v) = (push * p.kernels.grad_over_r(r), drag * p.kernels.visc_laplacian(r));
                 for k in 0..3 {
                     a[k] += g * d[k] - v * vi[k];
