@@ -256,10 +256,11 @@ fn nudged_waves_keep_their_volume_and_throw_no_spray() {
 
 /// The simulated frame k (after the substeps from the state at k − 1) against the video's k, in
 /// both modes, on 24 frames of the demo's waves without solids (176×144): below the prediction
-/// of no motion (video k − 1) on every frame and at most 0.8 × it on at least 90 % of them. The
-/// signed mean: the issue asks ±0.1 px; the nudge's reached 0.113 px (measured), so it is held
-/// to 0.15 here. `"replace"` hands the video's own volume on, which reads its height field's
-/// level to 0.11 px at the default level smoothing (0.38 px at knots one column apart).
+/// of no motion (video k − 1) on every frame and at most 0.8 × it on at least 90 % of them; the
+/// signed mean within ±0.1 px (the nudge's: 0.020 px at most, measured; 0.111 px while the
+/// volume's blocks dropped the image's last 2 columns, `recon::volume::column_tops`).
+/// `"replace"` hands the video's own volume on, which reads its height field's level to
+/// 0.11 px at the default level smoothing (0.38 px at knots one column apart).
 #[test]
 fn both_modes_predict_the_video_better_than_no_motion() {
     let mut scene = pipeline::demo_scene();
@@ -284,8 +285,7 @@ fn both_modes_predict_the_video_better_than_no_motion() {
             );
             assert!(ratio < 1.0, "{mode:?} frame {k}: prediction {} px, no motion {} px", rms[&k], still[&k]);
             within += usize::from(ratio <= 0.8);
-            let bound = if mode == CorrectMode::Nudge { 0.15 } else { 0.1 };
-            assert!(mean[&k].abs() <= bound, "{mode:?} frame {k}: signed mean {} px", mean[&k]);
+            assert!(mean[&k].abs() <= 0.1, "{mode:?} frame {k}: signed mean {} px", mean[&k]);
             if mode == CorrectMode::Replace {
                 assert!(handoff[&k] <= 0.15, "frame {k}: the corrected state reads {} px off the video", handoff[&k]);
             }

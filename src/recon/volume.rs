@@ -168,9 +168,30 @@ fn blocks(n: usize, spacing: f64) -> Vec<(usize, usize)> {
         .collect()
 }
 
-/// Block means of height `h` and the image-axes velocity and acceleration planes.
+/// What the blocks' heights are moved by so that their mean is the whole image's: the pixels
+/// past the last whole block (2 of 176 columns on the demo) are in no block, and as the waves
+/// pass under that strip the blocks' mean moved by 0.09 px over 11 frames, though the clean
+/// stage holds the image's mean at 0 (measured): the volume's water came and went with it,
+/// and a simulation inside walls, which keeps its volume, fell behind the video by as much.
+/// 0 where the blocks cover the image.
+fn uncovered_offset(h: &[f32], w: usize, hh: usize, spacing: f64) -> f64 {
+    let (cols, rows) = (blocks(w, spacing), blocks(hh, spacing));
+    let (cw, ch) = (cols.last().map_or(0, |b| b.1), rows.last().map_or(0, |b| b.1));
+    if cw == w && ch == hh {
+        return 0.0;
+    }
+    let mean = |width: usize, height: usize| -> f64 {
+        let s: f64 = (0..height).flat_map(|r| &h[r * w..r * w + width]).map(|&v| f64::from(v)).sum();
+        s / (width * height) as f64
+    };
+    mean(w, hh) - mean(cw, ch)
+}
+
+/// Block means of height `h` (moved by [`uncovered_offset`]) and the image-axes velocity and
+/// acceleration planes.
 pub fn column_tops(h: &[f32], planes: [&[f32]; 6], w: usize, hh: usize, spacing: f64) -> Vec<ColumnTop> {
     let (cols, rows) = (blocks(w, spacing), blocks(hh, spacing));
+    let offset = uncovered_offset(h, w, hh, spacing);
     rows.par_iter()
         .flat_map_iter(|&(r0, r1)| {
             cols.iter().map(move |&(c0, c1)| {
@@ -186,7 +207,7 @@ pub fn column_tops(h: &[f32], planes: [&[f32]; 6], w: usize, hh: usize, spacing:
                 ColumnTop {
                     x: (c0 + c1 - 1) as f64 / 2.0,
                     y: hh as f64 - 1.0 - (r0 + r1 - 1) as f64 / 2.0,
-                    z: mean(h),
+                    z: mean(h) + offset,
                     vel: [m[0], -m[1], m[2]],
                     acc: [m[3], -m[4], m[5]],
                 }
@@ -196,15 +217,16 @@ pub fn column_tops(h: &[f32], planes: [&[f32]; 6], w: usize, hh: usize, spacing:
 }
 
 /// The block-mean surface height of each particle column and its axis (x, y) in the world,
-/// in the order and at the places of [`column_tops`].
+/// in the order and at the places of [`column_tops`], moved alike.
 pub fn surface_columns(h: &[f32], w: usize, hh: usize, spacing: f64) -> Vec<([f64; 2], f64)> {
     let (cols, rows) = (blocks(w, spacing), blocks(hh, spacing));
+    let offset = uncovered_offset(h, w, hh, spacing);
     rows.iter()
         .flat_map(|&(r0, r1)| {
             cols.iter().map(move |&(c0, c1)| {
                 let sum: f64 = (r0..r1).flat_map(|r| &h[r * w + c0..r * w + c1]).map(|&v| f64::from(v)).sum();
                 let axis = [(c0 + c1 - 1) as f64 / 2.0, hh as f64 - 1.0 - (r0 + r1 - 1) as f64 / 2.0];
-                (axis, sum / ((r1 - r0) * (c1 - c0)) as f64)
+                (axis, sum / ((r1 - r0) * (c1 - c0)) as f64 + offset)
             })
         })
         .collect()
@@ -555,6 +577,25 @@ impl<'a> NeighbourColumns<'a> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_blocks_hold_the_whole_images_mean_level() {
+        // 8 × 6 pixels in 3 px blocks: the last 2 columns are in no block. Water only there.
+        let (w, hh) = (8usize, 6usize);
+        let h: Vec<f32> = (0..w * hh).map(|i| if i % w >= 6 { 1.0 } else { 0.0 }).collect();
+        let zero = vec![0.0f32; w * hh];
+        let planes = [&zero[..], &zero[..], &zero[..], &zero[..], &zero[..], &zero[..]];
+        let tops = column_tops(&h, planes, w, hh, 3.0);
+        assert_eq!(tops.len(), 4);
+        // The image's mean is 2/8: every block (whose own pixels are dry) stands at it.
+        assert!(tops.iter().all(|t| (t.z - 0.25).abs() < 1e-12), "{:?}", tops.iter().map(|t| t.z).collect::<Vec<_>>());
+        let surface = surface_columns(&h, w, hh, 3.0);
+        assert!(surface.iter().zip(&tops).all(|(s, t)| s.1 == t.z && s.0 == [t.x, t.y]));
+        // Blocks that cover the image are not moved.
+        let exact: Vec<f32> = (0..6 * hh).map(|i| (i % 6) as f32).collect();
+        let tops = column_tops(&exact, [&zero[..36]; 6], 6, hh, 3.0);
+        assert_eq!(tops.iter().map(|t| t.z).collect::<Vec<_>>(), vec![1.0, 4.0, 1.0, 4.0]);
+    }
 
     #[test]
     fn hydrostatic_columns_stand_on_the_bed_compressed_with_depth() {
