@@ -215,8 +215,9 @@ fn demo_matches_the_golden_recording() {
     assert!(o.status.success(), "{}", stdout(&o));
 }
 
-/// The reconstruction stages on a small noisy synthetic clip, against the golden recording
-/// made by `tools/regen-golden.sh`: every value of every `/recon/*` channel, exactly.
+/// The pipeline on a small noisy synthetic clip, against the golden recording made by
+/// `tools/regen-golden.sh`: every value of every `/recon/*`, `/sph/*` and `/correct/*` channel,
+/// exactly.
 #[test]
 fn reconstruction_matches_the_golden_recording() {
     let dir = scratch("golden_recon");
@@ -225,6 +226,8 @@ fn reconstruction_matches_the_golden_recording() {
     assert!(o.status.success());
     let o = vsph(&dir, &["record", "--input", "clip", "--scene", "clip/scene.toml", "--out", "now.mcap"]);
     assert!(o.status.success(), "{}", common::stderr(&o));
-    let o = vsph(&dir, &["diff", golden.to_str().unwrap(), "now.mcap", "--channels", "/recon/*"]);
-    assert!(o.status.success(), "{}", stdout(&o));
+    for channels in ["/recon/*", "/sph/*", "/correct/*"] {
+        let o = vsph(&dir, &["diff", golden.to_str().unwrap(), "now.mcap", "--channels", channels]);
+        assert!(o.status.success(), "{channels}: {}", stdout(&o));
+    }
 }
