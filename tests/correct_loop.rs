@@ -298,9 +298,11 @@ fn both_modes_predict_the_video_better_than_no_motion() {
 
 /// A sphere of 0.7·ρ₀ in a still-water clip (a uniformly shaded plane: flat water) under the
 /// default scene with the clip's light: after settling (frames 5–19) it floats with 0.7 of its
-/// volume below the water around it, within 0.05 on average. Frame by frame it strays further,
-/// and its height and the water's speeds drift, as still water rearranges its particles
-/// (README, known limitations); they are printed.
+/// volume below the water around it, within 0.05 on average (0.691 measured). Its height and the
+/// water's largest speed are printed: the centre between −1.10 and −0.80 px over frames 5–19,
+/// the largest speed 5.1–10.3 px/s after frame 9, from the waves its drop (centre on the
+/// surface) makes in the small tank and from single particles of the top layer (README, known
+/// limitations).
 #[test]
 fn a_sphere_in_still_water_floats_by_its_density() {
     let spec = vsph::synth::SynthSpec::preset(vsph::synth::Preset::Plane);
