@@ -13,8 +13,9 @@
 //!
 //! 1. the water around the solids is left to the simulation: video and SPH particles inside a
 //!    solid (closer than 2R to a sample) or within `correct.solid_margin` of one horizontally
-//!    (the full depth of those columns) take no part, nor do video particles closer than 2R to
-//!    the water kept there (no overlap at the seam); the SPH ones go on unchanged, as do the
+//!    (the full depth of those columns) take no part, nor do video particles closer than 1.5R
+//!    to the water kept there (the seam at about the rest spacing, see [`correct`]); the SPH
+//!    ones go on unchanged, as do the
 //!    SPH particles at the seam that would be dropped without a video particle taking their
 //!    place (the video knows nothing of the solid). Solid particles are never corrected;
 //! 2. point-to-plane ICP (eq. 19) aligns them to the SPH fluid particles, whose PCA normals are
@@ -129,9 +130,15 @@ pub fn correct(state: &ParticleSet, video: &ParticleSet, p: &CorrectParams) -> R
     let (kept, fluid): (Vec<usize>, Vec<usize>) =
         (0..state.len()).filter(|&i| kind(i) != ParticleKind::Solid).partition(|&i| zone.contains(state.position[i]));
     let sph = state.select(&fluid);
-    // Video particles in the zone, or closer than 2R to the water kept there, are left out.
+    // Video particles in the zone, or closer than 1.5R to the water kept there, are left out.
+    // Leaving out those closer than 2R, the rest spacing, left a seam wider than it between the
+    // two lattices: the kept water spread into it and, in the demo over frames 10–49, stood at
+    // ρ₀·1.002–1.004 within 30 px of the box against 1.006–1.007 farther out, and the box sank
+    // to find its weight, 3.4 px below its uncorrected path on average (largest 5.1 px). At
+    // 1.7R: 2.3 px (3.9); at 1.5R: 1.5 px (2.9), spray at most 24 of 64k particles; at 1.2R the
+    // overlap threw 441 (measured).
     let zone_water: Vec<[f32; 3]> = kept.iter().map(|&i| state.position[i]).collect();
-    let outside: Vec<usize> = clear_of(&zone_water, &video.position, p.spacing)
+    let outside: Vec<usize> = clear_of(&zone_water, &video.position, 0.75 * p.spacing)
         .into_iter()
         .filter(|&i| !zone.contains(video.position[i]))
         .collect();
