@@ -2,8 +2,9 @@
 //!
 //! A river bed lies `bed_depth` below the first frame's lowest surface point (fixed for the
 //! clip, so every frame's particles stand on the same floor). The surface is
-//! resampled on blocks of 2R×2R pixels (block means of height and velocity; one particle column
-//! per block, at the block centre), and each column is filled from the bed up at spacing 2R:
+//! resampled on blocks of 2R×2R pixels (block means of height and velocity, the heights moved
+//! to the whole image's mean level, [`uncovered_offset`]; one particle column per block, at the
+//! block centre), and each column is filled from the bed up at spacing 2R:
 //! particles at z_b + 2R·m while they stay at least R below the surface, and a top particle
 //! exactly on it (`layers = "lattice"`, the paper's); or, with `layers = "even"`,
 //! round(depth/2R) + 1 particles evenly from the bed to the surface, which avoids the lattice's
