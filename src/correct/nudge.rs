@@ -32,11 +32,13 @@
 //! height error lagged and persisted. On 24 frames of 176×144 demo waves without solids the
 //! simulated frame then predicted the video at 0.61 px RMS against 0.57 for no motion (below it
 //! on 6 of 22 frames); with the drift, 0.36 px, at most 0.8 × no motion on 21 of 22 frames
-//! (τ_v = 4 frames; measured). τ_h = ½ frame overshoots and grows (1.8 px), 2 frames lags
-//! (0.52 px). The flow's relaxation toward the video's costs prediction where the water moves
-//! (0.44 px at τ_v = 1 frame, 0.35 px without it) and keeps still water still (a flat 72×48
-//! clip at frame 24: 0.21 px at 1 frame, 0.26 px without it, 0.49 px uncorrected): the default τ_v is
-//! 4 frames.
+//! (τ_v = 4 frames). τ_h = ½ frame overshoots and grows (1.8 px), 2 frames lags (0.52 px). The
+//! flow's relaxation toward the video's costs prediction where the water moves (0.44 px at
+//! τ_v = 1 frame, 0.35 px without it) and keeps still water still (a flat 72×48 clip at frame
+//! 24: 0.21 px at 1 frame, 0.26 px without it, 0.49 px uncorrected): the default τ_v is 4
+//! frames. (These were measured while the walls mirrored the pressure, src/sim/fluid.rs, and
+//! the volume's blocks left out the image's last columns; since then: 0.34 px, at most 0.8 × on
+//! 22 of 22 frames, and flat still water left alone keeps its level within 0.1 px.)
 //! One guard: the simulated surface is read from the bulk only (particles of at least half the
 //! rest density), since spray above a column is not its surface — read as surface, it made the
 //! forcing feed the spray (a 352×288 wave clip under the landed default scene: 8,608 spray
@@ -143,12 +145,8 @@ pub fn nudge(state: &ParticleSet, surfaces: &FrameSurfaces, video: &ParticleSet,
         if lo == hi { 0.0 } else { (phi[hi] - phi[lo]) / (s * (hi - lo) as f64 / step as f64) }
     };
     // 4. The drift ∇φ and its divergence ∇²φ (five-point, zero flux at the border), tapered.
-    let laplacian = |c: usize| -> f64 {
-        let (i, j) = (c % nx, c / nx);
-        let faces =
-            [(i > 0, c.wrapping_sub(1)), (i + 1 < nx, c + 1), (j > 0, c.wrapping_sub(nx)), (j + 1 < ny, c + nx)];
-        faces.iter().filter(|(inside, _)| *inside).map(|&(_, m)| phi[m] - phi[c]).sum::<f64>() / (s * s)
-    };
+    let laplacian =
+        |c: usize| -> f64 { faces(c, nx, ny).iter().flatten().map(|&m| phi[m] - phi[c]).sum::<f64>() / (s * s) };
     let mut field = Field::zeros(nx as u32, ny as u32, &["ax", "ay", "ux", "uy", "div", "e", "w"]);
     for c in 0..n {
         for axis in 0..2 {
@@ -231,6 +229,13 @@ fn mean_velocities(lattice: &ColumnLattice, state: &ParticleSet, water: &[usize]
         .collect()
 }
 
+/// The five-point neighbours of column `c` on an `nx`×`ny` lattice (left, right, below, above),
+/// `None` past the border.
+fn faces(c: usize, nx: usize, ny: usize) -> [Option<usize>; 4] {
+    let (i, j) = (c % nx, c / nx);
+    [(i > 0).then(|| c - 1), (i + 1 < nx).then(|| c + 1), (j > 0).then(|| c - nx), (j + 1 < ny).then(|| c + nx)]
+}
+
 /// Solves −∇·(D∇φ) = rhs on the lattice (five-point, zero flux at the border; the constant is
 /// fixed by a small multiple of φ added to the operator) by preconditioned CG.
 fn solve_divergence(lattice: &ColumnLattice, depth: &[f64], rhs: &[f64]) -> (Vec<f64>, cg::CgReport) {
@@ -238,18 +243,14 @@ fn solve_divergence(lattice: &ColumnLattice, depth: &[f64], rhs: &[f64]) -> (Vec
     let inv_s2 = 1.0 / f64::from(lattice.spacing).powi(2);
     let mean_depth = depth.iter().sum::<f64>() / depth.len().max(1) as f64;
     let shift = 1e-6 * mean_depth * inv_s2;
-    let faces = |c: usize| -> [Option<usize>; 4] {
-        let (i, j) = (c % nx, c / nx);
-        [(i > 0).then(|| c - 1), (i + 1 < nx).then(|| c + 1), (j > 0).then(|| c - nx), (j + 1 < ny).then(|| c + nx)]
-    };
     let diag: Vec<f64> = (0..nx * ny)
-        .map(|c| shift + faces(c).iter().flatten().map(|&m| 0.5 * (depth[c] + depth[m]) * inv_s2).sum::<f64>())
+        .map(|c| shift + faces(c, nx, ny).iter().flatten().map(|&m| 0.5 * (depth[c] + depth[m]) * inv_s2).sum::<f64>())
         .collect();
     let apply = |v: &[f64], out: &mut [f64]| {
         use rayon::prelude::*;
         out.par_iter_mut().enumerate().for_each(|(c, o)| {
             let mut a = shift * v[c];
-            for &m in faces(c).iter().flatten() {
+            for &m in faces(c, nx, ny).iter().flatten() {
                 a += 0.5 * (depth[c] + depth[m]) * inv_s2 * (v[c] - v[m]);
             }
             *o = a;

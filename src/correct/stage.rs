@@ -131,12 +131,11 @@ pub fn correct(state: &ParticleSet, video: &ParticleSet, p: &CorrectParams) -> R
         (0..state.len()).filter(|&i| kind(i) != ParticleKind::Solid).partition(|&i| zone.contains(state.position[i]));
     let sph = state.select(&fluid);
     // Video particles in the zone, or closer than 1.5R to the water kept there, are left out.
-    // Leaving out those closer than 2R, the rest spacing, left a seam wider than it between the
-    // two lattices: the kept water spread into it and, in the demo over frames 10–49, stood at
-    // ρ₀·1.002–1.004 within 30 px of the box against 1.006–1.007 farther out, and the box sank
-    // to find its weight, 3.4 px below its uncorrected path on average (largest 5.1 px). At
-    // 1.7R: 2.3 px (3.9); at 1.5R: 1.5 px (2.9), spray at most 24 of 64k particles; at 1.2R the
-    // overlap threw 441 (measured).
+    // Leaving out those closer than 2R, the rest spacing, the demo's box (50 frames) rode 3.4 px
+    // below its uncorrected path on average (largest 5.1 px); at 1.7R 2.3 px (3.9); at 1.5R
+    // 1.5 px (2.9), spray at most 24 of 64k particles; at 1.2R the overlap threw 441 (measured).
+    // Why is not settled: 8–40 px deep within 30 px of the box the water stood at
+    // ρ₀·1.002–1.004 at 2R and 0.997–1.000 at 1.5R, against 1.006–1.007 farther out.
     let zone_water: Vec<[f32; 3]> = kept.iter().map(|&i| state.position[i]).collect();
     let outside: Vec<usize> = clear_of(&zone_water, &video.position, 0.75 * p.spacing)
         .into_iter()

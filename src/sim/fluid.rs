@@ -452,13 +452,13 @@ impl Fluid {
         let mu = p.viscosity * p.rest_density;
         let h2 = p.kernels.h * p.kernels.h;
         let (lists, counts, samples) = (&self.neighbours, &self.neighbour_count, &self.samples);
+        let w0 = p.kernels.w(0.0);
         self.state.acceleration.par_iter_mut().enumerate().for_each(|(i, acc)| {
             let (xi, vi) = (pos[i], vel[i]);
             let mut a = p.gravity;
             // Next to a wall, the Shepard mean of the pressure around the particle (itself
             // included) for the wall's pressure.
             let near_wall = p.near_wall(xi);
-            let w0 = p.kernels.w(0.0);
             let (mut sum_w, mut sum_wp) = (w0, w0 * pr[i]);
             let mut pair = |j: usize| {
                 if j == i {
