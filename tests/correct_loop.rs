@@ -298,9 +298,9 @@ fn both_modes_predict_the_video_better_than_no_motion() {
 
 /// A sphere of 0.7·ρ₀ in a still-water clip (a uniformly shaded plane: flat water) under the
 /// default scene with the clip's light: after settling (frames 5–19) it floats with 0.7 of its
-/// volume below the water around it, within 0.05 on average (0.691 measured). Its height and the
-/// water's largest speed are printed: the centre between −1.10 and −0.80 px over frames 5–19,
-/// the largest speed 5.1–10.3 px/s after frame 9, from the waves its drop (centre on the
+/// volume below the water around it, within 0.05 on average (0.702 measured). Its height and the
+/// water's largest speed are printed: the centre between −1.00 and −0.75 px over frames 5–19,
+/// the largest speed 4.5–8.7 px/s after frame 9, from the waves its drop (centre on the
 /// surface) makes in the small tank and from single particles of the top layer (README, known
 /// limitations).
 #[test]
@@ -327,4 +327,35 @@ fn a_sphere_in_still_water_floats_by_its_density() {
     let settled = (5..frames).map(|k| sub[&k]).sum::<f64>() / f64::from(frames - 5);
     eprintln!("mean submerged fraction over frames 5–{}: {settled:.3}", frames - 1);
     assert!((settled - 0.7).abs() <= 0.05, "mean submerged fraction {settled}");
+}
+
+/// The default scene (with the clip's light) on 160×128 waves with the demo's 30×30×18 px box of
+/// half the water's density, nudged: the water the box's clearance took is laid back beside it
+/// (`sim::placement`), so the level away from the box stays on the video's. Measured: the signed
+/// mean within ±0.106 px over 30 frames and V_sim/V_video 0.9992; with the clearance lost, the
+/// mean fell to −0.35 px by frame 10 and V_sim/V_video was 0.9956.
+#[test]
+fn a_box_under_the_default_scene_leaves_the_video_level_away_from_it() {
+    let spec = vsph::synth::SynthSpec::preset(vsph::synth::Preset::Waves);
+    let mut scene = Scene::default();
+    scene.sfs.light = vsph::synth::scene_light(&spec);
+    scene.solids = pipeline::demo_scene().solids;
+    scene.solids[0].position = [80.0, 64.0, 0.0];
+    let frames = 14;
+    let log = record_clip("default_box", &scene, spec, 160, 128, frames);
+    let start = "/sph/state/stats";
+    let (cleared, displaced) = (stat(&log, start, "solids_cleared")[&0], stat(&log, start, "solids_displaced")[&0]);
+    let restored = stat(&log, start, "clearance_restored")[&0];
+    eprintln!("the box cleared {cleared} particles, displaced {displaced}; {restored} laid back beside it");
+    assert!(
+        restored > 0.0 && restored == cleared - displaced,
+        "{cleared} cleared, {displaced} displaced, {restored} laid back"
+    );
+    let topic = "/correct/prediction/stats";
+    let (mean, ratio) = (stat(&log, topic, "prediction_mean_px"), stat(&log, topic, "volume_ratio"));
+    for k in 1..frames {
+        eprintln!("frame {k:>2}: signed mean {:+.3} px, V_sim/V_video {:.4}", mean[&k], ratio[&k]);
+        assert!(mean[&k].abs() <= 0.15, "frame {k}: the level away from the box is {} px off the video's", mean[&k]);
+        assert!((ratio[&k] - 1.0).abs() <= 0.002, "frame {k}: V_sim / V_video = {}", ratio[&k]);
+    }
 }

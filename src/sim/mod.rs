@@ -1,11 +1,12 @@
 //! The SPH simulation (paper §5.1–5.2): kernels (`kernels`), the uniform-grid neighbour
 //! search (`grid`), the weakly compressible fluid with its walls (`fluid`), rigid solids coupled
-//! to it two ways (`solid`) and the pipeline stage (`stage`).
+//! to it two ways (`solid`), the first water placed around them (`placement`) and the pipeline stage (`stage`).
 
 pub mod fluid;
 pub mod forcing;
 pub mod gauge;
 pub mod grid;
 pub mod kernels;
+pub mod placement;
 pub mod solid;
 pub mod stage;

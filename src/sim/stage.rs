@@ -9,6 +9,10 @@
 //! forcing of the next frame's substeps ([`ColumnForcing`], on the column lattice of the first
 //! volume).
 //!
+//! The solids displace the first volume's water, and what their clearance takes beyond that is
+//! laid back beside them ([`super::placement`]); the first frame's `/sph/state/stats` logs
+//! `solids_displaced`, `solids_cleared` and `clearance_restored`.
+//!
 //! Diagnostics of the coupling, per frame: in `/sph/state/stats` `probe_pressure_ratio`, the
 //! mean of p/(ρ₀·g·d) over the particles deeper than 2h within 2R of a probe axis (the domain's centre
 //! without solids, else the first of its quarter points clear of them by 4h; d below the
@@ -31,6 +35,7 @@ use super::fluid::{Fluid, FluidParams, FluidState, Water};
 use super::forcing::{ColumnForcing, ColumnLattice};
 use super::gauge::{SurfaceGauge, horizontal_reach, submerged_fraction};
 use super::grid::{bounds, clear_of};
+use super::placement::{Placement, place};
 use super::solid::RigidBody;
 use crate::artifact::{Artifact, ParticleKind, ParticleSet, RigidTransform};
 use crate::log::topics::{CORRECT_NUDGE, CORRECT_STATE, RECON_VOLUME, SPH_SOLID_PREFIX, SPH_STATE};
@@ -45,14 +50,16 @@ pub struct SphStage {
     /// Each solid's force (gravity included) averaged over the last frame's substeps.
     mean_force: Vec<nalgebra::Vector3<f64>>,
     last_frame: u32,
+    /// The first frame and what its solids took from the water (logged with that frame).
+    start: Option<(u32, Placement)>,
 }
 
 impl SphStage {
     pub fn new(scene: &Scene) -> Self {
-        Self { scene: scene.clone(), fluid: None, lattice: None, mean_force: Vec::new(), last_frame: 0 }
+        Self { scene: scene.clone(), fluid: None, lattice: None, mean_force: Vec::new(), last_frame: 0, start: None }
     }
 
-    fn start(&self, p: &ParticleSet) -> Result<Fluid> {
+    fn start(&self, p: &ParticleSet) -> Result<(Fluid, Placement)> {
         if p.is_empty() {
             bail!("{RECON_VOLUME}: no particles to start the simulation from");
         }
@@ -76,18 +83,19 @@ impl SphStage {
         let (spacing, rho0, mass) = (f64::from(params.spacing), f64::from(params.rest_density), params.mass);
         let bodies =
             self.scene.solids.iter().map(|s| RigidBody::sample(s, spacing, rho0, mass)).collect::<Result<Vec<_>>>()?;
-        // The solids displace the water: fluid particles closer than the spacing to a sample go.
-        let samples: Vec<[f32; 3]> = bodies.iter().flat_map(RigidBody::points).collect();
-        let keep = clear_of(&samples, &p.position, params.spacing);
-        let pick = |v: &[[f32; 3]]| keep.iter().map(|&i| v[i]).collect::<Vec<_>>();
-        let ids = keep.iter().map(|&i| p.id[i]).collect();
-        let state = FluidState::with_ids(ids, pick(&p.position), pick(&p.velocity));
+        // The solids displace the water; what their clearance takes is laid back beside them.
+        let mut placed = place(p, &bodies, params.spacing, 4.0 * params.kernels.h);
+        let state = FluidState::with_ids(
+            std::mem::take(&mut placed.id),
+            std::mem::take(&mut placed.position),
+            std::mem::take(&mut placed.velocity),
+        );
         let mut fluid = Fluid::new(params, state);
         fluid.bodies = bodies;
         fluid.contact_beta = sph.contact_beta as f32;
         fluid.contact_distance = (sph.contact_distance * self.scene.volume.radius) as f32;
         fluid.update_density();
-        Ok(fluid)
+        Ok((fluid, placed))
     }
 
     /// Substeps for one frame: 1/(fps·dt), more if the time step breaks a stability bound.
@@ -156,18 +164,26 @@ impl SphStage {
         }
         out.push(SPH_STATE, frame, Artifact::Particles(set));
         let gauge = SurfaceGauge::new(&st.position, fluid.params.spacing);
-        let stats = stats_record(
-            frame,
-            &[
-                ("particles", st.len() as f64),
-                ("max_speed", f64::from(vmax)),
-                ("mean_density_error", err_sum / st.len().max(1) as f64),
-                ("max_density_error", err_max),
-                ("kinetic_energy_j", ke),
-                ("cfl", cfl),
-                ("probe_pressure_ratio", probe_pressure_ratio(fluid, &gauge)),
-            ],
-        );
+        let mut values = vec![
+            ("particles", st.len() as f64),
+            ("max_speed", f64::from(vmax)),
+            ("mean_density_error", err_sum / st.len().max(1) as f64),
+            ("max_density_error", err_max),
+            ("kinetic_energy_j", ke),
+            ("cfl", cfl),
+            ("probe_pressure_ratio", probe_pressure_ratio(fluid, &gauge)),
+        ];
+        if let Some((first, placed)) = &self.start
+            && *first == frame
+            && !fluid.bodies.is_empty()
+        {
+            values.extend([
+                ("solids_displaced", placed.displaced as f64),
+                ("solids_cleared", placed.cleared as f64),
+                ("clearance_restored", placed.restored as f64),
+            ]);
+        }
+        let stats = stats_record(frame, &values);
         out.push(format!("{SPH_STATE}/stats"), frame, stats);
         for (bi, body) in fluid.bodies.iter().enumerate() {
             let topic = format!("{SPH_SOLID_PREFIX}{}", body.name);
@@ -290,7 +306,9 @@ impl Stage for SphStage {
             return Ok(());
         }
         if self.fluid.is_none() {
-            self.fluid = Some(self.start(p)?);
+            let (fluid, placed) = self.start(p)?;
+            self.fluid = Some(fluid);
+            self.start = Some((frame, placed));
             self.lattice = Some(ColumnLattice::of(&p.position, 2.0 * self.scene.volume.radius as f32)?);
         } else {
             for _ in self.last_frame..frame {
