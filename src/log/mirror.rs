@@ -179,3 +179,14 @@ mod imp {
         }
     }
 }
+
+#[cfg(all(test, not(feature = "rerun")))]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn without_the_rerun_feature_a_mirror_is_refused_by_name() {
+        let err = Mirror::open(&MirrorTarget::Save("x.rrd".into())).err().expect("refused");
+        assert!(err.to_string().contains("without the `rerun` feature"), "{err}");
+    }
+}
