@@ -6,9 +6,9 @@ use std::fmt;
 use std::time::Instant;
 
 use crate::artifact::Artifact;
-use crate::log::topics::VIDEO_FRAME;
-use crate::pipeline::stage::{self, Outbox, Stage};
+use crate::log::topics::{self, VIDEO_FRAME};
 use crate::scene::Scene;
+use crate::stages::{self as stage, Outbox, Stage};
 use crate::synth::{Preset, SynthSpec};
 
 /// The median time of one stage per input frame.
@@ -45,6 +45,7 @@ pub fn reconstruction(scene: &Scene, width: u32, height: u32, frames: u32) -> an
     let names = ["sfs", "clean", "remap", "velocity", "volume"];
     let mut stages: Vec<Box<dyn Stage>> =
         names.iter().map(|n| stage::build(n, scene)).collect::<anyhow::Result<_>>()?;
+    let declared: Vec<_> = names.iter().map(|n| topics::stage_channels(n).expect("a pipeline stage")).collect();
     let mut frame_ms = vec![Vec::new(); stages.len()];
     let mut volume_particles = 0;
     for k in 0..spec.frames {
@@ -53,7 +54,7 @@ pub fn reconstruction(scene: &Scene, width: u32, height: u32, frames: u32) -> an
         let mut queue = vec![(0usize, VIDEO_FRAME.to_string(), k, Artifact::Image(spec.render(k).image))];
         while let Some((from, topic, frame, artifact)) = queue.pop() {
             for i in from..stages.len() {
-                if !stages[i].consumes(&topic) {
+                if !declared[i].consumes(&topic) {
                     continue;
                 }
                 let mut out = Outbox::default();
@@ -396,7 +397,7 @@ pub fn surface(dir: &std::path::Path, repeats: u32) -> anyhow::Result<SurfaceBen
     let mesh = coarse.expect("meshed");
     let r = &scene.render;
     let video = (352, 288);
-    let size = crate::render::stage::RenderStage::image_size(r, video);
+    let size = crate::stages::render::RenderStage::image_size(r, video);
     let mut render_ms = f64::INFINITY;
     for _ in 0..repeats.max(1) {
         let start = Instant::now();

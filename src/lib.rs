@@ -14,6 +14,7 @@ pub mod render;
 pub mod scene;
 pub mod shading;
 pub mod sim;
+pub mod stages;
 pub mod surface;
 pub mod synth;
 pub mod video;

@@ -5,13 +5,13 @@ mod common;
 
 use common::{scratch, vsph};
 use vsph::artifact::{Artifact, Field};
-use vsph::pipeline::stage::{Outbox, Stage};
 use vsph::recon::clean::{self, mean_knn_distances, outliers};
-use vsph::recon::stages::{CleanStage, VolumeStage};
 use vsph::recon::stencil::Grid2;
 use vsph::recon::velocity::{SolverSettings, solve};
 use vsph::recon::volume::{self, column_count};
 use vsph::scene::{NeighbourSearch, Scene};
+use vsph::stages::recon::{CleanStage, VolumeStage};
+use vsph::stages::{Outbox, Stage};
 use vsph::synth::{Preset, Rng, SynthSpec};
 
 fn rms(a: &[f32], b: &[f32]) -> f64 {
@@ -253,7 +253,7 @@ fn velocity_of_travelling_waves_with_and_without_the_magnitude_term() {
 /// along y.
 #[test]
 fn the_flow_is_taken_at_the_frames_time() {
-    use vsph::recon::stages::VelocityStage;
+    use vsph::stages::recon::VelocityStage;
     let spec = SynthSpec::preset(Preset::Waves);
     let rendered: Vec<_> = (0..6).map(|k| spec.render(k)).collect();
     let scene = Scene::default();

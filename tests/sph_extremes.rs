@@ -3,9 +3,9 @@
 //! gravity give finite states or a named blow-up, never a panic or a silent NaN.
 
 use vsph::artifact::{Artifact, ParticleSet};
-use vsph::pipeline::stage::{Outbox, Stage};
 use vsph::scene::{OnCflViolation, Scene};
-use vsph::sim::stage::SphStage;
+use vsph::stages::sph::SphStage;
+use vsph::stages::{Outbox, Stage};
 
 fn volume(positions: Vec<[f32; 3]>) -> Artifact {
     let n = positions.len();

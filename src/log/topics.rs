@@ -39,43 +39,258 @@ pub const TIMING_SCHEMA: JsonSchema =
 pub const FRAME_STATS_SCHEMA: JsonSchema =
     JsonSchema { name: "vsph.FrameStats", data: include_bytes!("../../schemas/frame_stats.schema.json") };
 
-/// The artifact kind carried by `topic`, for the topics of the table above and the statistics
-/// channels (`/.../stats`). `None` for a topic vsph does not know.
-pub fn kind_of(topic: &str) -> Option<ChannelKind> {
-    let kind = match topic {
-        VIDEO_FRAME | RECON_REMAP | RENDER_FRAME => ChannelKind::Image,
-        TRUTH_HEIGHT | TRUTH_VELOCITY | RECON_HEIGHT_RAW | RECON_HEIGHT | RECON_VELOCITY | CORRECT_NUDGE => {
-            ChannelKind::Field
-        }
-        RECON_VOLUME | SPH_STATE | CORRECT_STATE => ChannelKind::Particles,
-        CORRECT_ICP => ChannelKind::Transform,
-        MESH_FLUID => ChannelKind::Mesh,
-        RUN_INFO => ChannelKind::Json(RUN_INFO_SCHEMA),
-        RUN_TIMING => ChannelKind::Json(TIMING_SCHEMA),
-        t if t.ends_with("/stats") => ChannelKind::Json(FRAME_STATS_SCHEMA),
-        t if t.starts_with(SPH_SOLID_PREFIX) => ChannelKind::Transform,
-        t if t.starts_with(MESH_SOLID_PREFIX) => ChannelKind::Mesh,
-        _ => return None,
-    };
-    Some(kind)
+/// A channel's topic: one topic, or one per solid, `<prefix><name><suffix>`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Topic {
+    Exact(&'static str),
+    PerSolid { prefix: &'static str, suffix: &'static str },
 }
 
-/// The stage that produces `topic` (statistics channels `/<stage topic>/stats` belong to the
-/// stage of their parent topic); `None` for the runner's own channels and unknown topics.
+impl Topic {
+    /// Whether `topic` is this one (for a per-solid topic: with a solid's name in it).
+    pub fn matches(&self, topic: &str) -> bool {
+        match *self {
+            Self::Exact(t) => t == topic,
+            Self::PerSolid { prefix, suffix } => topic
+                .strip_prefix(prefix)
+                .and_then(|rest| rest.strip_suffix(suffix))
+                .is_some_and(|name| !name.is_empty() && !name.contains('/')),
+        }
+    }
+
+    /// The topic as README's table writes it (`<name>` for a solid's name).
+    pub fn pattern(&self) -> String {
+        match *self {
+            Self::Exact(t) => t.to_string(),
+            Self::PerSolid { prefix, suffix } => format!("{prefix}<name>{suffix}"),
+        }
+    }
+}
+
+/// How often a channel is written.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Cadence {
+    /// One message per video frame.
+    PerFrame,
+    /// One message per recording.
+    Once,
+    /// One message per stage per delivered message (timings).
+    PerMessage,
+}
+
+/// One channel: its topic, what it carries and how often.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Channel {
+    pub topic: Topic,
+    pub kind: ChannelKind,
+    pub cadence: Cadence,
+}
+
+const fn per_frame(topic: &'static str, kind: ChannelKind) -> Channel {
+    Channel { topic: Topic::Exact(topic), kind, cadence: Cadence::PerFrame }
+}
+
+/// The statistics channel `<topic>/stats` of a stage's topic (written as its full name).
+const fn stats(topic: &'static str) -> Channel {
+    per_frame(topic, ChannelKind::Json(FRAME_STATS_SCHEMA))
+}
+
+const fn per_solid(prefix: &'static str, suffix: &'static str, kind: ChannelKind) -> Channel {
+    Channel { topic: Topic::PerSolid { prefix, suffix }, kind, cadence: Cadence::PerFrame }
+}
+
+/// A stage's channels: the topics it consumes and the channels it writes.
+#[derive(Clone, Copy, Debug)]
+pub struct StageChannels {
+    pub stage: &'static str,
+    pub inputs: &'static [Topic],
+    pub outputs: &'static [Channel],
+}
+
+impl StageChannels {
+    /// Whether the stage consumes `topic`.
+    pub fn consumes(&self, topic: &str) -> bool {
+        self.inputs.iter().any(|t| t.matches(topic))
+    }
+
+    /// The declared channel `topic` is, if the stage writes it.
+    pub fn output(&self, topic: &str) -> Option<&'static Channel> {
+        self.outputs.iter().find(|c| c.topic.matches(topic))
+    }
+}
+
+const SPH_SOLID: Topic = Topic::PerSolid { prefix: SPH_SOLID_PREFIX, suffix: "" };
+const MESH_SOLID: Topic = Topic::PerSolid { prefix: MESH_SOLID_PREFIX, suffix: "" };
+
+/// Every stage's channels, in pipeline order: the one place a channel is declared. The runner
+/// delivers by the inputs and refuses a message its stage does not declare; replay, `inspect`,
+/// `diff`, the recorder and README's channel table read the outputs.
+pub const PIPELINE: [StageChannels; 10] = [
+    StageChannels {
+        stage: "frames",
+        inputs: &[],
+        outputs: &[
+            per_frame(VIDEO_FRAME, ChannelKind::Image),
+            per_frame(TRUTH_HEIGHT, ChannelKind::Field),
+            per_frame(TRUTH_VELOCITY, ChannelKind::Field),
+        ],
+    },
+    StageChannels {
+        stage: "sfs",
+        inputs: &[Topic::Exact(VIDEO_FRAME)],
+        outputs: &[per_frame(RECON_HEIGHT_RAW, ChannelKind::Field), stats("/recon/height_raw/stats")],
+    },
+    StageChannels {
+        stage: "clean",
+        inputs: &[Topic::Exact(RECON_HEIGHT_RAW)],
+        outputs: &[per_frame(RECON_HEIGHT, ChannelKind::Field), stats("/recon/height/stats")],
+    },
+    StageChannels {
+        stage: "remap",
+        inputs: &[Topic::Exact(VIDEO_FRAME), Topic::Exact(RECON_HEIGHT)],
+        outputs: &[per_frame(RECON_REMAP, ChannelKind::Image), stats("/recon/remap/stats")],
+    },
+    StageChannels {
+        stage: "velocity",
+        inputs: &[Topic::Exact(RECON_HEIGHT)],
+        outputs: &[per_frame(RECON_VELOCITY, ChannelKind::Field), stats("/recon/velocity/stats")],
+    },
+    StageChannels {
+        stage: "volume",
+        inputs: &[Topic::Exact(RECON_HEIGHT), Topic::Exact(RECON_VELOCITY)],
+        outputs: &[per_frame(RECON_VOLUME, ChannelKind::Particles), stats("/recon/volume/stats")],
+    },
+    StageChannels {
+        stage: "sph",
+        inputs: &[Topic::Exact(RECON_VOLUME), Topic::Exact(CORRECT_STATE), Topic::Exact(CORRECT_NUDGE)],
+        outputs: &[
+            per_frame(SPH_STATE, ChannelKind::Particles),
+            stats("/sph/state/stats"),
+            per_solid(SPH_SOLID_PREFIX, "", ChannelKind::Transform),
+            per_solid(SPH_SOLID_PREFIX, "/stats", ChannelKind::Json(FRAME_STATS_SCHEMA)),
+        ],
+    },
+    StageChannels {
+        stage: "correct",
+        inputs: &[Topic::Exact(RECON_VOLUME), Topic::Exact(SPH_STATE), Topic::Exact(RECON_HEIGHT)],
+        outputs: &[
+            per_frame(CORRECT_ICP, ChannelKind::Transform),
+            stats("/correct/icp/stats"),
+            per_frame(CORRECT_STATE, ChannelKind::Particles),
+            stats("/correct/state/stats"),
+            per_frame(CORRECT_NUDGE, ChannelKind::Field),
+            stats("/correct/nudge/stats"),
+            stats("/correct/prediction/stats"),
+        ],
+    },
+    StageChannels {
+        stage: "mesh",
+        inputs: &[Topic::Exact(SPH_STATE), Topic::Exact(CORRECT_STATE), SPH_SOLID],
+        outputs: &[
+            per_frame(MESH_FLUID, ChannelKind::Mesh),
+            stats("/mesh/fluid/stats"),
+            per_solid(MESH_SOLID_PREFIX, "", ChannelKind::Mesh),
+        ],
+    },
+    StageChannels {
+        stage: "render",
+        inputs: &[Topic::Exact(RUN_INFO), Topic::Exact(MESH_FLUID), MESH_SOLID],
+        outputs: &[per_frame(RENDER_FRAME, ChannelKind::Image)],
+    },
+];
+
+/// The runner's own channels: the run's description and the stages' timings.
+pub const RUNNER: [Channel; 2] = [
+    Channel { topic: Topic::Exact(RUN_INFO), kind: ChannelKind::Json(RUN_INFO_SCHEMA), cadence: Cadence::Once },
+    Channel { topic: Topic::Exact(RUN_TIMING), kind: ChannelKind::Json(TIMING_SCHEMA), cadence: Cadence::PerMessage },
+];
+
+/// The channels of the stage `name` ([`PIPELINE`]).
+pub fn stage_channels(name: &str) -> Option<&'static StageChannels> {
+    PIPELINE.iter().find(|s| s.stage == name)
+}
+
+/// The declared channel `topic` is, and the stage that writes it (`None`: the runner).
+fn declared(topic: &str) -> Option<(Option<&'static str>, &'static Channel)> {
+    PIPELINE
+        .iter()
+        .find_map(|s| s.output(topic).map(|c| (Some(s.stage), c)))
+        .or_else(|| RUNNER.iter().find(|c| c.topic.matches(topic)).map(|c| (None, c)))
+}
+
+/// The artifact kind carried by `topic` ([`PIPELINE`], [`RUNNER`]); `None` for a topic vsph does
+/// not write.
+pub fn kind_of(topic: &str) -> Option<ChannelKind> {
+    declared(topic).map(|(_, c)| c.kind)
+}
+
+/// The stage that writes `topic`; `None` for the runner's own channels and unknown topics.
 pub fn producer(topic: &str) -> Option<&'static str> {
-    let t = topic.strip_suffix("/stats").unwrap_or(topic);
-    Some(match t {
-        VIDEO_FRAME => "frames",
-        t if t.starts_with("/truth/") => "frames",
-        RECON_HEIGHT_RAW => "sfs",
-        RECON_HEIGHT => "clean",
-        RECON_REMAP => "remap",
-        RECON_VELOCITY => "velocity",
-        RECON_VOLUME => "volume",
-        t if t.starts_with("/sph/") => "sph",
-        t if t.starts_with("/correct/") => "correct",
-        t if t.starts_with("/mesh/") => "mesh",
-        t if t.starts_with("/render/") => "render",
-        _ => return None,
-    })
+    declared(topic).and_then(|(s, _)| s)
+}
+
+/// README's channel table, from [`PIPELINE`] and [`RUNNER`]: per stage, what it consumes and
+/// what it writes (topic, schema, cadence).
+pub fn markdown_table() -> String {
+    let cadence = |c: Cadence| match c {
+        Cadence::PerFrame => "per frame",
+        Cadence::Once => "once",
+        Cadence::PerMessage => "per stage message",
+    };
+    let writes = |channels: &[Channel]| -> String {
+        channels
+            .iter()
+            .map(|c| format!("`{}` {} ({})", c.topic.pattern(), c.kind.schema_name(), cadence(c.cadence)))
+            .collect::<Vec<_>>()
+            .join("<br>")
+    };
+    let mut table = String::from("| stage | consumes | writes |\n|---|---|---|\n");
+    for s in &PIPELINE {
+        let inputs: Vec<String> = s.inputs.iter().map(|t| format!("`{}`", t.pattern())).collect();
+        let consumes = if inputs.is_empty() { "the input video".to_string() } else { inputs.join(", ") };
+        table += &format!("| {} | {consumes} | {} |\n", s.stage, writes(s.outputs));
+    }
+    table += &format!("| (runner) | | {} |\n", writes(&RUNNER));
+    table
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn topics_resolve_to_their_declared_channel_and_stage() {
+        assert_eq!(kind_of(SPH_STATE), Some(ChannelKind::Particles));
+        assert_eq!(kind_of("/sph/solid/box"), Some(ChannelKind::Transform));
+        assert_eq!(kind_of("/sph/solid/box/stats"), Some(ChannelKind::Json(FRAME_STATS_SCHEMA)));
+        assert_eq!(kind_of("/mesh/solid/box"), Some(ChannelKind::Mesh));
+        assert_eq!(producer("/correct/prediction/stats"), Some("correct"));
+        assert_eq!(producer(TRUTH_HEIGHT), Some("frames"));
+        assert_eq!(producer(RUN_INFO), None);
+        assert_eq!(kind_of(RUN_TIMING), Some(ChannelKind::Json(TIMING_SCHEMA)));
+        // Undeclared: no stats for the rendered frames, no unnamed or nested solid.
+        for t in ["/render/frame/stats", "/sph/solid/", "/sph/solid/a/b", "/mesh/solid/box/stats", "/x"] {
+            assert_eq!(kind_of(t), None, "{t}");
+        }
+    }
+
+    #[test]
+    fn each_channel_has_one_writer() {
+        let all: Vec<&Channel> = PIPELINE.iter().flat_map(|s| s.outputs).chain(&RUNNER).collect();
+        for (i, a) in all.iter().enumerate() {
+            for b in &all[i + 1..] {
+                assert_ne!(a.topic, b.topic, "declared twice");
+            }
+        }
+    }
+
+    /// README shows [`markdown_table`] between its channel markers.
+    #[test]
+    fn readme_shows_the_declared_channels() {
+        let readme = include_str!("../../README.md");
+        let (begin, end) = ("<!-- channels: generated by log::topics::markdown_table -->\n", "<!-- /channels -->");
+        let at = readme.find(begin).expect("README has the channel markers") + begin.len();
+        let shown = &readme[at..at + readme[at..].find(end).expect("end marker")];
+        assert_eq!(shown, markdown_table(), "README's channel table is stale; it should read:\n{}", markdown_table());
+    }
 }

@@ -8,7 +8,6 @@
 //! the run after the last completed round; the file is finished and the error reported.
 
 pub mod interrupt;
-pub mod stage;
 
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::PathBuf;
@@ -21,12 +20,13 @@ use crate::log::codec::ChannelKind;
 use crate::log::mirror::{Mirror, MirrorTarget};
 use crate::log::reader::{LogReader, RunInfo};
 use crate::log::recorder::Recorder;
+use crate::log::topics::StageChannels;
 use crate::log::topics::{self, RUN_INFO, VIDEO_FRAME};
 use crate::progress::Progress;
 use crate::scene::Scene;
+use crate::stages::{self as stage, Outbox, STAGES, Stage};
 use crate::synth::{Preset, SynthSpec};
 use crate::video::{self, FrameSource, Selected, SynthSource};
-use stage::{Outbox, STAGES, Stage};
 
 /// Where the frames come from.
 #[derive(Clone, Debug)]
@@ -95,10 +95,11 @@ fn open_recorder(out: &Output, fps: f64) -> Result<Recorder> {
     Ok(rec)
 }
 
-/// Runs the stages in `stages` over the rounds `next_round` yields and records everything.
+/// Runs the stages in `stages` (each with its declared channels) over the rounds
+/// `next_round` yields and records everything.
 struct Runner {
     rec: Recorder,
-    stages: Vec<Box<dyn Stage>>,
+    stages: Vec<(&'static StageChannels, Box<dyn Stage>)>,
     frame: u32,
 }
 
@@ -116,19 +117,30 @@ impl Runner {
     /// in the next round.
     fn deliver(&mut self, producer: Option<usize>, topic: &str, frame: u32, artifact: &Artifact) -> Result<()> {
         for i in 0..self.stages.len() {
-            if Some(i) == producer || !self.stages[i].consumes(topic) {
+            if Some(i) == producer || !self.stages[i].0.consumes(topic) {
                 continue;
             }
             let mut out = Outbox::default();
             let start = Instant::now();
-            let name = self.stages[i].name();
+            let name = self.stages[i].1.name();
             self.stages[i]
+                .1
                 .on_message(topic, frame, artifact, &mut out)
                 .with_context(|| format!("stage {name}, frame {frame}"))?;
             self.rec.log_timing(frame, name, start.elapsed().as_secs_f64() * 1e3)?;
-            for (t, f, a) in out.messages {
-                self.publish(Some(i), &t, f, &a)?;
+            self.emit(i, out)?;
+        }
+        Ok(())
+    }
+
+    /// Publishes what stage `i` emitted, refusing a topic it does not declare.
+    fn emit(&mut self, i: usize, out: Outbox) -> Result<()> {
+        for (t, f, a) in out.messages {
+            let declared = self.stages[i].0;
+            if declared.output(&t).is_none() {
+                bail!("stage {} wrote `{t}`, a channel it does not declare (log::topics::PIPELINE)", declared.stage);
             }
+            self.publish(Some(i), &t, f, &a)?;
         }
         Ok(())
     }
@@ -162,11 +174,9 @@ impl Runner {
             last(r)?;
             for i in 0..r.stages.len() {
                 let mut out = Outbox::default();
-                let name = r.stages[i].name();
-                r.stages[i].finish(&mut out).with_context(|| format!("stage {name}, end of input"))?;
-                for (t, f, a) in out.messages {
-                    r.publish(Some(i), &t, f, &a)?;
-                }
+                let name = r.stages[i].1.name();
+                r.stages[i].1.finish(&mut out).with_context(|| format!("stage {name}, end of input"))?;
+                r.emit(i, out)?;
             }
             Ok(())
         });
@@ -184,8 +194,15 @@ impl Runner {
     }
 }
 
-fn build_stages(names: &[&str], scene: &Scene) -> Result<Vec<Box<dyn Stage>>> {
-    names.iter().filter(|n| **n != "frames").map(|n| stage::build(n, scene)).collect()
+fn build_stages(names: &[&str], scene: &Scene) -> Result<Vec<(&'static StageChannels, Box<dyn Stage>)>> {
+    names
+        .iter()
+        .filter(|n| **n != "frames")
+        .map(|n| {
+            let channels = topics::stage_channels(n).ok_or_else(|| anyhow!("`{n}` declares no channels"))?;
+            Ok((channels, stage::build(n, scene)?))
+        })
+        .collect()
 }
 
 /// Stages `record` runs: all available ones up to `until` (inclusive).
@@ -337,7 +354,7 @@ pub fn replay(log: &std::path::Path, mode: ReplayMode, scene: Option<&Scene>, ou
                     .with_context(|| format!("{}: {}, frame {}", log.display(), m.topic, m.frame))
             };
             let kind = topics::kind_of(&m.topic);
-            let consumed = r.stages.iter().any(|s| s.consumes(&m.topic));
+            let consumed = r.stages.iter().any(|s| s.0.consumes(&m.topic));
             match kind {
                 Some(kind) if frames_rerun && producer == Some("frames") => {
                     reader.check_channel(&m.topic, &kind)?;
@@ -365,4 +382,38 @@ pub fn replay(log: &std::path::Path, mode: ReplayMode, scene: Option<&Scene>, ou
     progress.done();
     runner.finish(|r| copy_round(r, &last))?;
     Ok(RunSummary { path: out.path.clone(), frames, stages: rerun.iter().map(|s| s.to_string()).collect() })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::artifact::RgbImage;
+
+    /// Declared as sfs, writing clean's channel.
+    struct Stray;
+
+    impl Stage for Stray {
+        fn name(&self) -> &'static str {
+            "sfs"
+        }
+        fn on_message(&mut self, _topic: &str, frame: u32, _artifact: &Artifact, out: &mut Outbox) -> Result<()> {
+            out.push(topics::RECON_HEIGHT, frame, Artifact::Json(serde_json::json!({})));
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn a_stage_that_writes_an_undeclared_channel_is_stopped_by_name() {
+        let dir = std::env::temp_dir().join(format!("vsph-undeclared-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let rec = Recorder::create(&dir.join("run.mcap"), 25.0, None).unwrap();
+        let sfs = topics::stage_channels("sfs").unwrap();
+        let mut runner = Runner { rec, stages: vec![(sfs, Box::new(Stray))], frame: 0 };
+        let image = Artifact::Image(RgbImage { width: 1, height: 1, data: vec![0; 3] });
+        let err = runner.round(|r| r.publish(None, VIDEO_FRAME, 0, &image)).unwrap_err();
+        let message = format!("{err:#}");
+        assert!(message.contains("stage sfs wrote `/recon/height`, a channel it does not declare"), "{message}");
+        drop(runner);
+        std::fs::remove_dir_all(&dir).ok();
+    }
 }

@@ -1,6 +1,8 @@
 //! The SPH simulation (paper §5.1–5.2): kernels (`kernels`), the uniform-grid neighbour
 //! search (`grid`), the weakly compressible fluid with its walls (`fluid`), rigid solids coupled
-//! to it two ways (`solid`), the first water placed around them (`placement`) and the pipeline stage (`stage`).
+//! to it two ways (`solid`), the first water placed around them (`placement`), the column
+//! forcing of the coupling (`forcing`) and the surface gauges (`gauge`); the `sph` stage that
+//! runs them is `crate::stages::sph`.
 
 pub mod fluid;
 pub mod forcing;
@@ -9,4 +11,3 @@ pub mod grid;
 pub mod kernels;
 pub mod placement;
 pub mod solid;
-pub mod stage;

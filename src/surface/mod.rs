@@ -1,8 +1,7 @@
 //! Surfaces (paper §5.4): the fluid's marching-cubes mesh from its particles (`fluid`), the
-//! solids' own exact meshes moved by their pose (`solid`), and the `mesh` pipeline stage
-//! (`stage`), and the export of recorded meshes to PLY / OBJ files (`export`).
+//! solids' own exact meshes moved by their pose (`solid`), and the export of recorded meshes to
+//! PLY / OBJ files (`export`). The `mesh` stage is `crate::stages::mesh`.
 
 pub mod export;
 pub mod fluid;
 pub mod solid;
-pub mod stage;

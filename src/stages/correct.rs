@@ -37,15 +37,15 @@ use std::collections::BTreeMap;
 use anyhow::{Result, bail};
 use nalgebra::Point3;
 
-use super::diagnose::Diagnostics;
-use super::icp::{self, IcpParams};
-use super::merge::{MergeCounts, merge};
-use super::nudge::{FrameSurfaces, NudgeParams, nudge};
+use super::{Outbox, Stage, stats_record};
 use crate::artifact::{Artifact, ParticleKind, ParticleSet, RigidTransform};
+use crate::correct::diagnose::Diagnostics;
+use crate::correct::icp::{self, IcpParams};
+use crate::correct::merge::{MergeCounts, merge};
+use crate::correct::nudge::{FrameSurfaces, NudgeParams, nudge};
 use crate::log::topics::{
     CORRECT_ICP, CORRECT_NUDGE, CORRECT_PREDICTION, CORRECT_STATE, RECON_HEIGHT, RECON_VOLUME, SPH_STATE,
 };
-use crate::pipeline::stage::{Outbox, Stage, stats_record};
 use crate::recon::volume::{Layering, surface_columns};
 use crate::scene::{CorrectMode, IcpPoints, MergedVelocity, Scene};
 use crate::sim::forcing::ColumnLattice;
@@ -309,9 +309,6 @@ impl CorrectStage {
 impl Stage for CorrectStage {
     fn name(&self) -> &'static str {
         "correct"
-    }
-    fn consumes(&self, topic: &str) -> bool {
-        topic == RECON_VOLUME || topic == SPH_STATE || topic == RECON_HEIGHT
     }
     fn on_message(&mut self, topic: &str, frame: u32, artifact: &Artifact, out: &mut Outbox) -> Result<()> {
         if topic == RECON_HEIGHT {

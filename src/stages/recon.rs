@@ -6,11 +6,11 @@ use std::collections::BTreeMap;
 use anyhow::{Result, bail};
 use rayon::prelude::*;
 
-use super::stencil::Grid2;
-use super::{clean, remap, sfs, velocity, volume};
+use super::{Outbox, Stage, stats_record as stats};
 use crate::artifact::{Artifact, Field, RgbImage};
 use crate::log::topics::{RECON_HEIGHT, RECON_HEIGHT_RAW, RECON_REMAP, RECON_VELOCITY, RECON_VOLUME, VIDEO_FRAME};
-use crate::pipeline::stage::{Outbox, Stage, stats_record as stats};
+use crate::recon::stencil::Grid2;
+use crate::recon::{clean, remap, sfs, velocity, volume};
 use crate::scene::Scene;
 
 fn stats_topic(topic: &str) -> String {
@@ -63,9 +63,6 @@ impl Stage for SfsStage {
     fn name(&self) -> &'static str {
         "sfs"
     }
-    fn consumes(&self, topic: &str) -> bool {
-        topic == VIDEO_FRAME
-    }
     fn on_message(&mut self, topic: &str, frame: u32, artifact: &Artifact, out: &mut Outbox) -> Result<()> {
         let img = as_image(artifact, topic)?;
         let (w, h) = (img.width as usize, img.height as usize);
@@ -93,9 +90,6 @@ impl CleanStage {
 impl Stage for CleanStage {
     fn name(&self) -> &'static str {
         "clean"
-    }
-    fn consumes(&self, topic: &str) -> bool {
-        topic == RECON_HEIGHT_RAW
     }
     fn on_message(&mut self, topic: &str, frame: u32, artifact: &Artifact, out: &mut Outbox) -> Result<()> {
         let f = as_field(artifact, topic)?;
@@ -149,9 +143,6 @@ impl Default for RemapStage {
 impl Stage for RemapStage {
     fn name(&self) -> &'static str {
         "remap"
-    }
-    fn consumes(&self, topic: &str) -> bool {
-        topic == VIDEO_FRAME || topic == RECON_HEIGHT
     }
     fn on_message(&mut self, topic: &str, frame: u32, artifact: &Artifact, out: &mut Outbox) -> Result<()> {
         if topic == VIDEO_FRAME {
@@ -291,9 +282,6 @@ impl Stage for VelocityStage {
     fn name(&self) -> &'static str {
         "velocity"
     }
-    fn consumes(&self, topic: &str) -> bool {
-        topic == RECON_HEIGHT
-    }
     fn on_message(&mut self, topic: &str, frame: u32, artifact: &Artifact, out: &mut Outbox) -> Result<()> {
         let f = as_field(artifact, topic)?;
         let h = plane(f, "h", topic, frame)?.to_vec();
@@ -361,9 +349,6 @@ impl VolumeStage {
 impl Stage for VolumeStage {
     fn name(&self) -> &'static str {
         "volume"
-    }
-    fn consumes(&self, topic: &str) -> bool {
-        topic == RECON_HEIGHT || topic == RECON_VELOCITY
     }
     fn on_message(&mut self, topic: &str, frame: u32, artifact: &Artifact, out: &mut Outbox) -> Result<()> {
         let f = as_field(artifact, topic)?.clone();

@@ -6,11 +6,11 @@ use std::collections::BTreeMap;
 
 use anyhow::{Result, bail};
 
-use super::raster::{MATTE, WATER, render_scene};
+use super::{Outbox, Stage};
 use crate::artifact::{Artifact, TriMesh};
 use crate::log::reader::RunInfo;
-use crate::log::topics::{MESH_FLUID, MESH_SOLID_PREFIX, RENDER_FRAME, RUN_INFO, solid_name};
-use crate::pipeline::stage::{Outbox, Stage};
+use crate::log::topics::{MESH_FLUID, RENDER_FRAME, RUN_INFO};
+use crate::render::raster::{MATTE, WATER, render_scene};
 use crate::scene::{Render, Scene};
 
 pub struct RenderStage {
@@ -43,9 +43,6 @@ impl RenderStage {
 impl Stage for RenderStage {
     fn name(&self) -> &'static str {
         "render"
-    }
-    fn consumes(&self, topic: &str) -> bool {
-        topic == RUN_INFO || topic == MESH_FLUID || solid_name(topic, MESH_SOLID_PREFIX).is_some()
     }
     fn on_message(&mut self, topic: &str, frame: u32, artifact: &Artifact, out: &mut Outbox) -> Result<()> {
         if topic == RUN_INFO {

@@ -31,16 +31,16 @@
 
 use anyhow::{Result, anyhow, bail};
 
-use super::fluid::{Fluid, FluidParams, FluidState, Water};
-use super::forcing::{ColumnForcing, ColumnLattice};
-use super::gauge::{SurfaceGauge, horizontal_reach, submerged_fraction};
-use super::grid::{bounds, clear_of};
-use super::placement::{Placement, place};
-use super::solid::RigidBody;
+use super::{Outbox, Stage, stats_record};
 use crate::artifact::{Artifact, ParticleKind, ParticleSet, RigidTransform};
 use crate::log::topics::{CORRECT_NUDGE, CORRECT_STATE, RECON_VOLUME, SPH_SOLID_PREFIX, SPH_STATE};
-use crate::pipeline::stage::{Outbox, Stage, stats_record};
 use crate::scene::{Boundary, OnCflViolation, Scene};
+use crate::sim::fluid::{Fluid, FluidParams, FluidState, Water};
+use crate::sim::forcing::{ColumnForcing, ColumnLattice};
+use crate::sim::gauge::{SurfaceGauge, horizontal_reach, submerged_fraction};
+use crate::sim::grid::{bounds, clear_of};
+use crate::sim::placement::{Placement, place};
+use crate::sim::solid::RigidBody;
 
 pub struct SphStage {
     scene: Scene,
@@ -262,9 +262,6 @@ impl SphStage {
 impl Stage for SphStage {
     fn name(&self) -> &'static str {
         "sph"
-    }
-    fn consumes(&self, topic: &str) -> bool {
-        topic == RECON_VOLUME || topic == CORRECT_STATE || topic == CORRECT_NUDGE
     }
     fn on_message(&mut self, topic: &str, frame: u32, artifact: &Artifact, out: &mut Outbox) -> Result<()> {
         if topic == CORRECT_NUDGE {

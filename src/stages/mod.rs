@@ -1,15 +1,38 @@
-//! The stage registry: the paper's stages in pipeline order, and the interface a stage
-//! implements to plug into the runner. A stage is a pure function of the messages of its input
-//! topics (delivered in frame order, exactly as logged) and the scene.
+//! The pipeline's stages (paper §4–5, Algorithm 1): the adapters that turn the algorithms of
+//! `recon`, `sim`, `correct`, `surface` and `render` into stages of the log-centred runner, the
+//! interface they implement, and the registry that builds them for a scene. A stage is a pure
+//! function of the messages of its input topics (delivered in frame order, exactly as logged)
+//! and the scene. Which topics a stage consumes and writes is declared once, in
+//! [`crate::log::topics::PIPELINE`]; the runner delivers by it and refuses a message a stage
+//! writes without declaring it.
+//!
+//! - `recon`: sfs, clean, remap, velocity, volume (paper §4);
+//! - `sph`: the SPH simulation with solids (§5.1–5.2);
+//! - `correct`: the coupling to the video (§5.3);
+//! - `mesh`, `render`: surfaces and the rendered animation (§5.4).
+
+pub mod correct;
+pub mod mesh;
+pub mod recon;
+pub mod render;
+pub mod sph;
 
 use anyhow::{Result, bail};
 
 use crate::artifact::Artifact;
+use crate::log::topics::PIPELINE;
 use crate::scene::Scene;
 
-/// Every stage of the pipeline, in order (design.md, "Pipeline").
-pub const STAGES: [&str; 10] =
-    ["frames", "sfs", "clean", "remap", "velocity", "volume", "sph", "correct", "mesh", "render"];
+/// Every stage of the pipeline, in order ([`PIPELINE`]).
+pub const STAGES: [&str; PIPELINE.len()] = {
+    let mut names = [""; PIPELINE.len()];
+    let mut i = 0;
+    while i < names.len() {
+        names[i] = PIPELINE[i].stage;
+        i += 1;
+    }
+    names
+};
 
 /// Messages a stage emits while handling one input.
 #[derive(Default)]
@@ -33,8 +56,6 @@ pub fn stats_record(frame: u32, values: &[(&str, f64)]) -> Artifact {
 /// A processing stage.
 pub trait Stage {
     fn name(&self) -> &'static str;
-    /// Whether the stage consumes messages of `topic`.
-    fn consumes(&self, topic: &str) -> bool;
     /// Handles one logged message of an input topic.
     fn on_message(&mut self, topic: &str, frame: u32, artifact: &Artifact, out: &mut Outbox) -> Result<()>;
     /// End of input: emit whatever waits for a later frame (nothing, for most stages).
@@ -58,17 +79,17 @@ pub fn enabled(name: &str, scene: &Scene) -> bool {
 /// Builds the processing stage `name` for `scene`. `frames` is the runner's source and never
 /// built here.
 pub fn build(name: &str, scene: &Scene) -> Result<Box<dyn Stage>> {
-    use crate::recon::stages::{CleanStage, RemapStage, SfsStage, VelocityStage, VolumeStage};
+    use recon::{CleanStage, RemapStage, SfsStage, VelocityStage, VolumeStage};
     Ok(match name {
         "sfs" => Box::new(SfsStage::new(scene)),
         "clean" => Box::new(CleanStage::new(scene)),
         "remap" => Box::new(RemapStage::default()),
         "velocity" => Box::new(VelocityStage::new(scene)),
         "volume" => Box::new(VolumeStage::new(scene)),
-        "sph" => Box::new(crate::sim::stage::SphStage::new(scene)),
-        "correct" => Box::new(crate::correct::stage::CorrectStage::new(scene)),
-        "mesh" => Box::new(crate::surface::stage::MeshStage::new(scene)?),
-        "render" => Box::new(crate::render::stage::RenderStage::new(scene)),
+        "sph" => Box::new(sph::SphStage::new(scene)),
+        "correct" => Box::new(correct::CorrectStage::new(scene)),
+        "mesh" => Box::new(mesh::MeshStage::new(scene)?),
+        "render" => Box::new(render::RenderStage::new(scene)),
         _ => bail!("`{name}` is not a processing stage"),
     })
 }

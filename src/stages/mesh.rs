@@ -8,12 +8,12 @@
 
 use anyhow::{Result, bail};
 
-use super::fluid::{SurfaceParams, water_mesh};
-use super::solid::{body_mesh, posed};
+use super::{Outbox, Stage, stats_record};
 use crate::artifact::{Artifact, ParticleKind, TriMesh};
 use crate::log::topics::{CORRECT_STATE, MESH_FLUID, MESH_SOLID_PREFIX, SPH_SOLID_PREFIX, SPH_STATE, solid_name};
-use crate::pipeline::stage::{Outbox, Stage, stats_record};
 use crate::scene::Scene;
+use crate::surface::fluid::{SurfaceParams, water_mesh};
+use crate::surface::solid::{body_mesh, posed};
 
 pub struct MeshStage {
     params: SurfaceParams,
@@ -37,9 +37,6 @@ impl MeshStage {
 impl Stage for MeshStage {
     fn name(&self) -> &'static str {
         "mesh"
-    }
-    fn consumes(&self, topic: &str) -> bool {
-        topic == SPH_STATE || topic == CORRECT_STATE || solid_name(topic, SPH_SOLID_PREFIX).is_some()
     }
     fn on_message(&mut self, topic: &str, frame: u32, artifact: &Artifact, out: &mut Outbox) -> Result<()> {
         if let Some(name) = solid_name(topic, SPH_SOLID_PREFIX) {
