@@ -7,6 +7,7 @@
 //! that consume it, and committed to the file together. Ctrl-C, a stage error or a panic ends
 //! the run after the last completed round; the file is finished and the error reported.
 
+pub mod clip;
 pub mod interrupt;
 
 use std::panic::{AssertUnwindSafe, catch_unwind};

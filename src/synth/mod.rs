@@ -8,14 +8,12 @@
 
 pub mod surfaces;
 pub mod waves;
-mod write;
 
 use serde::{Deserialize, Serialize};
 
 use crate::artifact::{Field, RgbImage};
 use crate::shading::{LightGradient, reflectance};
 use waves::{WaveField, WaveMix};
-pub use write::write;
 
 /// A small deterministic generator (SplitMix64), so synthetic data never depends on a crate's
 /// choice of algorithm.

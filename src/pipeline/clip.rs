@@ -6,26 +6,26 @@ use std::path::Path;
 
 use anyhow::{Context, Result};
 
-use super::SynthSpec;
+use super::{Input, Output};
 use crate::artifact::Artifact;
 use crate::log::recorder::Recorder;
 use crate::log::topics::{TRUTH_HEIGHT, TRUTH_VELOCITY};
-use crate::pipeline::{self, Input, Output};
 use crate::scene::Scene;
+use crate::synth::{SynthSpec, scene_light};
 
 /// Writes `spec` to `out` and returns the number of frames.
 pub fn write(spec: &SynthSpec, out: &Path) -> Result<u32> {
     if out.extension().is_some_and(|e| e.eq_ignore_ascii_case("mcap")) {
         let mut scene = Scene::default();
         scene.video.fps = spec.fps;
-        scene.sfs.light = super::scene_light(spec);
+        scene.sfs.light = scene_light(spec);
         let output = Output { path: out.to_path_buf(), progress: true, ..Output::default() };
-        return Ok(pipeline::record(&Input::Synth(spec.clone()), &scene, Some("frames"), &output)?.frames);
+        return Ok(super::record(&Input::Synth(spec.clone()), &scene, Some("frames"), &output)?.frames);
     }
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
     // A scene beside the frames with the light they were shaded with.
     let mut scene = Scene::default();
-    scene.sfs.light = super::scene_light(spec);
+    scene.sfs.light = scene_light(spec);
     scene.video.fps = spec.fps;
     let scene_path = out.join("scene.toml");
     std::fs::write(&scene_path, scene.to_toml()).with_context(|| format!("cannot write {}", scene_path.display()))?;

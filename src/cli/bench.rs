@@ -1,0 +1,98 @@
+//! `vsph bench`: the reconstruction's milliseconds per frame on synthetic waves (the default),
+//! or one other stage's benchmark on the peers' data, one at a time.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::Result;
+use clap::{Args, Subcommand};
+
+use super::{load_scene, parse_size};
+use vsph::pipeline;
+use vsph::scene::{Scene, SfsMethod};
+
+#[derive(Args)]
+#[command(args_conflicts_with_subcommands = true)]
+pub struct BenchArgs {
+    #[command(subcommand)]
+    target: Option<Target>,
+    #[command(flatten)]
+    recon: ReconArgs,
+}
+
+#[derive(Subcommand)]
+enum Target {
+    /// Reconstruction ms per frame, per stage (what `vsph bench` alone runs).
+    Recon(ReconArgs),
+    /// The SPH fluid on the paper's layout (117 × 96 columns × 20 layers), 8 steps per frame.
+    Sph {
+        /// Frames' worth of steps timed.
+        #[arg(long, default_value_t = 5)]
+        frames: u32,
+        /// Scene whose `[sph]` is timed (default: the built-in scene).
+        #[arg(long, short)]
+        scene: Option<PathBuf>,
+    },
+    /// Outlier removal on the peers' data (a directory with sor_cloud.npy and sor_spikes.npy
+    /// from ../shared/peers/pointcloud/gen_data.py).
+    Sor {
+        dir: PathBuf,
+        /// Runs timed (at least 3).
+        #[arg(long, default_value_t = 5)]
+        runs: u32,
+    },
+    /// Normals and ICP on the peers' data (vol_target.npy, vol_source.npy, T_gt.npy).
+    Icp { dir: PathBuf },
+    /// The fluid surface and one rendered frame on the peers' vol_target.npy.
+    Surface {
+        dir: PathBuf,
+        /// Runs timed (1 to 3).
+        #[arg(long, default_value_t = 3)]
+        runs: u32,
+    },
+}
+
+#[derive(Args)]
+struct ReconArgs {
+    /// Frame size WxH.
+    #[arg(long, value_parser = parse_size, default_value = "352x288")]
+    size: (u32, u32),
+    /// Frames timed (after two warm-up frames).
+    #[arg(long, default_value_t = 5)]
+    frames: u32,
+    /// Scene to benchmark (default: the demo's scene, once with each SFS method).
+    #[arg(long, short)]
+    scene: Option<PathBuf>,
+}
+
+pub fn run(a: BenchArgs) -> Result<ExitCode> {
+    match a.target {
+        None => reconstruction(&a.recon)?,
+        Some(Target::Recon(r)) => reconstruction(&r)?,
+        Some(Target::Sph { frames, scene }) => {
+            print!("{}", vsph::bench::sph(&load_scene(scene.as_deref())?, (117, 96), 20, frames.max(1) * 8));
+        }
+        Some(Target::Sor { dir, runs }) => print!("{}", vsph::bench::outlier_removal(&dir, runs.max(3))?),
+        Some(Target::Icp { dir }) => print!("{}", vsph::bench::icp(&dir)?),
+        Some(Target::Surface { dir, runs }) => print!("{}", vsph::bench::surface(&dir, runs.clamp(1, 3))?),
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn reconstruction(a: &ReconArgs) -> Result<()> {
+    let scenes = match &a.scene {
+        Some(path) => vec![Scene::from_file(path)?],
+        None => [SfsMethod::TsaiShah, SfsMethod::Global]
+            .map(|m| {
+                let mut s = pipeline::demo_scene();
+                s.sfs.method = m;
+                s
+            })
+            .to_vec(),
+    };
+    for scene in &scenes {
+        println!("sfs.method = {:?}", scene.sfs.method);
+        println!("{}", vsph::bench::reconstruction(scene, a.size.0, a.size.1, a.frames)?);
+    }
+    Ok(())
+}

@@ -1,0 +1,28 @@
+//! `vsph diff`: two recordings compared channel by channel (exit 0 equal, 1 different).
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::Result;
+use clap::Args;
+
+#[derive(Args)]
+pub struct DiffArgs {
+    a: PathBuf,
+    b: PathBuf,
+    /// Only channels matching this glob (`*`, `?`), e.g. '/sph/*'.
+    #[arg(long)]
+    channels: Option<String>,
+    /// Largest absolute difference still equal.
+    #[arg(long, default_value_t = 0.0)]
+    tol: f64,
+    /// Also compare /run/timing (wall-clock, different on every run).
+    #[arg(long)]
+    include_timing: bool,
+}
+
+pub fn run(a: DiffArgs) -> Result<ExitCode> {
+    let report = vsph::log::diff::diff(&a.a, &a.b, a.channels.as_deref(), a.tol, a.include_timing)?;
+    print!("{report}");
+    Ok(if report.equal() { ExitCode::SUCCESS } else { ExitCode::from(1) })
+}

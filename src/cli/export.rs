@@ -1,0 +1,46 @@
+//! `vsph export`: a recording's meshes as PLY or OBJ files, its rendered frames as PNG (and MP4).
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::Result;
+use clap::Args;
+
+use super::report_animation;
+use vsph::surface::export::{MeshFormat, export_meshes};
+
+#[derive(Args)]
+pub struct ExportArgs {
+    /// Recording made through the `mesh` stage.
+    file: PathBuf,
+    /// Directory for the mesh files (created if missing).
+    #[arg(long, value_name = "DIR", required_unless_present = "frames")]
+    meshes: Option<PathBuf>,
+    /// Directory for the rendered frames as PNG files and animation.mp4.
+    #[arg(long, value_name = "DIR")]
+    frames: Option<PathBuf>,
+    /// File format: binary PLY with normals, or OBJ with an MTL.
+    #[arg(long, value_enum, default_value = "ply")]
+    format: ExportFormat,
+}
+
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum ExportFormat {
+    Ply,
+    Obj,
+}
+
+pub fn run(a: ExportArgs) -> Result<ExitCode> {
+    let format = match a.format {
+        ExportFormat::Ply => MeshFormat::Ply,
+        ExportFormat::Obj => MeshFormat::Obj,
+    };
+    if let Some(dir) = &a.meshes {
+        let files = export_meshes(&a.file, dir, format)?;
+        println!("wrote {} mesh files to {}", files.len(), dir.display());
+    }
+    if let Some(dir) = &a.frames {
+        report_animation(&vsph::render::animation::export_frames(&a.file, dir, true)?, dir);
+    }
+    Ok(ExitCode::SUCCESS)
+}

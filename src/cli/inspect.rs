@@ -1,0 +1,34 @@
+//! `vsph inspect`: what a recording holds, or one prefix's statistics as a table.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::Result;
+use clap::Args;
+
+#[derive(Args)]
+pub struct InspectArgs {
+    file: PathBuf,
+    /// Also print the recorded scene.
+    #[arg(long)]
+    scene: bool,
+    /// Print the per-frame statistics of the `/…/stats` channels starting with this prefix
+    /// as a table instead (e.g. `/correct/prediction`, `/sph/solid/box`).
+    #[arg(long, value_name = "PREFIX")]
+    stats: Option<String>,
+}
+
+pub fn run(a: InspectArgs) -> Result<ExitCode> {
+    if let Some(prefix) = &a.stats {
+        print!("{}", vsph::log::inspect::stats_table(&a.file, prefix)?);
+        return Ok(ExitCode::SUCCESS);
+    }
+    let i = vsph::log::inspect::inspect(&a.file)?;
+    print!("{i}");
+    if a.scene
+        && let Some(r) = &i.run
+    {
+        println!("\n{}", r.scene_toml);
+    }
+    Ok(ExitCode::SUCCESS)
+}

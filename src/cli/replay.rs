@@ -1,0 +1,46 @@
+//! `vsph replay`: stages of a recording re-run on its logged inputs.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::Result;
+use clap::Args;
+
+use super::MirrorArgs;
+use vsph::pipeline::{self, ReplayMode};
+use vsph::scene::Scene;
+
+#[derive(Args)]
+pub struct ReplayArgs {
+    /// Recording to replay.
+    log: PathBuf,
+    /// Re-run this stage and all after it.
+    #[arg(long, value_name = "STAGE", conflicts_with = "only", required_unless_present = "only")]
+    from: Option<String>,
+    /// Re-run only this stage.
+    #[arg(long, value_name = "STAGE")]
+    only: Option<String>,
+    /// Scene overriding the recorded one.
+    #[arg(long, short)]
+    scene: Option<PathBuf>,
+    /// Output MCAP file (default: <log>-replay.mcap).
+    #[arg(long, short)]
+    out: Option<PathBuf>,
+    #[command(flatten)]
+    mirror: MirrorArgs,
+}
+
+pub fn run(a: ReplayArgs) -> Result<ExitCode> {
+    let scene = a.scene.as_deref().map(Scene::from_file).transpose()?;
+    let mode = match (&a.from, &a.only) {
+        (Some(f), _) => ReplayMode::From(f),
+        (None, Some(o)) => ReplayMode::Only(o),
+        (None, None) => unreachable!("clap requires --from or --only"),
+    };
+    let default =
+        a.log.with_file_name(format!("{}-replay.mcap", a.log.file_stem().and_then(|s| s.to_str()).unwrap_or("run")));
+    let out = a.mirror.output(a.out.clone().unwrap_or(default))?;
+    let s = pipeline::replay(&a.log, mode, scene.as_ref(), &out)?;
+    eprintln!("replayed {} ({} frames) to {}", s.stages.join(" → "), s.frames, s.path.display());
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,65 @@
+//! `vsph synth`: a synthetic water clip with its ground truth.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::Result;
+use clap::Args;
+
+use super::{parse_finite, parse_size};
+use vsph::shading::LightGradient;
+use vsph::synth::{Preset, SynthSpec};
+
+#[derive(Args)]
+pub struct SynthArgs {
+    /// Output: a directory (PNG frames plus truth.mcap) or a .mcap file.
+    #[arg(long, short)]
+    out: PathBuf,
+    #[arg(long, value_enum, default_value_t = Preset::Waves)]
+    preset: Preset,
+    /// Number of frames (default: the preset's).
+    #[arg(long)]
+    frames: Option<u32>,
+    /// Frame size WxH (default: the preset's).
+    #[arg(long, value_parser = parse_size)]
+    size: Option<(u32, u32)>,
+    /// Light slant in degrees (with --tilt; default: the preset's light).
+    #[arg(long, requires = "tilt", value_parser = parse_slant)]
+    slant: Option<f64>,
+    /// Light tilt in degrees.
+    #[arg(long, requires = "slant", value_parser = parse_finite)]
+    tilt: Option<f64>,
+    /// Gaussian sensor noise, standard deviation in grey levels.
+    #[arg(long, default_value_t = 0.0, value_parser = parse_non_negative)]
+    noise: f64,
+    /// Relative amplitude of a global luminance drift.
+    #[arg(long, default_value_t = 0.0, value_parser = parse_finite)]
+    drift: f64,
+    /// Seed of the waves and the noise.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+}
+
+pub fn run(a: SynthArgs) -> Result<ExitCode> {
+    let mut spec = SynthSpec::preset(a.preset).with_seed(a.seed);
+    a.frames.inspect(|n| spec.frames = *n);
+    if let Some((w, h)) = a.size {
+        (spec.width, spec.height) = (w, h);
+    }
+    if let (Some(s), Some(t)) = (a.slant, a.tilt) {
+        spec.light = LightGradient::from_angles(s.to_radians(), t.to_radians());
+    }
+    (spec.noise, spec.drift) = (a.noise, a.drift);
+    let n = vsph::pipeline::clip::write(&spec, &a.out)?;
+    eprintln!("wrote {n} synthetic frames ({}) to {}", spec.describe(), a.out.display());
+    Ok(ExitCode::SUCCESS)
+}
+
+fn parse_non_negative(s: &str) -> Result<f64, String> {
+    parse_finite(s).and_then(|v| if v >= 0.0 { Ok(v) } else { Err("must be >= 0".into()) })
+}
+
+fn parse_slant(s: &str) -> Result<f64, String> {
+    parse_finite(s)
+        .and_then(|v| if (0.0..90.0).contains(&v) { Ok(v) } else { Err("must be in [0, 90) degrees".into()) })
+}
