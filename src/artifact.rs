@@ -1,6 +1,6 @@
 //! In-memory artifacts that flow between pipeline stages and are logged to MCAP channels.
 //!
-//! Coordinates (design.md, "Units and defaults"): lengths are pixels of the input video. Fields
+//! Coordinates: lengths are pixels of the input video. Fields
 //! are stored in image order (row 0 is the top row). The 3D world frame is right-handed with
 //! x = column, y = (height − 1 − row) and z up (the height field's value), so the paper's camera
 //! at (176, −50, 50) looking at (176, 144, 0) sees the water from the near (bottom) edge of the

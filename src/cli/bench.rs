@@ -7,7 +7,7 @@ use std::process::ExitCode;
 use anyhow::Result;
 use clap::{Args, Subcommand};
 
-use super::{load_scene, parse_size};
+use super::common::{load_scene, parse_size};
 use vsph::pipeline;
 use vsph::scene::{Scene, SfsMethod};
 

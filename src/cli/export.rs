@@ -6,7 +6,7 @@ use std::process::ExitCode;
 use anyhow::Result;
 use clap::Args;
 
-use super::report_animation;
+use super::common::report_animation;
 use vsph::surface::export::{MeshFormat, export_meshes};
 
 #[derive(Args)]

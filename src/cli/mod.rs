@@ -2,6 +2,7 @@
 //! parsers and options they share, and the dispatch.
 
 mod bench;
+mod common;
 mod diff;
 mod export;
 mod inspect;
@@ -10,15 +11,10 @@ mod replay;
 mod scene;
 mod synth;
 
-use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::Result;
-use clap::{Args, Parser, Subcommand};
-
-use vsph::log::mirror::MirrorTarget;
-use vsph::pipeline::Output;
-use vsph::scene::Scene;
+use clap::{Parser, Subcommand};
 
 #[derive(Parser)]
 #[command(name = "vsph", version, about = "Video of water → SPH simulation with solids, logged to MCAP and Rerun")]
@@ -63,63 +59,6 @@ pub fn run(cli: Cli) -> Result<ExitCode> {
         Command::Scene(a) => scene::run(a),
         Command::Export(a) => export::run(a),
         Command::Bench(a) => bench::run(a),
-    }
-}
-
-/// The Rerun mirror and timing options of `record` and `replay`.
-#[derive(Args)]
-struct MirrorArgs {
-    /// Mirror everything to a Rerun .rrd file.
-    #[arg(long, value_name = "FILE.rrd")]
-    rerun: Option<PathBuf>,
-    /// Stream to a running Rerun viewer (default address if none given).
-    #[arg(long, value_name = "URL", num_args = 0..=1, default_missing_value = "")]
-    rerun_connect: Option<String>,
-    /// Start a Rerun viewer and stream to it (`rerun` on PATH).
-    #[arg(long)]
-    rerun_spawn: bool,
-    /// Record wall-clock stage timings on /run/timing (the file is then no longer
-    /// byte-identical run to run).
-    #[arg(long)]
-    timing: bool,
-}
-
-impl MirrorArgs {
-    fn output(&self, path: PathBuf) -> Result<Output> {
-        let targets = [
-            self.rerun.clone().map(MirrorTarget::Save),
-            self.rerun_connect.clone().map(|a| MirrorTarget::Connect((!a.is_empty()).then_some(a))),
-            self.rerun_spawn.then_some(MirrorTarget::Spawn),
-        ];
-        let mut chosen = targets.into_iter().flatten();
-        let mirror = chosen.next();
-        anyhow::ensure!(chosen.next().is_none(), "choose one of --rerun, --rerun-connect, --rerun-spawn");
-        Ok(Output { path, mirror, timing: self.timing, progress: true })
-    }
-}
-
-fn parse_size(s: &str) -> Result<(u32, u32), String> {
-    let (w, h) = s.split_once('x').ok_or("size is WxH, e.g. 176x144")?;
-    let (w, h): (u32, u32) = (w.parse().map_err(|_| "bad width")?, h.parse().map_err(|_| "bad height")?);
-    if w == 0 || h == 0 {
-        return Err("width and height must be >= 1".into());
-    }
-    Ok((w, h))
-}
-
-fn parse_finite(s: &str) -> Result<f64, String> {
-    s.parse::<f64>().ok().filter(|v| v.is_finite()).ok_or_else(|| format!("`{s}` is not a finite number"))
-}
-
-fn load_scene(path: Option<&Path>) -> Result<Scene> {
-    path.map_or_else(|| Ok(Scene::default()), Scene::from_file)
-}
-
-fn report_animation(a: &vsph::render::animation::Animation, dir: &Path) {
-    eprintln!("wrote {} rendered frames to {}", a.frames.len(), dir.display());
-    match &a.mp4 {
-        Ok(mp4) => eprintln!("wrote the animation {}", mp4.display()),
-        Err(why) => eprintln!("no MP4: {why}"),
     }
 }
 

@@ -7,7 +7,7 @@ use std::process::ExitCode;
 use anyhow::Result;
 use clap::Args;
 
-use super::{MirrorArgs, load_scene, report_animation};
+use super::common::{MirrorArgs, load_scene, report_animation};
 use vsph::pipeline::{self, Input};
 
 #[derive(Args)]

@@ -6,7 +6,7 @@ use std::process::ExitCode;
 use anyhow::Result;
 use clap::Args;
 
-use super::MirrorArgs;
+use super::common::MirrorArgs;
 use vsph::pipeline::{self, ReplayMode};
 use vsph::scene::Scene;
 

@@ -6,7 +6,7 @@ use std::process::ExitCode;
 use anyhow::Result;
 use clap::Args;
 
-use super::{parse_finite, parse_size};
+use super::common::{parse_finite, parse_size};
 use vsph::shading::LightGradient;
 use vsph::synth::{Preset, SynthSpec};
 

@@ -1,5 +1,6 @@
-//! The channel table: every topic vsph writes, the kind of artifact it carries and the stage
-//! that produces it (design.md, "Pipeline").
+//! The channel table: every topic vsph writes, declared once per stage in [`PIPELINE`] with the
+//! kind of artifact it carries and how often; the runner, replay, the recorder, `inspect`,
+//! `diff` and README's channel table are derived from it (ARCHITECTURE.md).
 
 use super::codec::ChannelKind;
 use super::codec::JsonSchema;

@@ -53,7 +53,8 @@ use super::grid::NeighbourGrid;
 use super::kernels::Kernels;
 use super::solid::RigidBody;
 
-/// Constants of one fluid simulation, in pixels, seconds and kg/px³.
+/// Constants of one fluid simulation, in pixels and seconds; densities are the scene's ρ₀ in
+/// kg/m³ taken per px³ (see [`Water`]).
 #[derive(Clone, Debug, PartialEq)]
 pub struct FluidParams {
     /// Particle spacing 2R [px].
@@ -82,8 +83,10 @@ pub struct FluidParams {
     pub wall_particles: bool,
 }
 
-/// The water's material: rest density ρ₀ [kg/px³], Tait equation (c_s [px/s], γ) and
-/// kinematic viscosity ν [px²/s].
+/// The water's material: rest density ρ₀ (the scene's value in kg/m³, used per px³: masses are
+/// then in kg·(px/m)³, and the sph stage reports forces and energies in newtons and joules
+/// through `video.metres_per_pixel`), Tait equation (c_s [px/s], γ) and kinematic viscosity ν
+/// [px²/s].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Water {
     pub rest_density: f32,

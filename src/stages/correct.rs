@@ -37,7 +37,7 @@ use std::collections::BTreeMap;
 use anyhow::{Result, bail};
 use nalgebra::Point3;
 
-use super::{Outbox, Stage, stats_record};
+use super::interface::{Outbox, Stage, stats_record};
 use crate::artifact::{Artifact, ParticleKind, ParticleSet, RigidTransform};
 use crate::correct::diagnose::Diagnostics;
 use crate::correct::icp::{self, IcpParams};

@@ -8,7 +8,7 @@
 
 use anyhow::{Result, bail};
 
-use super::{Outbox, Stage, stats_record};
+use super::interface::{Outbox, Stage, stats_record};
 use crate::artifact::{Artifact, ParticleKind, TriMesh};
 use crate::log::topics::{CORRECT_STATE, MESH_FLUID, MESH_SOLID_PREFIX, SPH_SOLID_PREFIX, SPH_STATE, solid_name};
 use crate::scene::Scene;

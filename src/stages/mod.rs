@@ -12,14 +12,16 @@
 //! - `mesh`, `render`: surfaces and the rendered animation (§5.4).
 
 pub mod correct;
+mod interface;
 pub mod mesh;
 pub mod recon;
 pub mod render;
 pub mod sph;
 
+pub use interface::{Outbox, Stage, stats_record};
+
 use anyhow::{Result, bail};
 
-use crate::artifact::Artifact;
 use crate::log::topics::PIPELINE;
 use crate::scene::Scene;
 
@@ -33,36 +35,6 @@ pub const STAGES: [&str; PIPELINE.len()] = {
     }
     names
 };
-
-/// Messages a stage emits while handling one input.
-#[derive(Default)]
-pub struct Outbox {
-    pub messages: Vec<(String, u32, Artifact)>,
-}
-
-impl Outbox {
-    pub fn push(&mut self, topic: impl Into<String>, frame: u32, artifact: Artifact) {
-        self.messages.push((topic.into(), frame, artifact));
-    }
-}
-
-/// A `vsph.FrameStats` record of named per-frame statistics, for `/<topic>/stats`.
-pub fn stats_record(frame: u32, values: &[(&str, f64)]) -> Artifact {
-    let map: serde_json::Map<String, serde_json::Value> =
-        values.iter().map(|(k, v)| (k.to_string(), serde_json::json!(v))).collect();
-    Artifact::Json(serde_json::json!({ "frame": frame, "stats": map }))
-}
-
-/// A processing stage.
-pub trait Stage {
-    fn name(&self) -> &'static str;
-    /// Handles one logged message of an input topic.
-    fn on_message(&mut self, topic: &str, frame: u32, artifact: &Artifact, out: &mut Outbox) -> Result<()>;
-    /// End of input: emit whatever waits for a later frame (nothing, for most stages).
-    fn finish(&mut self, _out: &mut Outbox) -> Result<()> {
-        Ok(())
-    }
-}
 
 /// Whether `scene` asks for stage `name` (stages a scene can switch off: remap, correct, mesh,
 /// render).

@@ -6,7 +6,7 @@ use std::collections::BTreeMap;
 use anyhow::{Result, bail};
 use rayon::prelude::*;
 
-use super::{Outbox, Stage, stats_record as stats};
+use super::interface::{Outbox, Stage, stats_record as stats};
 use crate::artifact::{Artifact, Field, RgbImage};
 use crate::log::topics::{RECON_HEIGHT, RECON_HEIGHT_RAW, RECON_REMAP, RECON_VELOCITY, RECON_VOLUME, VIDEO_FRAME};
 use crate::recon::stencil::Grid2;

@@ -6,7 +6,7 @@ use std::collections::BTreeMap;
 
 use anyhow::{Result, bail};
 
-use super::{Outbox, Stage};
+use super::interface::{Outbox, Stage};
 use crate::artifact::{Artifact, TriMesh};
 use crate::log::reader::RunInfo;
 use crate::log::topics::{MESH_FLUID, RENDER_FRAME, RUN_INFO};

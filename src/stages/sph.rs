@@ -31,7 +31,7 @@
 
 use anyhow::{Result, anyhow, bail};
 
-use super::{Outbox, Stage, stats_record};
+use super::interface::{Outbox, Stage, stats_record};
 use crate::artifact::{Artifact, ParticleKind, ParticleSet, RigidTransform};
 use crate::log::topics::{CORRECT_NUDGE, CORRECT_STATE, RECON_VOLUME, SPH_SOLID_PREFIX, SPH_STATE};
 use crate::scene::{Boundary, OnCflViolation, Scene};
