@@ -65,7 +65,7 @@ pub fn demo_spec() -> SynthSpec {
 }
 
 /// The scene of the built-in demo: the defaults with the demo's light, the global SFS method
-/// (Tsai–Shah recovers little of a wave's height: r ≈ 0.1 against 0.99, tests/recon_sfs.rs),
+/// (Tsai–Shah recovers little of a wave's height: r ≈ 0.1 against 0.99, tests/suite/recon_sfs.rs),
 /// and a box of half the water's density floating in the middle.
 pub fn demo_scene() -> Scene {
     let mut scene = Scene::default();

@@ -19,7 +19,7 @@
 //! is the flow at k + ½: the velocity stage gives frame k the mean of the flows at k − ½ and
 //! k + ½, and their difference over a frame as its acceleration (one-sided at the ends; along
 //! x, 0.924–0.930 correlation with the waves' flow at the frame against 0.900–0.914 for the
-//! flow of k + ½, tests/recon_stages.rs). Velocities are in image axes
+//! flow of k + ½, tests/suite/recon_stages.rs). Velocities are in image axes
 //! (u along columns, v along rows) in px/s. Output: `/recon/velocity` (Grid u, v, w, ax, ay, az)
 //! and `/recon/velocity/stats` (CG iterations and relative residual, RMS of eq. 4).
 

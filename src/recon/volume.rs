@@ -20,7 +20,7 @@
 //! then sinks by g·D²/(2κc_s²) (0.4 px at the defaults) and rings. The whole numbers are the
 //! fractional gap counts rounded with error diffusion across the columns ([`diffuse`]), so that
 //! any few neighbouring columns hold the water of their surface.
-//! Measured on flat water 60 px deep (tests/sph_fluid.rs), one frame after the start: the tops
+//! Measured on flat water 60 px deep (tests/suite/sph_fluid.rs), one frame after the start: the tops
 //! of "lattice" and "even" columns fell 0.75 px and "hydrostatic" ones 0.06 px; 61.5 px deep,
 //! "lattice" threw its tops 42 px up (1028 px/s, the close pair under the top), "even" lifted
 //! them 1.3 px, "hydrostatic" 0.06 px down.

@@ -579,7 +579,7 @@ impl Fluid {
     /// sample, applied one after another in particle order, nearest sample first. The paper
     /// detects contact at 2R, the rest spacing, where the pressure coupling already holds the
     /// water: there every particle at rest touches, and the inelastic impulses carried 7–14 % of
-    /// a floating box's weight (tests/sph_solids.rs, measured) and lifted it; at the default 1.5R
+    /// a floating box's weight (tests/suite/sph_solids.rs, measured) and lifted it; at the default 1.5R
     /// they only stop the particles that the pressure did not keep out.
     fn contacts(&mut self) {
         if self.bodies.is_empty() {

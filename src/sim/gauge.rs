@@ -9,7 +9,7 @@
 //! often holds no top particle (on a still tank: 34.9 px from the cells, 35.7 px from the disc).
 //! Both read the top layer, which in WCSPH sits lower than the water's volume would put it; the
 //! level by volume ([`SurfaceGauge::ring_volume_level`]) read 36.1–37.0 px on the same tank, the
-//! tank's particle count 36.2–36.8 px (tests/sph_solids.rs, measured). Buoyancy answers to the
+//! tank's particle count 36.2–36.8 px (tests/suite/sph_solids.rs, measured). Buoyancy answers to the
 //! volume, so a solid's draft is measured against that level.
 
 use std::collections::HashMap;

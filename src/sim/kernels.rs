@@ -9,7 +9,7 @@
 //! water does not stay still: a flat tank 60 px deep, laid in hydrostatic equilibrium, sank
 //! 1.7 px in 12 frames as its lattice rearranged, and the simulated surface of the demo's waves
 //! fell 1.3 px below the video's; with Wendland C2 the same tank stays within 0.2 px
-//! (tests/sph_fluid.rs, measured). Viscosity keeps the paper's ∇²W_visc(r) = 45/(π h⁶)·(h − r)
+//! (tests/suite/sph_fluid.rs, measured). Viscosity keeps the paper's ∇²W_visc(r) = 45/(π h⁶)·(h − r)
 //! (eq. 12).
 
 use std::f32::consts::PI;

@@ -20,7 +20,7 @@
 //! the free surface is too small to. With the mirror and contacts at the paper's 2R, 15 px boxes
 //! of density 0.36 / 0.5 / 0.8 floated 0.329 / 0.456 / 0.737 submerged with 7–14 % of their
 //! weight carried by the impulses; with both changed, 0.344 / 0.509 / 0.807 with the fluid's
-//! pressure carrying 99–101.5 % (tests/sph_solids.rs, measured against the level by volume).
+//! pressure carrying 99–101.5 % (tests/suite/sph_solids.rs, measured against the level by volume).
 
 use anyhow::{Context, Result, bail};
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};

@@ -7,7 +7,7 @@
 //! `/correct/nudge` (Field on the column lattice) with `/correct/nudge/stats` (RMS and mean of
 //! the height error, CG iterations and residual, the largest forcing); the sph stage applies
 //! them (the runner's feedback edge). No particle is replaced; ICP is not run (what it would add
-//! there was measured: tests/correct_loop.rs).
+//! there was measured: tests/suite/correct_loop.rs).
 //!
 //! `"replace"`, the paper's Algorithm 1 lines 12–17:
 //!

@@ -2,7 +2,7 @@
 //! volume its relative density gives under the water around it; a box of twice the water's
 //! density sinks to the bed; fluid and solid conserve momentum.
 
-mod common;
+use crate::common;
 
 use vsph::scene::Scene;
 use vsph::sim::fluid::{Fluid, FluidParams, FluidState};

@@ -1,7 +1,7 @@
 //! The SPH fluid at rest (paper §5.1): a column of water in a closed tank settles to the rest
 //! density and to the hydrostatic pressure ρ₀·g·d at depth d, with no particle lost.
 
-mod common;
+use crate::common;
 
 use vsph::sim::fluid::{Fluid, FluidParams, FluidState};
 

@@ -1,7 +1,7 @@
 //! Bad input gets a one-line error naming the problem and a non-zero exit, never a panic; a
 //! recording cut short keeps every completed frame.
 
-mod common;
+use crate::common;
 
 use common::{assert_clean_error, scratch, stderr, vsph};
 use vsph::artifact::{Artifact, RgbImage};

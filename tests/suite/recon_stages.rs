@@ -1,7 +1,7 @@
 //! Cleaning, velocity and volume against ground truth (paper §4.2–4.4), and the stages at the
 //! extremes of input.
 
-mod common;
+use crate::common;
 
 use common::{scratch, vsph};
 use vsph::artifact::{Artifact, Field};

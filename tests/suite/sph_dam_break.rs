@@ -8,7 +8,7 @@
 //! hydrostatic pressure of each column's level on the walls, +16 % (the column's back wall
 //! pushed as if the water stood still).
 
-mod common;
+use crate::common;
 
 use vsph::sim::fluid::{Fluid, FluidParams, FluidState};
 

@@ -1,7 +1,7 @@
 //! The demo recording: what `inspect` lists, `diff` on equal and changed files, byte-identical
 //! recordings at any thread count, replay equality and an independent golden recording.
 
-mod common;
+use crate::common;
 
 use std::path::Path;
 

@@ -1,7 +1,7 @@
 //! Fluid surfaces (paper §5.4) against shapes with known volume, area and extent, and the
 //! solids' exact meshes.
 
-mod common;
+use crate::common;
 
 use common::block;
 use vsph::scene::Scene;

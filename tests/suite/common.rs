@@ -1,7 +1,5 @@
 //! Helpers shared by the integration tests: running the `vsph` binary and temporary folders.
 
-#![allow(dead_code)]
-
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 

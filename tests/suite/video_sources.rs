@@ -1,7 +1,7 @@
 //! Frame sources: image directories in name order, animated GIF, an MCAP image topic, Y4M, and
 //! the frame range and stride options.
 
-mod common;
+use crate::common;
 
 use common::{scratch, vsph};
 use vsph::artifact::Artifact;

@@ -4,7 +4,7 @@
 //! rides as it would without correction, the water around it keeps its particles, the
 //! simulation keeps its volume, and what ICP would still add is measured.
 
-mod common;
+use crate::common;
 
 use std::collections::BTreeMap;
 

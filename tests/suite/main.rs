@@ -1,0 +1,18 @@
+//! The integration tests, one binary (one link of the library instead of one per file):
+//! each module holds the tests of one stage or concern, `common` the helpers they share.
+
+mod codec_roundtrip;
+mod common;
+mod correct_loop;
+mod icp;
+mod recon_sfs;
+mod recon_stages;
+mod recording;
+mod render_frame;
+mod robustness;
+mod sph_dam_break;
+mod sph_extremes;
+mod sph_fluid;
+mod sph_solids;
+mod surface_mesh;
+mod video_sources;
