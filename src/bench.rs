@@ -199,7 +199,7 @@ pub struct SphReport {
 }
 
 pub fn sph(scene: &Scene, columns: (usize, usize), layers: usize, steps: u32) -> SphReport {
-    use crate::sim::fluid::{Fluid, FluidParams, FluidState, Water};
+    use crate::sim::fluid::{Fluid, FluidState};
     let s = 2.0 * scene.volume.radius as f32;
     let mut pos = Vec::with_capacity(columns.0 * columns.1 * layers);
     for k in 0..layers {
@@ -211,16 +211,8 @@ pub fn sph(scene: &Scene, columns: (usize, usize), layers: usize, steps: u32) ->
     }
     let n = pos.len();
     let sp = &scene.sph;
-    let gravity = sp.gravity.map(|g| (g / scene.video.metres_per_pixel) as f32);
     let hi = [columns.0 as f32 * s, columns.1 as f32 * s, 4.0 * layers as f32 * s];
-    let params = FluidParams::new(
-        s,
-        sp.support_factor as f32,
-        Water::from(sp),
-        gravity,
-        ([0.0; 3], hi),
-        (sp.wall_stiffness as f32, sp.wall_damping as f32),
-    );
+    let params = crate::stages::sph::fluid_params(scene, ([0.0; 3], hi));
     let mut fluid = Fluid::new(params, FluidState::new(pos, vec![[0.0; 3]; n]));
     fluid.step(sp.dt as f32);
     let start = Instant::now();

@@ -68,18 +68,7 @@ impl SphStage {
         let (lo, hi) = bounds(&p.position);
         let domain =
             ([lo[0] - radius, lo[1] - radius, lo[2] - radius], [hi[0] + radius, hi[1] + radius, hi[2] + radius]);
-        let mpp = self.scene.video.metres_per_pixel;
-        let gravity = sph.gravity.map(|g| (g / mpp) as f32);
-        let params = FluidParams::new(
-            2.0 * radius,
-            sph.support_factor as f32,
-            Water::from(sph),
-            gravity,
-            domain,
-            (sph.wall_stiffness as f32, sph.wall_damping as f32),
-        );
-        let mut params = params;
-        params.wall_particles = sph.boundary == Boundary::Particles;
+        let params = fluid_params(&self.scene, domain);
         let (spacing, rho0, mass) = (f64::from(params.spacing), f64::from(params.rest_density), params.mass);
         let bodies =
             self.scene.solids.iter().map(|s| RigidBody::sample(s, spacing, rho0, mass)).collect::<Result<Vec<_>>>()?;
@@ -257,6 +246,23 @@ impl SphStage {
         }
         Ok(())
     }
+}
+
+/// The fluid's parameters for `scene` in the box `domain` [px]: the one place the scene's
+/// `[sph]` and `[volume]` become [`FluidParams`] (the sph stage and `vsph bench sph`).
+pub fn fluid_params(scene: &Scene, domain: ([f32; 3], [f32; 3])) -> FluidParams {
+    let sph = &scene.sph;
+    let gravity = sph.gravity.map(|g| (g / scene.video.metres_per_pixel) as f32);
+    let mut params = FluidParams::new(
+        2.0 * scene.volume.radius as f32,
+        sph.support_factor as f32,
+        Water::from(sph),
+        gravity,
+        domain,
+        (sph.wall_stiffness as f32, sph.wall_damping as f32),
+    );
+    params.wall_particles = sph.boundary == Boundary::Particles;
+    params
 }
 
 impl Stage for SphStage {

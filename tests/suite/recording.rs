@@ -216,8 +216,8 @@ fn demo_matches_the_golden_recording() {
 }
 
 /// The pipeline on a small noisy synthetic clip, against the golden recording made by
-/// `tools/regen-golden.sh`: every value of every `/recon/*`, `/sph/*` and `/correct/*` channel,
-/// exactly.
+/// `tools/regen-golden.sh`: every value of every channel it holds but `/run/info` (which names
+/// the input's temporary path): `/video/*`, `/recon/*`, `/sph/*` and `/correct/*`, exactly.
 #[test]
 fn reconstruction_matches_the_golden_recording() {
     let dir = scratch("golden_recon");
@@ -226,7 +226,7 @@ fn reconstruction_matches_the_golden_recording() {
     assert!(o.status.success());
     let o = vsph(&dir, &["record", "--input", "clip", "--scene", "clip/scene.toml", "--out", "now.mcap"]);
     assert!(o.status.success(), "{}", common::stderr(&o));
-    for channels in ["/recon/*", "/sph/*", "/correct/*"] {
+    for channels in ["/video/*", "/recon/*", "/sph/*", "/correct/*"] {
         let o = vsph(&dir, &["diff", golden.to_str().unwrap(), "now.mcap", "--channels", channels]);
         assert!(o.status.success(), "{channels}: {}", stdout(&o));
     }
