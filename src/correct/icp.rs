@@ -18,7 +18,6 @@
 
 use std::num::NonZeroUsize;
 
-use anyhow::{Result, bail};
 use nalgebra::{Isometry3, Matrix3, Matrix6, SymmetricEigen, Translation3, UnitQuaternion, Vector3, Vector6};
 use rayon::prelude::*;
 
@@ -71,15 +70,30 @@ fn pca_normal(points: &[[f32; 3]], neighbours: impl Iterator<Item = usize> + Clo
     (n * sign).map(|v| v as f32).into()
 }
 
+/// Why normals or an alignment could not be computed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum IcpError {
+    #[error("normals need at least 3 points, got {0}")]
+    TooFewForNormals(usize),
+    #[error("ICP needs a source point and at least 3 target points (source {source_points}, target {target_points})")]
+    TooFewPoints { source_points: usize, target_points: usize },
+    #[error("{normals} normals for {target_points} target points")]
+    NormalsMismatch { normals: usize, target_points: usize },
+    #[error("max_correspondence = {0}: must be a positive number of px")]
+    BadMaxCorrespondence(f64),
+    #[error("no correspondences within {max_correspondence} px (iteration {iteration})")]
+    NoCorrespondences { max_correspondence: f64, iteration: u32 },
+}
+
 /// Unit normals of `points` by PCA over their `k` nearest neighbours (the point included).
 ///
 /// The neighbours come from a uniform grid of cells of edge r, with r sized from the cloud's mean
 /// spacing so that about 2k points lie within it: when at least k points lie within r of a point,
 /// its k nearest are among them, so the search is exact; the few points with fewer (at borders
 /// of sparse clouds) ask the kiddo k-d tree.
-pub fn normals(points: &[[f32; 3]], k: usize) -> Result<Vec<[f32; 3]>> {
+pub fn normals(points: &[[f32; 3]], k: usize) -> Result<Vec<[f32; 3]>, IcpError> {
     if points.len() < 3 {
-        bail!("normals need at least 3 points, got {}", points.len());
+        return Err(IcpError::TooFewForNormals(points.len()));
     }
     let k = k.clamp(3, points.len());
     let (lo, hi) = bounds(points);
@@ -169,19 +183,15 @@ pub fn align(
     target: &[[f32; 3]],
     normals: &[[f32; 3]],
     params: &IcpParams,
-) -> Result<(Isometry3<f64>, IcpReport)> {
+) -> Result<(Isometry3<f64>, IcpReport), IcpError> {
     if source.is_empty() || target.len() < 3 {
-        bail!(
-            "ICP needs a source point and at least 3 target points (source {}, target {})",
-            source.len(),
-            target.len()
-        );
+        return Err(IcpError::TooFewPoints { source_points: source.len(), target_points: target.len() });
     }
     if normals.len() != target.len() {
-        bail!("{} normals for {} target points", normals.len(), target.len());
+        return Err(IcpError::NormalsMismatch { normals: normals.len(), target_points: target.len() });
     }
     if !(params.max_correspondence.is_finite() && params.max_correspondence > 0.0) {
-        bail!("max_correspondence = {}: must be a positive number of px", params.max_correspondence);
+        return Err(IcpError::BadMaxCorrespondence(params.max_correspondence));
     }
     // Correspondences by grid look-up: cells of edge max_correspondence, so the 27 cells around a
     // point hold every target point within reach; the nearest wins, ties to the lower index.
@@ -239,7 +249,7 @@ pub fn align(
     for it in 0..params.max_iterations {
         let pairs = pairs_for(&m);
         if pairs.is_empty() {
-            bail!("no correspondences within {} px", params.max_correspondence);
+            return Err(IcpError::NoCorrespondences { max_correspondence: params.max_correspondence, iteration: it });
         }
         if it == 0 {
             report.rms_before = rms(&pairs);

@@ -146,13 +146,17 @@ impl Runner {
         Ok(())
     }
 
-    /// Runs `round` as one atomic frame of the recording.
-    fn round(&mut self, round: impl FnOnce(&mut Self) -> Result<()>) -> Result<()> {
+    /// Runs `round` as one atomic frame of the recording; `round` returns whether it had a
+    /// frame to record (false at the end of the input: nothing is committed).
+    fn round(&mut self, round: impl FnOnce(&mut Self) -> Result<bool>) -> Result<bool> {
         if interrupt::requested() {
             bail!("interrupted (Ctrl-C)");
         }
         match catch_unwind(AssertUnwindSafe(|| round(self))) {
-            Ok(r) => r?,
+            Ok(Ok(false)) => return Ok(false),
+            Ok(r) => {
+                r?;
+            }
             Err(panic) => {
                 let msg = panic
                     .downcast_ref::<&str>()
@@ -164,7 +168,7 @@ impl Runner {
         }
         self.rec.commit_frame()?;
         self.frame += 1;
-        Ok(())
+        Ok(true)
     }
 
     /// The last round: `last` (replay's copy of the recorded last round), then each stage in
@@ -179,10 +183,10 @@ impl Runner {
                 r.stages[i].1.finish(&mut out).with_context(|| format!("stage {name}, end of input"))?;
                 r.emit(i, out)?;
             }
-            Ok(())
+            Ok(true)
         });
         match result {
-            Ok(()) => self.rec.finish(),
+            Ok(_) => self.rec.finish(),
             Err(e) => Err(self.fail(e)),
         }
     }
@@ -257,7 +261,7 @@ pub fn record(input: &Input, scene: &Scene, until: Option<&str>, out: &Output) -
         let result = runner.round(|r| {
             let start = Instant::now();
             let Some(frame) = source.next_frame()? else {
-                return Err(EndOfInput.into());
+                return Ok(false);
             };
             let k = r.frame;
             if k == 0 {
@@ -269,11 +273,12 @@ pub fn record(input: &Input, scene: &Scene, until: Option<&str>, out: &Output) -
             for (topic, artifact) in &frame.truth {
                 r.publish(None, topic, k, artifact)?;
             }
-            r.publish(None, VIDEO_FRAME, k, &Artifact::Image(frame.image))
+            r.publish(None, VIDEO_FRAME, k, &Artifact::Image(frame.image))?;
+            Ok(true)
         });
         match result {
-            Ok(()) => progress.tick(),
-            Err(e) if e.is::<EndOfInput>() => break,
+            Ok(true) => progress.tick(),
+            Ok(false) => break,
             Err(e) => return Err(runner.fail(e)),
         }
     }
@@ -286,11 +291,6 @@ pub fn record(input: &Input, scene: &Scene, until: Option<&str>, out: &Output) -
     runner.finish(|_| Ok(()))?;
     Ok(RunSummary { path: out.path.clone(), frames, stages: info.stages })
 }
-
-/// The end of the input, ending the loop of rounds.
-#[derive(Debug, thiserror::Error)]
-#[error("end of input")]
-struct EndOfInput;
 
 /// Which stages a replay re-runs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -374,9 +374,9 @@ pub fn replay(log: &std::path::Path, mode: ReplayMode, scene: Option<&Scene>, ou
     };
     let progress = Progress::new(out.progress, Some(rounds.len() as u64), "replaying");
     for group in rounds {
-        let result = runner.round(|r| copy_round(r, &group));
+        let result = runner.round(|r| copy_round(r, &group).map(|()| true));
         match result {
-            Ok(()) => progress.tick(),
+            Ok(_) => progress.tick(),
             Err(e) => return Err(runner.fail(e)),
         }
     }
@@ -411,7 +411,7 @@ mod tests {
         let sfs = topics::stage_channels("sfs").unwrap();
         let mut runner = Runner { rec, stages: vec![(sfs, Box::new(Stray))], frame: 0 };
         let image = Artifact::Image(RgbImage { width: 1, height: 1, data: vec![0; 3] });
-        let err = runner.round(|r| r.publish(None, VIDEO_FRAME, 0, &image)).unwrap_err();
+        let err = runner.round(|r| r.publish(None, VIDEO_FRAME, 0, &image).map(|()| true)).unwrap_err();
         let message = format!("{err:#}");
         assert!(message.contains("stage sfs wrote `/recon/height`, a channel it does not declare"), "{message}");
         drop(runner);

@@ -74,9 +74,16 @@ fn degenerate_clouds_stay_finite_or_fail_by_name() {
     assert!(report.condition_number > 1e9, "condition number {}", report.condition_number);
     assert!((m.translation.vector.z + 0.7).abs() < 1e-6, "the constrained direction is solved");
     assert!(m.translation.vector.xy().norm() < 1e-9 && m.rotation.angle() < 1e-9, "free directions stay put");
-    // Too few points.
-    let e = align(&[], &target, &n, &params()).unwrap_err().to_string();
-    assert!(e.contains("ICP needs a source point"), "{e}");
-    let e = normals(&[[0.0; 3]], 30).unwrap_err().to_string();
-    assert!(e.contains("normals need at least 3 points"), "{e}");
+    // Too few points, mismatched normals, an impossible reach, clouds out of reach: each its error.
+    use vsph::correct::icp::IcpError;
+    let e = align(&[], &target, &n, &params()).unwrap_err();
+    assert_eq!(e, IcpError::TooFewPoints { source_points: 0, target_points: target.len() });
+    assert!(e.to_string().contains("ICP needs a source point"), "{e}");
+    assert_eq!(normals(&[[0.0; 3]], 30).unwrap_err(), IcpError::TooFewForNormals(1));
+    let e = align(&target, &target, &n[1..], &params()).unwrap_err();
+    assert_eq!(e, IcpError::NormalsMismatch { normals: n.len() - 1, target_points: target.len() });
+    let bad = vsph::correct::icp::IcpParams { max_correspondence: f64::NAN, ..params() };
+    assert!(matches!(align(&target, &target, &n, &bad), Err(IcpError::BadMaxCorrespondence(_))));
+    let far: Vec<[f32; 3]> = target.iter().map(|p| [p[0] + 1e4, p[1], p[2]]).collect();
+    assert!(matches!(align(&far, &target, &n, &params()), Err(IcpError::NoCorrespondences { iteration: 0, .. })));
 }
