@@ -6,6 +6,15 @@
 //! at (176, −50, 50) looking at (176, 144, 0) sees the water from the near (bottom) edge of the
 //! image.
 
+/// An artifact whose parts do not fit together.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum ArtifactError {
+    #[error("rgb8 image {width}x{height} needs {expected} bytes, got {got}")]
+    ImageSize { width: u32, height: u32, expected: usize, got: usize },
+    #[error("particle attribute {attribute} has {len} values for {ids} ids")]
+    AttributeLength { attribute: &'static str, len: usize, ids: usize },
+}
+
 /// An 8-bit RGB image, rows top to bottom, 3 bytes per pixel.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct RgbImage {
@@ -16,10 +25,10 @@ pub struct RgbImage {
 
 impl RgbImage {
     /// An image from raw rgb8 bytes; the length must be `3 * width * height`.
-    pub fn new(width: u32, height: u32, data: Vec<u8>) -> Result<Self, String> {
-        let want = 3 * width as usize * height as usize;
-        if data.len() != want {
-            return Err(format!("rgb8 image {width}x{height} needs {want} bytes, got {}", data.len()));
+    pub fn new(width: u32, height: u32, data: Vec<u8>) -> Result<Self, ArtifactError> {
+        let expected = 3 * width as usize * height as usize;
+        if data.len() != expected {
+            return Err(ArtifactError::ImageSize { width, height, expected, got: data.len() });
         }
         Ok(Self { width, height, data })
     }
@@ -138,7 +147,7 @@ impl ParticleSet {
     }
 
     /// Checks that every present attribute has one value per particle.
-    pub fn check_lengths(&self) -> Result<(), String> {
+    pub fn check_lengths(&self) -> Result<(), ArtifactError> {
         let n = self.id.len();
         let lens = [
             ("position", Some(self.position.len())),
@@ -152,7 +161,7 @@ impl ParticleSet {
             if let Some(len) = len
                 && len != n
             {
-                return Err(format!("particle attribute {name} has {len} values for {n} ids"));
+                return Err(ArtifactError::AttributeLength { attribute: name, len, ids: n });
             }
         }
         Ok(())
@@ -213,4 +222,19 @@ pub enum Artifact {
     Mesh(TriMesh),
     /// A small JSON record (run info, timings, reports, statistics).
     Json(serde_json::Value),
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parts_that_do_not_fit_are_named() {
+        let e = RgbImage::new(2, 2, vec![0; 11]).unwrap_err();
+        assert_eq!(e, ArtifactError::ImageSize { width: 2, height: 2, expected: 12, got: 11 });
+        let p =
+            ParticleSet { id: vec![1, 2], position: vec![[0.0; 3]; 2], velocity: vec![[0.0; 3]], ..Default::default() };
+        assert_eq!(p.check_lengths(), Err(ArtifactError::AttributeLength { attribute: "velocity", len: 1, ids: 2 }));
+        assert_eq!(p.check_lengths().unwrap_err().to_string(), "particle attribute velocity has 1 values for 2 ids");
+    }
 }

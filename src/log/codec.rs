@@ -82,6 +82,8 @@ pub enum CodecError {
     NaN { what: String },
     #[error("cannot encode {0}")]
     Invalid(String),
+    #[error("cannot encode {0}")]
+    Artifact(#[from] crate::artifact::ArtifactError),
     #[error("malformed {schema} message: {detail}")]
     Malformed { schema: &'static str, detail: String },
     #[error("artifact kind {artifact} does not fit a {channel} channel")]
@@ -321,7 +323,7 @@ fn particle_f32_columns(p: &ParticleSet) -> Vec<(&'static str, Vec<f32>)> {
 }
 
 fn encode_particles(p: &ParticleSet, timestamp: Option<fm::Timestamp>) -> Result<PointCloud, CodecError> {
-    p.check_lengths().map_err(CodecError::Invalid)?;
+    p.check_lengths()?;
     let cols = particle_f32_columns(p);
     for (name, values) in &cols {
         check_finite(values, |i| format!("particle attribute `{name}` of particle id {}", p.id[i]))?;
