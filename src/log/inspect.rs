@@ -120,7 +120,9 @@ pub fn stats_table(path: &Path, prefix: &str) -> Result<String> {
     let mut columns: Vec<String> = Vec::new();
     let mut rows: BTreeMap<u32, BTreeMap<String, f64>> = BTreeMap::new();
     for topic in &topics {
-        let kind = topics::kind_of(topic).expect("a stats channel");
+        // Read as vsph.FrameStats whatever the table declares: a channel of another schema is
+        // refused by name (a file from another tool or version), not a panic.
+        let kind = crate::log::codec::ChannelKind::Json(topics::FRAME_STATS_SCHEMA);
         for (frame, a) in log.read(topic, &kind)? {
             let Artifact::Json(v) = a else { continue };
             let Some(stats) = v["stats"].as_object() else { continue };

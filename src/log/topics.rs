@@ -277,11 +277,16 @@ mod tests {
 
     #[test]
     fn each_channel_has_one_writer() {
+        // A topic of every declared channel (a solid named `box` for the per-solid ones) is
+        // matched by that channel alone.
         let all: Vec<&Channel> = PIPELINE.iter().flat_map(|s| s.outputs).chain(&RUNNER).collect();
-        for (i, a) in all.iter().enumerate() {
-            for b in &all[i + 1..] {
-                assert_ne!(a.topic, b.topic, "declared twice");
-            }
+        for c in &all {
+            let topic = match c.topic {
+                Topic::Exact(t) => t.to_string(),
+                Topic::PerSolid { prefix, suffix } => format!("{prefix}box{suffix}"),
+            };
+            let matching = all.iter().filter(|d| d.topic.matches(&topic)).count();
+            assert_eq!(matching, 1, "{topic} is declared by {matching} channels");
         }
     }
 

@@ -9,22 +9,26 @@
 //! clearance, a moat of up to a spacing around the solid's wetted faces. The water then fills
 //! the moat, and with a fixed particle count the level falls everywhere, where the nudge, which
 //! moves water and creates none, cannot restore it: on 160×128 waves under the default scene
-//! with a 30×30×18 px box of half the water's density, 495 particles cleared for 300 displaced,
+//! with a 30×30×18 px box of half the water's density, 495 particles cleared for 326 displaced,
 //! and the level away from the box fell 0.35 px under the video's over 11 frames, corrected or
 //! not (measured).
 //!
 //! So as many particles as the clearance took are laid back beside the solid: on the columns
-//! farther than a spacing from every sample horizontally (not over or under it) and within
+//! at least a spacing from every sample horizontally (not over or under it) and nearer than
 //! `reach` (the sph stage gives 4h, the "water within a few kernel radii" of the diagnostics),
 //! one at a time, each on the column whose own level by volume (bed + 2R·N_c, N_c its
-//! particles) lies lowest under its neighbourhood's (the level of [`ColumnLattice::level_of`] at
-//! knots two columns apart), a spacing above the column's top particle (the gap between its top
+//! particles) lies lowest under its neighbourhood's in the video's volume before the clearing
+//! (the level of [`ColumnLattice::level_of`] at knots two columns apart, the coupling's default
+//! `level_smoothing`), a spacing above the column's top particle (the gap between its top
 //! two) with the top's velocity. These are the columns whose layering the error diffusion of the
 //! volume stage rounded down the most, so the laid-back water fills the rounding's dips and
 //! leaves no tower; the moat then fills from the water beside it. On the case above: 169 laid
-//! back, the mean level away from the box within ±0.106 px of the video's over 30 frames and
-//! V_sim/V_video 0.9992 (was 0.9956). Laid back on the columns beyond `reach` instead, the level
-//! there started 0.23 px over the video's and swung to −0.15 px as the moat filled (measured).
+//! back, the mean level away from the box within −0.087 to +0.038 px of the video's over 30
+//! frames and V_sim/V_video 0.9990–0.9992 (was 0.9956). Measured against two other choices:
+//! ranked against the level of the water left after the clearing (the moat then lowers the
+//! neighbourhood's level next to the solid, so the outer ring filled first), −0.106 to +0.047 px;
+//! laid on the columns beyond `reach`, the level there started 0.23 px over the video's and
+//! swung to −0.15 px as the moat filled.
 
 use std::collections::HashSet;
 
@@ -74,15 +78,22 @@ pub fn place(volume: &ParticleSet, bodies: &[RigidBody], spacing: f32, reach: f3
     let far: HashSet<usize> = clear_of(&footprint, &axes, reach).into_iter().collect();
     let ring: HashSet<usize> = beside.difference(&far).copied().collect();
     let clearance = out.cleared.saturating_sub(out.displaced);
-    out.restored = lay_back(&mut out, &lattice, &ring, clearance, spacing);
+    out.restored = lay_back(&mut out, volume, &lattice, &ring, clearance, spacing);
+    if out.restored < clearance {
+        log::warn!(
+            "{} of the {clearance} particles the solids' clearance took had no column beside them to go to",
+            clearance - out.restored
+        );
+    }
     out
 }
 
 /// Adds `count` particles on the `columns` of `lattice` that hold water, lowest own level under
-/// the neighbourhood's first (see the module doc); returns how many it laid (0 without such
-/// columns).
+/// the `video` volume's smoothed level first (see the module doc), with ids after the video's;
+/// returns how many it laid (0 without such columns).
 fn lay_back(
     water: &mut Placement,
+    video: &ParticleSet,
     lattice: &ColumnLattice,
     columns: &HashSet<usize>,
     count: usize,
@@ -102,7 +113,7 @@ fn lay_back(
             t.1 = x[2];
         }
     }
-    let smooth = lattice.smoothed(2.0).level_of(&water.position, 0.0);
+    let smooth = lattice.smoothed(2.0).level_of(&video.position, 0.0);
     let s = f64::from(spacing);
     let base = -s / 2.0;
     let mut residual: Vec<Option<f64>> = (0..n)
@@ -111,7 +122,7 @@ fn lay_back(
             _ => None,
         })
         .collect();
-    let first_id = water.id.iter().max().map_or(0, |m| m + 1);
+    let first_id = video.id.iter().max().map_or(0, |m| m + 1);
     for (laid, next_id) in (0..count).zip(first_id..) {
         let lowest = residual
             .iter()
@@ -210,12 +221,35 @@ mod tests {
         let mut columns = HashSet::new();
         for x in laid {
             let near = points.iter().map(|q| (q[0] - x[0]).hypot(q[1] - x[1])).fold(f32::MAX, f32::min);
-            assert!(near > 3.0 && near <= 24.0, "a laid-back particle {near} px from the box");
+            assert!((3.0..24.0).contains(&near), "a laid-back particle {near} px from the box");
             assert!((x[2] - 1.5).abs() < 1e-4, "laid at z = {}", x[2]);
             assert!(columns.insert([x[0].to_bits(), x[1].to_bits()]), "two laid on the column at {x:?}");
         }
         let ids: HashSet<u32> = placed.id.iter().copied().collect();
         assert_eq!(ids.len(), placed.id.len());
+    }
+
+    #[test]
+    fn the_clearance_fills_the_deepest_dip_beside_the_solid_first() {
+        let (mut volume, body) = pool_and_box(0.0);
+        // The column at (55.5, 28.5), 9 px beside the box, one particle short.
+        let dip = volume.position.iter().position(|x| *x == [55.5, 28.5, -1.5]).unwrap();
+        volume.position.remove(dip);
+        volume.velocity.remove(dip);
+        volume.id.remove(dip);
+        let placed = place(&volume, std::slice::from_ref(&body), 3.0, 24.0);
+        let first = volume.len() - placed.cleared;
+        assert_eq!(placed.position[first], [55.5, 28.5, -1.5], "the first laid-back particle");
+        assert!(placed.id[first] > *volume.id.iter().max().unwrap(), "new ids follow the video's");
+    }
+
+    #[test]
+    fn without_columns_beside_the_solid_the_clearance_is_not_laid_back() {
+        let (volume, body) = pool_and_box(0.0);
+        let placed = place(&volume, std::slice::from_ref(&body), 3.0, 3.0);
+        assert!(placed.cleared > placed.displaced);
+        assert_eq!(placed.restored, 0);
+        assert_eq!(placed.position.len(), volume.len() - placed.cleared);
     }
 
     #[test]

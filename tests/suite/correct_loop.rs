@@ -298,9 +298,9 @@ fn both_modes_predict_the_video_better_than_no_motion() {
 
 /// A sphere of 0.7·ρ₀ in a still-water clip (a uniformly shaded plane: flat water) under the
 /// default scene with the clip's light: after settling (frames 5–19) it floats with 0.7 of its
-/// volume below the water around it, within 0.05 on average (0.702 measured). Its height and the
-/// water's largest speed are printed: the centre between −1.00 and −0.75 px over frames 5–19,
-/// the largest speed 4.5–8.7 px/s after frame 9, from the waves its drop (centre on the
+/// volume below the water around it, within 0.05 on average (0.700 measured). Its height and the
+/// water's largest speed are printed: the centre between −1.02 and −0.73 px over frames 5–19,
+/// the largest speed 3.2–12.7 px/s after frame 9, from the waves its drop (centre on the
 /// surface) makes in the small tank and from single particles of the top layer (README, known
 /// limitations).
 #[test]
@@ -332,8 +332,9 @@ fn a_sphere_in_still_water_floats_by_its_density() {
 /// The default scene (with the clip's light) on 160×128 waves with the demo's 30×30×18 px box of
 /// half the water's density, nudged: the water the box's clearance took is laid back beside it
 /// (`sim::placement`), so the level away from the box stays on the video's. Measured: the signed
-/// mean within ±0.106 px over 30 frames and V_sim/V_video 0.9992; with the clearance lost, the
-/// mean fell to −0.35 px by frame 10 and V_sim/V_video was 0.9956.
+/// mean within −0.080 to +0.038 px over these 14 frames (−0.087 to +0.038 over 30) and
+/// V_sim/V_video 0.9990–0.9992; with the clearance lost, the mean fell to −0.35 px by frame 10
+/// and V_sim/V_video was 0.9956.
 #[test]
 fn a_box_under_the_default_scene_leaves_the_video_level_away_from_it() {
     let spec = vsph::synth::SynthSpec::preset(vsph::synth::Preset::Waves);
