@@ -96,3 +96,34 @@ fn reconstruction(a: &ReconArgs) -> Result<()> {
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cli::{Cli, Command};
+    use clap::Parser;
+    use clap::error::ErrorKind;
+
+    fn bench(args: &[&str]) -> Result<BenchArgs, clap::Error> {
+        match Cli::try_parse_from(["vsph", "bench"].into_iter().chain(args.iter().copied()))?.command {
+            Command::Bench(b) => Ok(b),
+            _ => unreachable!("a bench command"),
+        }
+    }
+
+    #[test]
+    fn each_benchmark_takes_its_own_options_and_only_one_runs() {
+        let b = bench(&["--size", "10x8", "--frames", "2"]).unwrap();
+        assert!(b.target.is_none() && b.recon.size == (10, 8) && b.recon.frames == 2);
+        assert!(matches!(
+            bench(&["sph", "--frames", "3"]).unwrap().target,
+            Some(Target::Sph { frames: 3, scene: None })
+        ));
+        assert!(
+            matches!(bench(&["surface", "d"]).unwrap().target, Some(Target::Surface { ref dir, runs: 3 }) if dir.as_os_str() == "d")
+        );
+        assert_eq!(bench(&["--size", "10x10", "sph"]).err().expect("refused").kind(), ErrorKind::ArgumentConflict);
+        assert_eq!(bench(&["icp", "d", "--size", "10x10"]).err().expect("refused").kind(), ErrorKind::UnknownArgument);
+        assert_eq!(bench(&["sph", "icp", "d"]).err().expect("refused").kind(), ErrorKind::UnknownArgument);
+    }
+}

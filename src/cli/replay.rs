@@ -44,3 +44,30 @@ pub fn run(a: ReplayArgs) -> Result<ExitCode> {
     eprintln!("replayed {} ({} frames) to {}", s.stages.join(" → "), s.frames, s.path.display());
     Ok(ExitCode::SUCCESS)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cli::{Cli, Command};
+    use clap::Parser;
+    use clap::error::ErrorKind;
+
+    fn replay(args: &[&str]) -> Result<ReplayArgs, clap::Error> {
+        match Cli::try_parse_from(["vsph", "replay", "run.mcap"].into_iter().chain(args.iter().copied()))?.command {
+            Command::Replay(r) => Ok(r),
+            _ => unreachable!("a replay command"),
+        }
+    }
+
+    #[test]
+    fn replay_takes_one_of_from_and_only() {
+        let r = replay(&["--only", "mesh", "--out", "x.mcap"]).unwrap();
+        assert_eq!((r.from, r.only.as_deref(), r.out), (None, Some("mesh"), Some(PathBuf::from("x.mcap"))));
+        assert_eq!(replay(&["--from", "sph"]).unwrap().from.as_deref(), Some("sph"));
+        assert_eq!(replay(&[]).err().expect("refused").kind(), ErrorKind::MissingRequiredArgument);
+        assert_eq!(
+            replay(&["--from", "sph", "--only", "mesh"]).err().expect("refused").kind(),
+            ErrorKind::ArgumentConflict
+        );
+    }
+}
