@@ -127,8 +127,8 @@ pub struct SorReport {
 }
 
 pub fn outlier_removal(dir: &std::path::Path, repeats: u32) -> anyhow::Result<SorReport> {
+    use crate::recon::clean::Search;
     use crate::recon::clean::{mean_knn_distances, outliers};
-    use crate::scene::NeighbourSearch;
     let (_, cloud) = read_npy(&dir.join("sor_cloud.npy"))?;
     let (_, spikes) = read_npy(&dir.join("sor_spikes.npy"))?;
     let pts: Vec<[f64; 3]> = cloud.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
@@ -142,7 +142,7 @@ pub fn outlier_removal(dir: &std::path::Path, repeats: u32) -> anyhow::Result<So
         field[i] = p[2] as f32;
         truth[i] = *s != 0.0;
     }
-    let time = |search: NeighbourSearch| {
+    let time = |search: Search| {
         let mut ms = Vec::new();
         let mut mask = Vec::new();
         for _ in 0..repeats.max(1) {
@@ -152,8 +152,8 @@ pub fn outlier_removal(dir: &std::path::Path, repeats: u32) -> anyhow::Result<So
         }
         (median(ms), mask)
     };
-    let (grid_ms, grid) = time(NeighbourSearch::Grid);
-    let (kdtree_ms, tree) = time(NeighbourSearch::Kdtree);
+    let (grid_ms, grid) = time(Search::Grid);
+    let (kdtree_ms, tree) = time(Search::Kdtree);
     let removed = grid.iter().filter(|&&r| r).count();
     let tp = grid.iter().zip(&truth).filter(|(a, b)| **a && **b).count() as f64;
     Ok(SorReport {

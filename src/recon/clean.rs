@@ -19,8 +19,6 @@ use std::num::NonZeroUsize;
 
 use rayon::prelude::*;
 
-use crate::scene::{Clean, NeighbourSearch};
-
 /// How far (in pixels) the nearest-first search visits before the growing window takes over.
 pub const RING_RADIUS: i64 = 8;
 
@@ -34,6 +32,31 @@ fn offsets_nearest_first() -> Vec<(i64, i64, f32)> {
         .collect();
     offsets.sort_by(|a, b| a.2.total_cmp(&b.2).then((a.0, a.1).cmp(&(b.0, b.1))));
     offsets
+}
+
+/// The k-nearest-neighbour search of the outlier removal.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Search {
+    /// Exact, on the pixel grid.
+    Grid,
+    /// The kiddo k-d tree over (x, y, h).
+    Kdtree,
+}
+
+/// Settings of the cleaning (scene `[clean]`, converted by `stages::recon::clean_params`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CleanParams {
+    /// Neighbours of the mean distance.
+    pub k: usize,
+    /// Outliers lie beyond mean + eps_d · standard deviation.
+    pub eps_d: f64,
+    pub search: Search,
+    /// Hole-filling window (odd).
+    pub fill_window: usize,
+    /// Box-smoothing window (odd; 1 = off).
+    pub smooth_window: usize,
+    /// Subtract the mean after smoothing.
+    pub normalise_mean: bool,
 }
 
 /// Restores the max-heap order of `heap` below slot `i`.
@@ -130,9 +153,9 @@ fn grid_mean_distance(h: &[f32], w: usize, hh: usize, i: usize, k: usize, buf: &
 }
 
 /// Mean distance of every pixel to its `k` nearest neighbours.
-pub fn mean_knn_distances(h: &[f32], w: usize, hh: usize, k: usize, search: NeighbourSearch) -> Vec<f32> {
+pub fn mean_knn_distances(h: &[f32], w: usize, hh: usize, k: usize, search: Search) -> Vec<f32> {
     match search {
-        NeighbourSearch::Grid => {
+        Search::Grid => {
             let offsets = offsets_nearest_first();
             (0..h.len())
                 .into_par_iter()
@@ -143,7 +166,7 @@ pub fn mean_knn_distances(h: &[f32], w: usize, hh: usize, k: usize, search: Neig
                 })
                 .collect()
         }
-        NeighbourSearch::Kdtree => {
+        Search::Kdtree => {
             let pts: Vec<[f32; 3]> = (0..h.len()).map(|i| [(i % w) as f32, (i / w) as f32, h[i]]).collect();
             let kk = k.min(pts.len().saturating_sub(1));
             let Some(want) = NonZeroUsize::new(kk + 1) else {
@@ -248,11 +271,11 @@ pub fn box_smooth(h: &[f32], w: usize, hh: usize, window: usize) -> Vec<f32> {
 }
 
 /// The cleaned field: (h, removed mask, outlier threshold).
-pub fn clean(h: &[f32], w: usize, hh: usize, p: &Clean) -> (Vec<f32>, Vec<bool>, f64) {
-    let d = mean_knn_distances(h, w, hh, p.k as usize, p.search);
+pub fn clean(h: &[f32], w: usize, hh: usize, p: &CleanParams) -> (Vec<f32>, Vec<bool>, f64) {
+    let d = mean_knn_distances(h, w, hh, p.k, p.search);
     let (removed, threshold) = outliers(&d, p.eps_d);
-    let filled = fill_holes(h, &removed, w, hh, p.fill_window as usize);
-    let mut smooth = box_smooth(&filled, w, hh, p.smooth_window as usize);
+    let filled = fill_holes(h, &removed, w, hh, p.fill_window);
+    let mut smooth = box_smooth(&filled, w, hh, p.smooth_window);
     if p.normalise_mean && !smooth.is_empty() {
         let mean = smooth.iter().map(|&v| f64::from(v)).sum::<f64>() / smooth.len() as f64;
         smooth.iter_mut().for_each(|v| *v = (f64::from(*v) - mean) as f32);

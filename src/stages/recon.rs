@@ -79,11 +79,27 @@ impl Stage for SfsStage {
 }
 
 /// `clean`: `/recon/height_raw` → `/recon/height` (fields `h`, `removed`).
-pub struct CleanStage(crate::scene::Clean);
+pub struct CleanStage(clean::CleanParams);
 
 impl CleanStage {
     pub fn new(scene: &Scene) -> Self {
-        Self(scene.clean.clone())
+        Self(clean_params(&scene.clean))
+    }
+}
+
+/// The scene's `[clean]` as the cleaning's settings.
+pub fn clean_params(c: &crate::scene::Clean) -> clean::CleanParams {
+    use crate::scene::NeighbourSearch;
+    clean::CleanParams {
+        k: c.k as usize,
+        eps_d: c.eps_d,
+        search: match c.search {
+            NeighbourSearch::Grid => clean::Search::Grid,
+            NeighbourSearch::Kdtree => clean::Search::Kdtree,
+        },
+        fill_window: c.fill_window as usize,
+        smooth_window: c.smooth_window as usize,
+        normalise_mean: c.normalise_mean,
     }
 }
 

@@ -5,11 +5,11 @@ use crate::common;
 
 use common::{scratch, vsph};
 use vsph::artifact::{Artifact, Field};
-use vsph::recon::clean::{self, mean_knn_distances, outliers};
+use vsph::recon::clean::{self, Search, mean_knn_distances, outliers};
 use vsph::recon::stencil::Grid2;
 use vsph::recon::velocity::{SolverSettings, solve};
 use vsph::recon::volume::{self, column_count};
-use vsph::scene::{NeighbourSearch, Scene};
+use vsph::scene::Scene;
 use vsph::stages::recon::{CleanStage, VolumeStage};
 use vsph::stages::{Outbox, Stage};
 use vsph::synth::{Preset, Rng, SynthSpec};
@@ -40,9 +40,9 @@ fn outlier_removal_finds_planted_spikes() {
             n += 1;
         }
     }
-    let p = Scene::default().clean;
-    let grid = outliers(&mean_knn_distances(&raw, w, h, 30, NeighbourSearch::Grid), p.eps_d).0;
-    let tree = outliers(&mean_knn_distances(&raw, w, h, 30, NeighbourSearch::Kdtree), p.eps_d).0;
+    let p = vsph::stages::recon::clean_params(&Scene::default().clean);
+    let grid = outliers(&mean_knn_distances(&raw, w, h, 30, Search::Grid), p.eps_d).0;
+    let tree = outliers(&mean_knn_distances(&raw, w, h, 30, Search::Kdtree), p.eps_d).0;
     assert_eq!(grid, tree, "grid search and k-d tree disagree");
     let tp = grid.iter().zip(&planted).filter(|(a, b)| **a && **b).count() as f64;
     let (precision, recall) = (tp / grid.iter().filter(|&&a| a).count() as f64, tp / n as f64);
