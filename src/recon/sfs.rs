@@ -21,13 +21,21 @@ use rayon::prelude::*;
 
 use super::cg;
 use super::stencil::{Grid2, coarsen, pyramid_sizes, refine};
-use crate::scene::{Sfs, SfsMethod};
 use crate::shading::{LightGradient, reflectance};
 
-/// The parameters of one SFS solve.
+/// Which height field eq. 1 is solved for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Method {
+    /// The paper's linear Tsai–Shah iteration.
+    TsaiShah,
+    /// A global least-squares height field (the linearised eq. 1 with a |∇z|² smoothness term).
+    Global,
+}
+
+/// The parameters of one SFS solve (scene `[sfs]`, converted by `stages::recon::sfs_params`).
 #[derive(Clone, Debug, PartialEq)]
 pub struct SfsParams {
-    pub method: SfsMethod,
+    pub method: Method,
     pub light: LightGradient,
     pub iterations: u32,
     pub s0: f64,
@@ -36,23 +44,6 @@ pub struct SfsParams {
     pub remove_drift: bool,
     pub lambda: f64,
     pub gauss_newton: u32,
-}
-
-impl From<&Sfs> for SfsParams {
-    fn from(s: &Sfs) -> Self {
-        let (ps, qs) = s.light.gradient();
-        Self {
-            method: s.method,
-            light: LightGradient { ps, qs },
-            iterations: s.iterations,
-            s0: s.s0,
-            wn: s.wn,
-            z0: s.z0,
-            remove_drift: s.remove_drift,
-            lambda: s.global_lambda,
-            gauss_newton: s.global_gauss_newton,
-        }
-    }
 }
 
 /// Backward differences (p, q) of `z` at pixel (r, c); 0 on the first column / row.
@@ -229,8 +220,8 @@ pub fn photometric_error(z: &[f64], e: &[f32], w: usize, h: usize, light: LightG
 /// removal. Returns h and the photometric error of the depth.
 pub fn height_field(e: &[f32], w: usize, h: usize, p: &SfsParams) -> (Vec<f32>, f64) {
     let z = match p.method {
-        SfsMethod::TsaiShah => tsai_shah(e, w, h, p),
-        SfsMethod::Global => global(e, w, h, p),
+        Method::TsaiShah => tsai_shah(e, w, h, p),
+        Method::Global => global(e, w, h, p),
     };
     let err = photometric_error(&z, e, w, h, p.light);
     let offset = if p.remove_drift {

@@ -55,7 +55,26 @@ pub struct SfsStage(sfs::SfsParams);
 
 impl SfsStage {
     pub fn new(scene: &Scene) -> Self {
-        Self((&scene.sfs).into())
+        Self(sfs_params(&scene.sfs))
+    }
+}
+
+/// The scene's `[sfs]` as the solve's parameters.
+pub fn sfs_params(s: &crate::scene::Sfs) -> sfs::SfsParams {
+    let (ps, qs) = s.light.gradient();
+    sfs::SfsParams {
+        method: match s.method {
+            crate::scene::SfsMethod::TsaiShah => sfs::Method::TsaiShah,
+            crate::scene::SfsMethod::Global => sfs::Method::Global,
+        },
+        light: crate::shading::LightGradient { ps, qs },
+        iterations: s.iterations,
+        s0: s.s0,
+        wn: s.wn,
+        z0: s.z0,
+        remove_drift: s.remove_drift,
+        lambda: s.global_lambda,
+        gauss_newton: s.global_gauss_newton,
     }
 }
 

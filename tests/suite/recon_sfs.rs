@@ -3,14 +3,14 @@
 //! oblique lights, and the extremes of input and light.
 
 use vsph::recon::remap::pearson;
-use vsph::recon::sfs::{SfsParams, height_field, photometric_error, tsai_shah};
-use vsph::scene::{Scene, SfsMethod};
+use vsph::recon::sfs::{Method, SfsParams, height_field, photometric_error, tsai_shah};
+use vsph::scene::Scene;
 use vsph::shading::{LightGradient, reflectance};
 use vsph::synth::waves::{WaveField, WaveMix};
 use vsph::synth::{DEFAULT_GRAVITY_PX, Preset, SynthSpec};
 
-fn params(method: SfsMethod, light: LightGradient) -> SfsParams {
-    let mut p = SfsParams::from(&Scene::default().sfs);
+fn params(method: Method, light: LightGradient) -> SfsParams {
+    let mut p = vsph::stages::recon::sfs_params(&Scene::default().sfs);
     p.method = method;
     p.light = light;
     p
@@ -67,7 +67,7 @@ fn tsai_shah_recovers_the_sphere_up_to_an_affine_map() {
     // The exact surface misses the bound only at the silhouette: its core is within it.
     assert!(core < 0.01 && ring > 0.01 && ground > 0.01, "{ground} {ring} {core}");
     for sweeps in [1, 2, 5] {
-        let mut p = params(SfsMethod::TsaiShah, spec.light);
+        let mut p = params(Method::TsaiShah, spec.light);
         p.iterations = sweeps;
         let z = tsai_shah(&e, 128, 128, &p);
         let inside: Vec<usize> = (0..z.len()).filter(|&i| truth[i] > 0.0).collect();
@@ -86,7 +86,7 @@ fn tsai_shah_recovers_the_sphere_up_to_an_affine_map() {
 }
 
 /// Pearson r of recovered and true heights for frames of `waves` under (slant, tilt).
-fn correlation(waves: WaveField, slant: f64, tilt: f64, method: SfsMethod) -> f64 {
+fn correlation(waves: WaveField, slant: f64, tilt: f64, method: Method) -> f64 {
     let mut spec = SynthSpec::preset(Preset::Waves);
     spec.light = LightGradient::from_angles(slant.to_radians(), tilt.to_radians());
     spec.waves = waves;
@@ -109,8 +109,8 @@ fn global_sfs_recovers_gentle_waves_under_oblique_light() {
             spread: 30f64.to_radians(),
         };
         let waves = WaveField::seeded(seed, &mix, 60.0, DEFAULT_GRAVITY_PX);
-        let r = correlation(waves.clone(), slant, tilt, SfsMethod::Global);
-        let r_ts = correlation(waves, slant, tilt, SfsMethod::TsaiShah);
+        let r = correlation(waves.clone(), slant, tilt, Method::Global);
+        let r_ts = correlation(waves, slant, tilt, Method::TsaiShah);
         eprintln!("slant {slant}, tilt {tilt}: global r = {r:.3}, tsai-shah r = {r_ts:.3}");
         assert!(r >= 0.85, "global r = {r}");
     }
@@ -124,7 +124,7 @@ fn global_sfs_recovers_gentle_waves_under_oblique_light() {
     };
     let waves = WaveField::seeded(9, &mix, 60.0, DEFAULT_GRAVITY_PX);
     let (r, r_ts) =
-        (correlation(waves.clone(), 45.0, 0.0, SfsMethod::Global), correlation(waves, 45.0, 0.0, SfsMethod::TsaiShah));
+        (correlation(waves.clone(), 45.0, 0.0, Method::Global), correlation(waves, 45.0, 0.0, Method::TsaiShah));
     eprintln!("random directions, slant 45: global r = {r:.3}, tsai-shah r = {r_ts:.3}");
     assert!(r > 0.3, "global r = {r} on mixed directions");
 }
@@ -141,7 +141,7 @@ fn extreme_inputs_and_lights_give_finite_heights() {
         for fill in [0.0f32, 1.0, 0.5] {
             let e = vec![fill; w * h];
             for light in lights {
-                for method in [SfsMethod::TsaiShah, SfsMethod::Global] {
+                for method in [Method::TsaiShah, Method::Global] {
                     let (hf, err) = height_field(&e, w, h, &params(method, light));
                     assert!(
                         hf.iter().all(|v| v.is_finite()) && err.is_finite(),
@@ -154,7 +154,7 @@ fn extreme_inputs_and_lights_give_finite_heights() {
     // Grazing light over a scene whose every facet faces away: R = 0 everywhere.
     let spec = SynthSpec::preset(Preset::Vase);
     let e = spec.render(0).image.luma();
-    for method in [SfsMethod::TsaiShah, SfsMethod::Global] {
+    for method in [Method::TsaiShah, Method::Global] {
         let (hf, _) = height_field(&e, 128, 128, &params(method, LightGradient { ps: -1e9, qs: 0.0 }));
         assert!(hf.iter().all(|v| v.is_finite()));
     }
