@@ -95,17 +95,6 @@ pub struct Water {
     pub viscosity: f32,
 }
 
-impl From<&crate::scene::Sph> for Water {
-    fn from(s: &crate::scene::Sph) -> Self {
-        Self {
-            rest_density: s.rest_density as f32,
-            speed_of_sound: s.speed_of_sound as f32,
-            gamma: s.gamma as f32,
-            viscosity: s.viscosity as f32,
-        }
-    }
-}
-
 impl FluidParams {
     /// Parameters for particles `spacing` apart with kernel support `support_factor × spacing`;
     /// the mass makes the density of a cubic lattice ρ₀. `walls` = (stiffness, damping).

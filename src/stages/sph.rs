@@ -248,6 +248,16 @@ impl SphStage {
     }
 }
 
+/// The scene's `[sph]` water.
+pub fn water(s: &crate::scene::Sph) -> Water {
+    Water {
+        rest_density: s.rest_density as f32,
+        speed_of_sound: s.speed_of_sound as f32,
+        gamma: s.gamma as f32,
+        viscosity: s.viscosity as f32,
+    }
+}
+
 /// The fluid's parameters for `scene` in the box `domain` [px]: the one place the scene's
 /// `[sph]` and `[volume]` become [`FluidParams`] (the sph stage and `vsph bench sph`).
 pub fn fluid_params(scene: &Scene, domain: ([f32; 3], [f32; 3])) -> FluidParams {
@@ -256,7 +266,7 @@ pub fn fluid_params(scene: &Scene, domain: ([f32; 3], [f32; 3])) -> FluidParams 
     let mut params = FluidParams::new(
         2.0 * scene.volume.radius as f32,
         sph.support_factor as f32,
-        Water::from(sph),
+        water(sph),
         gravity,
         domain,
         (sph.wall_stiffness as f32, sph.wall_damping as f32),

@@ -141,7 +141,7 @@ fn still_water_neither_sinks_nor_stirs() {
     use vsph::scene::Scene;
     const N: usize = 16;
     let scene = Scene::default();
-    let water = vsph::sim::fluid::Water::from(&scene.sph);
+    let water = vsph::stages::sph::water(&scene.sph);
     let (s, g) = (3.0f32, 981.0f32);
     let eos = Compression::new(f64::from(g), f64::from(water.speed_of_sound), 7.0, f64::from(s), 2.0);
     let tops: Vec<ColumnTop> = (0..N * N)
@@ -221,7 +221,7 @@ fn a_standing_wave_keeps_airys_period() {
     use vsph::sim::forcing::ColumnLattice;
     let (nx, ny, s, depth, height) = (40usize, 16usize, 3.0f64, 60.0f64, 6.0f64);
     let scene = Scene::default();
-    let water = vsph::sim::fluid::Water::from(&scene.sph);
+    let water = vsph::stages::sph::water(&scene.sph);
     let g = scene.gravity_px();
     let length = nx as f64 * s;
     let k = std::f64::consts::TAU / length;
