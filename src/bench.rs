@@ -73,8 +73,7 @@ pub fn reconstruction(scene: &Scene, width: u32, height: u32, frames: u32) -> an
             frame_ms.iter_mut().zip(this_frame).for_each(|(all, ms)| all.push(ms));
         }
     }
-    let times =
-        stages.iter().zip(frame_ms).map(|(s, ms)| StageTime { stage: s.name(), ms_per_frame: median(ms) }).collect();
+    let times = names.iter().zip(frame_ms).map(|(&stage, ms)| StageTime { stage, ms_per_frame: median(ms) }).collect();
     Ok(BenchReport { width, height, frames, threads: rayon::current_num_threads(), times, volume_particles })
 }
 

@@ -123,7 +123,7 @@ impl Runner {
             }
             let mut out = Outbox::default();
             let start = Instant::now();
-            let name = self.stages[i].1.name();
+            let name = self.stages[i].0.stage;
             self.stages[i]
                 .1
                 .on_message(topic, frame, artifact, &mut out)
@@ -179,7 +179,7 @@ impl Runner {
             last(r)?;
             for i in 0..r.stages.len() {
                 let mut out = Outbox::default();
-                let name = r.stages[i].1.name();
+                let name = r.stages[i].0.stage;
                 r.stages[i].1.finish(&mut out).with_context(|| format!("stage {name}, end of input"))?;
                 r.emit(i, out)?;
             }
@@ -390,13 +390,10 @@ mod tests {
     use super::*;
     use crate::artifact::RgbImage;
 
-    /// Declared as sfs, writing clean's channel.
+    /// Run as sfs, writing clean's channel.
     struct Stray;
 
     impl Stage for Stray {
-        fn name(&self) -> &'static str {
-            "sfs"
-        }
         fn on_message(&mut self, _topic: &str, frame: u32, _artifact: &Artifact, out: &mut Outbox) -> Result<()> {
             out.push(topics::RECON_HEIGHT, frame, Artifact::Json(serde_json::json!({})));
             Ok(())

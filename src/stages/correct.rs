@@ -307,9 +307,6 @@ impl CorrectStage {
 }
 
 impl Stage for CorrectStage {
-    fn name(&self) -> &'static str {
-        "correct"
-    }
     fn on_message(&mut self, topic: &str, frame: u32, artifact: &Artifact, out: &mut Outbox) -> Result<()> {
         if topic == RECON_HEIGHT {
             let Artifact::Field(f) = artifact else { bail!("{topic} does not carry a field") };

@@ -23,9 +23,9 @@ pub fn stats_record(frame: u32, values: &[(&str, f64)]) -> Artifact {
     Artifact::Json(serde_json::json!({ "frame": frame, "stats": map }))
 }
 
-/// A processing stage.
+/// A processing stage. Its name and channels are its entry in `log::topics::PIPELINE`, which
+/// the runner holds beside it.
 pub trait Stage {
-    fn name(&self) -> &'static str;
     /// Handles one logged message of an input topic.
     fn on_message(&mut self, topic: &str, frame: u32, artifact: &Artifact, out: &mut Outbox) -> Result<()>;
     /// End of input: emit whatever waits for a later frame (nothing, for most stages).

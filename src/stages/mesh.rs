@@ -35,9 +35,6 @@ impl MeshStage {
 }
 
 impl Stage for MeshStage {
-    fn name(&self) -> &'static str {
-        "mesh"
-    }
     fn on_message(&mut self, topic: &str, frame: u32, artifact: &Artifact, out: &mut Outbox) -> Result<()> {
         if let Some(name) = solid_name(topic, SPH_SOLID_PREFIX) {
             let Artifact::Transform(t) = artifact else { bail!("{topic} does not carry a transform") };

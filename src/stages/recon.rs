@@ -79,9 +79,6 @@ pub fn sfs_params(s: &crate::scene::Sfs) -> sfs::SfsParams {
 }
 
 impl Stage for SfsStage {
-    fn name(&self) -> &'static str {
-        "sfs"
-    }
     fn on_message(&mut self, topic: &str, frame: u32, artifact: &Artifact, out: &mut Outbox) -> Result<()> {
         let img = as_image(artifact, topic)?;
         let (w, h) = (img.width as usize, img.height as usize);
@@ -123,9 +120,6 @@ pub fn clean_params(c: &crate::scene::Clean) -> clean::CleanParams {
 }
 
 impl Stage for CleanStage {
-    fn name(&self) -> &'static str {
-        "clean"
-    }
     fn on_message(&mut self, topic: &str, frame: u32, artifact: &Artifact, out: &mut Outbox) -> Result<()> {
         let f = as_field(artifact, topic)?;
         let raw = plane(f, "h", topic, frame)?;
@@ -176,9 +170,6 @@ impl Default for RemapStage {
 }
 
 impl Stage for RemapStage {
-    fn name(&self) -> &'static str {
-        "remap"
-    }
     fn on_message(&mut self, topic: &str, frame: u32, artifact: &Artifact, out: &mut Outbox) -> Result<()> {
         if topic == VIDEO_FRAME {
             self.0.left.insert(frame, as_image(artifact, topic)?.clone());
@@ -314,9 +305,6 @@ impl VelocityStage {
 }
 
 impl Stage for VelocityStage {
-    fn name(&self) -> &'static str {
-        "velocity"
-    }
     fn on_message(&mut self, topic: &str, frame: u32, artifact: &Artifact, out: &mut Outbox) -> Result<()> {
         let f = as_field(artifact, topic)?;
         let h = plane(f, "h", topic, frame)?.to_vec();
@@ -382,9 +370,6 @@ impl VolumeStage {
 }
 
 impl Stage for VolumeStage {
-    fn name(&self) -> &'static str {
-        "volume"
-    }
     fn on_message(&mut self, topic: &str, frame: u32, artifact: &Artifact, out: &mut Outbox) -> Result<()> {
         let f = as_field(artifact, topic)?.clone();
         if topic == RECON_HEIGHT {

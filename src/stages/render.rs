@@ -41,9 +41,6 @@ impl RenderStage {
 }
 
 impl Stage for RenderStage {
-    fn name(&self) -> &'static str {
-        "render"
-    }
     fn on_message(&mut self, topic: &str, frame: u32, artifact: &Artifact, out: &mut Outbox) -> Result<()> {
         if topic == RUN_INFO {
             let Artifact::Json(j) = artifact else { bail!("{topic} is not JSON") };

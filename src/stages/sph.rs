@@ -276,9 +276,6 @@ pub fn fluid_params(scene: &Scene, domain: ([f32; 3], [f32; 3])) -> FluidParams 
 }
 
 impl Stage for SphStage {
-    fn name(&self) -> &'static str {
-        "sph"
-    }
     fn on_message(&mut self, topic: &str, frame: u32, artifact: &Artifact, out: &mut Outbox) -> Result<()> {
         if topic == CORRECT_NUDGE {
             let Artifact::Field(f) = artifact else { bail!("{topic} does not carry a field") };
