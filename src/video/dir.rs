@@ -1,10 +1,9 @@
-//! A directory of still images, one frame per file, in name order.
+//! A directory of still images, one frame per file, in name order. Each file's size is read
+//! from its header and checked before it is decoded.
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result, bail};
-
-use super::{FrameSource, SourceFrame, rgb_of};
+use super::{FrameSource, Result, SourceFrame, VideoError, check_frame_size, rgb_of};
 
 const EXTENSIONS: &[&str] = &["png", "jpg", "jpeg", "pgm", "ppm", "pnm", "bmp"];
 
@@ -17,16 +16,17 @@ pub struct DirSource {
 
 impl DirSource {
     pub fn open(dir: &Path) -> Result<Self> {
+        let name = dir.display().to_string();
         let mut files = Vec::new();
-        for entry in std::fs::read_dir(dir).with_context(|| format!("cannot list {}", dir.display()))? {
-            let path = entry?.path();
+        for entry in std::fs::read_dir(dir).map_err(|e| VideoError::io(&name, e))? {
+            let path = entry.map_err(|e| VideoError::io(&name, e))?.path();
             let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
             if path.is_file() && EXTENSIONS.contains(&ext.as_str()) {
                 files.push(path);
             }
         }
         if files.is_empty() {
-            bail!("{} holds no images ({})", dir.display(), EXTENSIONS.join(", "));
+            return Err(VideoError::format(name, format!("holds no images ({})", EXTENSIONS.join(", "))));
         }
         files.sort();
         Ok(Self { dir: dir.to_path_buf(), files, next: 0, first_size: None })
@@ -47,19 +47,23 @@ impl FrameSource for DirSource {
             return Ok(None);
         };
         self.next += 1;
-        let img = image::open(path).with_context(|| format!("cannot decode image {}", path.display()))?;
-        let image = rgb_of(img);
+        let name = path.display().to_string();
+        let decode = |source| VideoError::Decode { input: name.clone(), source };
+        let (width, height) = image::image_dimensions(path).map_err(decode)?;
         match &self.first_size {
-            None => self.first_size = Some((image.width, image.height, path.clone())),
-            Some((w, h, first)) if (*w, *h) != (image.width, image.height) => bail!(
-                "{} is {}x{} but {} is {w}x{h}: all frames of a clip need one size",
-                path.display(),
-                image.width,
-                image.height,
-                first.display()
-            ),
+            None => check_frame_size(&name, width.into(), height.into())?,
+            Some((w, h, first)) if (*w, *h) != (width, height) => {
+                return Err(VideoError::FileSizeChanged {
+                    file: path.clone(),
+                    size: (width, height),
+                    first_file: first.clone(),
+                    first: (*w, *h),
+                });
+            }
             Some(_) => {}
         }
+        let image = rgb_of(image::open(path).map_err(decode)?);
+        self.first_size.get_or_insert((width, height, path.clone()));
         Ok(Some(SourceFrame { image, truth: Vec::new() }))
     }
 }

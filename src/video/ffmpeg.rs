@@ -4,9 +4,8 @@ use std::io::{BufRead, BufReader, Read};
 use std::path::Path;
 use std::process::{Child, ChildStdout, Command, Stdio};
 
-use anyhow::{Context, Result};
-
 use super::y4m::Y4mSource;
+use super::{Result, VideoError};
 
 /// Starts `ffmpeg` decoding `input` to a 4:4:4 Y4M stream on its stdout.
 pub fn open(input: &Path) -> Result<Y4mSource> {
@@ -18,17 +17,10 @@ pub fn open(input: &Path) -> Result<Y4mSource> {
         .stdout(Stdio::piped())
         .stderr(Stdio::inherit())
         .spawn()
-        .map_err(|e| {
-            anyhow::anyhow!(
-                "reading {} needs ffmpeg on PATH ({e}); install it (e.g. `apt-get install ffmpeg`) \
-                 or give a directory of PNG frames, a .y4m or a .gif",
-                input.display()
-            )
-        })?;
-    let stdout = child.stdout.take().context("ffmpeg has no stdout")?;
+        .map_err(|source| VideoError::NoFfmpeg { input: input.display().to_string(), source })?;
+    let stdout = child.stdout.take().expect("ffmpeg's stdout is piped");
     let pipe = Pipe { child, out: BufReader::new(stdout) };
     Y4mSource::from_reader(format!("{} (via ffmpeg)", input.display()), Box::new(pipe))
-        .with_context(|| format!("ffmpeg could not decode {}", input.display()))
 }
 
 /// ffmpeg's stdout; the process is reaped when the stream is dropped.

@@ -3,9 +3,7 @@
 
 use std::path::Path;
 
-use anyhow::{Result, bail};
-
-use super::{FrameSource, SourceFrame};
+use super::{FrameSource, Result, SourceFrame, VideoError};
 use crate::artifact::Artifact;
 use crate::log::codec::ChannelKind;
 use crate::log::reader::LogReader;
@@ -19,7 +17,9 @@ pub struct McapSource {
 
 impl McapSource {
     pub fn open(path: &Path, topic: Option<&str>) -> Result<Self> {
-        let log = LogReader::open(path)?;
+        let input = path.display().to_string();
+        let recording = |e: anyhow::Error| VideoError::Recording { input: input.clone(), source: e.into() };
+        let log = LogReader::open(path).map_err(recording)?;
         let kind = ChannelKind::Image;
         let topic = match topic {
             Some(t) => t.to_string(),
@@ -27,11 +27,14 @@ impl McapSource {
             None => match log.channels().into_iter().find(|c| kind.accepts(&c.schema_name, &c.message_encoding)) {
                 Some(c) => c.topic,
                 None => {
-                    bail!("{} has no image channel (foxglove.RawImage or foxglove.CompressedImage)", path.display())
+                    return Err(VideoError::format(
+                        input,
+                        "has no image channel (foxglove.RawImage or foxglove.CompressedImage)",
+                    ));
                 }
             },
         };
-        let msgs = log.read(&topic, &kind)?;
+        let msgs = log.read(&topic, &kind).map_err(recording)?;
         let fps = log.run_info().ok().map(|i| i.fps).or_else(|| {
             let raw = log.raw_messages(Some(&[topic.as_str()])).ok()?;
             let span = raw.last()?.log_time.checked_sub(raw.first()?.log_time)?;

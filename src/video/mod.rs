@@ -3,9 +3,13 @@
 //! A directory of images (PNG, JPEG, PGM/PPM, BMP, sorted by name), a `.y4m` file, an animated
 //! GIF, an image topic of an MCAP file (RawImage or CompressedImage), the built-in synthetic
 //! clips, or any other container through `ffmpeg` on PATH. Colour is kept (rgb8); the SFS stage
-//! takes luma from it. Every frame of a clip must have the size of the first.
+//! takes luma from it. Every frame of a clip must have the size of the first, and at most
+//! [`MAX_FRAME_PIXELS`] pixels: a header that claims more is refused before anything is
+//! allocated for it. Failures are [`VideoError`]s naming the input and, where there is one, the
+//! frame.
 
 mod dir;
+mod error;
 mod ffmpeg;
 mod gif;
 mod mcap_topic;
@@ -14,11 +18,12 @@ mod y4m;
 
 use std::path::Path;
 
-use anyhow::{Result, bail};
-
 use crate::artifact::{Artifact, RgbImage};
 
+pub use error::{MAX_FRAME_PIXELS, VideoError, check_frame_size};
 pub use synth::SynthSource;
+
+pub type Result<T, E = VideoError> = std::result::Result<T, E>;
 
 /// One input frame, with the truth channels of synthetic input.
 pub struct SourceFrame {
@@ -40,7 +45,7 @@ pub trait FrameSource {
 /// `/video/frame` or the first image channel), else through ffmpeg.
 pub fn open(input: &Path, topic: Option<&str>) -> Result<Box<dyn FrameSource>> {
     if !input.exists() {
-        bail!("input {} does not exist", input.display());
+        return Err(VideoError::Missing(input.to_path_buf()));
     }
     if input.is_dir() {
         return Ok(Box::new(dir::DirSource::open(input)?));
@@ -98,17 +103,12 @@ impl Selected {
             let size = (frame.image.width, frame.image.height);
             match self.size {
                 None if size.0 == 0 || size.1 == 0 => {
-                    bail!("{}: frame {index} is empty ({}x{})", self.describe(), size.0, size.1)
+                    return Err(VideoError::frame(self.describe(), index, format!("is empty ({}x{})", size.0, size.1)));
                 }
                 None => self.size = Some(size),
-                Some(s) if s != size => bail!(
-                    "{}: frame {index} is {}x{} but the first frame is {}x{}",
-                    self.describe(),
-                    size.0,
-                    size.1,
-                    s.0,
-                    s.1
-                ),
+                Some(first) if first != size => {
+                    return Err(VideoError::SizeChanged { input: self.describe(), frame: index, size, first });
+                }
                 Some(_) => {}
             }
             self.yielded += 1;

@@ -1,8 +1,6 @@
 //! The synthetic clips of [`crate::synth`] as a frame source, with their truth channels.
 
-use anyhow::Result;
-
-use super::{FrameSource, SourceFrame};
+use super::{FrameSource, Result, SourceFrame};
 use crate::artifact::Artifact;
 use crate::log::topics::{TRUTH_HEIGHT, TRUTH_VELOCITY};
 use crate::synth::SynthSpec;

@@ -1,13 +1,13 @@
 //! YUV4MPEG2 (`.y4m`) streams: the uncompressed format ffmpeg and most tools write, read from a
 //! file or from ffmpeg's stdout. 4:2:0, 4:2:2, 4:4:4 and mono, 8 bit, converted to RGB by
-//! BT.601 (limited range unless the header says `XCOLORRANGE=FULL`).
+//! BT.601 (limited range unless the header says `XCOLORRANGE=FULL`). The header is read as
+//! bytes: a size beyond [`super::MAX_FRAME_PIXELS`], a token that is not ASCII or a line longer
+//! than 4 KiB is refused, not decoded.
 
 use std::io::{BufRead, BufReader, Read};
 use std::path::Path;
 
-use anyhow::{Context, Result, bail};
-
-use super::{FrameSource, SourceFrame};
+use super::{FrameSource, Result, SourceFrame, VideoError, check_frame_size};
 use crate::artifact::RgbImage;
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -28,44 +28,56 @@ pub struct Y4mSource {
     index: u32,
 }
 
-fn read_line(r: &mut dyn BufRead, limit: usize) -> Result<Option<String>> {
+/// One header line without its newline, `None` at the end of the stream, `Some(Err(problem))`
+/// for a line that is too long, cut off or not ASCII.
+fn read_line(r: &mut dyn BufRead, limit: usize) -> std::io::Result<Option<Result<String, String>>> {
     let mut buf = Vec::new();
     let n = r.take(limit as u64).read_until(b'\n', &mut buf)?;
     if n == 0 {
         return Ok(None);
     }
     if buf.last() != Some(&b'\n') {
-        bail!("header line longer than {limit} bytes or cut off");
+        return Ok(Some(Err(format!("has a header line longer than {limit} bytes or cut off"))));
     }
     buf.pop();
-    Ok(Some(String::from_utf8_lossy(&buf).into_owned()))
+    if !buf.is_ascii() {
+        return Ok(Some(Err("has a header line that is not ASCII".into())));
+    }
+    Ok(Some(Ok(String::from_utf8(buf).expect("ASCII is UTF-8"))))
+}
+
+fn number<T: std::str::FromStr>(name: &str, what: &str, value: &str) -> Result<T> {
+    value.parse().map_err(|_| VideoError::format(name, format!("bad {what} `{value}` in the Y4M header")))
 }
 
 impl Y4mSource {
     pub fn open(path: &Path) -> Result<Self> {
-        let file = std::fs::File::open(path).with_context(|| format!("cannot open {}", path.display()))?;
-        Self::from_reader(path.display().to_string(), Box::new(BufReader::new(file)))
+        let name = path.display().to_string();
+        let file = std::fs::File::open(path).map_err(|e| VideoError::io(&name, e))?;
+        Self::from_reader(name, Box::new(BufReader::new(file)))
     }
 
     /// Reads the stream header from `reader`.
     pub fn from_reader(name: String, mut reader: Box<dyn BufRead>) -> Result<Self> {
-        let header = read_line(reader.as_mut(), 4096)
-            .with_context(|| format!("{name}: unreadable Y4M header"))?
-            .with_context(|| format!("{name}: empty stream"))?;
+        let header = match read_line(reader.as_mut(), 4096).map_err(|e| VideoError::io(&name, e))? {
+            None => return Err(VideoError::format(&name, "is an empty stream")),
+            Some(line) => line.map_err(|problem| VideoError::format(&name, problem))?,
+        };
         let mut tokens = header.split(' ');
         if tokens.next() != Some("YUV4MPEG2") {
-            bail!("{name} is not a YUV4MPEG2 stream");
+            return Err(VideoError::format(&name, "is not a YUV4MPEG2 stream"));
         }
-        let (mut width, mut height, mut fps, mut chroma, mut full_range) = (0, 0, None, Chroma::Sub(1, 1), false);
+        let (mut width, mut height, mut fps, mut chroma, mut full_range) = (0u32, 0u32, None, Chroma::Sub(1, 1), false);
         for t in tokens.filter(|t| !t.is_empty()) {
             let (tag, value) = t.split_at(1);
             match tag {
-                "W" => width = value.parse().with_context(|| format!("{name}: bad width {value}"))?,
-                "H" => height = value.parse().with_context(|| format!("{name}: bad height {value}"))?,
+                "W" => width = number(&name, "width", value)?,
+                "H" => height = number(&name, "height", value)?,
                 "F" => {
-                    let (n, d) = value.split_once(':').with_context(|| format!("{name}: bad rate {value}"))?;
-                    let (n, d): (f64, f64) = (n.parse()?, d.parse()?);
-                    fps = (n > 0.0 && d > 0.0).then_some(n / d);
+                    let rate = || VideoError::format(&name, format!("bad frame rate `{value}` in the Y4M header"));
+                    let (n, d) = value.split_once(':').ok_or_else(rate)?;
+                    let (n, d): (f64, f64) = (n.parse().map_err(|_| rate())?, d.parse().map_err(|_| rate())?);
+                    fps = (n > 0.0 && d > 0.0 && (n / d).is_finite()).then_some(n / d);
                 }
                 "C" => {
                     chroma = match value {
@@ -74,7 +86,10 @@ impl Y4mSource {
                         "444" => Chroma::Sub(0, 0),
                         "mono" => Chroma::Mono,
                         other => {
-                            bail!("{name}: unsupported Y4M colour space C{other} (8-bit 420, 422, 444, mono are read)")
+                            return Err(VideoError::format(
+                                &name,
+                                format!("unsupported Y4M colour space C{other} (8-bit 420, 422, 444, mono are read)"),
+                            ));
                         }
                     }
                 }
@@ -83,8 +98,9 @@ impl Y4mSource {
             }
         }
         if width == 0 || height == 0 {
-            bail!("{name}: Y4M header without a frame size");
+            return Err(VideoError::format(&name, "has a Y4M header without a frame size"));
         }
+        check_frame_size(&name, width.into(), height.into())?;
         Ok(Self { name, reader, width, height, fps, chroma, full_range, index: 0 })
     }
 
@@ -126,13 +142,14 @@ impl FrameSource for Y4mSource {
     }
 
     fn next_frame(&mut self) -> Result<Option<SourceFrame>> {
-        let Some(line) =
-            read_line(self.reader.as_mut(), 4096).with_context(|| format!("{}: frame {}", self.name, self.index))?
-        else {
-            return Ok(None);
+        let (name, index) = (self.name.clone(), self.index);
+        let frame_error = |problem: &str| VideoError::frame(&name, index, problem);
+        let line = match read_line(self.reader.as_mut(), 4096).map_err(|e| VideoError::io(&name, e))? {
+            None => return Ok(None),
+            Some(line) => line.map_err(|problem| frame_error(&problem))?,
         };
         if !line.starts_with("FRAME") {
-            bail!("{}: frame {} does not start with FRAME", self.name, self.index);
+            return Err(frame_error("does not start with FRAME"));
         }
         let (w, h) = (self.width as usize, self.height as usize);
         let chroma_len = match self.chroma {
@@ -140,7 +157,7 @@ impl FrameSource for Y4mSource {
             Chroma::Mono => 0,
         };
         let mut buf = vec![0u8; w * h + 2 * chroma_len];
-        self.reader.read_exact(&mut buf).with_context(|| format!("{}: frame {} is cut off", self.name, self.index))?;
+        self.reader.read_exact(&mut buf).map_err(|_| frame_error("is cut off"))?;
         let (y, rest) = buf.split_at(w * h);
         let (u, v) = rest.split_at(chroma_len);
         let data = self.to_rgb(y, u, v);
@@ -170,7 +187,30 @@ mod tests {
     fn cut_off_frame_is_an_error() {
         let s = b"YUV4MPEG2 W4 H4 F25:1 C420jpeg\nFRAME\n\x10\x10".to_vec();
         let mut src = Y4mSource::from_reader("clip.y4m".into(), Box::new(std::io::Cursor::new(s))).unwrap();
-        let e = format!("{:#}", src.next_frame().err().unwrap());
-        assert!(e.contains("clip.y4m: frame 0 is cut off"), "{e}");
+        let e = src.next_frame().err().unwrap().to_string();
+        assert_eq!(e, "clip.y4m: frame 0 is cut off");
+    }
+
+    fn header_error(header: &[u8]) -> String {
+        let mut s = header.to_vec();
+        s.extend_from_slice(b"\nFRAME\n");
+        match Y4mSource::from_reader("h.y4m".into(), Box::new(std::io::Cursor::new(s))) {
+            Ok(_) => panic!("{} was accepted", String::from_utf8_lossy(header)),
+            Err(e) => e.to_string(),
+        }
+    }
+
+    /// Headers found by a hostile run: a non-ASCII token once panicked (a split inside a
+    /// character), a 4294967295² frame overflowed the buffer size, 60000² aborted on allocation.
+    #[test]
+    fn hostile_headers_are_refused_by_name() {
+        assert_eq!(header_error("YUV4MPEG2 W4 H4 \u{e9}x".as_bytes()), "h.y4m: has a header line that is not ASCII");
+        let huge = header_error(b"YUV4MPEG2 W4294967295 H4294967295 C420");
+        assert!(huge.starts_with("h.y4m: frames of 4294967295x4294967295 px would need"), "{huge}");
+        assert!(header_error(b"YUV4MPEG2 W60000 H60000").contains("at most 16777216 pixels"));
+        assert_eq!(header_error(b"YUV4MPEG2 W99999999999 H4"), "h.y4m: bad width `99999999999` in the Y4M header");
+        assert_eq!(header_error(b"YUV4MPEG2 W4 H4 F1:x"), "h.y4m: bad frame rate `1:x` in the Y4M header");
+        assert_eq!(header_error(b"YUV4MPEG2 W4"), "h.y4m: has a Y4M header without a frame size");
+        assert_eq!(header_error(b"MPEG W4 H4"), "h.y4m: is not a YUV4MPEG2 stream");
     }
 }
