@@ -3,12 +3,65 @@
 //! The annotated default scene (`src/scene_default.toml`, printed by `vsph scene --default`) is
 //! the single source of every default: a user's file is laid over it key by key, unknown keys
 //! are refused by name, and [`Scene::validate`] names the key, the value and the allowed range
-//! of anything out of range ("sph.dt = -1: must be > 0").
+//! of anything out of range ("sph.dt = -1: must be > 0"). Failures are [`SceneError`]s that
+//! carry the key.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result, bail};
 use serde::{Deserialize, Serialize};
+
+pub type Result<T, E = SceneError> = std::result::Result<T, E>;
+
+/// Why a scene was refused; every variant but `Read` and `Syntax` names the key.
+#[derive(Debug, thiserror::Error)]
+pub enum SceneError {
+    #[error("cannot read scene {}", path.display())]
+    Read {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    /// An error in a scene file, with the file it was read from.
+    #[error("scene {}", path.display())]
+    InFile {
+        path: PathBuf,
+        #[source]
+        source: Box<SceneError>,
+    },
+    #[error("{0}")]
+    Syntax(String),
+    #[error("unknown key `{key}` (known here: {known})")]
+    UnknownKey { key: String, known: String },
+    #[error("{key} = {value}: expected a {expected}")]
+    WrongType { key: String, value: String, expected: &'static str },
+    /// A value the scene's types cannot hold (an unknown variant, a missing field).
+    #[error("{key}: {message}")]
+    Unreadable { key: String, message: String },
+    #[error("{key} = {value}: {rule}")]
+    OutOfRange { key: String, value: String, rule: String },
+    /// A key that the others make necessary is missing, or two keys conflict.
+    #[error("{key}: {rule}")]
+    Inconsistent { key: String, rule: String },
+}
+
+impl SceneError {
+    fn out_of_range(key: &str, value: impl std::fmt::Display, rule: impl Into<String>) -> Self {
+        Self::OutOfRange { key: key.to_string(), value: value.to_string(), rule: rule.into() }
+    }
+
+    /// The key the error is about, if it is about one.
+    pub fn key(&self) -> Option<&str> {
+        match self {
+            Self::InFile { source, .. } => source.key(),
+            Self::UnknownKey { key, .. }
+            | Self::WrongType { key, .. }
+            | Self::Unreadable { key, .. }
+            | Self::OutOfRange { key, .. }
+            | Self::Inconsistent { key, .. } => Some(key),
+            Self::Read { .. } | Self::Syntax(_) => None,
+        }
+    }
+}
 
 /// The annotated default scene.
 pub const DEFAULT_SCENE_TOML: &str = include_str!("scene_default.toml");
@@ -344,7 +397,7 @@ fn merge(base: &mut toml::Table, user: toml::Table, prefix: &str) -> Result<()> 
         }
         let Some(slot) = base.get_mut(&key) else {
             let known: Vec<&str> = base.keys().map(String::as_str).collect();
-            bail!("unknown key `{path}` (known here: {})", known.join(", "));
+            return Err(SceneError::UnknownKey { key: path, known: known.join(", ") });
         };
         match (slot, value) {
             (toml::Value::Table(b), toml::Value::Table(u)) if !REPLACED_WHOLE.contains(&path.as_str()) => {
@@ -352,7 +405,9 @@ fn merge(base: &mut toml::Table, user: toml::Table, prefix: &str) -> Result<()> 
             }
             (slot @ toml::Value::Float(_), toml::Value::Integer(i)) => *slot = toml::Value::Float(i as f64),
             (slot, value) if slot.same_type(&value) => *slot = value,
-            (slot, value) => bail!("{path} = {value}: expected a {}", slot.type_str()),
+            (slot, value) => {
+                return Err(SceneError::WrongType { key: path, value: value.to_string(), expected: slot.type_str() });
+            }
         }
     }
     Ok(())
@@ -374,13 +429,13 @@ impl Scene {
     pub fn from_toml_str(text: &str) -> Result<Self> {
         let mut base: toml::Table = DEFAULT_SCENE_TOML.parse().expect("default scene parses");
         let user: toml::Table = text.parse().map_err(|e: toml::de::Error| {
-            anyhow::anyhow!("{}", e.to_string().lines().next().unwrap_or("invalid TOML").trim())
+            SceneError::Syntax(e.to_string().lines().next().unwrap_or("invalid TOML").trim().to_string())
         })?;
         merge(&mut base, user, "")?;
         let de = toml::Value::Table(base);
         let scene: Scene = serde_path_to_error::deserialize(de).map_err(|e| {
-            let path = e.path().to_string();
-            anyhow::anyhow!("{path}: {}", e.into_inner().message())
+            let key = e.path().to_string();
+            SceneError::Unreadable { key, message: e.into_inner().message().to_string() }
         })?;
         scene.validate()?;
         Ok(scene)
@@ -388,8 +443,9 @@ impl Scene {
 
     /// Reads and validates a scene file.
     pub fn from_file(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).with_context(|| format!("cannot read scene {}", path.display()))?;
-        Self::from_toml_str(&text).with_context(|| format!("scene {}", path.display()))
+        let text =
+            std::fs::read_to_string(path).map_err(|source| SceneError::Read { path: path.to_path_buf(), source })?;
+        Self::from_toml_str(&text).map_err(|e| SceneError::InFile { path: path.to_path_buf(), source: Box::new(e) })
     }
 
     /// The complete scene as TOML (every key, defaults included).
@@ -447,7 +503,11 @@ impl Scene {
         c.range("sph.contact_beta", p.contact_beta, 0.0, 1.0);
         c.range("sph.contact_distance", p.contact_distance, 0.0, 2.0);
         if self.video.fps.is_finite() && p.dt.is_finite() && p.dt > 1.0 / self.video.fps {
-            c.fail(format!("sph.dt = {}: must not exceed one frame (1/video.fps = {})", p.dt, 1.0 / self.video.fps));
+            c.fail(SceneError::out_of_range(
+                "sph.dt",
+                p.dt,
+                format!("must not exceed one frame (1/video.fps = {})", 1.0 / self.video.fps),
+            ));
         }
         let co = &self.correct;
         c.at_least("correct.icp_max_iterations", co.icp_max_iterations.into(), 1.0);
@@ -469,40 +529,55 @@ impl Scene {
         let r = &self.render;
         c.range("render.scale", r.scale, 0.01, 16.0);
         c.range("render.fov_deg", r.fov_deg, 1.0, 179.0);
+        for (k, values) in [("render.eye", r.eye), ("render.target", r.target)] {
+            values.iter().for_each(|&x| c.finite(k, x));
+        }
+        if r.eye == r.target {
+            c.inconsistent("render.eye", "must differ from render.target (the camera looks from eye to target)");
+        }
         for (i, solid) in self.solids.iter().enumerate() {
             let key = |k: &str| format!("solid[{i}].{k}");
             if solid.name.is_empty()
                 || !solid.name.chars().all(|ch| ch.is_ascii_alphanumeric() || ch == '_' || ch == '-')
             {
-                c.fail(format!(
-                    "{} = {:?}: must be a non-empty name of letters, digits, _ or -",
-                    key("name"),
-                    solid.name
+                c.fail(SceneError::out_of_range(
+                    &key("name"),
+                    format!("{:?}", solid.name),
+                    "must be a non-empty name of letters, digits, _ or -",
                 ));
             }
             c.positive(&key("relative_density"), solid.relative_density);
             match solid.shape {
                 SolidShape::Box => match solid.size {
                     Some(size) => size.iter().for_each(|&e| c.positive(&key("size"), e)),
-                    None => c.fail(format!("{}: a box needs size = [x, y, z]", key("size"))),
+                    None => c.inconsistent(key("size"), "a box needs size = [x, y, z]"),
                 },
                 SolidShape::Sphere => match solid.radius {
                     Some(radius) => c.positive(&key("radius"), radius),
-                    None => c.fail(format!("{}: a sphere needs radius", key("radius"))),
+                    None => c.inconsistent(key("radius"), "a sphere needs radius"),
                 },
                 SolidShape::Mesh => {
                     if solid.path.is_none() {
-                        c.fail(format!("{}: a mesh solid needs path = \"file.obj\"", key("path")));
+                        c.inconsistent(key("path"), "a mesh solid needs path = \"file.obj\"");
                     }
                 }
             }
-            for (k, values) in [("position", solid.position), ("velocity", solid.velocity)] {
+            for (k, values) in [
+                ("position", solid.position),
+                ("velocity", solid.velocity),
+                ("orientation_deg", solid.orientation_deg),
+                ("angular_velocity", solid.angular_velocity),
+            ] {
                 values.iter().for_each(|&x| c.finite(&key(k), x));
             }
         }
         for (i, a) in self.solids.iter().enumerate() {
             if self.solids[..i].iter().any(|b| b.name == a.name) {
-                c.fail(format!("solid[{i}].name = {:?}: two solids have this name", a.name));
+                c.fail(SceneError::out_of_range(
+                    &format!("solid[{i}].name"),
+                    format!("{:?}", a.name),
+                    "two solids have this name",
+                ));
             }
         }
         c.finish()
@@ -512,41 +587,44 @@ impl Scene {
 /// Collects range violations; the first one becomes the error.
 #[derive(Default)]
 struct Checks {
-    errors: Vec<String>,
+    errors: Vec<SceneError>,
 }
 
 impl Checks {
-    fn fail(&mut self, msg: String) {
-        self.errors.push(msg);
+    fn fail(&mut self, e: SceneError) {
+        self.errors.push(e);
+    }
+    fn inconsistent(&mut self, key: impl Into<String>, rule: impl Into<String>) {
+        self.fail(SceneError::Inconsistent { key: key.into(), rule: rule.into() });
     }
     fn finite(&mut self, key: &str, v: f64) {
         if !v.is_finite() {
-            self.fail(format!("{key} = {v}: must be a finite number"));
+            self.fail(SceneError::out_of_range(key, v, "must be a finite number"));
         }
     }
     fn positive(&mut self, key: &str, v: f64) {
         if !(v.is_finite() && v > 0.0) {
-            self.fail(format!("{key} = {v}: must be > 0"));
+            self.fail(SceneError::out_of_range(key, v, "must be > 0"));
         }
     }
     fn at_least(&mut self, key: &str, v: f64, min: f64) {
         if !(v.is_finite() && v >= min) {
-            self.fail(format!("{key} = {v}: must be >= {min}"));
+            self.fail(SceneError::out_of_range(key, v, format!("must be >= {min}")));
         }
     }
     fn range(&mut self, key: &str, v: f64, lo: f64, hi: f64) {
         if !(v.is_finite() && v >= lo && v <= hi) {
-            self.fail(format!("{key} = {v}: must be in [{lo}, {hi}]"));
+            self.fail(SceneError::out_of_range(key, v, format!("must be in [{lo}, {hi}]")));
         }
     }
     fn odd(&mut self, key: &str, v: u32) {
         if v.is_multiple_of(2) {
-            self.fail(format!("{key} = {v}: must be an odd number >= 1"));
+            self.fail(SceneError::out_of_range(key, v, "must be an odd number >= 1"));
         }
     }
     fn finish(self) -> Result<()> {
         match self.errors.into_iter().next() {
-            Some(e) => bail!("{e}"),
+            Some(e) => Err(e),
             None => Ok(()),
         }
     }
@@ -595,5 +673,18 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("unknown field `colour`"), "{e}");
+    }
+
+    /// Scenes a hostile run got past validation: a NaN eye, an eye on the target (every frame
+    /// sky), a NaN orientation (later a misleading "NaN in particle attribute x").
+    #[test]
+    fn validation_names_the_camera_and_orientation_keys() {
+        let key = |toml: &str| Scene::from_toml_str(toml).unwrap_err().key().map(str::to_string);
+        assert_eq!(key("[render]\neye = [nan, 0.0, 1.0]\n").as_deref(), Some("render.eye"));
+        assert_eq!(key("[render]\neye = [1.0, 2.0, 3.0]\ntarget = [1.0, 2.0, 3.0]\n").as_deref(), Some("render.eye"));
+        let solid = "[[solid]]\nname = \"b\"\nshape = \"sphere\"\nradius = 2.0\nrelative_density = 0.5\nposition = [0.0, 0.0, 0.0]\n";
+        let e = Scene::from_toml_str(&format!("{solid}orientation_deg = [0.0, nan, 0.0]\n")).unwrap_err();
+        assert_eq!(e.to_string(), "solid[0].orientation_deg = NaN: must be a finite number");
+        assert_eq!(key("[sph]\ndt = 0.5\n").as_deref(), Some("sph.dt"));
     }
 }

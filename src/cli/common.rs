@@ -56,7 +56,7 @@ pub fn parse_finite(s: &str) -> Result<f64, String> {
 }
 
 pub fn load_scene(path: Option<&Path>) -> Result<Scene> {
-    path.map_or_else(|| Ok(Scene::default()), Scene::from_file)
+    Ok(path.map_or_else(|| Ok(Scene::default()), Scene::from_file)?)
 }
 
 pub fn report_animation(a: &vsph::render::animation::Animation, dir: &Path) {

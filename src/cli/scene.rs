@@ -1,9 +1,10 @@
-//! `vsph scene`: the annotated default scene, or a scene file checked and printed complete.
+//! `vsph scene`: the annotated default scene, or a scene file checked (its values and its
+//! solids' mesh files) and printed complete.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use clap::Args;
 
 use vsph::scene::{DEFAULT_SCENE_TOML, Scene};
@@ -20,7 +21,12 @@ pub struct SceneArgs {
 
 pub fn run(a: SceneArgs) -> Result<ExitCode> {
     match a.check {
-        Some(path) => print!("{}", Scene::from_file(&path)?.to_toml()),
+        Some(path) => {
+            let scene = Scene::from_file(&path)?;
+            // The solids' mesh files are read, as a recording would.
+            vsph::stages::solid_specs(&scene).with_context(|| format!("scene {}", path.display()))?;
+            print!("{}", scene.to_toml());
+        }
         None => print!("{DEFAULT_SCENE_TOML}"),
     }
     Ok(ExitCode::SUCCESS)

@@ -1,6 +1,6 @@
 //! The SPH simulation (paper §5.1–5.2): kernels (`kernels`), the uniform-grid neighbour
 //! search (`grid`), the weakly compressible fluid with its walls (`fluid`), rigid solids coupled
-//! to it two ways (`solid`), the first water placed around them (`placement`), the column
+//! to it two ways (`solid`, with OBJ meshes from `obj`), the first water placed around them (`placement`), the column
 //! forcing of the coupling (`forcing`) and the surface gauges (`gauge`); the `sph` stage that
 //! runs them is `crate::stages::sph`.
 
@@ -9,5 +9,6 @@ pub mod forcing;
 pub mod gauge;
 pub mod grid;
 pub mod kernels;
+pub mod obj;
 pub mod placement;
 pub mod solid;

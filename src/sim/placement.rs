@@ -175,6 +175,7 @@ impl SampleCells {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::sim::solid::Shape;
 
     /// A flat 60×60 px pool, 3 px columns of particles 3 px apart up to z = −1.5 (its surface
     /// at 0), with a 30×30×18 px box turned 10° about z, centred at (31, 29, z).
@@ -190,11 +191,11 @@ mod tests {
         let n = position.len();
         let volume =
             ParticleSet { id: (0..n as u32).collect(), position, velocity: vec![[0.0; 3]; n], ..Default::default() };
-        let toml = format!(
-            "[[solid]]\nname = \"b\"\nshape = \"box\"\nsize = [30.0, 30.0, 18.0]\nrelative_density = 0.5\nposition = [31.0, 29.0, {z}]\norientation_deg = [0.0, 0.0, 10.0]\n"
-        );
-        let scene = crate::scene::Scene::from_toml_str(&toml).unwrap();
-        (volume, RigidBody::sample(&scene.solids[0], 3.0, 1000.0, 1.0).unwrap())
+        let solid = crate::sim::solid::SolidSpec {
+            orientation_deg: [0.0, 0.0, 10.0],
+            ..crate::sim::solid::SolidSpec::at_rest(Shape::Box { size: [30.0, 30.0, 18.0] }, 0.5, [31.0, 29.0, z])
+        };
+        (volume, RigidBody::sample(&solid, 3.0, 1000.0, 1.0))
     }
 
     #[test]

@@ -1,5 +1,5 @@
-//! Rigid solids (paper §5.2): a `[[solid]]` (box, sphere, or a closed triangle mesh from an OBJ
-//! file) is sampled into particles at the fluid's spacing 2R on a lattice centred on the shape; its rigid state is the centroid x_o (eq. 13), velocity v_o, orientation quaternion and
+//! Rigid solids (paper §5.2): a solid ([`SolidSpec`]: a box, a sphere, or a closed triangle
+//! mesh from an OBJ file, `sim::obj`) is sampled into particles at the fluid's spacing 2R on a lattice centred on the shape; its rigid state is the centroid x_o (eq. 13), velocity v_o, orientation quaternion and
 //! angular velocity ω, with the inertia tensor from the samples, I = m_s Σ (|q|²E − q qᵀ) (the
 //! tensor form of eq. 14, whose printed qᵀq is its trace). The samples are re-placed rigidly
 //! from x_o, the orientation and their stored offsets every step, so the shape is kept exactly.
@@ -22,10 +22,55 @@
 //! weight carried by the impulses; with both changed, 0.344 / 0.509 / 0.807 with the fluid's
 //! pressure carrying 99–101.5 % (tests/suite/sph_solids.rs, measured against the level by volume).
 
-use anyhow::{Context, Result, bail};
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 
-use crate::scene::{Solid, SolidShape};
+pub use super::obj::ObjMesh;
+
+/// A solid's shape, centred on its centre in the body frame (a mesh's centre is the middle of
+/// its bounding box).
+#[derive(Clone, Debug, PartialEq)]
+pub enum Shape {
+    /// Edge lengths along the body axes [px].
+    Box {
+        size: [f64; 3],
+    },
+    Sphere {
+        radius: f64,
+    },
+    Mesh(ObjMesh),
+}
+
+/// A solid as the simulation takes it: its shape, density and initial state.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SolidSpec {
+    pub name: String,
+    pub shape: Shape,
+    /// Density over the fluid's rest density.
+    pub relative_density: f64,
+    /// Initial centre [px].
+    pub position: [f64; 3],
+    /// Initial roll, pitch, yaw [deg].
+    pub orientation_deg: [f64; 3],
+    /// Initial velocity [px/s].
+    pub velocity: [f64; 3],
+    /// Initial angular velocity [rad/s].
+    pub angular_velocity: [f64; 3],
+}
+
+impl SolidSpec {
+    /// A solid named `solid`, at rest and unrotated at `position`.
+    pub fn at_rest(shape: Shape, relative_density: f64, position: [f64; 3]) -> Self {
+        Self {
+            name: "solid".into(),
+            shape,
+            relative_density,
+            position,
+            orientation_deg: [0.0; 3],
+            velocity: [0.0; 3],
+            angular_velocity: [0.0; 3],
+        }
+    }
+}
 
 /// Whether a body-frame point lies inside a shape.
 type Inside = Box<dyn Fn(&Vector3<f64>) -> bool>;
@@ -54,20 +99,15 @@ pub struct RigidBody {
 impl RigidBody {
     /// Samples `solid` at `spacing` [px] in a fluid of rest density ρ₀ whose particles weigh
     /// `fluid_mass`.
-    pub fn sample(solid: &Solid, spacing: f64, rest_density: f64, fluid_mass: f32) -> Result<Self> {
-        let (extent, inside): (Vector3<f64>, Inside) = match solid.shape {
-            SolidShape::Box => {
-                let s = Vector3::from(solid.size.unwrap_or([0.0; 3]));
+    pub fn sample(solid: &SolidSpec, spacing: f64, rest_density: f64, fluid_mass: f32) -> Self {
+        let (extent, inside): (Vector3<f64>, Inside) = match &solid.shape {
+            &Shape::Box { size } => {
+                let s = Vector3::from(size);
                 (s / 2.0, Box::new(move |p: &Vector3<f64>| (0..3).all(|k| p[k].abs() <= s[k] / 2.0)))
             }
-            SolidShape::Sphere => {
-                let r = solid.radius.unwrap_or(0.0);
-                (Vector3::repeat(r), Box::new(move |p: &Vector3<f64>| p.norm() <= r))
-            }
-            SolidShape::Mesh => {
-                let path = solid.path.as_deref().unwrap_or("");
-                let mesh =
-                    ObjMesh::read(std::path::Path::new(path)).with_context(|| format!("solid `{}`", solid.name))?;
+            &Shape::Sphere { radius: r } => (Vector3::repeat(r), Box::new(move |p: &Vector3<f64>| p.norm() <= r)),
+            Shape::Mesh(mesh) => {
+                let mesh = mesh.clone();
                 let (lo, hi) = mesh.bounds();
                 let centre = (lo + hi) / 2.0;
                 ((hi - lo) / 2.0, Box::new(move |p: &Vector3<f64>| mesh.contains(&(p + centre))))
@@ -104,7 +144,7 @@ impl RigidBody {
             .fold(Matrix3::zeros(), |acc, q| acc + m * (Matrix3::identity() * q.norm_squared() - q * q.transpose()));
         let psi = vec![fluid_mass; offsets.len()];
         let [roll, pitch, yaw] = solid.orientation_deg.map(f64::to_radians);
-        Ok(Self {
+        Self {
             name: solid.name.clone(),
             offsets,
             psi,
@@ -116,7 +156,7 @@ impl RigidBody {
             angular_velocity: Vector3::from(solid.angular_velocity),
             force: Vector3::zeros(),
             torque: Vector3::zeros(),
-        })
+        }
     }
 
     /// Sample positions in the world.
@@ -184,123 +224,13 @@ impl RigidBody {
     }
 }
 
-/// A closed triangle mesh read from a Wavefront OBJ file (`v` and `f` records; polygons as
-/// fans; `a/b/c` and negative indices accepted).
-#[derive(Clone, Debug, PartialEq)]
-pub struct ObjMesh {
-    pub vertices: Vec<Vector3<f64>>,
-    pub triangles: Vec<[usize; 3]>,
-}
-
-impl ObjMesh {
-    pub fn read(path: &std::path::Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).with_context(|| format!("cannot read mesh {}", path.display()))?;
-        Self::parse(&text).with_context(|| format!("mesh {}", path.display()))
-    }
-
-    pub fn parse(text: &str) -> Result<Self> {
-        let (mut vertices, mut triangles) = (Vec::new(), Vec::new());
-        for (n, line) in text.lines().enumerate() {
-            let mut it = line.split_whitespace();
-            match it.next() {
-                Some("v") => {
-                    let c: Vec<f64> = it
-                        .take(3)
-                        .map(str::parse)
-                        .collect::<Result<_, _>>()
-                        .with_context(|| format!("line {}: bad vertex", n + 1))?;
-                    if c.len() != 3 || c.iter().any(|v| !v.is_finite()) {
-                        bail!("line {}: a vertex needs three finite coordinates", n + 1);
-                    }
-                    vertices.push(Vector3::new(c[0], c[1], c[2]));
-                }
-                Some("f") => {
-                    let idx: Vec<usize> = it
-                        .map(|t| {
-                            let i: i64 = t
-                                .split('/')
-                                .next()
-                                .unwrap_or("")
-                                .parse()
-                                .with_context(|| format!("line {}: bad face index `{t}`", n + 1))?;
-                            let k = if i < 0 { vertices.len() as i64 + i } else { i - 1 };
-                            if k < 0 || k as usize >= vertices.len() {
-                                bail!("line {}: face index {i} has no vertex", n + 1);
-                            }
-                            Ok(k as usize)
-                        })
-                        .collect::<Result<_>>()?;
-                    if idx.len() < 3 {
-                        bail!("line {}: a face needs three vertices", n + 1);
-                    }
-                    for k in 1..idx.len() - 1 {
-                        triangles.push([idx[0], idx[k], idx[k + 1]]);
-                    }
-                }
-                _ => {}
-            }
-        }
-        if triangles.is_empty() {
-            bail!("no faces");
-        }
-        Ok(Self { vertices, triangles })
-    }
-
-    pub fn bounds(&self) -> (Vector3<f64>, Vector3<f64>) {
-        let lo = self.vertices.iter().fold(Vector3::repeat(f64::INFINITY), |a, v| a.inf(v));
-        let hi = self.vertices.iter().fold(Vector3::repeat(f64::NEG_INFINITY), |a, v| a.sup(v));
-        (lo, hi)
-    }
-
-    /// Whether `p` is inside: an odd number of crossings of a ray from `p` (Möller–Trumbore; the
-    /// ray leans off the axes so that it misses edges and vertices of axis-aligned meshes).
-    pub fn contains(&self, p: &Vector3<f64>) -> bool {
-        let dir = Vector3::new(1.0, 0.000_123_7, 0.000_271_3).normalize();
-        let mut crossings = 0;
-        for t in &self.triangles {
-            let [a, b, c] = t.map(|i| self.vertices[i]);
-            let (e1, e2) = (b - a, c - a);
-            let h = dir.cross(&e2);
-            let det = e1.dot(&h);
-            if det.abs() < 1e-12 {
-                continue;
-            }
-            let s = p - a;
-            let u = s.dot(&h) / det;
-            let q = s.cross(&e1);
-            let v = dir.dot(&q) / det;
-            if u < 0.0 || v < 0.0 || u + v > 1.0 {
-                continue;
-            }
-            if e2.dot(&q) / det > 0.0 {
-                crossings += 1;
-            }
-        }
-        crossings % 2 == 1
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    const CUBE: &str = "v -1 -1 -1\nv 1 -1 -1\nv 1 1 -1\nv -1 1 -1\nv -1 -1 1\nv 1 -1 1\nv 1 1 1\nv -1 1 1\n\
-        f 1 3 2\nf 1 4 3\nf 5 6 7\nf 5 7 8\nf 1 2 6\nf 1 6 5\nf 2 3 7\nf 2 7 6\nf 3 4 8\nf 3 8 7\nf 4 1 5\nf 4 5 8\n";
-
-    #[test]
-    fn obj_cube_volume_and_inside() {
-        let m = ObjMesh::parse(CUBE).unwrap();
-        assert!(m.contains(&Vector3::new(0.3, -0.2, 0.9)));
-        assert!(!m.contains(&Vector3::new(1.2, 0.0, 0.0)));
-        assert!(!m.contains(&Vector3::new(0.0, 0.0, -1.5)));
-        assert!(ObjMesh::parse("v 0 0 0\nf 1 2 3\n").is_err());
-    }
+    use crate::sim::obj::tests::CUBE;
 
     #[test]
     fn a_mesh_box_samples_like_a_box() {
-        let dir = std::env::temp_dir().join("vsph-obj-test");
-        std::fs::create_dir_all(&dir).unwrap();
-        let obj = dir.join("cube.obj");
         // A 15 px cube.
         let scaled: String = CUBE
             .lines()
@@ -312,17 +242,10 @@ mod tests {
                 None => format!("{l}\n"),
             })
             .collect();
-        std::fs::write(&obj, scaled).unwrap();
-        let toml = |shape: &str| {
-            format!(
-                "[[solid]]\nname = \"c\"\nshape = \"{shape}\"\nsize = [15.0, 15.0, 15.0]\npath = {:?}\nrelative_density = 0.5\nposition = [0.0, 0.0, 0.0]\n",
-                obj.display().to_string()
-            )
-        };
-        let mesh = crate::scene::Scene::from_toml_str(&toml("mesh")).unwrap();
-        let cube = crate::scene::Scene::from_toml_str(&toml("box")).unwrap();
-        let a = RigidBody::sample(&mesh.solids[0], 3.0, 1000.0, 1.0).unwrap();
-        let b = RigidBody::sample(&cube.solids[0], 3.0, 1000.0, 1.0).unwrap();
+        let spec = |shape| SolidSpec { name: "c".into(), ..SolidSpec::at_rest(shape, 0.5, [0.0; 3]) };
+        let mesh = ObjMesh::parse(&scaled).unwrap();
+        let a = RigidBody::sample(&spec(Shape::Mesh(mesh)), 3.0, 1000.0, 1.0);
+        let b = RigidBody::sample(&spec(Shape::Box { size: [15.0; 3] }), 3.0, 1000.0, 1.0);
         assert_eq!(a.offsets.len(), 125);
         assert_eq!(a.offsets, b.offsets);
         assert!((a.mass - b.mass).abs() < 1e-6 * b.mass);

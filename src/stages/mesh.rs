@@ -28,7 +28,7 @@ impl MeshStage {
         Ok(Self {
             params: SurfaceParams::new(scene),
             corrected: scene.correct.enabled && scene.correct.mode == crate::scene::CorrectMode::Replace,
-            bodies: scene.solids.iter().map(body_mesh).collect::<Result<_>>()?,
+            bodies: super::solid_specs(scene)?.iter().map(body_mesh).collect(),
             first_state_seen: false,
         })
     }

@@ -9,16 +9,19 @@
 //! - `recon`: sfs, clean, remap, velocity, volume (paper §4);
 //! - `sph`: the SPH simulation with solids (§5.1–5.2);
 //! - `correct`: the coupling to the video (§5.3);
-//! - `mesh`, `render`: surfaces and the rendered animation (§5.4).
+//! - `mesh`, `render`: surfaces and the rendered animation (§5.4);
+//! - `solids`: the scene's `[[solid]]` tables as the simulation's solids (§5.2).
 
 pub mod correct;
 mod interface;
 pub mod mesh;
 pub mod recon;
 pub mod render;
+mod solids;
 pub mod sph;
 
 pub use interface::{Outbox, Stage, stats_record};
+pub use solids::{SolidError, solid_spec, solid_specs};
 
 use anyhow::{Result, bail};
 

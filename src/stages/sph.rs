@@ -70,8 +70,8 @@ impl SphStage {
             ([lo[0] - radius, lo[1] - radius, lo[2] - radius], [hi[0] + radius, hi[1] + radius, hi[2] + radius]);
         let params = fluid_params(&self.scene, domain);
         let (spacing, rho0, mass) = (f64::from(params.spacing), f64::from(params.rest_density), params.mass);
-        let bodies =
-            self.scene.solids.iter().map(|s| RigidBody::sample(s, spacing, rho0, mass)).collect::<Result<Vec<_>>>()?;
+        let bodies: Vec<RigidBody> =
+            super::solid_specs(&self.scene)?.iter().map(|s| RigidBody::sample(s, spacing, rho0, mass)).collect();
         // The solids displace the water; what their clearance takes is laid back beside them.
         let mut placed = place(p, &bodies, params.spacing, 4.0 * params.kernels.h);
         let state = FluidState::with_ids(

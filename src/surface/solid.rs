@@ -2,12 +2,10 @@
 //! an OBJ solid's own triangles, all in the body frame (centred on the shape's centre, as
 //! `sim::solid` places the body), moved each frame by the body's pose from `/sph/solid/<name>`.
 
-use anyhow::{Context, Result};
 use nalgebra::{Point3, Quaternion, Translation3, UnitQuaternion, Vector3};
 
 use crate::artifact::{RigidTransform, TriMesh};
-use crate::scene::{Solid, SolidShape};
-use crate::sim::solid::ObjMesh;
+use crate::sim::solid::{Shape, SolidSpec};
 
 /// Warm wood colour of the solids.
 pub const SOLID: [f32; 4] = [0.8, 0.55, 0.3, 1.0];
@@ -16,20 +14,18 @@ pub const SOLID: [f32; 4] = [0.8, 0.55, 0.3, 1.0];
 const SPHERE_RINGS: usize = 24;
 
 /// The mesh of `solid` in its body frame (outward-facing triangles).
-pub fn body_mesh(solid: &Solid) -> Result<TriMesh> {
-    let (vertices, triangles) = match solid.shape {
-        SolidShape::Box => box_mesh(solid.size.unwrap_or([0.0; 3])),
-        SolidShape::Sphere => sphere_mesh(solid.radius.unwrap_or(0.0)),
-        SolidShape::Mesh => {
-            let path = solid.path.as_deref().unwrap_or("");
-            let obj = ObjMesh::read(std::path::Path::new(path)).with_context(|| format!("solid `{}`", solid.name))?;
+pub fn body_mesh(solid: &SolidSpec) -> TriMesh {
+    let (vertices, triangles) = match &solid.shape {
+        &Shape::Box { size } => box_mesh(size),
+        &Shape::Sphere { radius } => sphere_mesh(radius),
+        Shape::Mesh(obj) => {
             let (lo, hi) = obj.bounds();
             let centre = (lo + hi) / 2.0;
             let v = obj.vertices.iter().map(|p| (p - centre).map(|c| c as f32).into()).collect();
             (v, obj.triangles.iter().map(|t| t.map(|i| i as u32)).collect())
         }
     };
-    Ok(TriMesh { name: solid.name.clone(), vertices, triangles, color: SOLID })
+    TriMesh { name: solid.name.clone(), vertices, triangles, color: SOLID }
 }
 
 fn box_mesh(size: [f64; 3]) -> (Vec<[f32; 3]>, Vec<[u32; 3]>) {

@@ -5,7 +5,8 @@ use nalgebra::Vector3;
 use vsph::artifact::{RigidTransform, TriMesh};
 use vsph::render::camera::Camera;
 use vsph::render::raster::{MATTE, WATER, render_scene};
-use vsph::scene::{Scene, Solid, SolidShape};
+use vsph::scene::Scene;
+use vsph::sim::solid::{Shape, SolidSpec};
 use vsph::surface::solid::{body_mesh, posed};
 
 const W: u32 = 352;
@@ -23,25 +24,14 @@ fn plane() -> TriMesh {
 }
 
 fn boxed(centre: [f64; 3], size: [f64; 3]) -> TriMesh {
-    let solid = Solid {
-        name: "box".into(),
-        shape: SolidShape::Box,
-        size: Some(size),
-        radius: None,
-        path: None,
-        relative_density: 0.5,
-        position: centre,
-        orientation_deg: [0.0; 3],
-        velocity: [0.0; 3],
-        angular_velocity: [0.0; 3],
-    };
+    let solid = SolidSpec { name: "box".into(), ..SolidSpec::at_rest(Shape::Box { size }, 0.5, centre) };
     let t = RigidTransform {
         parent: "world".into(),
         child: "box".into(),
         translation: centre,
         rotation: [0.0, 0.0, 0.0, 1.0],
     };
-    posed(&body_mesh(&solid).unwrap(), &t)
+    posed(&body_mesh(&solid), &t)
 }
 
 /// Area of the convex hull of `p` (monotone chain).

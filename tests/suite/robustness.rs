@@ -64,6 +64,20 @@ fn bad_scenes_are_refused_naming_key_and_range() {
     assert_clean_error(&vsph(&dir, &["record", "--scene", "syntax.toml"]), "syntax.toml");
     assert_clean_error(&vsph(&dir, &["scene", "--check", "range.toml"]), "sph.dt = -1");
     assert_clean_error(&vsph(&dir, &["record", "--until", "nope"]), "unknown stage `nope`");
+    // A mesh solid's file is read by the check, as by a recording.
+    let mesh = |path: &str| {
+        format!(
+            "[[solid]]\nname = \"m\"\nshape = \"mesh\"\npath = \"{path}\"\nrelative_density = 0.5\nposition = [1.0, 1.0, 1.0]\n"
+        )
+    };
+    std::fs::write(dir.join("nomesh.toml"), mesh("absent.obj")).unwrap();
+    assert_clean_error(&vsph(&dir, &["scene", "--check", "nomesh.toml"]), "solid `m`: cannot read mesh absent.obj");
+    std::fs::write(dir.join("bad.obj"), "v 0 0 0\nv 1 0 0\nf 1 2 7\n").unwrap();
+    std::fs::write(dir.join("badmesh.toml"), mesh("bad.obj")).unwrap();
+    assert_clean_error(
+        &vsph(&dir, &["scene", "--check", "badmesh.toml"]),
+        "solid `m`: mesh bad.obj: line 3: face index 7 has no vertex",
+    );
     // The printed default scene is a valid scene file.
     let o = vsph(&dir, &["scene", "--default"]);
     std::fs::write(dir.join("default.toml"), &o.stdout).unwrap();

@@ -4,10 +4,9 @@
 
 use crate::common;
 
-use vsph::scene::Scene;
 use vsph::sim::fluid::{Fluid, FluidParams, FluidState};
 use vsph::sim::gauge::{SurfaceGauge, horizontal_reach, submerged_fraction};
-use vsph::sim::solid::RigidBody;
+use vsph::sim::solid::{RigidBody, Shape, SolidSpec};
 
 /// How a box settled in a still tank.
 struct Floating {
@@ -48,11 +47,8 @@ fn tank_with_box(relative_density: f64) -> Fluid {
         FluidParams::new(s, 2.0, common::water(1000.0, 3000.0, 80.0), [0.0, 0.0, -981.0], domain, (2e5, 200.0));
     let fluid_mass = params.mass;
     let mut fluid = Fluid::new(params, FluidState::new(pos, vec![[0.0; 3]; count]));
-    let toml = format!(
-        "[[solid]]\nname = \"box\"\nshape = \"box\"\nsize = [15.0, 15.0, 15.0]\nrelative_density = {relative_density}\nposition = [30.0, 30.0, 44.0]\n"
-    );
-    let scene = Scene::from_toml_str(&toml).unwrap();
-    fluid.bodies.push(RigidBody::sample(&scene.solids[0], f64::from(s), 1000.0, fluid_mass).unwrap());
+    let solid = SolidSpec::at_rest(Shape::Box { size: [15.0; 3] }, relative_density, [30.0, 30.0, 44.0]);
+    fluid.bodies.push(RigidBody::sample(&solid, f64::from(s), 1000.0, fluid_mass));
     fluid
 }
 
@@ -146,11 +142,11 @@ fn momentum_of_fluid_and_solid_is_conserved() {
     let params = FluidParams::new(s, 2.0, common::water(1000.0, 2000.0, 40.0), [0.0; 3], domain, (2e5, 200.0));
     let fluid_mass = params.mass;
     let mut fluid = Fluid::new(params, FluidState::new(pos, vec![[0.0; 3]; count]));
-    let scene = Scene::from_toml_str(
-        "[[solid]]\nname = \"ball\"\nshape = \"sphere\"\nradius = 7.5\nrelative_density = 1.5\nposition = [73.5, 73.5, 96.0]\nvelocity = [0.0, 0.0, -80.0]\n",
-    )
-    .unwrap();
-    fluid.bodies.push(RigidBody::sample(&scene.solids[0], f64::from(s), 1000.0, fluid_mass).unwrap());
+    let ball = SolidSpec {
+        velocity: [0.0, 0.0, -80.0],
+        ..SolidSpec::at_rest(Shape::Sphere { radius: 7.5 }, 1.5, [73.5, 73.5, 96.0])
+    };
+    fluid.bodies.push(RigidBody::sample(&ball, f64::from(s), 1000.0, fluid_mass));
     let momentum = |f: &Fluid| -> [f64; 3] {
         let mut p = [0.0; 3];
         for v in &f.state.velocity {

@@ -150,23 +150,12 @@ fn exported_ply_and_obj_read_back() {
 
 #[test]
 fn solid_meshes_are_closed_and_outward() {
-    use vsph::scene::{Solid, SolidShape};
-    let solid = |shape, size, radius| Solid {
-        name: "s".into(),
-        shape,
-        size,
-        radius,
-        path: None,
-        relative_density: 0.5,
-        position: [0.0; 3],
-        orientation_deg: [0.0; 3],
-        velocity: [0.0; 3],
-        angular_velocity: [0.0; 3],
-    };
-    let b = vsph::surface::solid::body_mesh(&solid(SolidShape::Box, Some([30.0, 20.0, 10.0]), None)).unwrap();
+    use vsph::sim::solid::{Shape, SolidSpec};
+    let solid = |shape| SolidSpec::at_rest(shape, 0.5, [0.0; 3]);
+    let b = vsph::surface::solid::body_mesh(&solid(Shape::Box { size: [30.0, 20.0, 10.0] }));
     assert!(is_closed(&b));
     assert!((volume_and_area(&b).0 - 6000.0).abs() < 1e-6, "outward faces give the positive volume");
-    let s = vsph::surface::solid::body_mesh(&solid(SolidShape::Sphere, None, Some(10.0))).unwrap();
+    let s = vsph::surface::solid::body_mesh(&solid(Shape::Sphere { radius: 10.0 }));
     let (v, _) = volume_and_area(&s);
     let v0 = 4.0 / 3.0 * std::f64::consts::PI * 1000.0;
     assert!(is_closed(&s) && v > 0.98 * v0 && v < v0, "sphere volume {v} vs {v0}");
