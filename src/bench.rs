@@ -374,7 +374,7 @@ pub fn surface(dir: &std::path::Path, repeats: u32) -> anyhow::Result<SurfaceBen
     let mut meshes = Vec::new();
     let mut coarse = None;
     for (cell, band) in [(0.75f32, false), (1.5, false), (0.75, true), (1.5, true)] {
-        let params = SurfaceParams { cell_size: cell, band, ..SurfaceParams::new(&scene) };
+        let params = SurfaceParams { cell_size: cell, band, ..crate::stages::mesh::surface_params(&scene) };
         let mut best = f64::INFINITY;
         for _ in 0..repeats.max(1) {
             let start = Instant::now();
@@ -386,13 +386,13 @@ pub fn surface(dir: &std::path::Path, repeats: u32) -> anyhow::Result<SurfaceBen
         meshes.push((cell, band, best, triangles));
     }
     let mesh = coarse.expect("meshed");
-    let r = &scene.render;
+    let stage = crate::stages::render::RenderStage::new(&scene);
     let video = (352, 288);
-    let size = crate::stages::render::RenderStage::image_size(r, video);
+    let size = crate::stages::render::RenderStage::image_size(scene.render.scale, video);
     let mut render_ms = f64::INFINITY;
     for _ in 0..repeats.max(1) {
         let start = Instant::now();
-        render_scene(&[(&mesh, WATER)], r, video, size)?;
+        render_scene(&[(&mesh, WATER)], stage.view(), video, size)?;
         render_ms = render_ms.min(start.elapsed().as_secs_f64() * 1e3);
     }
     Ok(SurfaceBench { particles: points.len(), meshes, render_ms, render_size: size })

@@ -34,7 +34,6 @@
 use rayon::prelude::*;
 
 use crate::artifact::ParticleSet;
-use crate::scene::Layers;
 
 /// The equation of state that `layers = "hydrostatic"` pre-compresses the columns for.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -129,22 +128,13 @@ fn balanced_response(eos: &Compression, g: f64, c: f64, spacing: f64, support_fa
     0.5 * (lo + hi)
 }
 
-/// `volume.layers` with what it needs.
+/// How a column is divided into layers (the scene's `volume.layers`, converted with the
+/// compression of its `[sph]` water in `stages::recon::layering`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Layering {
     Lattice,
     Even,
     Hydrostatic(Compression),
-}
-
-impl Layering {
-    pub fn new(layers: Layers, compression: Compression) -> Self {
-        match layers {
-            Layers::Lattice => Self::Lattice,
-            Layers::Even => Self::Even,
-            Layers::Hydrostatic => Self::Hydrostatic(compression),
-        }
-    }
 }
 
 /// Surface values of one particle column.
@@ -270,13 +260,6 @@ fn layers_of(depth: f64, whole: f64, radius: f64, layers: Layering) -> (usize, f
 }
 
 impl Layering {
-    /// The layering the scene's `[volume]` asks for, compressed for its `[sph]` water.
-    pub fn of_scene(scene: &crate::scene::Scene) -> Self {
-        let (v, s) = (&scene.volume, &scene.sph);
-        let eos = Compression::new(scene.gravity_px(), s.speed_of_sound, s.gamma, 2.0 * v.radius, s.support_factor);
-        Self::new(v.layers, eos)
-    }
-
     /// The gaps between layers a column of `depth` holds, fractional: depth/2R, or for
     /// "hydrostatic" the compressed gaps from the surface down, the last one in part.
     pub fn gaps(&self, depth: f64, radius: f64) -> f64 {

@@ -8,6 +8,15 @@ use nalgebra::Vector3;
 /// The video size the scene's camera is given for.
 pub const REFERENCE_SIZE: (f64, f64) = (352.0, 288.0);
 
+/// Where the camera stands and looks, given for a [`REFERENCE_SIZE`] video [px].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct View {
+    pub eye: [f64; 3],
+    pub target: [f64; 3],
+    /// Vertical field of view [deg].
+    pub fov_deg: f64,
+}
+
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Camera {
     pub eye: Vector3<f64>,
@@ -36,11 +45,11 @@ impl Camera {
         Self { eye, focus_distance, right, up, forward, focal, width: f64::from(width), height: f64::from(height) }
     }
 
-    /// The scene's camera (`[render]`) for a video of `video` size, rendering at `image` size.
-    pub fn for_video(r: &crate::scene::Render, video: (u32, u32), image: (u32, u32)) -> Self {
+    /// The camera of `view` for a video of `video` size, rendering at `image` size.
+    pub fn for_video(view: &View, video: (u32, u32), image: (u32, u32)) -> Self {
         let (sx, sy) = (f64::from(video.0) / REFERENCE_SIZE.0, f64::from(video.1) / REFERENCE_SIZE.1);
         let scale = |p: [f64; 3]| [p[0] * sx, p[1] * sy, p[2] * (sx + sy) / 2.0];
-        Self::new(scale(r.eye), scale(r.target), r.fov_deg, image.0, image.1)
+        Self::new(scale(view.eye), scale(view.target), view.fov_deg, image.0, image.1)
     }
 
     /// Pixel coordinates (x right, y down) and depth along the view direction of `p`; `None`

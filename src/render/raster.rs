@@ -12,7 +12,7 @@ use anyhow::{Result, bail};
 use nalgebra::Vector3;
 use rayon::prelude::*;
 
-use super::camera::Camera;
+use super::camera::{Camera, View};
 use crate::artifact::{RgbImage, TriMesh};
 
 /// Samples per pixel along each axis.
@@ -59,15 +59,15 @@ struct Hit {
     b: [f32; 2],
 }
 
-/// Renders `objects` with the scene's camera `r` (given for a video of `video` size) into an
-/// image of `size`, fog at half strength twice as far as the camera's target.
+/// Renders `objects` seen from `view` (scaled to a video of `video` size) into an image of
+/// `size`, fog at half strength twice as far as the camera's target.
 pub fn render_scene(
     objects: &[(&TriMesh, Material)],
-    r: &crate::scene::Render,
+    view: &View,
     video: (u32, u32),
     size: (u32, u32),
 ) -> Result<RgbImage> {
-    let camera = Camera::for_video(r, video, (size.0 * SUPERSAMPLING, size.1 * SUPERSAMPLING));
+    let camera = Camera::for_video(view, video, (size.0 * SUPERSAMPLING, size.1 * SUPERSAMPLING));
     render(objects, &camera, size.0, size.1, 2.0 * camera.focus_distance as f32)
 }
 

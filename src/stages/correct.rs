@@ -114,7 +114,7 @@ impl CorrectParams {
                 rest_density: scene.sph.rest_density as f32,
                 max_acceleration: 0.25 * scene.gravity_px(),
             },
-            layers: Layering::of_scene(scene),
+            layers: super::recon::layering(scene),
             level_smoothing: c.level_smoothing as f32,
         }
     }

@@ -15,6 +15,17 @@ use crate::scene::Scene;
 use crate::surface::fluid::{SurfaceParams, water_mesh};
 use crate::surface::solid::{body_mesh, posed};
 
+/// The marching-cubes settings of the scene's `[mesh]` for its particle radius.
+pub fn surface_params(scene: &Scene) -> SurfaceParams {
+    SurfaceParams {
+        particle_radius: scene.volume.radius as f32,
+        smoothing_length: scene.mesh.smoothing_length as f32,
+        cell_size: scene.mesh.cell_size as f32,
+        iso: scene.mesh.iso as f32,
+        band: scene.mesh.particles == crate::scene::MeshParticles::Band,
+    }
+}
+
 pub struct MeshStage {
     params: SurfaceParams,
     corrected: bool,
@@ -26,7 +37,7 @@ pub struct MeshStage {
 impl MeshStage {
     pub fn new(scene: &Scene) -> Result<Self> {
         Ok(Self {
-            params: SurfaceParams::new(scene),
+            params: surface_params(scene),
             corrected: scene.correct.enabled && scene.correct.mode == crate::scene::CorrectMode::Replace,
             bodies: super::solid_specs(scene)?.iter().map(body_mesh).collect(),
             first_state_seen: false,

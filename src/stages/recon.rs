@@ -355,6 +355,23 @@ pub struct VolumeStage {
     join: Join<Field, Field>,
 }
 
+/// The layering the scene's `[volume]` asks for, compressed for its `[sph]` water.
+pub fn layering(scene: &Scene) -> volume::Layering {
+    use crate::scene::Layers;
+    let (v, s) = (&scene.volume, &scene.sph);
+    match v.layers {
+        Layers::Lattice => volume::Layering::Lattice,
+        Layers::Even => volume::Layering::Even,
+        Layers::Hydrostatic => volume::Layering::Hydrostatic(volume::Compression::new(
+            scene.gravity_px(),
+            s.speed_of_sound,
+            s.gamma,
+            2.0 * v.radius,
+            s.support_factor,
+        )),
+    }
+}
+
 impl VolumeStage {
     pub fn new(scene: &Scene) -> Self {
         let v = &scene.volume;
@@ -363,7 +380,7 @@ impl VolumeStage {
             bed_depth: v.bed_depth,
             bed: None,
             sigma: v.smoothing_radius,
-            layers: volume::Layering::of_scene(scene),
+            layers: layering(scene),
             join: Join::new(),
         }
     }

@@ -10,11 +10,14 @@ use super::interface::{Outbox, Stage};
 use crate::artifact::{Artifact, TriMesh};
 use crate::log::reader::RunInfo;
 use crate::log::topics::{MESH_FLUID, RENDER_FRAME, RUN_INFO};
+use crate::render::camera::View;
 use crate::render::raster::{MATTE, WATER, render_scene};
-use crate::scene::{Render, Scene};
+use crate::scene::Scene;
 
 pub struct RenderStage {
-    settings: Render,
+    view: View,
+    /// Output size over the video's (`render.scale`).
+    scale: f64,
     solids: usize,
     video: Option<(u32, u32)>,
     /// Per frame: the fluid mesh and the solids' meshes that have arrived.
@@ -23,20 +26,32 @@ pub struct RenderStage {
 
 impl RenderStage {
     pub fn new(scene: &Scene) -> Self {
-        Self { settings: scene.render.clone(), solids: scene.solids.len(), video: None, pending: BTreeMap::new() }
+        let r = &scene.render;
+        Self {
+            view: View { eye: r.eye, target: r.target, fov_deg: r.fov_deg },
+            scale: r.scale,
+            solids: scene.solids.len(),
+            video: None,
+            pending: BTreeMap::new(),
+        }
     }
 
-    /// Output image size for a video of `video` size.
-    pub fn image_size(r: &Render, video: (u32, u32)) -> (u32, u32) {
-        let size = |v: u32| ((f64::from(v) * r.scale).round() as u32).max(1);
+    /// Output image size for a video of `video` size at `scale` times it.
+    pub fn image_size(scale: f64, video: (u32, u32)) -> (u32, u32) {
+        let size = |v: u32| ((f64::from(v) * scale).round() as u32).max(1);
         (size(video.0), size(video.1))
+    }
+
+    /// The scene's camera, `[render]` eye, target and field of view.
+    pub fn view(&self) -> &View {
+        &self.view
     }
 
     fn draw(&self, fluid: &TriMesh, solids: &[TriMesh]) -> Result<crate::artifact::RgbImage> {
         let Some(video) = self.video else { bail!("no {RUN_INFO} before the first mesh") };
         let mut objects = vec![(fluid, WATER)];
         objects.extend(solids.iter().map(|s| (s, MATTE)));
-        render_scene(&objects, &self.settings, video, Self::image_size(&self.settings, video))
+        render_scene(&objects, &self.view, video, Self::image_size(self.scale, video))
     }
 }
 

@@ -15,10 +15,10 @@ use anyhow::{Result, bail};
 use nalgebra::Vector3;
 
 use crate::artifact::TriMesh;
-use crate::scene::{MeshParticles, Scene};
 use crate::sim::grid::Columns;
 
-/// Marching-cubes settings (scene `[mesh]` and the particle radius).
+/// Marching-cubes settings (from the scene's `[mesh]` and the particle radius:
+/// `stages::mesh::surface_params`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SurfaceParams {
     pub particle_radius: f32,
@@ -31,16 +31,6 @@ pub struct SurfaceParams {
 }
 
 impl SurfaceParams {
-    pub fn new(scene: &Scene) -> Self {
-        Self {
-            particle_radius: scene.volume.radius as f32,
-            smoothing_length: scene.mesh.smoothing_length as f32,
-            cell_size: scene.mesh.cell_size as f32,
-            iso: scene.mesh.iso as f32,
-            band: scene.mesh.particles == MeshParticles::Band,
-        }
-    }
-
     /// The kernel's compact support [px].
     pub fn support(&self) -> f32 {
         2.0 * self.smoothing_length * self.particle_radius

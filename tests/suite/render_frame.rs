@@ -7,6 +7,7 @@ use vsph::render::camera::Camera;
 use vsph::render::raster::{MATTE, WATER, render_scene};
 use vsph::scene::Scene;
 use vsph::sim::solid::{Shape, SolidSpec};
+use vsph::stages::render::RenderStage;
 use vsph::surface::solid::{body_mesh, posed};
 
 const W: u32 = 352;
@@ -55,8 +56,7 @@ fn hull_area(mut p: Vec<[f64; 2]>) -> f64 {
 
 #[test]
 fn a_water_plane_and_a_box_render_with_their_silhouettes() {
-    let mut r = Scene::default().render;
-    r.scale = 1.0;
+    let r = RenderStage::new(&Scene::default()).view().to_owned();
     let (water, solid) = (plane(), boxed([176.0, 144.0, 20.0], [60.0, 40.0, 20.0]));
     let img = render_scene(&[(&water, WATER), (&solid, MATTE)], &r, (W, H), (W, H)).unwrap();
     assert_eq!((img.width, img.height), (W, H));
@@ -103,7 +103,7 @@ fn a_water_plane_and_a_box_render_with_their_silhouettes() {
 
 #[test]
 fn rendering_is_the_same_at_any_thread_count() {
-    let r = Scene::default().render;
+    let r = RenderStage::new(&Scene::default()).view().to_owned();
     let (water, solid) = (plane(), boxed([100.0, 200.0, 15.0], [30.0, 30.0, 12.0]));
     let draw = || render_scene(&[(&water, WATER), (&solid, MATTE)], &r, (W, H), (W, H)).unwrap();
     let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap().install(draw);

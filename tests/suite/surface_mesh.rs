@@ -19,7 +19,7 @@ fn volume_and_area(m: &vsph::artifact::TriMesh) -> (f64, f64) {
 }
 
 fn params() -> SurfaceParams {
-    SurfaceParams::new(&Scene::default())
+    vsph::stages::mesh::surface_params(&Scene::default())
 }
 
 /// Every edge of a closed, consistently oriented mesh is used once in each direction.
