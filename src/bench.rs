@@ -43,8 +43,7 @@ pub fn reconstruction(scene: &Scene, width: u32, height: u32, frames: u32) -> an
     let mut spec = SynthSpec::preset(Preset::Waves);
     (spec.width, spec.height, spec.frames) = (width, height, frames + 2);
     let names = ["sfs", "clean", "remap", "velocity", "volume"];
-    let mut stages: Vec<Box<dyn Stage>> =
-        names.iter().map(|n| stage::build(n, scene)).collect::<anyhow::Result<_>>()?;
+    let mut stages: Vec<Box<dyn Stage>> = names.iter().map(|n| stage::build(n, scene)).collect::<Result<_, _>>()?;
     let declared: Vec<_> = names.iter().map(|n| topics::stage_channels(n).expect("a pipeline stage")).collect();
     let mut frame_ms = vec![Vec::new(); stages.len()];
     let mut volume_particles = 0;

@@ -394,7 +394,13 @@ mod tests {
     struct Stray;
 
     impl Stage for Stray {
-        fn on_message(&mut self, _topic: &str, frame: u32, _artifact: &Artifact, out: &mut Outbox) -> Result<()> {
+        fn on_message(
+            &mut self,
+            _topic: &str,
+            frame: u32,
+            _artifact: &Artifact,
+            out: &mut Outbox,
+        ) -> Result<(), crate::stages::StageError> {
             out.push(topics::RECON_HEIGHT, frame, Artifact::Json(serde_json::json!({})));
             Ok(())
         }

@@ -8,7 +8,6 @@
 //! processed in bands on rayon threads; every pixel depends only on the triangles, so the
 //! image is the same at any thread count.
 
-use anyhow::{Result, bail};
 use nalgebra::Vector3;
 use rayon::prelude::*;
 
@@ -59,6 +58,14 @@ struct Hit {
     b: [f32; 2],
 }
 
+/// A rendering that went wrong: a non-finite colour (a degenerate camera or mesh).
+#[derive(Debug, thiserror::Error)]
+#[error("rendering produced a non-finite colour at sample ({x}, {y})")]
+pub struct RenderError {
+    pub x: usize,
+    pub y: usize,
+}
+
 /// Renders `objects` seen from `view` (scaled to a video of `video` size) into an image of
 /// `size`, fog at half strength twice as far as the camera's target.
 pub fn render_scene(
@@ -66,7 +73,7 @@ pub fn render_scene(
     view: &View,
     video: (u32, u32),
     size: (u32, u32),
-) -> Result<RgbImage> {
+) -> Result<RgbImage, RenderError> {
     let camera = Camera::for_video(view, video, (size.0 * SUPERSAMPLING, size.1 * SUPERSAMPLING));
     render(objects, &camera, size.0, size.1, 2.0 * camera.focus_distance as f32)
 }
@@ -80,7 +87,7 @@ pub fn render(
     width: u32,
     height: u32,
     fog_distance: f32,
-) -> Result<RgbImage> {
+) -> Result<RgbImage, RenderError> {
     let ss = SUPERSAMPLING as usize;
     let (w, h) = (width as usize * ss, height as usize * ss);
     let triangles = project(objects, camera, w, h);
@@ -110,7 +117,7 @@ pub fn render(
         }
     });
     if let Some(i) = samples.iter().position(|s| s.iter().any(|v| !v.is_finite())) {
-        bail!("rendering produced a non-finite colour at sample ({}, {})", i % w, i / w);
+        return Err(RenderError { x: i % w, y: i / w });
     }
     Ok(downsample(&samples, w, h, ss))
 }

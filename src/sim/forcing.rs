@@ -3,7 +3,6 @@
 //! horizontal acceleration and a kinematic drift, applied to every fluid particle whose axis is
 //! nearest, at any depth; and the level by volume that both sides of the coupling are read by.
 
-use anyhow::{Result, bail};
 use rayon::prelude::*;
 
 use super::grid::bounds;
@@ -20,14 +19,15 @@ pub struct ColumnLattice {
 }
 
 impl ColumnLattice {
-    /// The lattice of a volume's columns (every column holds at least its top particle).
-    pub fn of(volume: &[[f32; 3]], spacing: f32) -> Result<Self> {
+    /// The lattice of a volume's columns (every column holds at least its top particle);
+    /// `None` for no particles.
+    pub fn of(volume: &[[f32; 3]], spacing: f32) -> Option<Self> {
         if volume.is_empty() {
-            bail!("no video particles to take the column lattice from");
+            return None;
         }
         let (lo, hi) = bounds(volume);
         let dims = [0, 1].map(|a| ((hi[a] - lo[a]) / spacing).round() as usize + 1);
-        Ok(Self { origin: [lo[0], lo[1]], spacing, dims, smoothing: 1.0 })
+        Some(Self { origin: [lo[0], lo[1]], spacing, dims, smoothing: 1.0 })
     }
 
     /// The same lattice with the levels read through a B-spline of knots `smoothing` column
@@ -205,7 +205,7 @@ mod tests {
         // The drift: the column's horizontal rate, and −(z − floor)·div (none below the floor).
         assert_eq!(forcing.drift([7.2, 4.1, 30.0]), [5.0, 2.0, -16.0]);
         assert_eq!(forcing.drift([1.0, 1.0, -3.0]), [0.0, 2.0, 0.0]);
-        assert!(ColumnLattice::of(&[], 3.0).is_err());
+        assert!(ColumnLattice::of(&[], 3.0).is_none());
     }
 
     #[test]

@@ -70,7 +70,7 @@ pub fn place(volume: &ParticleSet, bodies: &[RigidBody], spacing: f32, reach: f3
     }
     let cells: Vec<SampleCells> = bodies.iter().map(|b| SampleCells::of(b, f64::from(spacing))).collect();
     out.displaced = volume.position.iter().filter(|x| cells.iter().any(|c| c.holds(x))).count();
-    let Ok(lattice) = ColumnLattice::of(&volume.position, spacing) else { return out };
+    let Some(lattice) = ColumnLattice::of(&volume.position, spacing) else { return out };
     let flat = |p: &[f32; 3]| [p[0], p[1], 0.0];
     let axes: Vec<[f32; 3]> = (0..lattice.len()).map(|c| lattice.axis(c)).map(|a| [a[0], a[1], 0.0]).collect();
     let footprint: Vec<[f32; 3]> = samples.iter().map(flat).collect();

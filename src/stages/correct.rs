@@ -34,10 +34,9 @@
 
 use std::collections::BTreeMap;
 
-use anyhow::{Result, bail};
 use nalgebra::Point3;
 
-use super::interface::{Outbox, Stage, stats_record};
+use super::interface::{Outbox, Result, Stage, StageError, stats_record};
 use crate::artifact::{Artifact, ParticleKind, ParticleSet, RigidTransform};
 use crate::correct::diagnose::Diagnostics;
 use crate::correct::icp::{self, IcpParams};
@@ -143,11 +142,7 @@ pub fn correct(state: &ParticleSet, video: &ParticleSet, p: &CorrectParams) -> R
         .collect();
     let video = video.select(&outside);
     if sph.len() < 3 || video.is_empty() {
-        bail!(
-            "nothing to correct: {} fluid particles simulated, {} video particles away from the solids",
-            sph.len(),
-            video.len()
-        );
+        return Err(StageError::NothingToCorrect { fluid: sph.len(), video: video.len() });
     }
     let pick = |x: &[[f32; 3]]| -> Vec<[f32; 3]> {
         match p.icp_points {
@@ -309,12 +304,12 @@ impl CorrectStage {
 impl Stage for CorrectStage {
     fn on_message(&mut self, topic: &str, frame: u32, artifact: &Artifact, out: &mut Outbox) -> Result<()> {
         if topic == RECON_HEIGHT {
-            let Artifact::Field(f) = artifact else { bail!("{topic} does not carry a field") };
+            let Artifact::Field(f) = artifact else { return Err(StageError::wrong_kind(topic, "a field")) };
             self.heights.insert(frame, f.clone());
             return Ok(());
         }
         let Artifact::Particles(p) = artifact else {
-            bail!("{topic} does not carry particles");
+            return Err(StageError::wrong_kind(topic, "particles"));
         };
         if topic == SPH_STATE && !std::mem::replace(&mut self.started, true) {
             return Ok(()); // the simulation's start is the first volume itself
@@ -329,14 +324,25 @@ impl Stage for CorrectStage {
             return Ok(());
         };
         let (state, video) = if topic == SPH_STATE { (p, &partner) } else { (&partner, p) };
-        let lattice = ColumnLattice::of(&video.position, self.params.spacing)?.smoothed(self.params.level_smoothing);
+        let lattice = ColumnLattice::of(&video.position, self.params.spacing)
+            .ok_or_else(|| StageError::input(RECON_VOLUME, frame, "has no particles"))?
+            .smoothed(self.params.level_smoothing);
         let spacing = f64::from(self.params.spacing);
         let columns_of = |f: &crate::artifact::Field| -> Result<Vec<([f64; 2], f64)>> {
-            let h = f.plane("h").ok_or_else(|| anyhow::anyhow!("{RECON_HEIGHT} has no plane `h`"))?;
+            let h = f.plane("h").ok_or_else(|| StageError::MissingPlane {
+                topic: RECON_HEIGHT.into(),
+                frame,
+                plane: "h".into(),
+                available: f.names.join(", "),
+            })?;
             Ok(surface_columns(h, f.width as usize, f.height as usize, spacing))
         };
         let Some(now) = self.heights.get(&frame) else {
-            bail!("frame {frame}: {RECON_HEIGHT} is missing (the correct stage reads the video's surface from it)");
+            return Err(StageError::input(
+                RECON_HEIGHT,
+                frame,
+                "is missing (the correct stage reads the video's surface from it)",
+            ));
         };
         let columns = columns_of(now)?;
         let before = frame.checked_sub(1).and_then(|k| self.heights.get(&k)).map(columns_of).transpose()?;

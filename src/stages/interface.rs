@@ -1,8 +1,51 @@
-//! The interface a stage implements to plug into the runner, and what it emits through.
-
-use anyhow::Result;
+//! The interface a stage implements to plug into the runner, what it emits through, and the
+//! errors it stops with ([`StageError`]: the topic and frame of the input that broke it).
 
 use crate::artifact::Artifact;
+
+pub type Result<T, E = StageError> = std::result::Result<T, E>;
+
+/// Why a stage stopped. The runner adds the stage's name and the frame.
+#[derive(Debug, thiserror::Error)]
+pub enum StageError {
+    /// A message whose artifact is not what its channel carries.
+    #[error("{topic} does not carry {expected}")]
+    WrongKind { topic: String, expected: &'static str },
+    #[error("{topic} frame {frame} has no field `{plane}` (fields: {available})")]
+    MissingPlane { topic: String, frame: u32, plane: String, available: String },
+    #[error("{topic} frame {frame}: NaN in field `{plane}` at row {row}, column {column}")]
+    NotFinite { topic: String, frame: u32, plane: String, row: usize, column: usize },
+    /// An input that does not fit the stage's other inputs: its size, its order, its absence.
+    #[error("{topic} frame {frame} {problem}")]
+    Input { topic: String, frame: u32, problem: String },
+    /// The simulation cannot go on (a time step over its bound, a particle lost).
+    #[error("frame {frame}: {problem}")]
+    Numerics { frame: u32, problem: String },
+    #[error("nothing to correct: {fluid} fluid particles simulated, {video} video particles away from the solids")]
+    NothingToCorrect { fluid: usize, video: usize },
+    #[error("unknown stage `{name}` (stages: {known})")]
+    UnknownStage { name: String, known: String },
+    #[error("`{0}` is not a processing stage")]
+    NotProcessing(String),
+    #[error(transparent)]
+    Solid(#[from] super::SolidError),
+    #[error(transparent)]
+    Icp(#[from] crate::correct::icp::IcpError),
+    #[error(transparent)]
+    Surface(#[from] crate::surface::fluid::SurfaceError),
+    #[error(transparent)]
+    Render(#[from] crate::render::raster::RenderError),
+}
+
+impl StageError {
+    pub fn wrong_kind(topic: &str, expected: &'static str) -> Self {
+        Self::WrongKind { topic: topic.to_string(), expected }
+    }
+
+    pub fn input(topic: &str, frame: u32, problem: impl Into<String>) -> Self {
+        Self::Input { topic: topic.to_string(), frame, problem: problem.into() }
+    }
+}
 
 /// Messages a stage emits while handling one input.
 #[derive(Default)]

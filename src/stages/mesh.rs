@@ -6,9 +6,7 @@
 //! `/sph/solid/<name>` as `/mesh/solid/<name>`. Statistics: `/mesh/fluid/stats` (particles,
 //! vertices, triangles).
 
-use anyhow::{Result, bail};
-
-use super::interface::{Outbox, Stage, stats_record};
+use super::interface::{Outbox, Result, Stage, StageError, stats_record};
 use crate::artifact::{Artifact, ParticleKind, TriMesh};
 use crate::log::topics::{CORRECT_STATE, MESH_FLUID, MESH_SOLID_PREFIX, SPH_SOLID_PREFIX, SPH_STATE, solid_name};
 use crate::scene::Scene;
@@ -48,14 +46,14 @@ impl MeshStage {
 impl Stage for MeshStage {
     fn on_message(&mut self, topic: &str, frame: u32, artifact: &Artifact, out: &mut Outbox) -> Result<()> {
         if let Some(name) = solid_name(topic, SPH_SOLID_PREFIX) {
-            let Artifact::Transform(t) = artifact else { bail!("{topic} does not carry a transform") };
+            let Artifact::Transform(t) = artifact else { return Err(StageError::wrong_kind(topic, "a transform")) };
             let Some(body) = self.bodies.iter().find(|b| b.name == name) else {
-                bail!("{topic}: no solid `{name}` in the scene");
+                return Err(StageError::input(topic, frame, format!("names a solid `{name}` the scene does not have")));
             };
             out.push(format!("{MESH_SOLID_PREFIX}{name}"), frame, Artifact::Mesh(posed(body, t)));
             return Ok(());
         }
-        let Artifact::Particles(p) = artifact else { bail!("{topic} does not carry particles") };
+        let Artifact::Particles(p) = artifact else { return Err(StageError::wrong_kind(topic, "particles")) };
         let first_state = topic == SPH_STATE && !self.first_state_seen;
         self.first_state_seen |= topic == SPH_STATE;
         let wanted = topic == CORRECT_STATE || !self.corrected || first_state;

@@ -20,10 +20,8 @@ pub mod render;
 mod solids;
 pub mod sph;
 
-pub use interface::{Outbox, Stage, stats_record};
+pub use interface::{Outbox, Stage, StageError, stats_record};
 pub use solids::{SolidError, solid_spec, solid_specs};
-
-use anyhow::{Result, bail};
 
 use crate::log::topics::PIPELINE;
 use crate::scene::Scene;
@@ -53,7 +51,7 @@ pub fn enabled(name: &str, scene: &Scene) -> bool {
 
 /// Builds the processing stage `name` for `scene`. `frames` is the runner's source and never
 /// built here.
-pub fn build(name: &str, scene: &Scene) -> Result<Box<dyn Stage>> {
+pub fn build(name: &str, scene: &Scene) -> Result<Box<dyn Stage>, StageError> {
     use recon::{CleanStage, RemapStage, SfsStage, VelocityStage, VolumeStage};
     Ok(match name {
         "sfs" => Box::new(SfsStage::new(scene)),
@@ -65,7 +63,7 @@ pub fn build(name: &str, scene: &Scene) -> Result<Box<dyn Stage>> {
         "correct" => Box::new(correct::CorrectStage::new(scene)),
         "mesh" => Box::new(mesh::MeshStage::new(scene)?),
         "render" => Box::new(render::RenderStage::new(scene)),
-        _ => bail!("`{name}` is not a processing stage"),
+        _ => return Err(StageError::NotProcessing(name.to_string())),
     })
 }
 
@@ -75,9 +73,9 @@ pub fn available(scene: &Scene) -> Vec<&'static str> {
 }
 
 /// Position of `name` in [`STAGES`], refusing unknown stages by name.
-pub fn index_of(name: &str) -> Result<usize> {
-    let Some(i) = STAGES.iter().position(|s| *s == name) else {
-        bail!("unknown stage `{name}` (stages: {})", STAGES.join(", "));
-    };
-    Ok(i)
+pub fn index_of(name: &str) -> Result<usize, StageError> {
+    STAGES
+        .iter()
+        .position(|s| *s == name)
+        .ok_or_else(|| StageError::UnknownStage { name: name.to_string(), known: STAGES.join(", ") })
 }

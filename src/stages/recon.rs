@@ -3,10 +3,9 @@
 
 use std::collections::BTreeMap;
 
-use anyhow::{Result, bail};
 use rayon::prelude::*;
 
-use super::interface::{Outbox, Stage, stats_record as stats};
+use super::interface::{Outbox, Result, Stage, StageError, stats_record as stats};
 use crate::artifact::{Artifact, Field, RgbImage};
 use crate::log::topics::{RECON_HEIGHT, RECON_HEIGHT_RAW, RECON_REMAP, RECON_VELOCITY, RECON_VOLUME, VIDEO_FRAME};
 use crate::recon::stencil::Grid2;
@@ -20,14 +19,25 @@ fn stats_topic(topic: &str) -> String {
 /// The plane `name` of a field from `topic`, refusing a missing plane or NaN by name.
 fn plane<'a>(f: &'a Field, name: &str, topic: &str, frame: u32) -> Result<&'a [f32]> {
     let Some(p) = f.plane(name) else {
-        bail!("{topic} frame {frame} has no field `{name}` (fields: {})", f.names.join(", "));
+        return Err(StageError::MissingPlane {
+            topic: topic.into(),
+            frame,
+            plane: name.into(),
+            available: f.names.join(", "),
+        });
     };
     // A branch-free scan (it vectorises) first; the position only for the message.
     if p.iter().fold(false, |nan, v| nan | v.is_nan())
         && let Some(i) = p.iter().position(|v| v.is_nan())
     {
         let w = f.width as usize;
-        bail!("{topic} frame {frame}: NaN in field `{name}` at row {}, column {}", i / w, i % w);
+        return Err(StageError::NotFinite {
+            topic: topic.into(),
+            frame,
+            plane: name.into(),
+            row: i / w,
+            column: i % w,
+        });
     }
     Ok(p)
 }
@@ -35,14 +45,14 @@ fn plane<'a>(f: &'a Field, name: &str, topic: &str, frame: u32) -> Result<&'a [f
 fn as_field<'a>(a: &'a Artifact, topic: &str) -> Result<&'a Field> {
     match a {
         Artifact::Field(f) => Ok(f),
-        _ => bail!("{topic} does not carry a field"),
+        _ => Err(StageError::wrong_kind(topic, "a field")),
     }
 }
 
 fn as_image<'a>(a: &'a Artifact, topic: &str) -> Result<&'a RgbImage> {
     match a {
         Artifact::Image(i) => Ok(i),
-        _ => bail!("{topic} does not carry an image"),
+        _ => Err(StageError::wrong_kind(topic, "an image")),
     }
 }
 
@@ -179,7 +189,7 @@ impl Stage for RemapStage {
         }
         if let Some((img, h)) = self.0.take(frame) {
             if h.len() != img.data.len() / 3 {
-                bail!("{RECON_HEIGHT} frame {frame} does not have the size of the video frame");
+                return Err(StageError::input(RECON_HEIGHT, frame, "does not have the size of the video frame"));
             }
             let (remapped, mad, corr) = remap::remap(&h, &img);
             out.push(RECON_REMAP, frame, Artifact::Image(remapped));
@@ -311,7 +321,11 @@ impl Stage for VelocityStage {
         if self.heights.is_empty() && self.flows.is_empty() {
             self.size = (f.width, f.height);
         } else if self.size != (f.width, f.height) {
-            bail!("{topic} frame {frame} is {}x{}, earlier frames {}x{}", f.width, f.height, self.size.0, self.size.1);
+            return Err(StageError::input(
+                topic,
+                frame,
+                format!("is {}x{}, earlier frames {}x{}", f.width, f.height, self.size.0, self.size.1),
+            ));
         }
         self.bed.get_or_insert_with(|| velocity::bed_level(&h, self.bed_depth));
         self.heights.insert(frame, h);
@@ -398,7 +412,7 @@ impl Stage for VolumeStage {
             return Ok(());
         };
         if (hf.width, hf.height) != (vf.width, vf.height) {
-            bail!("{RECON_VELOCITY} frame {frame} does not have the size of {RECON_HEIGHT}");
+            return Err(StageError::input(RECON_VELOCITY, frame, format!("does not have the size of {RECON_HEIGHT}")));
         }
         let h = plane(&hf, "h", RECON_HEIGHT, frame)?;
         let mut planes = Vec::with_capacity(6);

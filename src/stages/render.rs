@@ -4,9 +4,7 @@
 
 use std::collections::BTreeMap;
 
-use anyhow::{Result, bail};
-
-use super::interface::{Outbox, Stage};
+use super::interface::{Outbox, Result, Stage, StageError};
 use crate::artifact::{Artifact, TriMesh};
 use crate::log::reader::RunInfo;
 use crate::log::topics::{MESH_FLUID, RENDER_FRAME, RUN_INFO};
@@ -47,23 +45,26 @@ impl RenderStage {
         &self.view
     }
 
-    fn draw(&self, fluid: &TriMesh, solids: &[TriMesh]) -> Result<crate::artifact::RgbImage> {
-        let Some(video) = self.video else { bail!("no {RUN_INFO} before the first mesh") };
+    fn draw(&self, frame: u32, fluid: &TriMesh, solids: &[TriMesh]) -> Result<crate::artifact::RgbImage> {
+        let Some(video) = self.video else {
+            return Err(StageError::input(RUN_INFO, frame, "did not come before the first mesh"));
+        };
         let mut objects = vec![(fluid, WATER)];
         objects.extend(solids.iter().map(|s| (s, MATTE)));
-        render_scene(&objects, &self.view, video, Self::image_size(self.scale, video))
+        Ok(render_scene(&objects, &self.view, video, Self::image_size(self.scale, video))?)
     }
 }
 
 impl Stage for RenderStage {
     fn on_message(&mut self, topic: &str, frame: u32, artifact: &Artifact, out: &mut Outbox) -> Result<()> {
         if topic == RUN_INFO {
-            let Artifact::Json(j) = artifact else { bail!("{topic} is not JSON") };
-            let info: RunInfo = serde_json::from_value(j.clone())?;
+            let Artifact::Json(j) = artifact else { return Err(StageError::wrong_kind(topic, "JSON")) };
+            let info: RunInfo = serde_json::from_value(j.clone())
+                .map_err(|e| StageError::input(topic, frame, format!("is not a run record: {e}")))?;
             self.video = Some((info.width, info.height));
             return Ok(());
         }
-        let Artifact::Mesh(m) = artifact else { bail!("{topic} does not carry a mesh") };
+        let Artifact::Mesh(m) = artifact else { return Err(StageError::wrong_kind(topic, "a mesh")) };
         let entry = self.pending.entry(frame).or_default();
         if topic == MESH_FLUID {
             entry.0 = Some(m.clone());
@@ -73,7 +74,7 @@ impl Stage for RenderStage {
         if entry.0.is_some() && entry.1.len() == self.solids {
             let (fluid, mut solids) = self.pending.remove(&frame).expect("present");
             solids.sort_by(|a, b| a.name.cmp(&b.name));
-            let image = self.draw(&fluid.expect("present"), &solids)?;
+            let image = self.draw(frame, &fluid.expect("present"), &solids)?;
             out.push(RENDER_FRAME, frame, Artifact::Image(image));
         }
         Ok(())

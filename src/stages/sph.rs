@@ -29,9 +29,7 @@
 //! boundaries stay on video time; with `"error"` the run stops naming the bound. A NaN or a
 //! particle faster than `sph.max_speed` stops the run with the frame and the particle id.
 
-use anyhow::{Result, anyhow, bail};
-
-use super::interface::{Outbox, Stage, stats_record};
+use super::interface::{Outbox, Result, Stage, StageError, stats_record};
 use crate::artifact::{Artifact, ParticleKind, ParticleSet, RigidTransform};
 use crate::log::topics::{CORRECT_NUDGE, CORRECT_STATE, RECON_VOLUME, SPH_SOLID_PREFIX, SPH_STATE};
 use crate::scene::{Boundary, OnCflViolation, Scene};
@@ -59,9 +57,9 @@ impl SphStage {
         Self { scene: scene.clone(), fluid: None, lattice: None, mean_force: Vec::new(), last_frame: 0, start: None }
     }
 
-    fn start(&self, p: &ParticleSet) -> Result<(Fluid, Placement)> {
+    fn start(&self, p: &ParticleSet, frame: u32) -> Result<(Fluid, Placement)> {
         if p.is_empty() {
-            bail!("{RECON_VOLUME}: no particles to start the simulation from");
+            return Err(StageError::input(RECON_VOLUME, frame, "has no particles to start the simulation from"));
         }
         let sph = &self.scene.sph;
         let radius = self.scene.volume.radius as f32;
@@ -106,7 +104,9 @@ impl SphStage {
             format!("the viscous bound 0.125·h²/ν = {viscous:.3e} s")
         };
         match sph.on_cfl_violation {
-            OnCflViolation::Error => bail!("frame {frame}: sph.dt = {} exceeds {which}", sph.dt),
+            OnCflViolation::Error => {
+                Err(StageError::Numerics { frame, problem: format!("sph.dt = {} exceeds {which}", sph.dt) })
+            }
             OnCflViolation::Substep => Ok((frame_time / bound).ceil().max(n) as u32),
         }
     }
@@ -238,10 +238,13 @@ impl SphStage {
             });
             if let Some(i) = bad {
                 let v = fluid.state.velocity[i];
-                bail!(
-                    "frame {frame}: the simulation blew up: particle id {} has velocity {v:?} (sph.max_speed = {max_speed} px/s)",
-                    fluid.state.id[i]
-                );
+                return Err(StageError::Numerics {
+                    frame,
+                    problem: format!(
+                        "the simulation blew up: particle id {} has velocity {v:?} (sph.max_speed = {max_speed} px/s)",
+                        fluid.state.id[i]
+                    ),
+                });
             }
         }
         Ok(())
@@ -278,22 +281,24 @@ pub fn fluid_params(scene: &Scene, domain: ([f32; 3], [f32; 3])) -> FluidParams 
 impl Stage for SphStage {
     fn on_message(&mut self, topic: &str, frame: u32, artifact: &Artifact, out: &mut Outbox) -> Result<()> {
         if topic == CORRECT_NUDGE {
-            let Artifact::Field(f) = artifact else { bail!("{topic} does not carry a field") };
+            let Artifact::Field(f) = artifact else { return Err(StageError::wrong_kind(topic, "a field")) };
             let (fluid, lattice) = match (self.fluid.as_mut(), self.lattice) {
                 (Some(fl), Some(l)) => (fl, l),
-                _ => bail!("{topic} before the simulation started"),
+                _ => return Err(StageError::input(topic, frame, "came before the simulation started")),
             };
             if (f.width as usize, f.height as usize) != (lattice.dims[0], lattice.dims[1]) {
-                bail!(
-                    "{topic}: a {}×{} field for a {}×{} column lattice",
-                    f.width,
-                    f.height,
-                    lattice.dims[0],
-                    lattice.dims[1]
-                );
+                let (w, h) = (lattice.dims[0], lattice.dims[1]);
+                let problem = format!("is a {}×{} field for a {w}×{h} column lattice", f.width, f.height);
+                return Err(StageError::input(topic, frame, problem));
             }
-            let plane =
-                |name: &str| f.plane(name).map(<[f32]>::to_vec).ok_or_else(|| anyhow!("{topic} has no plane `{name}`"));
+            let plane = |name: &str| {
+                f.plane(name).map(<[f32]>::to_vec).ok_or_else(|| StageError::MissingPlane {
+                    topic: topic.into(),
+                    frame,
+                    plane: name.into(),
+                    available: f.names.join(", "),
+                })
+            };
             fluid.forcing = Some(ColumnForcing {
                 lattice,
                 ax: plane("ax")?,
@@ -306,20 +311,23 @@ impl Stage for SphStage {
             return Ok(());
         }
         let Artifact::Particles(p) = artifact else {
-            bail!("{topic} does not carry particles");
+            return Err(StageError::wrong_kind(topic, "particles"));
         };
         if topic == CORRECT_STATE {
             // Algorithm 1: the corrected particles continue the simulation; the solids go on.
-            let fluid = self.fluid.as_mut().ok_or_else(|| anyhow!("{topic} before the simulation started"))?;
+            let fluid = self
+                .fluid
+                .as_mut()
+                .ok_or_else(|| StageError::input(topic, frame, "came before the simulation started"))?;
             fluid.state = FluidState::with_ids(p.id.clone(), p.position.clone(), p.velocity.clone());
             fluid.update_density();
             return Ok(());
         }
         if self.fluid.is_none() {
-            let (fluid, placed) = self.start(p)?;
+            let (fluid, placed) = self.start(p, frame)?;
             self.fluid = Some(fluid);
             self.start = Some((frame, placed));
-            self.lattice = Some(ColumnLattice::of(&p.position, 2.0 * self.scene.volume.radius as f32)?);
+            self.lattice = ColumnLattice::of(&p.position, 2.0 * self.scene.volume.radius as f32);
         } else {
             for _ in self.last_frame..frame {
                 self.advance(frame)?;

@@ -11,7 +11,6 @@
 //! by their sorted vertex indices — so that the logged mesh depends only on the particles and
 //! not on how the reconstruction's subdomains were scheduled on threads.
 
-use anyhow::{Result, bail};
 use nalgebra::Vector3;
 
 use crate::artifact::TriMesh;
@@ -68,9 +67,19 @@ pub fn surface_band(positions: &[[f32; 3]], splash: &[bool], spacing: f32, depth
 /// Water blue of the fluid mesh.
 pub const WATER: [f32; 4] = [0.1, 0.32, 0.6, 1.0];
 
+/// Why a surface could not be made.
+#[derive(Debug, thiserror::Error)]
+pub enum SurfaceError {
+    #[error("a particle position is not finite: {0:?}")]
+    NotFinite([f32; 3]),
+    /// splashsurf's own error, as text.
+    #[error("surface reconstruction failed: {0}")]
+    Reconstruction(String),
+}
+
 /// The water's surface: of the surface band of `positions` (`splash` marks the splash
 /// particles) when `p.band`, else of all of them.
-pub fn water_mesh(positions: &[[f32; 3]], splash: &[bool], p: &SurfaceParams) -> Result<TriMesh> {
+pub fn water_mesh(positions: &[[f32; 3]], splash: &[bool], p: &SurfaceParams) -> Result<TriMesh, SurfaceError> {
     if !p.band {
         return fluid_mesh(positions, p);
     }
@@ -81,20 +90,20 @@ pub fn water_mesh(positions: &[[f32; 3]], splash: &[bool], p: &SurfaceParams) ->
 }
 
 /// The closed surface around `positions` (empty for no particles).
-pub fn fluid_mesh(positions: &[[f32; 3]], p: &SurfaceParams) -> Result<TriMesh> {
+pub fn fluid_mesh(positions: &[[f32; 3]], p: &SurfaceParams) -> Result<TriMesh, SurfaceError> {
     let mut mesh = TriMesh { name: "fluid".into(), vertices: Vec::new(), triangles: Vec::new(), color: WATER };
     if positions.is_empty() {
         return Ok(mesh);
     }
     if let Some(x) = positions.iter().find(|x| x.iter().any(|v| !v.is_finite())) {
-        bail!("a particle position is not finite: {x:?}");
+        return Err(SurfaceError::NotFinite(*x));
     }
     let points: Vec<Vector3<f32>> = positions.iter().map(|&x| Vector3::from(x)).collect();
     let mut params =
         splashsurf_lib::Parameters::new(p.particle_radius, 2.0 * p.smoothing_length * p.particle_radius, p.cell_size);
     params.iso_surface_threshold = p.iso;
     let surface = splashsurf_lib::reconstruct_surface::<i64, f32>(&points, &params)
-        .map_err(|e| anyhow::anyhow!("surface reconstruction failed: {e:#}"))?;
+        .map_err(|e| SurfaceError::Reconstruction(format!("{e:#}")))?;
     let tri = surface.mesh;
     let (vertices, triangles) = canonical(&tri.vertices, &tri.triangles);
     mesh.vertices = vertices;

@@ -11,7 +11,7 @@ use vsph::recon::velocity::{SolverSettings, solve};
 use vsph::recon::volume::{self, column_count};
 use vsph::scene::Scene;
 use vsph::stages::recon::{CleanStage, VolumeStage};
-use vsph::stages::{Outbox, Stage};
+use vsph::stages::{Outbox, Stage, StageError};
 use vsph::synth::{Preset, Rng, SynthSpec};
 
 fn rms(a: &[f32], b: &[f32]) -> f64 {
@@ -175,8 +175,21 @@ fn a_field_with_nan_is_refused_by_name() {
     let mut f = Field::zeros(5, 4, &["h"]);
     f.planes[0][7] = f32::NAN;
     let mut stage = CleanStage::new(&Scene::default());
-    let e = stage.on_message("/recon/height_raw", 3, &Artifact::Field(f), &mut Outbox::default()).unwrap_err();
+    let e = stage.on_message("/recon/height_raw", 3, &Artifact::Field(f.clone()), &mut Outbox::default()).unwrap_err();
     assert_eq!(e.to_string(), "/recon/height_raw frame 3: NaN in field `h` at row 1, column 2");
+    assert!(
+        matches!(&e, StageError::NotFinite { topic, frame: 3, plane, row: 1, column: 2 } if topic == "/recon/height_raw" && plane == "h"),
+        "{e:?}"
+    );
+    // A plane it needs, missing; an artifact of another kind: both by the topic.
+    let other = Field::zeros(5, 4, &["u"]);
+    let e = stage.on_message("/recon/height_raw", 4, &Artifact::Field(other), &mut Outbox::default()).unwrap_err();
+    assert!(
+        matches!(&e, StageError::MissingPlane { plane, available, .. } if plane == "h" && available == "u"),
+        "{e:?}"
+    );
+    let e = stage.on_message("/recon/height_raw", 5, &Artifact::Json(serde_json::json!({})), &mut Outbox::default());
+    assert_eq!(e.unwrap_err().to_string(), "/recon/height_raw does not carry a field");
 }
 
 #[test]
