@@ -70,11 +70,11 @@ pub fn run(a: BenchArgs) -> Result<ExitCode> {
         None => reconstruction(&a.recon)?,
         Some(Target::Recon(r)) => reconstruction(&r)?,
         Some(Target::Sph { frames, scene }) => {
-            print!("{}", vsph::bench::sph(&load_scene(scene.as_deref())?, (117, 96), 20, frames.max(1) * 8));
+            out!("{}", vsph::bench::sph(&load_scene(scene.as_deref())?, (117, 96), 20, frames.max(1) * 8));
         }
-        Some(Target::Sor { dir, runs }) => print!("{}", vsph::bench::outlier_removal(&dir, runs.max(3))?),
-        Some(Target::Icp { dir }) => print!("{}", vsph::bench::icp(&dir)?),
-        Some(Target::Surface { dir, runs }) => print!("{}", vsph::bench::surface(&dir, runs.clamp(1, 3))?),
+        Some(Target::Sor { dir, runs }) => out!("{}", vsph::bench::outlier_removal(&dir, runs.max(3))?),
+        Some(Target::Icp { dir }) => out!("{}", vsph::bench::icp(&dir)?),
+        Some(Target::Surface { dir, runs }) => out!("{}", vsph::bench::surface(&dir, runs.clamp(1, 3))?),
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -91,8 +91,8 @@ fn reconstruction(a: &ReconArgs) -> Result<()> {
             .to_vec(),
     };
     for scene in &scenes {
-        println!("sfs.method = {:?}", scene.sfs.method);
-        println!("{}", vsph::bench::reconstruction(scene, a.size.0, a.size.1, a.frames)?);
+        outln!("sfs.method = {:?}", scene.sfs.method);
+        outln!("{}", vsph::bench::reconstruction(scene, a.size.0, a.size.1, a.frames)?);
     }
     Ok(())
 }

@@ -10,6 +10,21 @@ use vsph::log::mirror::MirrorTarget;
 use vsph::pipeline::Output;
 use vsph::scene::Scene;
 
+/// Writes to stdout (through [`out!`]/[`outln!`]). A closed pipe ends the process with exit
+/// code 0, its reader having taken what it wanted; any other failure is an error on stderr and
+/// exit code 2. Only commands whose output is on stdout and whose files are complete print.
+pub fn write_stdout(args: std::fmt::Arguments) {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    if let Err(e) = out.write_fmt(args).and_then(|()| out.flush()) {
+        if e.kind() == std::io::ErrorKind::BrokenPipe {
+            std::process::exit(0);
+        }
+        eprintln!("vsph: error: cannot write to stdout: {e}");
+        std::process::exit(2);
+    }
+}
+
 /// The Rerun mirror and timing options of `record` and `replay`.
 #[derive(Args)]
 pub struct MirrorArgs {

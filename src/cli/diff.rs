@@ -23,6 +23,6 @@ pub struct DiffArgs {
 
 pub fn run(a: DiffArgs) -> Result<ExitCode> {
     let report = vsph::log::diff::diff(&a.a, &a.b, a.channels.as_deref(), a.tol, a.include_timing)?;
-    print!("{report}");
+    out!("{report}");
     Ok(if report.equal() { ExitCode::SUCCESS } else { ExitCode::from(1) })
 }

@@ -37,7 +37,7 @@ pub fn run(a: ExportArgs) -> Result<ExitCode> {
     };
     if let Some(dir) = &a.meshes {
         let files = export_meshes(&a.file, dir, format)?;
-        println!("wrote {} mesh files to {}", files.len(), dir.display());
+        outln!("wrote {} mesh files to {}", files.len(), dir.display());
     }
     if let Some(dir) = &a.frames {
         report_animation(&vsph::render::animation::export_frames(&a.file, dir, true)?, dir);

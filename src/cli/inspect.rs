@@ -20,15 +20,15 @@ pub struct InspectArgs {
 
 pub fn run(a: InspectArgs) -> Result<ExitCode> {
     if let Some(prefix) = &a.stats {
-        print!("{}", vsph::log::inspect::stats_table(&a.file, prefix)?);
+        out!("{}", vsph::log::inspect::stats_table(&a.file, prefix)?);
         return Ok(ExitCode::SUCCESS);
     }
     let i = vsph::log::inspect::inspect(&a.file)?;
-    print!("{i}");
+    out!("{i}");
     if a.scene
         && let Some(r) = &i.run
     {
-        println!("\n{}", r.scene_toml);
+        outln!("\n{}", r.scene_toml);
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -1,6 +1,17 @@
 //! The `vsph` subcommands, one file each; this module holds the command line's shape, the
 //! parsers and options they share, and the dispatch.
 
+/// `print!` that ends the process quietly when stdout is a closed pipe (`vsph inspect … | head`)
+/// instead of panicking, as a Unix filter does.
+macro_rules! out {
+    ($($arg:tt)*) => { $crate::cli::common::write_stdout(format_args!($($arg)*)) };
+}
+
+/// `println!` with [`out!`]'s handling of a closed pipe.
+macro_rules! outln {
+    ($($arg:tt)*) => { $crate::cli::common::write_stdout(format_args!("{}\n", format_args!($($arg)*))) };
+}
+
 mod bench;
 mod common;
 mod diff;

@@ -25,9 +25,9 @@ pub fn run(a: SceneArgs) -> Result<ExitCode> {
             let scene = Scene::from_file(&path)?;
             // The solids' mesh files are read, as a recording would.
             vsph::stages::solid_specs(&scene).with_context(|| format!("scene {}", path.display()))?;
-            print!("{}", scene.to_toml());
+            out!("{}", scene.to_toml());
         }
-        None => print!("{DEFAULT_SCENE_TOML}"),
+        None => out!("{DEFAULT_SCENE_TOML}"),
     }
     Ok(ExitCode::SUCCESS)
 }

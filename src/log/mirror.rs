@@ -1,13 +1,18 @@
 //! The Rerun mirror: every logged artifact also goes to a Rerun recording (an `.rrd` file, a
 //! viewer reached over gRPC, or a spawned viewer) under the entity path equal to its MCAP topic,
-//! on a `frame` sequence timeline and a `video_time` duration timeline. Built only with the cargo
-//! feature `rerun`; without it, asking for a mirror is a clear error.
+//! on a `frame` sequence timeline and a `video_time` duration timeline. What it becomes follows
+//! the channel's declaration in `topics` (its kind and cadence), not the artifact alone: images
+//! and fields images (a field one per plane), particle clouds points with velocity arrows,
+//! transforms transforms, meshes meshes, `vsph.FrameStats` and `vsph.Timing` records scalars,
+//! and a once-per-recording channel (`/run/info`: the scene as text) static data. Built only
+//! with the cargo feature `rerun`; without it, asking for a mirror is a clear error.
 
 use std::path::PathBuf;
 
 use anyhow::Result;
 
 use crate::artifact::Artifact;
+use crate::log::topics::Channel;
 
 /// Where the mirror sends its recording.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -34,7 +39,7 @@ impl Mirror {
              (rebuild with default features)"
         )
     }
-    pub fn log(&self, _topic: &str, _frame: u32, _fps: f64, _artifact: &Artifact) -> Result<()> {
+    pub fn log(&self, _topic: &str, _channel: &Channel, _frame: u32, _fps: f64, _artifact: &Artifact) -> Result<()> {
         Ok(())
     }
     pub fn finish(self) -> Result<()> {
@@ -46,6 +51,8 @@ impl Mirror {
 mod imp {
     use super::*;
     use crate::artifact::{Field, ParticleKind, ParticleSet, TriMesh};
+    use crate::log::codec::ChannelKind;
+    use crate::log::topics::{Cadence, FRAME_STATS_SCHEMA, RUN_INFO_SCHEMA, TIMING_SCHEMA};
     use anyhow::Context;
 
     /// Most velocity arrows drawn for one particle set.
@@ -85,18 +92,18 @@ mod imp {
             Ok(Self { rec })
         }
 
-        /// Mirrors one artifact of `topic` at video frame `frame`.
-        pub fn log(&self, topic: &str, frame: u32, fps: f64, artifact: &Artifact) -> Result<()> {
+        /// Mirrors one artifact of `topic`, declared as `channel`, at video frame `frame`.
+        pub fn log(&self, topic: &str, channel: &Channel, frame: u32, fps: f64, artifact: &Artifact) -> Result<()> {
             let rec = &self.rec;
             rec.set_time_sequence("frame", i64::from(frame));
             rec.set_duration_secs("video_time", f64::from(frame) / fps);
-            match artifact {
-                Artifact::Image(img) => {
+            match (channel.kind, artifact) {
+                (ChannelKind::Image, Artifact::Image(img)) => {
                     rec.log(topic, &rerun::Image::from_rgb24(img.data.clone(), [img.width, img.height]))?
                 }
-                Artifact::Field(f) => self.log_field(topic, f)?,
-                Artifact::Particles(p) => self.log_particles(topic, p, fps)?,
-                Artifact::Transform(t) => {
+                (ChannelKind::Field, Artifact::Field(f)) => self.log_field(topic, f)?,
+                (ChannelKind::Particles, Artifact::Particles(p)) => self.log_particles(topic, p, fps)?,
+                (ChannelKind::Transform, Artifact::Transform(t)) => {
                     let [x, y, z] = t.translation.map(|v| v as f32);
                     let [qx, qy, qz, qw] = t.rotation.map(|v| v as f32);
                     rec.log(
@@ -107,8 +114,12 @@ mod imp {
                         ),
                     )?
                 }
-                Artifact::Mesh(m) => self.log_mesh(topic, m)?,
-                Artifact::Json(v) => self.log_json(topic, v)?,
+                (ChannelKind::Mesh, Artifact::Mesh(m)) => self.log_mesh(topic, m)?,
+                (ChannelKind::Json(schema), Artifact::Json(v)) => {
+                    self.log_json(topic, schema.name, channel.cadence, v)?
+                }
+                // The recorder encodes before it mirrors, and the codec refuses a mismatch.
+                _ => anyhow::bail!("{topic}: the artifact does not fit its {:?} channel", channel.kind),
             }
             Ok(())
         }
@@ -154,21 +165,27 @@ mod imp {
             Ok(())
         }
 
-        /// Statistics records become Scalars (`topic/<name>`), timings Scalars per stage, the
-        /// run info a text document with the scene.
-        fn log_json(&self, topic: &str, v: &serde_json::Value) -> Result<()> {
-            if let Some(stats) = v.get("stats").and_then(|s| s.as_object()) {
-                for (name, value) in stats {
+        /// By the channel's schema: statistics records become Scalars (`topic/<name>`), timings
+        /// Scalars per stage (`topic/<stage>`), the run info a static text document with the
+        /// scene.
+        fn log_json(&self, topic: &str, schema: &str, cadence: Cadence, v: &serde_json::Value) -> Result<()> {
+            let text = |key: &str| v.get(key).and_then(|s| s.as_str());
+            if schema == FRAME_STATS_SCHEMA.name {
+                for (name, value) in v.get("stats").and_then(|s| s.as_object()).into_iter().flatten() {
                     if let Some(x) = value.as_f64() {
                         self.rec.log(format!("{topic}/{name}"), &rerun::Scalars::single(x))?;
                     }
                 }
-            } else if let (Some(stage), Some(ms)) =
-                (v.get("stage").and_then(|s| s.as_str()), v.get("milliseconds").and_then(|m| m.as_f64()))
-            {
-                self.rec.log(format!("{topic}/{stage}"), &rerun::Scalars::single(ms))?;
-            } else if let Some(scene) = v.get("scene_toml").and_then(|s| s.as_str()) {
-                self.rec.log_static(topic, &rerun::TextDocument::new(scene.to_string()))?;
+            } else if schema == TIMING_SCHEMA.name {
+                if let (Some(stage), Some(ms)) = (text("stage"), v.get("milliseconds").and_then(|m| m.as_f64())) {
+                    self.rec.log(format!("{topic}/{stage}"), &rerun::Scalars::single(ms))?;
+                }
+            } else if schema == RUN_INFO_SCHEMA.name {
+                let doc = rerun::TextDocument::new(text("scene_toml").unwrap_or_default().to_string());
+                match cadence {
+                    Cadence::Once => self.rec.log_static(topic, &doc)?,
+                    _ => self.rec.log(topic, &doc)?,
+                }
             }
             Ok(())
         }

@@ -115,14 +115,15 @@ impl Recorder {
 
     /// Encodes and buffers `artifact` on `topic` for video frame `frame`, and mirrors it.
     pub fn log(&mut self, topic: &str, frame: u32, artifact: &Artifact) -> Result<()> {
-        let kind = topics::kind_of(topic).with_context(|| format!("unknown topic {topic}"))?;
+        let channel = topics::channel_of(topic).with_context(|| format!("unknown topic {topic}"))?;
+        let kind = channel.kind;
         let log_time = frame_time_ns(frame, self.fps);
         let data = codec::encode(&kind, artifact, log_time).with_context(|| format!("{topic}, frame {frame}"))?;
         let channel_id = self.channel(topic, Some(kind), &kind.schema(), kind.message_encoding())?;
         let publish_time = self.round_time();
         self.pending.push(Pending { channel_id, frame, log_time, publish_time, data });
         if let Some(m) = &self.mirror {
-            m.log(topic, frame, self.fps, artifact)?;
+            m.log(topic, channel, frame, self.fps, artifact)?;
         }
         Ok(())
     }

@@ -211,6 +211,12 @@ pub fn stage_channels(name: &str) -> Option<&'static StageChannels> {
     PIPELINE.iter().find(|s| s.stage == name)
 }
 
+/// The declared channel `topic` is ([`PIPELINE`], [`RUNNER`]); `None` for a topic vsph does not
+/// write.
+pub fn channel_of(topic: &str) -> Option<&'static Channel> {
+    declared(topic).map(|(_, c)| c)
+}
+
 /// The declared channel `topic` is, and the stage that writes it (`None`: the runner).
 fn declared(topic: &str) -> Option<(Option<&'static str>, &'static Channel)> {
     PIPELINE

@@ -63,3 +63,30 @@ pub fn block(n: [usize; 3], s: f32, origin: [f32; 3]) -> Vec<[f32; 3]> {
 pub fn water(rest_density: f32, speed_of_sound: f32, viscosity: f32) -> vsph::sim::fluid::Water {
     vsph::sim::fluid::Water { rest_density, speed_of_sound, gamma: 7.0, viscosity }
 }
+
+/// Feeds `inputs` (topic, frame, artifact) to `stage` in order and ends its input, as the runner
+/// does; every message it wrote, or the first error.
+pub fn run_stage(
+    stage: &mut dyn vsph::stages::Stage,
+    inputs: &[(&str, u32, &vsph::artifact::Artifact)],
+) -> Result<Vec<(String, u32, vsph::artifact::Artifact)>, vsph::stages::StageError> {
+    let mut out = vsph::stages::Outbox::default();
+    for (topic, frame, artifact) in inputs {
+        stage.on_message(topic, *frame, artifact, &mut out)?;
+    }
+    stage.finish(&mut out)?;
+    Ok(out.messages)
+}
+
+/// The root mean square of `values`.
+pub fn rms(values: impl IntoIterator<Item = f64>) -> f64 {
+    let (sum, n) = values.into_iter().fold((0.0, 0usize), |(s, n), v| (s + v * v, n + 1));
+    (sum / n.max(1) as f64).sqrt()
+}
+
+/// The root mean square of `a − b` after each has its mean removed.
+pub fn centred_rms_difference(a: &[f32], b: &[f32]) -> f64 {
+    let mean = |x: &[f32]| x.iter().map(|&v| f64::from(v)).sum::<f64>() / x.len() as f64;
+    let (ma, mb) = (mean(a), mean(b));
+    rms(a.iter().zip(b).map(|(&x, &y)| f64::from(x) - ma - f64::from(y) + mb))
+}

@@ -66,7 +66,7 @@ fn deviation(p: &ParticleSet, video: &ParticleSet, spacing: f32) -> Vec<((i32, i
 }
 
 fn rms(d: &[((i32, i32), f32)]) -> f32 {
-    (d.iter().map(|(_, e)| e * e).sum::<f32>() / d.len().max(1) as f32).sqrt()
+    crate::common::rms(d.iter().map(|(_, e)| f64::from(*e))) as f32
 }
 
 #[test]

@@ -3,7 +3,7 @@
 
 use crate::common;
 
-use common::{scratch, vsph};
+use common::{centred_rms_difference as rms, run_stage, scratch, vsph};
 use vsph::artifact::{Artifact, Field};
 use vsph::recon::clean::{self, Search, mean_knn_distances, outliers};
 use vsph::recon::stencil::Grid2;
@@ -13,15 +13,6 @@ use vsph::scene::Scene;
 use vsph::stages::recon::{CleanStage, VolumeStage};
 use vsph::stages::{Outbox, Stage, StageError};
 use vsph::synth::{Preset, Rng, SynthSpec};
-
-fn rms(a: &[f32], b: &[f32]) -> f64 {
-    let (ma, mb) = (
-        a.iter().map(|&x| f64::from(x)).sum::<f64>() / a.len() as f64,
-        b.iter().map(|&x| f64::from(x)).sum::<f64>() / b.len() as f64,
-    );
-    (a.iter().zip(b).map(|(&x, &y)| (f64::from(x) - ma - f64::from(y) + mb).powi(2)).sum::<f64>() / a.len() as f64)
-        .sqrt()
-}
 
 #[test]
 fn outlier_removal_finds_planted_spikes() {
@@ -137,10 +128,9 @@ fn check_flat_volume(scene: &Scene) {
     vel.planes[0].fill(10.0);
     vel.planes[1].fill(-4.0);
     vel.planes[3].fill(2.0);
-    let mut out = Outbox::default();
-    stage.on_message("/recon/height", 0, &Artifact::Field(height), &mut out).unwrap();
-    stage.on_message("/recon/velocity", 0, &Artifact::Field(vel), &mut out).unwrap();
-    let Artifact::Particles(p) = &out.messages[0].2 else { panic!("particles expected") };
+    let (height, vel) = (Artifact::Field(height), Artifact::Field(vel));
+    let out = run_stage(&mut stage, &[("/recon/height", 0, &height), ("/recon/velocity", 0, &vel)]).unwrap();
+    let Artifact::Particles(p) = &out[0].2 else { panic!("particles expected") };
     let per_column = column_count(bed_depth, r);
     assert_eq!(per_column, 21);
     assert_eq!(p.len(), 10 * 7 * per_column, "closed-form count");
@@ -271,19 +261,20 @@ fn the_flow_is_taken_at_the_frames_time() {
     let rendered: Vec<_> = (0..6).map(|k| spec.render(k)).collect();
     let scene = Scene::default();
     let mut stage = VelocityStage::new(&scene);
-    let mut out = Outbox::default();
-    for (k, f) in rendered.iter().enumerate() {
-        let h = Field {
-            width: spec.width,
-            height: spec.height,
-            names: vec!["h".into()],
-            planes: vec![f.height.planes[0].clone()],
-        };
-        stage.on_message("/recon/height", k as u32, &Artifact::Field(h), &mut out).unwrap();
-    }
-    stage.finish(&mut out).unwrap();
-    let flows: std::collections::BTreeMap<u32, Field> = out
-        .messages
+    let heights: Vec<Artifact> = rendered
+        .iter()
+        .map(|f| {
+            Artifact::Field(Field {
+                width: spec.width,
+                height: spec.height,
+                names: vec!["h".into()],
+                planes: vec![f.height.planes[0].clone()],
+            })
+        })
+        .collect();
+    let inputs: Vec<_> = heights.iter().enumerate().map(|(k, h)| ("/recon/height", k as u32, h)).collect();
+    let flows: std::collections::BTreeMap<u32, Field> = run_stage(&mut stage, &inputs)
+        .unwrap()
         .into_iter()
         .filter(|(topic, _, _)| topic == "/recon/velocity")
         .map(|(_, k, a)| match a {

@@ -231,3 +231,23 @@ fn reconstruction_matches_the_golden_recording() {
         assert!(o.status.success(), "{channels}: {}", stdout(&o));
     }
 }
+
+/// The Rerun mirror takes every channel as its declaration says, and leaves the MCAP log as it
+/// is without it.
+#[cfg(feature = "rerun")]
+#[test]
+fn the_rerun_mirror_leaves_the_log_unchanged() {
+    let dir = scratch("rerun_mirror");
+    let args = ["record", "--count", "2", "--until", "volume"];
+    let plain = run_record(&dir, "plain.mcap", &[&args[..], &["--out", "plain.mcap"]].concat(), &[]);
+    let mirrored = run_record(
+        &dir,
+        "mirrored.mcap",
+        &[&args[..], &["--out", "mirrored.mcap", "--rerun", "run.rrd"]].concat(),
+        &[],
+    );
+    assert_eq!(std::fs::read(plain).unwrap(), std::fs::read(mirrored).unwrap());
+    // Two 176×144 frames, their fields and 6 particle clouds at least, uncompressed.
+    let rrd = std::fs::metadata(dir.join("run.rrd")).unwrap().len();
+    assert!(rrd > 100_000, "run.rrd holds {rrd} bytes");
+}

@@ -224,3 +224,20 @@ fn inspect_prints_statistics_as_a_table() {
         "no statistics channel starting with `/nothing`",
     );
 }
+
+/// `vsph scene --default | head -1`: a reader that closes the pipe early once made vsph panic
+/// ("failed printing to stdout").
+#[test]
+fn a_closed_stdout_pipe_ends_quietly() {
+    use std::process::{Command, Stdio};
+    let mut child = Command::new(env!("CARGO_BIN_EXE_vsph"))
+        .args(["scene", "--default"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take()); // the reader is gone before vsph writes
+    let o = child.wait_with_output().unwrap();
+    let err = common::stderr(&o);
+    assert!(o.status.success() && err.is_empty(), "exit {:?}, stderr: {err}", o.status);
+}

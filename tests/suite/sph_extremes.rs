@@ -2,10 +2,11 @@
 //! refused by name), and one particle, particles piled in one cell, zero viscosity and zero
 //! gravity give finite states or a named blow-up, never a panic or a silent NaN.
 
+use crate::common;
 use vsph::artifact::{Artifact, ParticleSet};
 use vsph::scene::{OnCflViolation, Scene};
+use vsph::stages::StageError;
 use vsph::stages::sph::SphStage;
-use vsph::stages::{Outbox, Stage};
 
 fn volume(positions: Vec<[f32; 3]>) -> Artifact {
     let n = positions.len();
@@ -19,31 +20,20 @@ fn volume(positions: Vec<[f32; 3]>) -> Artifact {
 }
 
 fn lattice(n: usize) -> Vec<[f32; 3]> {
-    let mut out = Vec::new();
-    for k in 0..n {
-        for j in 0..n {
-            for i in 0..n {
-                out.push([1.5 + 3.0 * i as f32, 1.5 + 3.0 * j as f32, -20.0 + 3.0 * k as f32]);
-            }
-        }
-    }
-    out
+    common::block([n; 3], 3.0, [1.5, 1.5, -20.0])
 }
 
 /// Runs `frames` frames from `start`; the states it logged, or the error.
-fn run(scene: &Scene, start: Vec<[f32; 3]>, frames: u32) -> anyhow::Result<Vec<ParticleSet>> {
-    let mut stage = SphStage::new(scene);
+fn run(scene: &Scene, start: Vec<[f32; 3]>, frames: u32) -> Result<Vec<ParticleSet>, StageError> {
     let v = volume(start);
-    let mut states = Vec::new();
-    for k in 0..frames {
-        let mut out = Outbox::default();
-        stage.on_message("/recon/volume", k, &v, &mut out)?;
-        for (t, _, a) in out.messages {
-            if let (true, Artifact::Particles(p)) = (t == "/sph/state", a) {
-                states.push(p);
-            }
-        }
-    }
+    let inputs: Vec<_> = (0..frames).map(|k| ("/recon/volume", k, &v)).collect();
+    let states = common::run_stage(&mut SphStage::new(scene), &inputs)?
+        .into_iter()
+        .filter_map(|(t, _, a)| match a {
+            Artifact::Particles(p) if t == "/sph/state" => Some(p),
+            _ => None,
+        })
+        .collect();
     Ok(states)
 }
 
@@ -94,7 +84,8 @@ fn a_missing_mesh_is_named_and_extreme_solid_densities_stay_finite() {
         "[[solid]]\nname = \"duck\"\nshape = \"mesh\"\npath = \"duck.obj\"\nrelative_density = 0.5\nposition = [5.0, 5.0, 0.0]\n",
     )
     .unwrap();
-    let e = format!("{:#}", run(&scene, lattice(3), 1).unwrap_err());
+    // As the CLI prints it: the error and its sources.
+    let e = format!("{:#}", anyhow::Error::from(run(&scene, lattice(3), 1).unwrap_err()));
     assert!(e.contains("solid `duck`: cannot read mesh duck.obj"), "{e}");
     for density in [1e-3, 1e3] {
         let scene = Scene::from_toml_str(&format!(
