@@ -11,6 +11,13 @@ use crate::scene::Scene;
 use crate::stages::{self as stage, Outbox, Stage};
 use crate::synth::{Preset, SynthSpec};
 
+pub mod npy;
+
+/// The values of the `.npy` file at `path`, flattened.
+fn read_npy(path: &std::path::Path) -> Result<Vec<f64>, npy::NpyError> {
+    Ok(npy::read(path)?.values)
+}
+
 /// The median time of one stage per input frame.
 #[derive(Clone, Debug)]
 pub struct StageTime {
@@ -93,24 +100,6 @@ impl fmt::Display for BenchReport {
     }
 }
 
-/// Reads a little-endian `.npy` array of `f8` (float64) or `|b1` (bool) values, flattened.
-pub fn read_npy(path: &std::path::Path) -> anyhow::Result<(String, Vec<f64>)> {
-    use anyhow::Context;
-    let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
-    anyhow::ensure!(bytes.len() > 10 && &bytes[..6] == b"\x93NUMPY", "{} is not a .npy file", path.display());
-    let header_len = usize::from(u16::from_le_bytes([bytes[8], bytes[9]]));
-    let header = String::from_utf8_lossy(&bytes[10..10 + header_len]).into_owned();
-    let data = &bytes[10 + header_len..];
-    let values = if header.contains("'<f8'") {
-        data.chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes"))).collect()
-    } else if header.contains("'|b1'") {
-        data.iter().map(|&b| f64::from(b)).collect()
-    } else {
-        anyhow::bail!("{}: only float64 and bool arrays are read ({header})", path.display());
-    };
-    Ok((header, values))
-}
-
 /// Statistical outlier removal on the peers' data set (`sor_cloud.npy`: one (x, y, h) point
 /// per pixel, `sor_spikes.npy`: the planted spikes), by grid and k-d tree search.
 #[derive(Clone, Debug)]
@@ -127,8 +116,8 @@ pub struct SorReport {
 pub fn outlier_removal(dir: &std::path::Path, repeats: u32) -> anyhow::Result<SorReport> {
     use crate::recon::clean::Search;
     use crate::recon::clean::{mean_knn_distances, outliers};
-    let (_, cloud) = read_npy(&dir.join("sor_cloud.npy"))?;
-    let (_, spikes) = read_npy(&dir.join("sor_spikes.npy"))?;
+    let cloud = read_npy(&dir.join("sor_cloud.npy"))?;
+    let spikes = read_npy(&dir.join("sor_spikes.npy"))?;
     let pts: Vec<[f64; 3]> = cloud.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
     let w = pts.iter().map(|p| p[0] as usize).max().unwrap_or(0) + 1;
     let h = pts.iter().map(|p| p[1] as usize).max().unwrap_or(0) + 1;
@@ -268,11 +257,11 @@ pub fn icp(dir: &std::path::Path) -> anyhow::Result<IcpBench> {
     use crate::scene::IcpPoints;
     use nalgebra::{Matrix4, Point3};
     let load = |name: &str| -> anyhow::Result<Vec<[f32; 3]>> {
-        let (_, v) = read_npy(&dir.join(name))?;
+        let v = read_npy(&dir.join(name))?;
         Ok(v.chunks_exact(3).map(|c| [c[0] as f32, c[1] as f32, c[2] as f32]).collect())
     };
     let (target, source) = (load("vol_target.npy")?, load("vol_source.npy")?);
-    let (_, t) = read_npy(&dir.join("T_gt.npy"))?;
+    let t = read_npy(&dir.join("T_gt.npy"))?;
     anyhow::ensure!(t.len() == 16, "T_gt.npy is not a 4x4 matrix");
     let t_gt = Matrix4::from_row_slice(&t);
     let set = |x: &[[f32; 3]]| ParticleSet {
@@ -366,7 +355,7 @@ pub struct SurfaceBench {
 pub fn surface(dir: &std::path::Path, repeats: u32) -> anyhow::Result<SurfaceBench> {
     use crate::render::raster::{WATER, render_scene};
     use crate::surface::fluid::{SurfaceParams, water_mesh};
-    let (_, v) = read_npy(&dir.join("vol_target.npy"))?;
+    let v = read_npy(&dir.join("vol_target.npy"))?;
     let points: Vec<[f32; 3]> = v.chunks_exact(3).map(|c| [c[0] as f32, c[1] as f32, c[2] as f32]).collect();
     let scene = Scene::default();
     let splash = vec![false; points.len()];
