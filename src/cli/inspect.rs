@@ -1,4 +1,5 @@
-//! `vsph inspect`: what a recording holds, or one prefix's statistics as a table.
+//! `vsph inspect`: what a recording holds, or one prefix's statistics as a table. A recording
+//! marked as cut short is listed with its reason and exits with code 1.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -30,5 +31,5 @@ pub fn run(a: InspectArgs) -> Result<ExitCode> {
     {
         outln!("\n{}", r.scene_toml);
     }
-    Ok(ExitCode::SUCCESS)
+    Ok(if i.cut_short.is_some() { ExitCode::from(1) } else { ExitCode::SUCCESS })
 }

@@ -30,12 +30,18 @@ pub struct Inspection {
     /// Milliseconds per frame (total over the frames it handled) and in total per stage, from
     /// `/run/timing` if recorded.
     pub timings: BTreeMap<String, (f64, f64)>,
+    /// Why the recording is incomplete, if its status record says it was cut short.
+    pub cut_short: Option<String>,
 }
 
 /// Reads and decodes everything in `path`.
 pub fn inspect(path: &Path) -> Result<Inspection> {
     let log = LogReader::open(path)?;
     let run = log.run_info().ok();
+    let cut_short = log.status()?.filter(|s| s.get("status").map(String::as_str) != Some("complete")).map(|s| {
+        let get = |k: &str| s.get(k).cloned().unwrap_or_else(|| "?".into());
+        format!("{} after {} frames: {}", get("status"), get("frames"), get("reason"))
+    });
     let mut channels = Vec::new();
     let mut decoded = 0;
     let mut timings: BTreeMap<String, (f64, f64)> = BTreeMap::new();
@@ -66,7 +72,7 @@ pub fn inspect(path: &Path) -> Result<Inspection> {
     for (stage, t) in &mut timings {
         t.0 = t.1 / frames_timed[stage].len() as f64;
     }
-    Ok(Inspection { run, channels, decoded, timings })
+    Ok(Inspection { run, channels, decoded, timings, cut_short })
 }
 
 impl fmt::Display for Inspection {
@@ -76,6 +82,9 @@ impl fmt::Display for Inspection {
             writeln!(f, "video: {}x{} at {} fps  stages: {}", r.width, r.height, r.fps, r.stages.join(" → "))?;
         } else {
             writeln!(f, "(no /run/info: not a vsph recording)")?;
+        }
+        if let Some(why) = &self.cut_short {
+            writeln!(f, "INCOMPLETE: {why}")?;
         }
         let frames = self.channels.iter().filter_map(|c| c.last_frame).max();
         if let Some(last) = frames {

@@ -3,6 +3,7 @@
 
 pub mod codec;
 pub mod diff;
+pub mod error;
 pub mod inspect;
 pub mod mirror;
 pub mod reader;

@@ -2,6 +2,7 @@
 //! to artifacts. A channel whose schema or encoding is not what its codec expects is refused
 //! with an error naming both.
 
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -10,6 +11,7 @@ use mcap::sans_io::indexed_reader::ReadOrder;
 use mcap::sans_io::{IndexedReadEvent, IndexedReader, IndexedReaderOptions};
 
 use super::codec::{self, ChannelKind, SchemaRecord};
+use super::recorder::STATUS_METADATA;
 use super::topics::RUN_INFO;
 use crate::artifact::Artifact;
 
@@ -212,6 +214,18 @@ impl LogReader {
                 Ok((m.frame, a))
             })
             .collect()
+    }
+
+    /// The recording's `vsph.recording` status: `status` ("complete" or "cut short"), and for a
+    /// cut-short one `reason` and `frames`. `None` for a file without it (written by another
+    /// tool, or by vsph before 0.1's status record).
+    pub fn status(&self) -> Result<Option<BTreeMap<String, String>>> {
+        let Some(index) = self.summary.metadata_indexes.iter().find(|m| m.name == STATUS_METADATA) else {
+            return Ok(None);
+        };
+        let record = mcap::read::metadata(&self.bytes, index)
+            .with_context(|| format!("{}: unreadable {STATUS_METADATA} record", self.path.display()))?;
+        Ok(Some(record.metadata))
     }
 
     /// The run's `/run/info` record.

@@ -7,18 +7,31 @@
 //! time of the round (input frame) during which the message was produced: a stage that waits
 //! for later frames publishes frame k's result in a later round, and replay keeps those rounds. Payloads hold no wall-clock
 //! value; compression runs single-threaded, so the bytes do not depend on the machine.
+//!
+//! The file is written beside its target as `<stem>.partial.mcap` and only renamed to the
+//! target by [`Recorder::finish`], so a recording at the target is complete and an earlier one
+//! there survives a failed run. A run that stops early ([`Recorder::abandon`], or a recorder
+//! dropped unfinished) keeps what it committed in the partial file, marked in its
+//! `vsph.recording` metadata record (`status = "cut short"`, with the reason and the frame
+//! count); a complete one says `status = "complete"`. A run that committed no frame leaves
+//! nothing behind. A process killed outright leaves the partial file without its summary:
+//! `vsph recover` rewrites its complete frames.
 
 use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::{BufWriter, Write as _};
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result};
-
 use super::codec::{self, ChannelKind, SchemaRecord};
+use super::error::LogError;
 use super::mirror::Mirror;
 use super::topics::{self, RUN_TIMING};
 use crate::artifact::Artifact;
+
+type Result<T, E = LogError> = std::result::Result<T, E>;
+
+/// Name of the metadata record that says whether a recording is complete.
+pub const STATUS_METADATA: &str = "vsph.recording";
 
 struct Pending {
     channel_id: u16,
@@ -35,7 +48,10 @@ pub fn frame_time_ns(frame: u32, fps: f64) -> u64 {
 
 pub struct Recorder {
     writer: Option<mcap::Writer<BufWriter<File>>>,
+    /// Where the finished recording goes.
     path: PathBuf,
+    /// Where it is written until then.
+    partial: PathBuf,
     fps: f64,
     channels: BTreeMap<String, (u16, Option<ChannelKind>)>,
     pending: Vec<Pending>,
@@ -45,20 +61,25 @@ pub struct Recorder {
 }
 
 impl Recorder {
-    /// Creates `path` (overwriting it) for a run at `fps` frames per second.
+    /// Starts a recording for `path` at `fps` frames per second (written to its partial file
+    /// until [`Recorder::finish`]).
     pub fn create(path: &Path, fps: f64, mirror: Option<Mirror>) -> Result<Self> {
-        anyhow::ensure!(fps.is_finite() && fps > 0.0, "frame rate {fps} must be a positive number");
-        let file = File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
+        if !(fps.is_finite() && fps > 0.0) {
+            return Err(LogError::FrameRate(fps));
+        }
+        let partial = partial_path(path);
+        let file = File::create(&partial).map_err(|source| LogError::Create { path: partial.clone(), source })?;
         let writer = mcap::WriteOptions::new()
             .compression(Some(mcap::Compression::Zstd))
             .compression_threads(0)
             .profile("")
             .library(concat!("vsph/", env!("CARGO_PKG_VERSION")))
             .create(BufWriter::new(file))
-            .with_context(|| format!("cannot start MCAP file {}", path.display()))?;
+            .map_err(|source| LogError::Write { path: partial.clone(), source })?;
         Ok(Self {
             writer: Some(writer),
             path: path.to_path_buf(),
+            partial,
             fps,
             channels: BTreeMap::new(),
             pending: Vec::new(),
@@ -93,7 +114,7 @@ impl Recorder {
     }
 
     fn writer(&mut self) -> Result<&mut mcap::Writer<BufWriter<File>>> {
-        self.writer.as_mut().context("recorder already finished")
+        self.writer.as_mut().ok_or_else(|| LogError::Finished(self.path.clone()))
     }
 
     fn channel(
@@ -106,24 +127,29 @@ impl Recorder {
         if let Some((id, _)) = self.channels.get(topic) {
             return Ok(*id);
         }
+        let err = write_error(&self.partial);
         let w = self.writer()?;
-        let schema_id = w.add_schema(&schema.name, &schema.encoding, &schema.data)?;
-        let id = w.add_channel(schema_id, topic, encoding, &BTreeMap::new())?;
+        let schema_id = w.add_schema(&schema.name, &schema.encoding, &schema.data).map_err(&err)?;
+        let id = w.add_channel(schema_id, topic, encoding, &BTreeMap::new()).map_err(&err)?;
         self.channels.insert(topic.to_string(), (id, kind));
         Ok(id)
     }
 
     /// Encodes and buffers `artifact` on `topic` for video frame `frame`, and mirrors it.
     pub fn log(&mut self, topic: &str, frame: u32, artifact: &Artifact) -> Result<()> {
-        let channel = topics::channel_of(topic).with_context(|| format!("unknown topic {topic}"))?;
+        let channel = topics::channel_of(topic).ok_or_else(|| LogError::UnknownTopic(topic.to_string()))?;
         let kind = channel.kind;
         let log_time = frame_time_ns(frame, self.fps);
-        let data = codec::encode(&kind, artifact, log_time).with_context(|| format!("{topic}, frame {frame}"))?;
+        let data = codec::encode(&kind, artifact, log_time).map_err(|source| LogError::Encode {
+            topic: topic.to_string(),
+            frame,
+            source,
+        })?;
         let channel_id = self.channel(topic, Some(kind), &kind.schema(), kind.message_encoding())?;
         let publish_time = self.round_time();
         self.pending.push(Pending { channel_id, frame, log_time, publish_time, data });
         if let Some(m) = &self.mirror {
-            m.log(topic, channel, frame, self.fps, artifact)?;
+            m.log(topic, channel, frame, self.fps, artifact).map_err(LogError::Mirror)?;
         }
         Ok(())
     }
@@ -156,6 +182,7 @@ impl Recorder {
     /// Writes the buffered messages of the current frame and closes the chunk.
     pub fn commit_frame(&mut self) -> Result<()> {
         let pending = std::mem::take(&mut self.pending);
+        let err = write_error(&self.partial);
         let w = self.writer()?;
         for p in pending {
             let header = mcap::records::MessageHeader {
@@ -164,37 +191,82 @@ impl Recorder {
                 log_time: p.log_time,
                 publish_time: p.publish_time,
             };
-            w.write_to_known_channel(&header, &p.data)?;
+            w.write_to_known_channel(&header, &p.data).map_err(&err)?;
         }
-        w.flush()?;
+        w.flush().map_err(&err)?;
         self.frames_committed += 1;
         Ok(())
     }
 
-    /// Writes the summary and footer. Messages not committed are dropped.
-    pub fn finish(mut self) -> Result<()> {
-        self.finish_inner()
+    /// Finishes the recording and moves it to its path; the path it is at.
+    pub fn finish(mut self) -> Result<PathBuf> {
+        self.close(&[("status", "complete")])?;
+        let path = self.path.clone();
+        std::fs::rename(&self.partial, &path).map_err(|source| LogError::Rename {
+            from: self.partial.clone(),
+            to: path.clone(),
+            source,
+        })?;
+        Ok(path)
     }
 
-    fn finish_inner(&mut self) -> Result<()> {
+    /// Finishes a recording that stopped early because of `reason`, marked as cut short, in
+    /// its partial file; the path it is at (`None`: no frame was committed, and nothing is
+    /// kept).
+    pub fn abandon(mut self, reason: &str) -> Result<Option<PathBuf>> {
+        self.cut_short(reason)
+    }
+
+    fn cut_short(&mut self, reason: &str) -> Result<Option<PathBuf>> {
+        let frames = self.frames_committed.to_string();
+        self.close(&[("status", "cut short"), ("reason", reason), ("frames", &frames)])?;
+        if self.frames_committed == 0 {
+            let _ = std::fs::remove_file(&self.partial);
+            return Ok(None);
+        }
+        Ok(Some(self.partial.clone()))
+    }
+
+    /// Drops what was not committed, writes the status record, the summary and the footer.
+    fn close(&mut self, status: &[(&str, &str)]) -> Result<()> {
         self.pending.clear();
+        let err = write_error(&self.partial);
         if let Some(mut w) = self.writer.take() {
-            w.finish().with_context(|| format!("cannot finish {}", self.path.display()))?;
-            w.into_inner().flush().with_context(|| format!("cannot write {}", self.path.display()))?;
-            log::info!("closed {} with {} frames", self.path.display(), self.frames_committed);
+            let metadata = mcap::records::Metadata {
+                name: STATUS_METADATA.into(),
+                metadata: status.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect(),
+            };
+            w.write_metadata(&metadata).map_err(&err)?;
+            w.finish().map_err(&err)?;
+            w.into_inner().flush().map_err(|e| err(e.into()))?;
+            log::info!("closed {} with {} frames", self.partial.display(), self.frames_committed);
         }
         if let Some(m) = self.mirror.take() {
-            m.finish()?;
+            m.finish().map_err(LogError::Mirror)?;
         }
         Ok(())
     }
 }
 
+/// Where a recording for `path` is written until it is complete: `<stem>.partial.mcap`.
+pub fn partial_path(path: &Path) -> PathBuf {
+    path.with_extension("partial.mcap")
+}
+
+fn write_error(path: &Path) -> impl Fn(mcap::McapError) -> LogError + use<> {
+    let path = path.to_path_buf();
+    move |source| LogError::Write { path: path.clone(), source }
+}
+
 impl Drop for Recorder {
-    /// A recorder dropped on an error path or during a panic still leaves a valid file.
+    /// A recorder dropped unfinished (on an error path, or during a panic) keeps what it
+    /// committed, marked as cut short.
     fn drop(&mut self) {
-        if let Err(e) = self.finish_inner() {
-            eprintln!("vsph: while closing {}: {e:#}", self.path.display());
+        if self.writer.is_none() {
+            return;
+        }
+        if let Err(e) = self.cut_short("the run stopped unexpectedly") {
+            eprintln!("vsph: while closing {}: {:#}", self.partial.display(), anyhow::Error::from(e));
         }
     }
 }

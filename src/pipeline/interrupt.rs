@@ -1,5 +1,7 @@
-//! Ctrl-C: the handler only raises a flag; the runner stops after the current frame and
-//! finishes the file.
+//! Ctrl-C, SIGTERM (what `timeout` and container stops send) and SIGHUP: the handler only
+//! raises a flag; the runner stops after the current frame and keeps the file, marked as cut
+//! short. A second signal while that frame finishes ends the process at once (exit code 130);
+//! the chunks committed before it are complete, and `vsph recover` makes the file whole.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -9,13 +11,19 @@ static REQUESTED: AtomicBool = AtomicBool::new(false);
 pub fn install() {
     static ONCE: std::sync::Once = std::sync::Once::new();
     ONCE.call_once(|| {
-        if let Err(e) = ctrlc::set_handler(|| REQUESTED.store(true, Ordering::SeqCst)) {
+        let handler = || {
+            if REQUESTED.swap(true, Ordering::SeqCst) {
+                eprintln!("vsph: stopped at once (second interrupt)");
+                std::process::exit(130);
+            }
+        };
+        if let Err(e) = ctrlc::set_handler(handler) {
             eprintln!("vsph: cannot install the Ctrl-C handler: {e}");
         }
     });
 }
 
-/// Whether Ctrl-C was pressed.
+/// Whether Ctrl-C was pressed (or SIGTERM or SIGHUP received).
 pub fn requested() -> bool {
     REQUESTED.load(Ordering::SeqCst)
 }

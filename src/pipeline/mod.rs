@@ -89,6 +89,24 @@ pub fn demo_scene() -> Scene {
     scene
 }
 
+/// Refuses an output that would overwrite an input: the input file itself, or a file in the
+/// input folder (a frame of an image directory).
+fn check_output(out: &std::path::Path, input: &std::path::Path) -> Result<()> {
+    let canonical = |p: &std::path::Path| std::fs::canonicalize(p).ok();
+    let Some(input) = canonical(input) else { return Ok(()) };
+    let out_dir = out.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(std::path::Path::new("."));
+    let target = canonical(out_dir).map(|d| d.join(out.file_name().unwrap_or_default()));
+    match target {
+        Some(t) if t == input => {
+            bail!("--out {} is the input; give another output path", out.display())
+        }
+        Some(t) if input.is_dir() && t.starts_with(&input) => {
+            bail!("--out {} is inside the input folder {}; give a path outside it", out.display(), input.display())
+        }
+        _ => Ok(()),
+    }
+}
+
 fn open_recorder(out: &Output, fps: f64) -> Result<Recorder> {
     let mirror = out.mirror.as_ref().map(Mirror::open).transpose()?;
     let mut rec = Recorder::create(&out.path, fps, mirror)?;
@@ -150,7 +168,7 @@ impl Runner {
     /// frame to record (false at the end of the input: nothing is committed).
     fn round(&mut self, round: impl FnOnce(&mut Self) -> Result<bool>) -> Result<bool> {
         if interrupt::requested() {
-            bail!("interrupted (Ctrl-C)");
+            bail!("interrupted (Ctrl-C or a stop signal)");
         }
         match catch_unwind(AssertUnwindSafe(|| round(self))) {
             Ok(Ok(false)) => return Ok(false),
@@ -186,16 +204,25 @@ impl Runner {
             Ok(true)
         });
         match result {
-            Ok(_) => self.rec.finish(),
+            Ok(_) => Ok(self.rec.finish().map(drop)?),
             Err(e) => Err(self.fail(e)),
         }
     }
 
-    /// On an error, keeps what was recorded and says so.
+    /// On an error, keeps what was recorded (marked as cut short, beside the output path, which
+    /// is left as it was) and says where.
     fn fail(self, e: anyhow::Error) -> anyhow::Error {
-        let (frames, path) = (self.rec.frames_committed(), self.rec.path().display().to_string());
-        drop(self);
-        e.context(format!("stopped; {path} holds the {frames} completed frames"))
+        let (frames, target) = (self.rec.frames_committed(), self.rec.path().display().to_string());
+        let Runner { rec, stages, .. } = self;
+        drop(stages);
+        match rec.abandon(&format!("{e:#}")) {
+            Ok(Some(kept)) => e.context(format!(
+                "stopped; {} holds the {frames} completed frames ({target} was not written)",
+                kept.display()
+            )),
+            Ok(None) => e.context(format!("stopped before the first frame; {target} was not written")),
+            Err(close) => e.context(format!("stopped, and the recording could not be kept: {:#}", anyhow!(close))),
+        }
     }
 }
 
@@ -236,6 +263,9 @@ fn open_source(input: &Input, scene: &Scene) -> Result<(Selected, String)> {
 
 /// `vsph record`: frames from `input` through the stages up to `until`, into `out`.
 pub fn record(input: &Input, scene: &Scene, until: Option<&str>, out: &Output) -> Result<RunSummary> {
+    if let Input::Path { path, .. } = input {
+        check_output(&out.path, path)?;
+    }
     let (mut source, label) = open_source(input, scene)?;
     // Stages and the recorded scene see the frame rate the frames actually have.
     let mut scene = scene.clone();
@@ -304,6 +334,7 @@ pub enum ReplayMode<'a> {
 /// `vsph replay`: re-runs stages of the recording `log` on its logged inputs, into `out`.
 /// `scene` overrides the recorded scene when given.
 pub fn replay(log: &std::path::Path, mode: ReplayMode, scene: Option<&Scene>, out: &Output) -> Result<RunSummary> {
+    check_output(&out.path, log)?;
     let reader = LogReader::open(log)?;
     let mut info = reader.run_info()?;
     let scene = match scene {

@@ -47,7 +47,7 @@ fn mixed_size_image_directory_is_refused_by_name() {
     let o = vsph(&dir, &["record", "--input", "clip", "--out", "mixed.mcap"]);
     assert_clean_error(&o, "f2.png is 20x12 but clip/f0.png is 16x12");
     // The two good frames before it are in the file.
-    let frames = LogReader::open(&dir.join("mixed.mcap")).unwrap().raw_messages(Some(&[VIDEO_FRAME])).unwrap();
+    let frames = LogReader::open(&dir.join("mixed.partial.mcap")).unwrap().raw_messages(Some(&[VIDEO_FRAME])).unwrap();
     assert_eq!(frames.len(), 2);
     std::fs::create_dir(dir.join("empty")).unwrap();
     assert_clean_error(&vsph(&dir, &["record", "--input", "empty"]), "holds no images");
@@ -108,11 +108,49 @@ fn corrupt_frame_stops_the_recording_after_the_completed_frames() {
     }
     std::fs::write(dir.join("clip/f4.png"), b"\x89PNG broken").unwrap();
     write_png(&dir.join("clip/f5.png"), 8, 8);
+    // An earlier recording at the output path survives the failed run.
+    std::fs::write(dir.join("cut.mcap"), b"an earlier recording").unwrap();
     let o = vsph(&dir, &["record", "--input", "clip", "--out", "cut.mcap"]);
-    assert_clean_error(&o, "holds the 4 completed frames");
-    let log = LogReader::open(&dir.join("cut.mcap")).unwrap();
+    assert_clean_error(&o, "stopped; cut.partial.mcap holds the 4 completed frames (cut.mcap was not written)");
+    assert_eq!(std::fs::read(dir.join("cut.mcap")).unwrap(), b"an earlier recording");
+    let log = LogReader::open(&dir.join("cut.partial.mcap")).unwrap();
     let frames: Vec<u32> = log.raw_messages(Some(&[VIDEO_FRAME])).unwrap().iter().map(|m| m.frame).collect();
     assert_eq!(frames, vec![0, 1, 2, 3]);
+    // It says it was cut short, and why; inspect lists it so and exits with 1.
+    let status = log.status().unwrap().unwrap();
+    assert_eq!((status["status"].as_str(), status["frames"].as_str()), ("cut short", "4"));
+    assert!(status["reason"].contains("frame_00004.png") || status["reason"].contains("f4.png"), "{status:?}");
+    let o = vsph(&dir, &["inspect", "cut.partial.mcap"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(common::stdout(&o).contains("INCOMPLETE: cut short after 4 frames: cannot decode clip/f4.png"));
+    // A run that fails before its first frame leaves no file at all.
+    let o = vsph(&dir, &["record", "--count", "2", "--first", "1000", "--out", "none.mcap"]);
+    assert_clean_error(&o, "stopped before the first frame; none.mcap was not written");
+    let left: Vec<_> =
+        std::fs::read_dir(&dir).unwrap().filter_map(|e| e.ok()?.file_name().into_string().ok()).collect();
+    assert!(!left.iter().any(|n| n.contains("none")), "{left:?}");
+}
+
+/// A hostile run's worst find: `record --input run.mcap` wrote run.mcap over itself, `--out`
+/// into the input folder overwrote a frame, `replay X --out X` replaced its input.
+#[test]
+fn an_output_that_is_an_input_is_refused() {
+    let dir = scratch("output_is_input");
+    std::fs::create_dir(dir.join("clip")).unwrap();
+    for k in 0..2 {
+        write_png(&dir.join(format!("clip/f{k}.png")), 8, 8);
+    }
+    let o = vsph(&dir, &["record", "--input", "clip", "--out", "clip/f1.png"]);
+    assert_clean_error(&o, "--out clip/f1.png is inside the input folder");
+    assert!(vsph(&dir, &["record", "--input", "clip", "--until", "sfs", "--out", "run.mcap"]).status.success());
+    let before = std::fs::read(dir.join("run.mcap")).unwrap();
+    assert_clean_error(
+        &vsph(&dir, &["record", "--input", "run.mcap", "--until", "sfs"]),
+        "--out run.mcap is the input",
+    );
+    assert_clean_error(&vsph(&dir, &["replay", "run.mcap", "--from", "sfs", "--out", "./run.mcap"]), "is the input");
+    assert_eq!(std::fs::read(dir.join("run.mcap")).unwrap(), before);
+    assert!(LogReader::open(&dir.join("run.mcap")).unwrap().status().unwrap().unwrap()["status"] == "complete");
 }
 
 #[test]
@@ -130,7 +168,8 @@ fn a_panic_mid_frame_leaves_a_file_with_the_completed_frames() {
         }
     });
     assert!(result.is_err());
-    let log = LogReader::open(&path).unwrap();
+    assert!(!path.exists(), "an unfinished recording is not at its path");
+    let log = LogReader::open(&dir.join("p.partial.mcap")).unwrap();
     let frames: Vec<u32> = log.raw_messages(Some(&[VIDEO_FRAME])).unwrap().iter().map(|m| m.frame).collect();
     assert_eq!(frames, vec![0, 1, 2]);
 }
@@ -148,10 +187,11 @@ fn missing_ffmpeg_is_explained() {
     assert_clean_error(&o, "needs ffmpeg on PATH");
 }
 
-#[test]
-fn ctrl_c_finishes_the_file_with_the_completed_frames() {
+/// Runs a live recording from a fifo, sends `signal` while it waits for the fourth frame, and
+/// checks that the three frames before it and the fourth are kept, marked as cut short.
+fn interrupted_recording_keeps_its_frames(signal: &str) {
     use std::io::Write;
-    let dir = scratch("ctrl_c");
+    let dir = scratch(&format!("interrupt_{signal}"));
     let fifo = dir.join("live.y4m");
     assert!(std::process::Command::new("mkfifo").arg(&fifo).status().unwrap().success());
     let child = std::process::Command::new(env!("CARGO_BIN_EXE_vsph"))
@@ -167,18 +207,29 @@ fn ctrl_c_finishes_the_file_with_the_completed_frames() {
         pipe.write_all(&frame(40 + v)).unwrap();
     }
     pipe.flush().unwrap();
-    // vsph now waits for the fourth frame; Ctrl-C arrives, then the frame.
+    // vsph now waits for the fourth frame; the signal arrives, then the frame.
     std::thread::sleep(std::time::Duration::from_millis(500));
     let pid = child.id().to_string();
-    assert!(std::process::Command::new("kill").args(["-INT", &pid]).status().unwrap().success());
+    assert!(std::process::Command::new("kill").args([&format!("-{signal}"), &pid]).status().unwrap().success());
     std::thread::sleep(std::time::Duration::from_millis(200));
     let _ = pipe.write_all(&frame(50));
     drop(pipe);
     let out = child.wait_with_output().unwrap();
-    assert_clean_error(&out, "interrupted (Ctrl-C)");
+    assert_clean_error(&out, "interrupted (Ctrl-C or a stop signal)");
     assert!(common::stderr(&out).contains("holds the 4 completed frames"), "{}", common::stderr(&out));
-    let log = LogReader::open(&dir.join("live.mcap")).unwrap();
+    let log = LogReader::open(&dir.join("live.partial.mcap")).unwrap();
     assert_eq!(log.raw_messages(Some(&[VIDEO_FRAME])).unwrap().len(), 4);
+}
+
+#[test]
+fn ctrl_c_finishes_the_file_with_the_completed_frames() {
+    interrupted_recording_keeps_its_frames("INT");
+}
+
+/// `timeout` and container stops send SIGTERM; it once lost the whole file.
+#[test]
+fn sigterm_finishes_the_file_as_ctrl_c_does() {
+    interrupted_recording_keeps_its_frames("TERM");
 }
 
 /// `vsph inspect --stats PREFIX` prints a recording's per-frame statistics as a table (here the
