@@ -102,6 +102,10 @@ pub fn fluid_mesh(positions: &[[f32; 3]], p: &SurfaceParams) -> Result<TriMesh, 
     let mut params =
         splashsurf_lib::Parameters::new(p.particle_radius, 2.0 * p.smoothing_length * p.particle_radius, p.cell_size);
     params.iso_surface_threshold = p.iso;
+    // splashsurf's threads sum the colour field in an order that depends on the thread count,
+    // which moved vertices by an ulp between runs (a 48×40 clip: three runs at 2 threads, three
+    // different /mesh/fluid). Serial, the mesh is the same at any thread count.
+    params.enable_multi_threading = false;
     let surface = splashsurf_lib::reconstruct_surface::<i64, f32>(&points, &params)
         .map_err(|e| SurfaceError::Reconstruction(format!("{e:#}")))?;
     let tri = surface.mesh;

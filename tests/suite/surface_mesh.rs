@@ -212,3 +212,22 @@ fn the_surface_band_gives_the_same_top_surface() {
     );
     assert!(checked > 1000 && worst < 1e-3, "the top surfaces differ by {worst} px");
 }
+
+/// A hostile run found /mesh/fluid different between runs at 2 threads and between 1 and 2
+/// (splashsurf's threads moved vertices by an ulp). A jittered slab like a clip's water.
+#[test]
+fn the_mesh_is_the_same_at_any_thread_count() {
+    let p = params();
+    let mut positions = block([24, 20, 6], 2.0 * p.particle_radius, [0.0; 3]);
+    let mut state = 7u64;
+    for x in positions.iter_mut().flatten() {
+        state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        *x += 0.4 * ((state >> 40) as f32 / (1u64 << 24) as f32 - 0.5);
+    }
+    let mesh = || fluid_mesh(&positions, &p).unwrap();
+    let pool = |n| rayon::ThreadPoolBuilder::new().num_threads(n).build().unwrap();
+    let one = pool(1).install(mesh);
+    for _ in 0..3 {
+        assert!(pool(2).install(mesh) == one, "a mesh made on 2 threads differs from the one made on 1");
+    }
+}
