@@ -40,4 +40,41 @@ pub enum LogError {
     Finished(PathBuf),
     #[error("the Rerun mirror")]
     Mirror(#[source] anyhow::Error),
+    #[error("cannot read {}", path.display())]
+    Read {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{} is not an MCAP file (it does not start with the MCAP magic bytes)", .0.display())]
+    NotMcap(PathBuf),
+    #[error(
+        "{} is a truncated MCAP file (no footer: the recording was cut off before it was finished; `vsph recover` rewrites its complete frames)",
+        .0.display()
+    )]
+    Truncated(PathBuf),
+    /// The file's structure contradicts itself (a CRC, an offset, a length).
+    #[error("{} is a corrupt MCAP file: {detail}", path.display())]
+    Corrupt { path: PathBuf, detail: String },
+    #[error("{} is a corrupt MCAP file", path.display())]
+    Mcap {
+        path: PathBuf,
+        #[source]
+        source: mcap::McapError,
+    },
+    #[error("{} has no channel {topic}", path.display())]
+    NoChannel { path: PathBuf, topic: String },
+    /// `found` and `expected`: "`<schema>` with message encoding `<encoding>`".
+    #[error("{}: channel {topic} has schema {found}, expected {expected}", path.display())]
+    WrongSchema { path: PathBuf, topic: String, found: String, expected: String },
+    #[error("{}: {topic}, frame {frame}", path.display())]
+    Decode {
+        path: PathBuf,
+        topic: String,
+        frame: u32,
+        #[source]
+        source: super::codec::CodecError,
+    },
+    #[error("{}: {topic} is empty or malformed ({detail})", path.display())]
+    RunInfo { path: PathBuf, topic: &'static str, detail: String },
 }

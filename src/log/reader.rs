@@ -6,11 +6,15 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use anyhow::{Context, Result, bail};
+use std::fs::File;
+use std::io::{Read, Seek, SeekFrom};
+
 use mcap::sans_io::indexed_reader::ReadOrder;
+use mcap::sans_io::summary_reader::{SummaryReadEvent, SummaryReader, SummaryReaderOptions};
 use mcap::sans_io::{IndexedReadEvent, IndexedReader, IndexedReaderOptions};
 
 use super::codec::{self, ChannelKind, SchemaRecord};
+use super::error::LogError;
 use super::recorder::STATUS_METADATA;
 use super::topics::RUN_INFO;
 use crate::artifact::Artifact;
@@ -49,49 +53,77 @@ pub struct RunInfo {
     pub scene_toml: String,
 }
 
-/// Checks the CRC-32 of the data section against the one in its DataEnd record (0 = not
-/// recorded), so that damaged chunks are found before any message is decoded.
-fn verify_data_crc(bytes: &[u8]) -> Result<()> {
-    const DATA_END_OPCODE: u8 = 0x0f;
-    const DATA_END_LEN: usize = 1 + 8 + 4;
-    let footer = mcap::read::footer(bytes)?;
-    let end = usize::try_from(footer.summary_start)?;
-    let end = if end == 0 { bytes.len() - mcap::MAGIC.len() - 29 } else { end };
-    let start = end.checked_sub(DATA_END_LEN).filter(|&s| s >= mcap::MAGIC.len()).context("no DataEnd record")?;
-    let record = &bytes[start..end];
-    if record[0] != DATA_END_OPCODE {
-        bail!("no DataEnd record before the summary");
-    }
-    let stored = u32::from_le_bytes(record[9..13].try_into().expect("4 bytes"));
-    let actual = crc32fast::hash(&bytes[..start]);
-    if stored != 0 && stored != actual {
-        bail!("data section CRC is {actual:08x}, the file says {stored:08x}");
-    }
-    Ok(())
-}
+/// Largest record (a chunk, compressed or not) read: 2 GiB. A length field beyond it is refused
+/// before anything is allocated for it (a flipped byte once asked for 17.6 TB).
+pub const MAX_RECORD_BYTES: usize = 1 << 31;
+
+/// Footer record (opcode, length, summary start, summary offset start, CRC) and end magic.
+const FOOTER_AND_MAGIC: u64 = 1 + 8 + 8 + 8 + 4 + 8;
+/// DataEnd record: opcode, length, data section CRC.
+const DATA_END_LEN: u64 = 1 + 8 + 4;
+const DATA_END_OPCODE: u8 = 0x0f;
 
 pub struct LogReader {
     path: PathBuf,
-    bytes: Vec<u8>,
+    file: std::sync::Mutex<File>,
     summary: mcap::Summary,
 }
 
+type Result<T, E = LogError> = std::result::Result<T, E>;
+
 impl LogReader {
-    /// Opens and checks a finished MCAP file.
+    /// Opens and checks a finished MCAP file: its magic bytes, its footer's offsets, the CRCs of
+    /// its data and summary sections, then reads the summary. Messages are read from the file
+    /// chunk by chunk when asked for; the file is never held whole.
     pub fn open(path: &Path) -> Result<Self> {
-        let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
-        let name = path.display();
-        if bytes.len() < mcap::MAGIC.len() || &bytes[..mcap::MAGIC.len()] != mcap::MAGIC {
-            bail!("{name} is not an MCAP file (it does not start with the MCAP magic bytes)");
+        let read_err = |source| LogError::Read { path: path.to_path_buf(), source };
+        let corrupt = |detail: String| LogError::Corrupt { path: path.to_path_buf(), detail };
+        let mut file = File::open(path).map_err(read_err)?;
+        let len = file.metadata().map_err(read_err)?.len();
+        let magic = mcap::MAGIC.len() as u64;
+        if len < magic || read_at(&mut file, 0, magic as usize).map_err(read_err)? != mcap::MAGIC {
+            return Err(LogError::NotMcap(path.to_path_buf()));
         }
-        if bytes.len() < 2 * mcap::MAGIC.len() || &bytes[bytes.len() - mcap::MAGIC.len()..] != mcap::MAGIC {
-            bail!("{name} is a truncated MCAP file (no footer: the recording was cut off before it was finished)");
+        if len < 2 * magic + FOOTER_AND_MAGIC - magic
+            || read_at(&mut file, len - magic, magic as usize).map_err(read_err)? != mcap::MAGIC
+        {
+            return Err(LogError::Truncated(path.to_path_buf()));
         }
-        verify_data_crc(&bytes).with_context(|| format!("{name} is a corrupt MCAP file"))?;
-        let summary = mcap::Summary::read(&bytes)
-            .with_context(|| format!("{name} is a corrupt MCAP file"))?
-            .with_context(|| format!("{name} has no MCAP summary section"))?;
-        Ok(Self { path: path.to_path_buf(), bytes, summary })
+        let footer_start = len - FOOTER_AND_MAGIC;
+        let footer = read_at(&mut file, footer_start, (FOOTER_AND_MAGIC - magic) as usize).map_err(read_err)?;
+        let field = |at: usize| u64::from_le_bytes(footer[at..at + 8].try_into().expect("8 bytes"));
+        let (summary_start, summary_crc) = (field(9), u32::from_le_bytes(footer[25..29].try_into().expect("4 bytes")));
+        if summary_start > footer_start || (summary_start != 0 && summary_start < magic + DATA_END_LEN) {
+            return Err(corrupt(format!(
+                "the footer puts the summary at byte {summary_start}, outside the file's {len} bytes"
+            )));
+        }
+        // The summary section and the footer up to its CRC field.
+        if summary_start != 0 && summary_crc != 0 {
+            let mut summary =
+                read_at(&mut file, summary_start, (footer_start - summary_start) as usize).map_err(read_err)?;
+            summary.extend_from_slice(&footer[..25]);
+            let actual = crc32fast::hash(&summary);
+            if actual != summary_crc {
+                return Err(corrupt(format!("summary section CRC is {actual:08x}, the footer says {summary_crc:08x}")));
+            }
+        }
+        let data_end = if summary_start == 0 { footer_start } else { summary_start } - DATA_END_LEN;
+        let record = read_at(&mut file, data_end, DATA_END_LEN as usize).map_err(read_err)?;
+        if record[0] != DATA_END_OPCODE {
+            return Err(corrupt("no DataEnd record before the summary".into()));
+        }
+        let stored = u32::from_le_bytes(record[9..13].try_into().expect("4 bytes"));
+        if stored != 0 {
+            let actual = crc_of_prefix(&mut file, data_end).map_err(read_err)?;
+            if actual != stored {
+                return Err(corrupt(format!("data section CRC is {actual:08x}, the file says {stored:08x}")));
+            }
+        }
+        let summary = read_summary(&mut file, len)
+            .map_err(|source| LogError::Mcap { path: path.to_path_buf(), source })?
+            .ok_or_else(|| corrupt("it has no summary section".into()))?;
+        Ok(Self { path: path.to_path_buf(), file: std::sync::Mutex::new(file), summary })
     }
 
     pub fn path(&self) -> &Path {
@@ -154,22 +186,22 @@ impl LogReader {
     }
 
     fn messages(&self, topics: Option<&[&str]>, order: ReadOrder) -> Result<Vec<RawMessage>> {
-        let mut opts = IndexedReaderOptions::new().with_order(order);
+        let mut opts = IndexedReaderOptions::new().with_order(order).with_record_length_limit(MAX_RECORD_BYTES);
         if let Some(t) = topics {
             opts = opts.include_topics(t.iter().map(|s| s.to_string()));
         }
-        let mut reader = IndexedReader::new_with_options(&self.summary, opts)
-            .with_context(|| format!("{}: cannot index messages", self.path.display()))?;
+        let mcap_err = |source| LogError::Mcap { path: self.path.clone(), source };
+        let mut reader = IndexedReader::new_with_options(&self.summary, opts).map_err(mcap_err)?;
+        let mut file = self.file.lock().expect("the file lock is never poisoned");
         let mut out = Vec::new();
         while let Some(event) = reader.next_event() {
-            match event.with_context(|| format!("{}: corrupt chunk", self.path.display()))? {
+            match event.map_err(mcap_err)? {
                 IndexedReadEvent::ReadChunkRequest { offset, length } => {
-                    let start = offset as usize;
-                    let chunk = self
-                        .bytes
-                        .get(start..start + length)
-                        .with_context(|| format!("{}: chunk past the end of the file", self.path.display()))?;
-                    reader.insert_chunk_record_data(offset, chunk)?;
+                    let chunk = read_at(&mut file, offset, length).map_err(|e| LogError::Corrupt {
+                        path: self.path.clone(),
+                        detail: format!("a chunk of {length} bytes at {offset} cannot be read ({e})"),
+                    })?;
+                    reader.insert_chunk_record_data(offset, &chunk).map_err(mcap_err)?;
                 }
                 IndexedReadEvent::Message { header, data } => {
                     let channel = &self.summary.channels[&header.channel_id];
@@ -188,17 +220,17 @@ impl LogReader {
 
     /// Checks that `topic` exists and carries `kind`.
     pub fn check_channel(&self, topic: &str, kind: &ChannelKind) -> Result<String> {
-        let c =
-            self.channel_by_topic(topic).with_context(|| format!("{} has no channel {topic}", self.path.display()))?;
+        let c = self
+            .channel_by_topic(topic)
+            .ok_or_else(|| LogError::NoChannel { path: self.path.clone(), topic: topic.to_string() })?;
         let schema_name = c.schema.as_ref().map(|s| s.name.as_str()).unwrap_or("");
         if !kind.accepts(schema_name, &c.message_encoding) {
-            bail!(
-                "{}: channel {topic} has schema `{schema_name}` with message encoding `{}`, expected `{}` with `{}`",
-                self.path.display(),
-                c.message_encoding,
-                kind.schema_name(),
-                kind.message_encoding()
-            );
+            return Err(LogError::WrongSchema {
+                path: self.path.clone(),
+                topic: topic.to_string(),
+                found: format!("`{schema_name}` with message encoding `{}`", c.message_encoding),
+                expected: format!("`{}` with `{}`", kind.schema_name(), kind.message_encoding()),
+            });
         }
         Ok(schema_name.to_string())
     }
@@ -209,8 +241,12 @@ impl LogReader {
         self.raw_messages(Some(&[topic]))?
             .into_iter()
             .map(|m| {
-                let a = codec::decode(kind, &schema_name, &m.data)
-                    .with_context(|| format!("{}: {topic}, frame {}", self.path.display(), m.frame))?;
+                let a = codec::decode(kind, &schema_name, &m.data).map_err(|source| LogError::Decode {
+                    path: self.path.clone(),
+                    topic: topic.to_string(),
+                    frame: m.frame,
+                    source,
+                })?;
                 Ok((m.frame, a))
             })
             .collect()
@@ -223,18 +259,71 @@ impl LogReader {
         let Some(index) = self.summary.metadata_indexes.iter().find(|m| m.name == STATUS_METADATA) else {
             return Ok(None);
         };
-        let record = mcap::read::metadata(&self.bytes, index)
-            .with_context(|| format!("{}: unreadable {STATUS_METADATA} record", self.path.display()))?;
-        Ok(Some(record.metadata))
+        let mut file = self.file.lock().expect("the file lock is never poisoned");
+        let bytes = read_at(&mut file, index.offset, index.length as usize)
+            .map_err(|source| LogError::Read { path: self.path.clone(), source })?;
+        let corrupt = |detail: String| LogError::Corrupt { path: self.path.clone(), detail };
+        match mcap::parse_record(bytes[0], bytes.get(9..).unwrap_or_default()) {
+            Ok(mcap::records::Record::Metadata(m)) => Ok(Some(m.metadata)),
+            _ => Err(corrupt(format!("its {STATUS_METADATA} record is unreadable"))),
+        }
     }
 
     /// The run's `/run/info` record.
     pub fn run_info(&self) -> Result<RunInfo> {
         let kind = super::topics::kind_of(RUN_INFO).expect("known topic");
         let mut msgs = self.read(RUN_INFO, &kind)?;
+        let run_info = |detail: String| LogError::RunInfo { path: self.path.clone(), topic: RUN_INFO, detail };
         let Some((_, Artifact::Json(v))) = msgs.pop() else {
-            bail!("{}: {RUN_INFO} is empty", self.path.display());
+            return Err(run_info("no record".into()));
         };
-        serde_json::from_value(v).with_context(|| format!("{}: malformed {RUN_INFO}", self.path.display()))
+        serde_json::from_value(v).map_err(|e| run_info(e.to_string()))
     }
+}
+
+/// `length` bytes of `file` from `offset`; an error if the file ends before.
+fn read_at(file: &mut File, offset: u64, length: usize) -> std::io::Result<Vec<u8>> {
+    let file_len = file.metadata()?.len();
+    let end = offset.checked_add(length as u64).filter(|&e| e <= file_len);
+    if end.is_none() || length > MAX_RECORD_BYTES {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::UnexpectedEof,
+            format!("{length} bytes at {offset} lie past the end of the file"),
+        ));
+    }
+    file.seek(SeekFrom::Start(offset))?;
+    let mut buf = vec![0; length];
+    file.read_exact(&mut buf)?;
+    Ok(buf)
+}
+
+/// The CRC-32 of the first `len` bytes of `file`, read a MiB at a time.
+fn crc_of_prefix(file: &mut File, len: u64) -> std::io::Result<u32> {
+    file.seek(SeekFrom::Start(0))?;
+    let mut hasher = crc32fast::Hasher::new();
+    let mut buf = vec![0; 1 << 20];
+    let mut left = len;
+    while left > 0 {
+        let n = (left.min(buf.len() as u64)) as usize;
+        file.read_exact(&mut buf[..n])?;
+        hasher.update(&buf[..n]);
+        left -= n as u64;
+    }
+    Ok(hasher.finalize())
+}
+
+/// The summary section, through mcap's sans-I/O summary reader with a record length limit.
+fn read_summary(file: &mut File, len: u64) -> mcap::McapResult<Option<mcap::Summary>> {
+    let options = SummaryReaderOptions::default().with_file_size(len).with_record_length_limit(MAX_RECORD_BYTES);
+    let mut reader = SummaryReader::new_with_options(options);
+    while let Some(event) = reader.next_event() {
+        match event? {
+            SummaryReadEvent::ReadRequest(need) => {
+                let n = file.read(reader.insert(need))?;
+                reader.notify_read(n);
+            }
+            SummaryReadEvent::SeekRequest(to) => reader.notify_seeked(file.seek(to)?),
+        }
+    }
+    Ok(reader.finish())
 }

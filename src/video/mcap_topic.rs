@@ -18,7 +18,8 @@ pub struct McapSource {
 impl McapSource {
     pub fn open(path: &Path, topic: Option<&str>) -> Result<Self> {
         let input = path.display().to_string();
-        let recording = |e: anyhow::Error| VideoError::Recording { input: input.clone(), source: e.into() };
+        let recording =
+            |e: crate::log::error::LogError| VideoError::Recording { input: input.clone(), source: e.into() };
         let log = LogReader::open(path).map_err(recording)?;
         let kind = ChannelKind::Image;
         let topic = match topic {

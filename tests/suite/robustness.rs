@@ -35,6 +35,20 @@ fn bad_files_get_one_line_errors() {
     std::fs::write(dir.join("corrupt.mcap"), &corrupt).unwrap();
     let o = vsph(&dir, &["inspect", "corrupt.mcap"]);
     assert_clean_error(&o, "corrupt.mcap");
+    // Found by a hostile run: a flipped high byte of the footer's summary offset panicked; a
+    // flipped byte in the summary (statistics, chunk indexes) was trusted.
+    let footer = bytes.len() - 8 - 29;
+    let summary_start = u64::from_le_bytes(bytes[footer + 9..footer + 17].try_into().unwrap()) as usize;
+    for (name, at, needle) in [
+        ("offset.mcap", footer + 16, "the footer puts the summary at byte"),
+        ("summary.mcap", summary_start + 20, "summary section CRC is"),
+        ("index.mcap", footer - 40, "summary section CRC is"),
+    ] {
+        let mut flipped = bytes.clone();
+        flipped[at] ^= 0x80;
+        std::fs::write(dir.join(name), &flipped).unwrap();
+        assert_clean_error(&vsph(&dir, &["inspect", name]), needle);
+    }
 }
 
 #[test]
