@@ -18,6 +18,7 @@ mod diff;
 mod export;
 mod inspect;
 mod record;
+mod recover;
 mod replay;
 mod scene;
 mod synth;
@@ -47,6 +48,9 @@ enum Command {
     Diff(diff::DiffArgs),
     /// Show what a recording holds: channels, schemas, counts, frames, scene, timings.
     Inspect(inspect::InspectArgs),
+    /// Rewrite the complete frames of a recording whose writer was killed (no footer) into a
+    /// valid file.
+    Recover(recover::RecoverArgs),
     /// Write a synthetic water video with ground truth.
     Synth(synth::SynthArgs),
     /// Print the scene configuration.
@@ -66,6 +70,7 @@ pub fn run(cli: Cli) -> Result<ExitCode> {
         Command::Replay(a) => replay::run(a),
         Command::Diff(a) => diff::run(a),
         Command::Inspect(a) => inspect::run(a),
+        Command::Recover(a) => recover::run(a),
         Command::Synth(a) => synth::run(a),
         Command::Scene(a) => scene::run(a),
         Command::Export(a) => export::run(a),
@@ -91,6 +96,7 @@ mod tests {
         assert!(parse(&["bench", "sph", "--frames", "1"]).is_ok());
         assert!(parse(&["bench", "icp", "dir"]).is_ok());
         assert!(parse(&["scene", "--default"]).is_ok());
+        assert!(parse(&["recover", "run.partial.mcap", "run.mcap"]).is_ok());
     }
 
     #[test]

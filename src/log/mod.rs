@@ -8,4 +8,5 @@ pub mod inspect;
 pub mod mirror;
 pub mod reader;
 pub mod recorder;
+pub mod recover;
 pub mod topics;

@@ -188,7 +188,12 @@ impl LogReader {
     fn messages(&self, topics: Option<&[&str]>, order: ReadOrder) -> Result<Vec<RawMessage>> {
         let mut opts = IndexedReaderOptions::new().with_order(order).with_record_length_limit(MAX_RECORD_BYTES);
         if let Some(t) = topics {
-            opts = opts.include_topics(t.iter().map(|s| s.to_string()));
+            // mcap reads every topic when none of the included ones exists.
+            let present: Vec<String> = t.iter().filter(|t| self.has_topic(t)).map(|s| s.to_string()).collect();
+            if present.is_empty() {
+                return Ok(Vec::new());
+            }
+            opts = opts.include_topics(present);
         }
         let mcap_err = |source| LogError::Mcap { path: self.path.clone(), source };
         let mut reader = IndexedReader::new_with_options(&self.summary, opts).map_err(mcap_err)?;

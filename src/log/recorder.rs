@@ -210,6 +210,20 @@ impl Recorder {
         Ok(path)
     }
 
+    /// Finishes the recording at its path, marked as cut short because of `reason` (a recovered
+    /// recording: whole as a file, short of its run).
+    pub fn finish_cut_short(mut self, reason: &str) -> Result<PathBuf> {
+        let frames = self.frames_committed.to_string();
+        self.close(&[("status", "cut short"), ("reason", reason), ("frames", &frames)])?;
+        let path = self.path.clone();
+        std::fs::rename(&self.partial, &path).map_err(|source| LogError::Rename {
+            from: self.partial.clone(),
+            to: path.clone(),
+            source,
+        })?;
+        Ok(path)
+    }
+
     /// Finishes a recording that stopped early because of `reason`, marked as cut short, in
     /// its partial file; the path it is at (`None`: no frame was committed, and nothing is
     /// kept).

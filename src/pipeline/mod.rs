@@ -91,7 +91,7 @@ pub fn demo_scene() -> Scene {
 
 /// Refuses an output that would overwrite an input: the input file itself, or a file in the
 /// input folder (a frame of an image directory).
-fn check_output(out: &std::path::Path, input: &std::path::Path) -> Result<()> {
+pub fn check_output(out: &std::path::Path, input: &std::path::Path) -> Result<()> {
     let canonical = |p: &std::path::Path| std::fs::canonicalize(p).ok();
     let Some(input) = canonical(input) else { return Ok(()) };
     let out_dir = out.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(std::path::Path::new("."));

@@ -306,3 +306,57 @@ fn a_closed_stdout_pipe_ends_quietly() {
     let err = common::stderr(&o);
     assert!(o.status.success() && err.is_empty(), "exit {:?}, stderr: {err}", o.status);
 }
+
+/// A recorded message as stored: topic, frame, log time, publish time, payload.
+type Row = (String, u32, u64, u64, Vec<u8>);
+
+/// `kill -9` during `record`, at two points: the unfinished file is refused naming `vsph
+/// recover`, which rewrites its complete rounds into a file every command takes, equal message
+/// for message to the first rounds of the same run recorded whole.
+#[test]
+fn a_killed_recording_is_recovered_up_to_its_last_complete_frame() {
+    let dir = scratch("killed");
+    let args = ["record", "--count", "12", "--until", "volume", "--out"];
+    let o = vsph(&dir, &[&args[..], &["whole.mcap"]].concat());
+    assert!(o.status.success(), "{}", stderr(&o));
+    let rounds_of = |name: &str| -> Vec<Vec<Row>> {
+        let rounds = LogReader::open(&dir.join(name)).unwrap().rounds().unwrap();
+        let row = |m: vsph::log::reader::RawMessage| (m.topic, m.frame, m.log_time, m.publish_time, m.data);
+        rounds.into_iter().map(|r| r.into_iter().map(row).collect()).collect()
+    };
+    let whole = rounds_of("whole.mcap");
+    for (i, after_bytes) in [4_000_000u64, 10_000_000].into_iter().enumerate() {
+        let out = format!("k{i}.mcap");
+        let partial = dir.join(format!("k{i}.partial.mcap"));
+        let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_vsph"))
+            .args([&args[..], &[out.as_str()]].concat())
+            .current_dir(&dir)
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap();
+        let start = std::time::Instant::now();
+        while std::fs::metadata(&partial).map_or(0, |m| m.len()) < after_bytes {
+            assert!(start.elapsed().as_secs() < 120, "the recording did not grow to {after_bytes} bytes");
+            assert!(child.try_wait().unwrap().is_none(), "the recording ended before it was killed");
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        }
+        child.kill().unwrap(); // SIGKILL
+        child.wait().unwrap();
+        let name = format!("k{i}.partial.mcap");
+        assert_clean_error(&vsph(&dir, &["inspect", &name]), "`vsph recover` rewrites its complete frames");
+        let fixed = format!("r{i}.mcap");
+        let o = vsph(&dir, &["recover", &name, &fixed]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let recovered = rounds_of(&fixed);
+        assert!(!recovered.is_empty() && recovered.len() < whole.len(), "{} rounds", recovered.len());
+        assert!(recovered[..] == whole[..recovered.len()], "the recovered rounds differ from the complete run's");
+        let log = LogReader::open(&dir.join(&fixed)).unwrap();
+        assert_eq!(log.status().unwrap().unwrap()["status"], "cut short");
+        // (mcap alone reads every topic when asked for one the file does not have.)
+        assert!(log.raw_messages(Some(&["/no/such/topic"])).unwrap().is_empty());
+        assert_eq!(vsph(&dir, &["inspect", &fixed]).status.code(), Some(1));
+        let o = vsph(&dir, &["replay", &fixed, "--from", "volume", "--out", &format!("again{i}.mcap")]);
+        assert!(o.status.success(), "{}", stderr(&o));
+    }
+    assert_clean_error(&vsph(&dir, &["recover", "r0.mcap", "r0.mcap"]), "is the input");
+}
