@@ -6,7 +6,9 @@ use std::collections::BTreeMap;
 use std::fmt;
 use std::path::Path;
 
-use anyhow::Result;
+use super::error::LogError;
+
+type Result<T, E = LogError> = std::result::Result<T, E>;
 
 use super::codec;
 use super::reader::{LogReader, RawMessage};
@@ -159,7 +161,12 @@ fn decode_all(log: &LogReader, topic: &str) -> Result<Vec<(RawMessage, Option<Fl
     let schema = log.check_channel(topic, &kind)?;
     msgs.into_iter()
         .map(|m| {
-            let a = codec::decode(&kind, &schema, &m.data)?;
+            let a = codec::decode(&kind, &schema, &m.data).map_err(|source| LogError::Decode {
+                path: log.path().to_path_buf(),
+                topic: topic.to_string(),
+                frame: m.frame,
+                source,
+            })?;
             Ok((m, Some(flatten(&a))))
         })
         .collect()
@@ -236,7 +243,9 @@ fn compare_channel(
 
 /// Compares the channels of `a` and `b` that match `channels` (all if `None`).
 pub fn diff(a: &Path, b: &Path, channels: Option<&str>, tol: f64, include_timing: bool) -> Result<DiffReport> {
-    anyhow::ensure!(tol.is_finite() && tol >= 0.0, "--tol {tol}: must be a number >= 0");
+    if !(tol.is_finite() && tol >= 0.0) {
+        return Err(LogError::Tolerance(tol));
+    }
     let (la, lb) = (LogReader::open(a)?, LogReader::open(b)?);
     let mut topics: Vec<String> = la.channels().into_iter().chain(lb.channels()).map(|c| c.topic).collect();
     topics.sort();

@@ -77,4 +77,18 @@ pub enum LogError {
     },
     #[error("{}: {topic} is empty or malformed ({detail})", path.display())]
     RunInfo { path: PathBuf, topic: &'static str, detail: String },
+    /// A recording without the channels a command reads (`what`: e.g. "meshes").
+    #[error("{} holds no {what} (record through the `{stage}` stage first)", path.display())]
+    Missing { path: PathBuf, what: String, stage: &'static str },
+    #[error("{} has no statistics channel starting with `{prefix}`", path.display())]
+    NoStatistics { path: PathBuf, prefix: String },
+    #[error("--tol {0}: must be a number >= 0")]
+    Tolerance(f64),
+    /// A file written from a recording (an exported mesh or frame).
+    #[error("cannot write {}", path.display())]
+    Export {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
 }

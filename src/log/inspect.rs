@@ -5,7 +5,9 @@ use std::collections::BTreeMap;
 use std::fmt;
 use std::path::Path;
 
-use anyhow::{Context, Result};
+use super::error::LogError;
+
+type Result<T, E = LogError> = std::result::Result<T, E>;
 
 use super::codec;
 use super::reader::{ChannelInfo, LogReader, RunInfo};
@@ -51,8 +53,12 @@ pub fn inspect(path: &Path) -> Result<Inspection> {
         if let Some(kind) = topics::kind_of(&info.topic) {
             log.check_channel(&info.topic, &kind)?;
             for m in &msgs {
-                let a = codec::decode(&kind, &info.schema_name, &m.data)
-                    .with_context(|| format!("{}: {}, frame {}", path.display(), info.topic, m.frame))?;
+                let a = codec::decode(&kind, &info.schema_name, &m.data).map_err(|source| LogError::Decode {
+                    path: path.to_path_buf(),
+                    topic: info.topic.clone(),
+                    frame: m.frame,
+                    source,
+                })?;
                 decoded += 1;
                 if info.topic == RUN_TIMING
                     && let Artifact::Json(v) = &a
@@ -124,7 +130,7 @@ pub fn stats_table(path: &Path, prefix: &str) -> Result<String> {
         .filter(|t| t.starts_with(prefix) && t.ends_with("/stats"))
         .collect();
     if topics.is_empty() {
-        anyhow::bail!("{} has no statistics channel starting with `{prefix}`", path.display());
+        return Err(LogError::NoStatistics { path: path.to_path_buf(), prefix: prefix.to_string() });
     }
     let mut columns: Vec<String> = Vec::new();
     let mut rows: BTreeMap<u32, BTreeMap<String, f64>> = BTreeMap::new();

@@ -5,10 +5,9 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
-use anyhow::{Context, Result, bail};
-
 use crate::artifact::Artifact;
 use crate::log::codec::ChannelKind;
+use crate::log::error::LogError;
 use crate::log::reader::LogReader;
 use crate::log::topics::RENDER_FRAME;
 
@@ -21,19 +20,19 @@ pub struct Animation {
 }
 
 /// Writes the rendered frames of `log` into `dir` (and the MP4 when `mp4` is set).
-pub fn export_frames(log: &Path, dir: &Path, mp4: bool) -> Result<Animation> {
+pub fn export_frames(log: &Path, dir: &Path, mp4: bool) -> Result<Animation, LogError> {
     let reader = LogReader::open(log)?;
     if !reader.has_topic(RENDER_FRAME) {
-        bail!("{} holds no {RENDER_FRAME} (record through the `render` stage first)", log.display());
+        return Err(LogError::Missing { path: log.to_path_buf(), what: RENDER_FRAME.into(), stage: "render" });
     }
     let fps = reader.run_info()?.fps;
-    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    std::fs::create_dir_all(dir).map_err(|source| LogError::Export { path: dir.to_path_buf(), source })?;
     let mut frames = Vec::new();
     for (k, artifact) in reader.read(RENDER_FRAME, &ChannelKind::Image)? {
-        let Artifact::Image(img) = artifact else { bail!("{RENDER_FRAME}: not an image") };
+        let Artifact::Image(img) = artifact else { unreachable!("the image codec yields images") };
         let path = dir.join(format!("frame_{k:06}.png"));
         image::save_buffer(&path, &img.data, img.width, img.height, image::ExtendedColorType::Rgb8)
-            .with_context(|| format!("cannot write {}", path.display()))?;
+            .map_err(|e| LogError::Export { path: path.clone(), source: std::io::Error::other(e) })?;
         frames.push(path);
     }
     let mp4 = if mp4 { encode_mp4(dir, fps) } else { Err("not asked for".into()) };

@@ -7,12 +7,13 @@
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result, bail};
-
 use crate::artifact::{Artifact, TriMesh};
 use crate::log::codec::ChannelKind;
+use crate::log::error::LogError;
 use crate::log::reader::LogReader;
 use crate::log::topics::{MESH_FLUID, MESH_SOLID_PREFIX, solid_name};
+
+type Result<T, E = LogError> = std::result::Result<T, E>;
 
 /// Export file format.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -31,15 +32,15 @@ pub fn export_meshes(log: &Path, dir: &Path, format: MeshFormat) -> Result<Vec<P
         .filter(|t| t == MESH_FLUID || solid_name(t, MESH_SOLID_PREFIX).is_some())
         .collect();
     if topics.is_empty() {
-        bail!("{} holds no meshes (record through the `mesh` stage first)", log.display());
+        return Err(LogError::Missing { path: log.to_path_buf(), what: "meshes".into(), stage: "mesh" });
     }
-    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    std::fs::create_dir_all(dir).map_err(|source| LogError::Export { path: dir.to_path_buf(), source })?;
     let mut written = Vec::new();
     for topic in &topics {
         let object = solid_name(topic, MESH_SOLID_PREFIX).unwrap_or("fluid");
         let mut colour = None;
         for (frame, artifact) in reader.read(topic, &ChannelKind::Mesh)? {
-            let Artifact::Mesh(m) = artifact else { bail!("{topic}: not a mesh") };
+            let Artifact::Mesh(m) = artifact else { unreachable!("the mesh codec yields meshes") };
             colour.get_or_insert(m.color);
             let stem = dir.join(format!("{object}_{frame:06}"));
             let path = match format {
@@ -55,9 +56,15 @@ pub fn export_meshes(log: &Path, dir: &Path, format: MeshFormat) -> Result<Vec<P
     Ok(written)
 }
 
-fn create(path: &Path) -> Result<std::io::BufWriter<std::fs::File>> {
-    let f = std::fs::File::create(path).with_context(|| format!("cannot write {}", path.display()))?;
-    Ok(std::io::BufWriter::new(f))
+/// Writes `path` through `body`; a failure names the file.
+fn write_file(path: &Path, body: impl FnOnce(&mut dyn Write) -> std::io::Result<()>) -> Result<PathBuf> {
+    let written = std::fs::File::create(path).and_then(|f| {
+        let mut w = std::io::BufWriter::new(f);
+        body(&mut w)?;
+        w.flush()
+    });
+    written.map_err(|source| LogError::Export { path: path.to_path_buf(), source })?;
+    Ok(path.to_path_buf())
 }
 
 fn rgb(m: &TriMesh) -> [u8; 3] {
@@ -67,7 +74,10 @@ fn rgb(m: &TriMesh) -> [u8; 3] {
 /// Binary little-endian PLY: x y z nx ny nz (float), red green blue (uchar); faces as
 /// uchar-counted int lists.
 pub fn write_ply(path: &Path, m: &TriMesh) -> Result<PathBuf> {
-    let mut w = create(path)?;
+    write_file(path, |w| ply(w, m))
+}
+
+fn ply(w: &mut dyn Write, m: &TriMesh) -> std::io::Result<()> {
     write!(
         w,
         "ply\nformat binary_little_endian 1.0\ncomment vsph mesh {}\nelement vertex {}\n\
@@ -92,13 +102,15 @@ pub fn write_ply(path: &Path, m: &TriMesh) -> Result<PathBuf> {
             w.write_all(&(i as i32).to_le_bytes())?;
         }
     }
-    w.flush()?;
-    Ok(path.to_path_buf())
+    Ok(())
 }
 
 /// Wavefront OBJ with vertex normals, using material `object` from `<object>.mtl`.
 pub fn write_obj(path: &Path, object: &str, m: &TriMesh) -> Result<PathBuf> {
-    let mut w = create(path)?;
+    write_file(path, |w| obj(w, object, m))
+}
+
+fn obj(w: &mut dyn Write, object: &str, m: &TriMesh) -> std::io::Result<()> {
     writeln!(w, "# vsph mesh {}\nmtllib {object}.mtl\no {object}\nusemtl {object}", m.name)?;
     for v in &m.vertices {
         writeln!(w, "v {} {} {}", v[0], v[1], v[2])?;
@@ -110,19 +122,16 @@ pub fn write_obj(path: &Path, object: &str, m: &TriMesh) -> Result<PathBuf> {
         let [a, b, c] = t.map(|i| i + 1);
         writeln!(w, "f {a}//{a} {b}//{b} {c}//{c}")?;
     }
-    w.flush()?;
-    Ok(path.to_path_buf())
+    Ok(())
 }
 
 /// `<object>.mtl` with the object's colour.
 fn write_mtl(dir: &Path, object: &str, colour: [f32; 4]) -> Result<PathBuf> {
-    let path = dir.join(format!("{object}.mtl"));
-    let mut w = create(&path)?;
-    writeln!(
-        w,
-        "newmtl {object}\nKd {} {} {}\nKa 0 0 0\nKs 0.2 0.2 0.2\nNs 32\nd {}\nillum 2",
-        colour[0], colour[1], colour[2], colour[3]
-    )?;
-    w.flush()?;
-    Ok(path)
+    write_file(&dir.join(format!("{object}.mtl")), |w| {
+        writeln!(
+            w,
+            "newmtl {object}\nKd {} {} {}\nKa 0 0 0\nKs 0.2 0.2 0.2\nNs 32\nd {}\nillum 2",
+            colour[0], colour[1], colour[2], colour[3]
+        )
+    })
 }
