@@ -11,7 +11,7 @@ use super::error::LogError;
 type Result<T, E = LogError> = std::result::Result<T, E>;
 
 use super::codec;
-use super::reader::{LogReader, RawMessage};
+use super::reader::{LogReader, RawMessage, ReadOrder};
 use super::topics::{self, RUN_TIMING};
 use crate::artifact::Artifact;
 
@@ -153,35 +153,43 @@ pub fn glob_match(pattern: &str, text: &str) -> bool {
     p[pi..].iter().all(|&c| c == '*')
 }
 
-fn decode_all(log: &LogReader, topic: &str) -> Result<Vec<(RawMessage, Option<Flat>)>> {
-    let msgs = log.raw_messages(Some(&[topic]))?;
+/// One recorded message with its decoded values (`None`: a topic vsph does not decode).
+type Decoded = (RawMessage, Option<Flat>);
+
+/// The messages of `topic` in `log` (none if it lacks the channel), decoded as they are read.
+fn decoded<'a>(log: &'a LogReader, topic: &'a str) -> Result<Box<dyn Iterator<Item = Result<Decoded>> + 'a>> {
+    if !log.has_topic(topic) {
+        return Ok(Box::new(std::iter::empty()));
+    }
+    let msgs = log.stream(Some(&[topic]), ReadOrder::LogTime)?;
     let Some(kind) = topics::kind_of(topic) else {
-        return Ok(msgs.into_iter().map(|m| (m, None)).collect());
+        return Ok(Box::new(msgs.map(|m| m.map(|m| (m, None)))));
     };
     let schema = log.check_channel(topic, &kind)?;
-    msgs.into_iter()
-        .map(|m| {
-            let a = codec::decode(&kind, &schema, &m.data).map_err(|source| LogError::Decode {
-                path: log.path().to_path_buf(),
-                topic: topic.to_string(),
-                frame: m.frame,
-                source,
-            })?;
-            Ok((m, Some(flatten(&a))))
-        })
-        .collect()
+    Ok(Box::new(msgs.map(move |m| {
+        let m = m?;
+        let a = codec::decode(&kind, &schema, &m.data).map_err(|source| LogError::Decode {
+            path: log.path().to_path_buf(),
+            topic: topic.to_string(),
+            frame: m.frame,
+            source,
+        })?;
+        Ok((m, Some(flatten(&a))))
+    })))
 }
 
+/// Compares two channels message by message as they are read: only one message of each is in
+/// memory at a time.
 fn compare_channel(
     topic: &str,
-    a: &[(RawMessage, Option<Flat>)],
-    b: &[(RawMessage, Option<Flat>)],
+    mut a: impl Iterator<Item = Result<Decoded>>,
+    mut b: impl Iterator<Item = Result<Decoded>>,
     tol: f64,
-) -> ChannelDiff {
+) -> Result<ChannelDiff> {
     let mut d = ChannelDiff {
         topic: topic.to_string(),
-        count_a: a.len(),
-        count_b: b.len(),
+        count_a: 0,
+        count_b: 0,
         max_abs: 0.0,
         max_rel: 0.0,
         worst_field: String::new(),
@@ -192,7 +200,24 @@ fn compare_channel(
             d.first = Some(FirstDifference { message, frame, field: field.to_string(), detail });
         }
     };
-    for (i, ((ma, fa), (mb, fb))) in a.iter().zip(b).enumerate() {
+    for i in 0.. {
+        let (ma, fa, mb, fb) = match (a.next().transpose()?, b.next().transpose()?) {
+            (None, None) => break,
+            (Some((ma, fa)), Some((mb, fb))) => (ma, fa, mb, fb),
+            (rest_a, rest_b) => {
+                // One channel ended: count what the other still holds.
+                let frame = rest_a.as_ref().or(rest_b.as_ref()).map_or(0, |m| m.0.frame);
+                let (more_a, more_b) = (usize::from(rest_a.is_some()), usize::from(rest_b.is_some()));
+                d.count_a += more_a + a.by_ref().count();
+                d.count_b += more_b + b.by_ref().count();
+                let detail = format!("{} messages vs {}", d.count_a, d.count_b);
+                note(&mut d, i, frame, "count", detail);
+                break;
+            }
+        };
+        d.count_a += 1;
+        d.count_b += 1;
+        let (fa, fb) = (&fa, &fb);
         if ma.frame != mb.frame {
             note(&mut d, i, ma.frame, "frame", format!("frame {} vs {}", ma.frame, mb.frame));
         }
@@ -233,12 +258,7 @@ fn compare_channel(
             }
         }
     }
-    if a.len() != b.len() {
-        let i = a.len().min(b.len());
-        let frame = a.get(i).or(b.get(i)).map_or(0, |m| m.0.frame);
-        note(&mut d, i, frame, "count", format!("{} messages vs {}", a.len(), b.len()));
-    }
-    d
+    Ok(d)
 }
 
 /// Compares the channels of `a` and `b` that match `channels` (all if `None`).
@@ -255,8 +275,7 @@ pub fn diff(a: &Path, b: &Path, channels: Option<&str>, tol: f64, include_timing
         if (topic == RUN_TIMING && !include_timing) || channels.is_some_and(|g| !glob_match(g, &topic)) {
             continue;
         }
-        let load = |l: &LogReader| if l.has_topic(&topic) { decode_all(l, &topic) } else { Ok(Vec::new()) };
-        out.push(compare_channel(&topic, &load(&la)?, &load(&lb)?, tol));
+        out.push(compare_channel(&topic, decoded(&la, &topic)?, decoded(&lb, &topic)?, tol)?);
     }
     Ok(DiffReport { channels: out, tolerance: tol })
 }

@@ -6,6 +6,7 @@ use std::fmt;
 use std::path::Path;
 
 use super::error::LogError;
+use super::reader::ReadOrder;
 
 type Result<T, E = LogError> = std::result::Result<T, E>;
 
@@ -49,11 +50,18 @@ pub fn inspect(path: &Path) -> Result<Inspection> {
     let mut timings: BTreeMap<String, (f64, f64)> = BTreeMap::new();
     let mut frames_timed: BTreeMap<String, std::collections::BTreeSet<u32>> = BTreeMap::new();
     for info in log.channels() {
-        let msgs = log.raw_messages(Some(&[info.topic.as_str()]))?;
-        if let Some(kind) = topics::kind_of(&info.topic) {
-            log.check_channel(&info.topic, &kind)?;
-            for m in &msgs {
-                let a = codec::decode(&kind, &info.schema_name, &m.data).map_err(|source| LogError::Decode {
+        let kind = topics::kind_of(&info.topic);
+        if let Some(kind) = &kind {
+            log.check_channel(&info.topic, kind)?;
+        }
+        // One message at a time: the file is never held whole.
+        let (mut first_frame, mut last_frame) = (None::<u32>, None::<u32>);
+        for m in log.stream(Some(&[info.topic.as_str()]), ReadOrder::LogTime)? {
+            let m = m?;
+            first_frame = Some(first_frame.map_or(m.frame, |f| f.min(m.frame)));
+            last_frame = Some(last_frame.map_or(m.frame, |f| f.max(m.frame)));
+            if let Some(kind) = &kind {
+                let a = codec::decode(kind, &info.schema_name, &m.data).map_err(|source| LogError::Decode {
                     path: path.to_path_buf(),
                     topic: info.topic.clone(),
                     frame: m.frame,
@@ -69,11 +77,7 @@ pub fn inspect(path: &Path) -> Result<Inspection> {
                 }
             }
         }
-        channels.push(ChannelRow {
-            first_frame: msgs.iter().map(|m| m.frame).min(),
-            last_frame: msgs.iter().map(|m| m.frame).max(),
-            info,
-        });
+        channels.push(ChannelRow { first_frame, last_frame, info });
     }
     for (stage, t) in &mut timings {
         t.0 = t.1 / frames_timed[stage].len() as f64;

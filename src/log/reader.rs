@@ -9,7 +9,7 @@ use std::sync::Arc;
 use std::fs::File;
 use std::io::{Read, Seek, SeekFrom};
 
-use mcap::sans_io::indexed_reader::ReadOrder;
+pub use mcap::sans_io::indexed_reader::ReadOrder;
 use mcap::sans_io::summary_reader::{SummaryReadEvent, SummaryReader, SummaryReaderOptions};
 use mcap::sans_io::{IndexedReadEvent, IndexedReader, IndexedReaderOptions};
 
@@ -170,57 +170,34 @@ impl LogReader {
     /// All messages of the given topics (all topics if `None`) in log-time order, equal
     /// times in file order.
     pub fn raw_messages(&self, topics: Option<&[&str]>) -> Result<Vec<RawMessage>> {
-        self.messages(topics, ReadOrder::LogTime)
+        self.stream(topics, ReadOrder::LogTime)?.collect()
     }
 
     /// Every message in file order, grouped by recording round (equal publish time).
     pub fn rounds(&self) -> Result<Vec<Vec<RawMessage>>> {
-        let mut rounds: Vec<Vec<RawMessage>> = Vec::new();
-        for m in self.messages(None, ReadOrder::File)? {
-            match rounds.last_mut() {
-                Some(r) if r[0].publish_time == m.publish_time => r.push(m),
-                _ => rounds.push(vec![m]),
-            }
-        }
-        Ok(rounds)
+        self.stream_rounds()?.collect()
     }
 
-    fn messages(&self, topics: Option<&[&str]>, order: ReadOrder) -> Result<Vec<RawMessage>> {
+    /// The recording rounds one at a time, in file order: only one round's messages (and one
+    /// chunk) are in memory at once.
+    pub fn stream_rounds(&self) -> Result<Rounds<'_>> {
+        Ok(Rounds { messages: self.stream(None, ReadOrder::File)?, next: None })
+    }
+
+    /// The messages of the given topics (all if `None`) in `order`, read chunk by chunk as the
+    /// iterator advances.
+    pub fn stream(&self, topics: Option<&[&str]>, order: ReadOrder) -> Result<Messages<'_>> {
         let mut opts = IndexedReaderOptions::new().with_order(order).with_record_length_limit(MAX_RECORD_BYTES);
+        let mut empty = false;
         if let Some(t) = topics {
             // mcap reads every topic when none of the included ones exists.
             let present: Vec<String> = t.iter().filter(|t| self.has_topic(t)).map(|s| s.to_string()).collect();
-            if present.is_empty() {
-                return Ok(Vec::new());
-            }
+            empty = present.is_empty();
             opts = opts.include_topics(present);
         }
-        let mcap_err = |source| LogError::Mcap { path: self.path.clone(), source };
-        let mut reader = IndexedReader::new_with_options(&self.summary, opts).map_err(mcap_err)?;
-        let mut file = self.file.lock().expect("the file lock is never poisoned");
-        let mut out = Vec::new();
-        while let Some(event) = reader.next_event() {
-            match event.map_err(mcap_err)? {
-                IndexedReadEvent::ReadChunkRequest { offset, length } => {
-                    let chunk = read_at(&mut file, offset, length).map_err(|e| LogError::Corrupt {
-                        path: self.path.clone(),
-                        detail: format!("a chunk of {length} bytes at {offset} cannot be read ({e})"),
-                    })?;
-                    reader.insert_chunk_record_data(offset, &chunk).map_err(mcap_err)?;
-                }
-                IndexedReadEvent::Message { header, data } => {
-                    let channel = &self.summary.channels[&header.channel_id];
-                    out.push(RawMessage {
-                        topic: channel.topic.clone(),
-                        frame: header.sequence,
-                        log_time: header.log_time,
-                        publish_time: header.publish_time,
-                        data: data.to_vec(),
-                    });
-                }
-            }
-        }
-        Ok(out)
+        let reader = IndexedReader::new_with_options(&self.summary, opts)
+            .map_err(|source| LogError::Mcap { path: self.path.clone(), source })?;
+        Ok(Messages { log: self, reader: (!empty).then_some(reader) })
     }
 
     /// Checks that `topic` exists and carries `kind`.
@@ -283,6 +260,87 @@ impl LogReader {
             return Err(run_info("no record".into()));
         };
         serde_json::from_value(v).map_err(|e| run_info(e.to_string()))
+    }
+}
+
+/// Messages of a recording as they are read ([`LogReader::stream`]).
+pub struct Messages<'a> {
+    log: &'a LogReader,
+    /// `None`: nothing to read.
+    reader: Option<IndexedReader>,
+}
+
+impl Iterator for Messages<'_> {
+    type Item = Result<RawMessage>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        let log = self.log;
+        let mcap_err = |source| LogError::Mcap { path: log.path.clone(), source };
+        let reader = self.reader.as_mut()?;
+        loop {
+            let event = match reader.next_event()? {
+                Ok(event) => event,
+                Err(e) => return Some(Err(mcap_err(e))),
+            };
+            match event {
+                IndexedReadEvent::ReadChunkRequest { offset, length } => {
+                    let mut file = log.file.lock().expect("the file lock is never poisoned");
+                    let chunk = match read_at(&mut file, offset, length) {
+                        Ok(chunk) => chunk,
+                        Err(e) => {
+                            let detail = format!("a chunk of {length} bytes at {offset} cannot be read ({e})");
+                            return Some(Err(LogError::Corrupt { path: log.path.clone(), detail }));
+                        }
+                    };
+                    if let Err(e) = reader.insert_chunk_record_data(offset, &chunk) {
+                        return Some(Err(mcap_err(e)));
+                    }
+                }
+                IndexedReadEvent::Message { header, data } => {
+                    let channel = &log.summary.channels[&header.channel_id];
+                    return Some(Ok(RawMessage {
+                        topic: channel.topic.clone(),
+                        frame: header.sequence,
+                        log_time: header.log_time,
+                        publish_time: header.publish_time,
+                        data: data.to_vec(),
+                    }));
+                }
+            }
+        }
+    }
+}
+
+/// Recording rounds as they are read ([`LogReader::stream_rounds`]).
+pub struct Rounds<'a> {
+    messages: Messages<'a>,
+    /// The first message of the next round, read ahead.
+    next: Option<RawMessage>,
+}
+
+impl Iterator for Rounds<'_> {
+    type Item = Result<Vec<RawMessage>>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        let first = match self.next.take() {
+            Some(m) => m,
+            None => match self.messages.next()? {
+                Ok(m) => m,
+                Err(e) => return Some(Err(e)),
+            },
+        };
+        let mut round = vec![first];
+        for m in self.messages.by_ref() {
+            match m {
+                Ok(m) if m.publish_time == round[0].publish_time => round.push(m),
+                Ok(m) => {
+                    self.next = Some(m);
+                    break;
+                }
+                Err(e) => return Some(Err(e)),
+            }
+        }
+        Some(Ok(round))
     }
 }
 

@@ -361,11 +361,11 @@ pub fn replay(log: &std::path::Path, mode: ReplayMode, scene: Option<&Scene>, ou
     info.scene_toml = scene.to_toml();
     let mut runner = Runner { rec: open_recorder(out, info.fps)?, stages, frame: 0 };
     let frames_rerun = rerun.contains(&"frames");
-    let mut rounds = reader.rounds()?;
-    let frames = reader.raw_messages(Some(&[VIDEO_FRAME]))?.len() as u32;
+    // The frame count from the (CRC-checked) statistics; the rounds are read one at a time.
+    let frames = reader.channels().iter().find(|c| c.topic == VIDEO_FRAME).map_or(0, |c| c.message_count) as u32;
     // The recording's last round (after the last input frame) is replayed with the stages' own.
     let finish_time = crate::log::recorder::frame_time_ns(frames, info.fps);
-    let last = rounds.pop_if(|r| r[0].publish_time == finish_time).unwrap_or_default();
+    let mut last = Vec::new();
     let schemas: std::collections::BTreeMap<String, _> =
         reader.channels().into_iter().filter_map(|c| reader.channel_schema(&c.topic).map(|s| (c.topic, s))).collect();
     // One recorded round: copy what is not re-run (byte for byte), re-publish the frames
@@ -403,8 +403,16 @@ pub fn replay(log: &std::path::Path, mode: ReplayMode, scene: Option<&Scene>, ou
         }
         Ok(())
     };
-    let progress = Progress::new(out.progress, Some(rounds.len() as u64), "replaying");
-    for group in rounds {
+    let progress = Progress::new(out.progress, Some(u64::from(frames)), "replaying");
+    for group in reader.stream_rounds()? {
+        let group = match group {
+            Ok(g) if g[0].publish_time == finish_time => {
+                last = g;
+                continue;
+            }
+            Ok(g) => g,
+            Err(e) => return Err(runner.fail(e.into())),
+        };
         let result = runner.round(|r| copy_round(r, &group).map(|()| true));
         match result {
             Ok(_) => progress.tick(),
