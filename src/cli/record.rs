@@ -54,13 +54,21 @@ pub fn run(a: RecordArgs) -> Result<ExitCode> {
         None => Input::Demo,
     };
     let out = a.mirror.output(a.out.clone().unwrap_or_else(|| default_out(&a.input)))?;
+    // Where the animation goes, checked before the recording starts.
+    let frames_dir =
+        out.path.with_file_name(format!("{}-frames", out.path.file_stem().and_then(|x| x.to_str()).unwrap_or("run")));
+    if frames_dir.exists() && !frames_dir.is_dir() {
+        anyhow::bail!(
+            "{} is a file, and the rendered frames go into a folder of that name; move it or choose another --out",
+            frames_dir.display()
+        );
+    }
     let s = pipeline::record(&input, &scene, a.until.as_deref(), &out)?;
     eprintln!("recorded {} frames ({}) to {}", s.frames, s.stages.join(" → "), s.path.display());
     // The animation: PNG frames (and the MP4) next to the recording.
     if s.stages.iter().any(|st| st == "render") {
-        let stem = s.path.file_stem().and_then(|x| x.to_str()).unwrap_or("run");
-        let dir = s.path.with_file_name(format!("{stem}-frames"));
-        report_animation(&vsph::render::animation::export_frames(&s.path, &dir, scene.render.mp4)?, &dir);
+        let animation = vsph::render::animation::export_frames(&s.path, &frames_dir, scene.render.mp4)?;
+        report_animation(&animation, &frames_dir);
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -1,6 +1,8 @@
 //! The rendered animation as files (`vsph export --frames DIR`, and the end of `vsph record`):
 //! every `/render/frame` of a recording as `frame_<frame:06>.png`, and, when `ffmpeg` is on
 //! PATH, `animation.mp4` (H.264, yuv420p, at the recording's frame rate) from those files.
+//! Frame files an earlier export left in the folder are removed first, so the folder holds this
+//! recording's frames only.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -27,6 +29,7 @@ pub fn export_frames(log: &Path, dir: &Path, mp4: bool) -> Result<Animation, Log
     }
     let fps = reader.run_info()?.fps;
     std::fs::create_dir_all(dir).map_err(|source| LogError::Export { path: dir.to_path_buf(), source })?;
+    remove_old_frames(dir).map_err(|source| LogError::Export { path: dir.to_path_buf(), source })?;
     let mut frames = Vec::new();
     for (k, artifact) in reader.read(RENDER_FRAME, &ChannelKind::Image)? {
         let Artifact::Image(img) = artifact else { unreachable!("the image codec yields images") };
@@ -37,6 +40,22 @@ pub fn export_frames(log: &Path, dir: &Path, mp4: bool) -> Result<Animation, Log
     }
     let mp4 = if mp4 { encode_mp4(dir, fps) } else { Err("not asked for".into()) };
     Ok(Animation { frames, mp4 })
+}
+
+/// Removes the `frame_<digits>.png` files and `animation.mp4` of an earlier export from `dir`.
+fn remove_old_frames(dir: &Path) -> std::io::Result<()> {
+    for entry in std::fs::read_dir(dir)? {
+        let path = entry?.path();
+        let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("");
+        let numbered = name
+            .strip_prefix("frame_")
+            .and_then(|n| n.strip_suffix(".png"))
+            .is_some_and(|n| !n.is_empty() && n.bytes().all(|b| b.is_ascii_digit()));
+        if numbered || name == "animation.mp4" {
+            std::fs::remove_file(&path)?;
+        }
+    }
+    Ok(())
 }
 
 /// `ffmpeg` over `dir/frame_%06d.png`; an error message when ffmpeg is missing or fails.

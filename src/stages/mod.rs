@@ -38,13 +38,13 @@ pub const STAGES: [&str; PIPELINE.len()] = {
 };
 
 /// Whether `scene` asks for stage `name` (stages a scene can switch off: remap, correct, mesh,
-/// render).
+/// render; render draws the meshes, so it runs only with them).
 pub fn enabled(name: &str, scene: &Scene) -> bool {
     match name {
         "remap" => scene.remap.enabled,
         "correct" => scene.correct.enabled,
         "mesh" => scene.mesh.enabled,
-        "render" => scene.render.enabled,
+        "render" => scene.render.enabled && scene.mesh.enabled,
         _ => true,
     }
 }

@@ -360,3 +360,36 @@ fn a_killed_recording_is_recovered_up_to_its_last_complete_frame() {
     }
     assert_clean_error(&vsph(&dir, &["recover", "r0.mcap", "r0.mcap"]), "is the input");
 }
+
+/// Exit 2 after a complete recording, found by a hostile run: `mesh.enabled = false` still ran
+/// the render stage, a file named like the frames folder failed the export at the end, and a
+/// second recording left the first one's extra frames in the folder.
+#[test]
+fn the_animation_export_neither_fails_a_recording_nor_keeps_stale_frames() {
+    let dir = scratch("animation_export");
+    let o = vsph(&dir, &["synth", "--out", "clip", "--size", "48x40", "--frames", "3"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let record = |out: &str, count: &str, scene: &str| {
+        vsph(&dir, &["record", "--input", "clip", "--scene", scene, "--count", count, "--out", out])
+    };
+    let scene = std::fs::read_to_string(dir.join("clip/scene.toml")).unwrap();
+    let no_mesh = scene.replace("[mesh]\nenabled = true", "[mesh]\nenabled = false");
+    assert_ne!(no_mesh, scene);
+    std::fs::write(dir.join("no_mesh.toml"), no_mesh).unwrap();
+    let o = record("plain.mcap", "2", "no_mesh.toml");
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(!stderr(&o).contains("render") && !dir.join("plain-frames").exists(), "{}", stderr(&o));
+    std::fs::write(dir.join("blocked-frames"), b"a file").unwrap();
+    assert_clean_error(&record("blocked.mcap", "2", "clip/scene.toml"), "blocked-frames is a file");
+    assert!(!dir.join("blocked.mcap").exists() && !dir.join("blocked.partial.mcap").exists());
+    assert!(record("run.mcap", "2", "clip/scene.toml").status.success());
+    std::fs::write(dir.join("run-frames/frame_000009.png"), b"stale").unwrap();
+    assert!(record("run.mcap", "1", "clip/scene.toml").status.success());
+    let mut left: Vec<String> = std::fs::read_dir(dir.join("run-frames"))
+        .unwrap()
+        .filter_map(|e| e.ok()?.file_name().into_string().ok())
+        .filter(|n| n.ends_with(".png"))
+        .collect();
+    left.sort();
+    assert_eq!(left, ["frame_000000.png"]);
+}
