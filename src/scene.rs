@@ -384,6 +384,9 @@ pub struct Solid {
     pub angular_velocity: [f64; 3],
 }
 
+/// Most samples a solid may have at the fluid's spacing (the demo's box: 640).
+pub const MAX_SOLID_SAMPLES: f64 = 1e7;
+
 /// Keys whose table value replaces the default whole instead of being merged into it.
 const REPLACED_WHOLE: &[&str] = &["sfs.light"];
 
@@ -569,6 +572,27 @@ impl Scene {
                 ("angular_velocity", solid.angular_velocity),
             ] {
                 values.iter().for_each(|&x| c.finite(&key(k), x));
+            }
+        }
+        // A solid is sampled at the fluid's spacing: refused before it is, by the samples needed.
+        let spacing = 2.0 * self.volume.radius;
+        for (i, solid) in self.solids.iter().enumerate() {
+            let volume = match (solid.shape, solid.size, solid.radius) {
+                (SolidShape::Box, Some(s), _) => s.iter().product::<f64>(),
+                (SolidShape::Sphere, _, Some(r)) => 4.0 / 3.0 * std::f64::consts::PI * r.powi(3),
+                _ => 0.0,
+            };
+            let samples = volume / spacing.powi(3);
+            if spacing > 0.0 && samples > MAX_SOLID_SAMPLES {
+                let key = if solid.shape == SolidShape::Box { "size" } else { "radius" };
+                c.fail(SceneError::out_of_range(
+                    &format!("solid[{i}].{key}"),
+                    solid.size.map_or(solid.radius.unwrap_or(0.0).to_string(), |s| format!("{s:?}")),
+                    format!(
+                        "needs about {samples:.1e} samples at the fluid's spacing {spacing} px (some {:.0} GB); at most {MAX_SOLID_SAMPLES:.0e}",
+                        samples * 100.0 / 1e9
+                    ),
+                ));
             }
         }
         for (i, a) in self.solids.iter().enumerate() {

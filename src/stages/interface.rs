@@ -21,6 +21,9 @@ pub enum StageError {
     /// The simulation cannot go on (a time step over its bound, a particle lost).
     #[error("frame {frame}: {problem}")]
     Numerics { frame: u32, problem: String },
+    /// A setting that would need more memory than a run may take.
+    #[error("{key} = {detail}")]
+    TooLarge { key: &'static str, detail: String },
     #[error("nothing to correct: {fluid} fluid particles simulated, {video} video particles away from the solids")]
     NothingToCorrect { fluid: usize, video: usize },
     #[error("unknown stage `{name}` (stages: {known})")]

@@ -386,6 +386,14 @@ pub fn layering(scene: &Scene) -> volume::Layering {
     }
 }
 
+/// Most volume particles a frame may have (the paper's 352×288 clips: 200–286 thousand; the
+/// default scene there: 367 thousand).
+pub const MAX_PARTICLES: f64 = 5e7;
+
+/// Bytes a particle takes through the pipeline, roughly (its attributes in the volume, the
+/// state and the neighbour lists).
+const PARTICLE_BYTES: f64 = 400.0;
+
 impl VolumeStage {
     pub fn new(scene: &Scene) -> Self {
         let v = &scene.volume;
@@ -422,9 +430,22 @@ impl Stage for VolumeStage {
         let planes: [&[f32]; 6] = planes.try_into().expect("six planes");
         let (w, hh) = (hf.width as usize, hf.height as usize);
         let spacing = 2.0 * self.radius;
+        let bed = *self.bed.get_or_insert_with(|| velocity::bed_level(h, self.bed_depth));
+        // Refused before anything is allocated: the columns times their layers.
+        let top = h.iter().fold(bed, |m, &v| m.max(f64::from(v)));
+        let estimate = (w as f64 / spacing).ceil() * (hh as f64 / spacing).ceil() * ((top - bed) / spacing + 2.0);
+        if estimate > MAX_PARTICLES {
+            return Err(StageError::TooLarge {
+                key: "volume.radius",
+                detail: format!(
+                    "{} px gives about {estimate:.2e} particles for a {w}x{hh} frame ({:.0} GB); vsph takes at most {MAX_PARTICLES:.0e}",
+                    self.radius,
+                    estimate * PARTICLE_BYTES / 1e9
+                ),
+            });
+        }
         let tops = volume::column_tops(h, planes, w, hh, spacing);
         let columns_x = ((w as f64 / spacing).floor() as usize).max(1);
-        let bed = *self.bed.get_or_insert_with(|| velocity::bed_level(h, self.bed_depth));
         let particles = volume::fill(&tops, columns_x, bed, self.radius, self.sigma, self.layers);
         let count = particles.len() as f64;
         out.push(RECON_VOLUME, frame, Artifact::Particles(particles));

@@ -78,6 +78,18 @@ fn bad_scenes_are_refused_naming_key_and_range() {
     assert_clean_error(&vsph(&dir, &["record", "--scene", "syntax.toml"]), "syntax.toml");
     assert_clean_error(&vsph(&dir, &["scene", "--check", "range.toml"]), "sph.dt = -1");
     assert_clean_error(&vsph(&dir, &["record", "--until", "nope"]), "unknown stage `nope`");
+    // Sizes that would need more memory than there is are refused before allocating, by key
+    // (a hostile run: a 1e7 px box asked for 6.4 GB, volume.radius = 0.01 for 128 GB).
+    let big = "[[solid]]\nname = \"b\"\nshape = \"box\"\nsize = [1e7, 1e7, 10.0]\nrelative_density = 0.5\nposition = [1.0, 1.0, 1.0]\n";
+    std::fs::write(dir.join("big.toml"), big).unwrap();
+    assert_clean_error(
+        &vsph(&dir, &["scene", "--check", "big.toml"]),
+        "solid[0].size = [10000000.0, 10000000.0, 10.0]: needs about",
+    );
+    std::fs::write(dir.join("tiny.toml"), "[volume]\nradius = 0.01\n").unwrap();
+    let o = vsph(&dir, &["record", "--scene", "tiny.toml", "--count", "2", "--until", "volume", "--out", "tiny.mcap"]);
+    assert_clean_error(&o, "volume.radius = 0.01 px gives about");
+    assert!(stderr(&o).contains("vsph takes at most 5e7"), "{}", stderr(&o));
     // A mesh solid's file is read by the check, as by a recording.
     let mesh = |path: &str| {
         format!(
