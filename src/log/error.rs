@@ -25,6 +25,10 @@ pub enum LogError {
         #[source]
         source: std::io::Error,
     },
+    /// The output path holds a device, a folder or a fifo, which a finished recording would
+    /// replace (`--out /dev/null` once replaced the device node).
+    #[error("{} is not a regular file; a recording is written to a file", .0.display())]
+    NotAFile(PathBuf),
     #[error("frame rate {0} must be a positive number")]
     FrameRate(f64),
     #[error("unknown topic {0}")]

@@ -67,6 +67,9 @@ impl Recorder {
         if !(fps.is_finite() && fps > 0.0) {
             return Err(LogError::FrameRate(fps));
         }
+        if std::fs::metadata(path).is_ok_and(|m| !m.is_file()) {
+            return Err(LogError::NotAFile(path.to_path_buf()));
+        }
         let partial = partial_path(path);
         let file = File::create(&partial).map_err(|source| LogError::Create { path: partial.clone(), source })?;
         let writer = mcap::WriteOptions::new()

@@ -177,6 +177,14 @@ fn an_output_that_is_an_input_is_refused() {
     assert_clean_error(&vsph(&dir, &["replay", "run.mcap", "--from", "sfs", "--out", "./run.mcap"]), "is the input");
     assert_eq!(std::fs::read(dir.join("run.mcap")).unwrap(), before);
     assert!(LogReader::open(&dir.join("run.mcap")).unwrap().status().unwrap().unwrap()["status"] == "complete");
+    // An output that is not a regular file (here a fifo and a folder; `--out /dev/null` once
+    // replaced the device node with a recording) is refused, and stays what it was.
+    assert!(std::process::Command::new("mkfifo").arg(dir.join("pipe")).status().unwrap().success());
+    for out in ["pipe", "clip"] {
+        let o = vsph(&dir, &["record", "--count", "1", "--until", "sfs", "--out", out]);
+        assert_clean_error(&o, &format!("{out} is not a regular file"));
+    }
+    assert!(!std::fs::metadata(dir.join("pipe")).unwrap().is_file());
 }
 
 #[test]
