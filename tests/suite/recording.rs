@@ -215,20 +215,33 @@ fn demo_matches_the_golden_recording() {
     assert!(o.status.success(), "{}", stdout(&o));
 }
 
-/// The pipeline on a small noisy synthetic clip, against the golden recording made by
-/// `tools/regen-golden.sh`: every value of every channel it holds but `/run/info` (which names
-/// the input's temporary path): `/video/*`, `/recon/*`, `/sph/*` and `/correct/*`, exactly.
+/// Every stage on a small noisy synthetic clip with a floating box, against the golden recording
+/// made by `tools/regen-golden.sh`: every channel, exactly (the first differing field and value
+/// is printed when one differs). Then `replay --from X` of the golden file, for every stage X,
+/// reproduces it: what X and the stages after it compute from the recorded inputs is what was
+/// recorded.
 #[test]
-fn reconstruction_matches_the_golden_recording() {
-    let dir = scratch("golden_recon");
-    let golden = Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/recon-48x40.mcap");
+fn the_pipeline_matches_the_golden_recording() {
+    let dir = scratch("golden_pipeline");
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let golden = root.join("fixtures/pipeline-48x40.mcap");
+    let golden = golden.to_str().unwrap();
     let o = vsph(&dir, &["synth", "--out", "clip", "--size", "48x40", "--frames", "4", "--noise", "1"]);
     assert!(o.status.success());
-    let o = vsph(&dir, &["record", "--input", "clip", "--scene", "clip/scene.toml", "--out", "now.mcap"]);
+    let scene = std::fs::read_to_string(dir.join("clip/scene.toml")).unwrap()
+        + &std::fs::read_to_string(root.join("fixtures/golden-solid.toml")).unwrap();
+    std::fs::write(dir.join("scene.toml"), scene).unwrap();
+    let o = vsph(&dir, &["record", "--input", "clip", "--scene", "scene.toml", "--out", "now.mcap"]);
     assert!(o.status.success(), "{}", common::stderr(&o));
-    for channels in ["/video/*", "/recon/*", "/sph/*", "/correct/*"] {
-        let o = vsph(&dir, &["diff", golden.to_str().unwrap(), "now.mcap", "--channels", channels]);
-        assert!(o.status.success(), "{channels}: {}", stdout(&o));
+    let o = vsph(&dir, &["diff", golden, "now.mcap"]);
+    assert!(o.status.success(), "regenerate with tools/regen-golden.sh only on purpose:\n{}", stdout(&o));
+    assert!(stdout(&o).contains("equal within 0 on 23 channels"), "{}", stdout(&o));
+    for stage in ["sfs", "clean", "remap", "velocity", "volume", "sph", "correct", "mesh", "render"] {
+        let out = format!("from-{stage}.mcap");
+        let o = vsph(&dir, &["replay", golden, "--from", stage, "--out", &out]);
+        assert!(o.status.success(), "{}", common::stderr(&o));
+        let o = vsph(&dir, &["diff", golden, &out]);
+        assert!(o.status.success(), "replay --from {stage}:\n{}", stdout(&o));
     }
 }
 

@@ -272,7 +272,7 @@ fn sigterm_finishes_the_file_as_ctrl_c_does() {
 #[test]
 fn inspect_prints_statistics_as_a_table() {
     let dir = scratch("stats_table");
-    let golden = concat!(env!("CARGO_MANIFEST_DIR"), "/fixtures/recon-48x40.mcap");
+    let golden = concat!(env!("CARGO_MANIFEST_DIR"), "/fixtures/pipeline-48x40.mcap");
     let o = vsph(&dir, &["inspect", golden, "--stats", "/correct/prediction"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let text = common::stdout(&o);
