@@ -322,6 +322,29 @@ pub fn record(input: &Input, scene: &Scene, until: Option<&str>, out: &Output) -
     Ok(RunSummary { path: out.path.clone(), frames, stages: info.stages })
 }
 
+/// Refuses a replay scene that changes a table read first by a stage the replay copies instead
+/// of re-running (a solid added to a replay from mesh once wrote a file whose meshes name a
+/// solid its simulation never had): the copied channels would not be the ones that scene makes.
+fn check_replay_scene(recorded: &Scene, scene: &Scene, rerun: &[&str]) -> Result<()> {
+    let table = |s: &Scene| -> toml::Table { s.to_toml().parse().expect("a scene's TOML parses") };
+    let (a, b) = (table(recorded), table(scene));
+    let keys: std::collections::BTreeSet<&String> = a.keys().chain(b.keys()).collect();
+    for key in keys.into_iter().filter(|k| a.get(*k) != b.get(*k)) {
+        let reader = match key.as_str() {
+            "video" => "frames",
+            "solid" => "sph",
+            other => other,
+        };
+        if !rerun.contains(&reader) {
+            bail!(
+                "--scene changes [{key}], which stage {reader} reads, but this replay copies {reader}'s channels \
+                 from the recording; replay --from {reader} (or earlier) to re-run it"
+            );
+        }
+    }
+    Ok(())
+}
+
 /// Which stages a replay re-runs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum ReplayMode<'a> {
@@ -337,11 +360,9 @@ pub fn replay(log: &std::path::Path, mode: ReplayMode, scene: Option<&Scene>, ou
     check_output(&out.path, log)?;
     let reader = LogReader::open(log)?;
     let mut info = reader.run_info()?;
-    let scene = match scene {
-        Some(s) => s.clone(),
-        None => Scene::from_toml_str(&info.scene_toml)
-            .with_context(|| format!("the scene recorded in {}", log.display()))?,
-    };
+    let recorded_scene =
+        Scene::from_toml_str(&info.scene_toml).with_context(|| format!("the scene recorded in {}", log.display()))?;
+    let mut scene = scene.cloned().unwrap_or_else(|| recorded_scene.clone());
     let recorded: Vec<&str> = info.stages.iter().map(String::as_str).collect();
     let (name, only) = match mode {
         ReplayMode::From(n) => (n, false),
@@ -357,6 +378,11 @@ pub fn replay(log: &std::path::Path, mode: ReplayMode, scene: Option<&Scene>, ou
     if !rerun.contains(&name) {
         bail!("{} did not record stage `{name}` (recorded: {})", log.display(), info.stages.join(", "));
     }
+    if !rerun.contains(&"frames") {
+        // The frames are copied: their rate and range are the recording's.
+        scene.video = recorded_scene.video.clone();
+    }
+    check_replay_scene(&recorded_scene, &scene, &rerun)?;
     let stages = build_stages(&rerun, &scene)?;
     info.scene_toml = scene.to_toml();
     let mut runner = Runner { rec: open_recorder(out, info.fps)?, stages, frame: 0 };

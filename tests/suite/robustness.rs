@@ -413,3 +413,38 @@ fn the_animation_export_neither_fails_a_recording_nor_keeps_stale_frames() {
     left.sort();
     assert_eq!(left, ["frame_000000.png"]);
 }
+
+/// `replay --scene` with a scene that changes what the replay copies (found by a hostile run: an
+/// added solid, a changed frame rate, written into an inconsistent file with exit 0) is refused
+/// naming the table and the stage; a change to what it re-runs is taken.
+#[test]
+fn a_replay_scene_may_change_only_what_the_replay_reruns() {
+    let dir = scratch("replay_scene");
+    let golden = concat!(env!("CARGO_MANIFEST_DIR"), "/fixtures/pipeline-48x40.mcap");
+    let recorded = LogReader::open(std::path::Path::new(golden)).unwrap().run_info().unwrap().scene_toml;
+    let write = |name: &str, change: &dyn Fn(&mut vsph::scene::Scene)| {
+        let mut scene = vsph::scene::Scene::from_toml_str(&recorded).unwrap();
+        change(&mut scene);
+        std::fs::write(dir.join(name), scene.to_toml()).unwrap();
+    };
+    write("dt.toml", &|s| s.sph.dt = 0.0005);
+    write("solid.toml", &|s| {
+        let mut extra = s.solids[0].clone();
+        extra.name = "second".into();
+        s.solids.push(extra);
+    });
+    write("cell.toml", &|s| s.mesh.cell_size = 2.0);
+    write("fps.toml", &|s| s.video.fps = 30.0);
+    let replay = |from: &str, scene: &str| {
+        vsph(&dir, &["replay", golden, "--from", from, "--scene", scene, "--out", &format!("{scene}.mcap")])
+    };
+    assert_clean_error(&replay("mesh", "dt.toml"), "--scene changes [sph], which stage sph reads");
+    assert_clean_error(&replay("correct", "solid.toml"), "--scene changes [solid], which stage sph reads");
+    assert!(replay("sph", "dt.toml").status.success());
+    assert!(replay("mesh", "cell.toml").status.success());
+    // The frames are copied: the recording's rate stays.
+    let o = replay("mesh", "fps.toml");
+    assert!(o.status.success(), "{}", stderr(&o));
+    let info = LogReader::open(&dir.join("fps.toml.mcap")).unwrap().run_info().unwrap();
+    assert_eq!(info.fps, 25.0);
+}
