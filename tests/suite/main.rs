@@ -4,6 +4,7 @@
 mod codec_roundtrip;
 mod common;
 mod correct_loop;
+mod fuzz;
 mod icp;
 mod recon_sfs;
 mod recon_stages;
