@@ -69,6 +69,9 @@ pub fn recover(input: &Path, output: &Path) -> Result<Recovered, LogError> {
                 Ok(Record::Channel(c)) => {
                     channels.insert(c.id, (c.topic, c.schema_id, c.message_encoding));
                 }
+                Ok(Record::Message { header, .. }) if !channels.contains_key(&header.channel_id) => {
+                    break format!("damage: a message on channel {}, which the file never declares", header.channel_id);
+                }
                 Ok(Record::Message { header, data }) => messages.push(Message {
                     channel: header.channel_id,
                     frame: header.sequence,
@@ -117,4 +120,58 @@ fn run_fps(rounds: &[Vec<Message>], channels: &BTreeMap<u16, (String, u16, Strin
         let info: RunInfo = serde_json::from_slice(&m.data).ok()?;
         Some(info.fps)
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn record(opcode: u8, body: &[u8]) -> Vec<u8> {
+        [&[opcode][..], &(body.len() as u64).to_le_bytes(), body].concat()
+    }
+
+    fn string(s: &str) -> Vec<u8> {
+        [&(s.len() as u32).to_le_bytes()[..], s.as_bytes()].concat()
+    }
+
+    fn message(channel: u16, publish_time: u64, data: &[u8]) -> Vec<u8> {
+        let head = [&channel.to_le_bytes()[..], &0u32.to_le_bytes(), &0u64.to_le_bytes(), &publish_time.to_le_bytes()];
+        record(0x05, &[&head.concat()[..], data].concat())
+    }
+
+    /// Found by the fuzz loop: a message on a channel the file never declared, in a round that
+    /// is kept, panicked on the channel lookup. Laid by hand: `/run/info` on channel 1, then a
+    /// message on channel 7 in the same round, then a second round.
+    #[test]
+    fn a_message_on_an_undeclared_channel_stops_the_reading() {
+        let info = RunInfo {
+            vsph_version: "0".into(),
+            input: "x".into(),
+            fps: 25.0,
+            width: 1,
+            height: 1,
+            stages: vec!["frames".into()],
+            scene_toml: String::new(),
+        };
+        let info = serde_json::to_vec(&info).unwrap();
+        let header = [string(""), string("")].concat();
+        let channel =
+            [&1u16.to_le_bytes()[..], &0u16.to_le_bytes(), &string(RUN_INFO), &string("json"), &0u32.to_le_bytes()]
+                .concat();
+        let bytes = [
+            mcap::MAGIC.to_vec(),
+            record(0x01, &header),
+            record(0x04, &channel),
+            message(1, 0, &info),
+            message(7, 0, b"payload"),
+            message(1, 40_000_000, &info),
+        ]
+        .concat();
+        let dir = std::env::temp_dir().join(format!("vsph-recover-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::write(dir.join("in.mcap"), bytes).unwrap();
+        let e = recover(&dir.join("in.mcap"), &dir.join("out.mcap")).unwrap_err().to_string();
+        std::fs::remove_dir_all(&dir).unwrap();
+        assert!(e.contains("a message on channel 7, which the file never declares"), "{e}");
+    }
 }
