@@ -1,6 +1,7 @@
 //! Bounded fuzzing (proptest) of the readers of untrusted input: the codecs on mutated payloads
 //! of the golden recording, the MCAP reader and `recover` on mutated and cut files, Y4M
-//! streams, and the scene parser on mutated scene text. Each property must end in a value or an
+//! streams, GIF files, image directories with a mutated PNG, and the scene parser on mutated
+//! scene text. Each property must end in a value or an
 //! error, never a panic, a hang or an allocation of what a length field claims. CI runs 48
 //! cases of each; `PROPTEST_CASES=20000 cargo test --test suite fuzz::` runs longer by hand.
 
@@ -52,6 +53,26 @@ fn mutate(bytes: &[u8], flips: &[(Index, u8)], cut: Option<Index>) -> Vec<u8> {
     b
 }
 
+/// An 8×6 PNG, as the image crate writes it.
+fn png() -> &'static [u8] {
+    static PNG: OnceLock<Vec<u8>> = OnceLock::new();
+    PNG.get_or_init(|| {
+        let mut out = std::io::Cursor::new(Vec::new());
+        image::RgbImage::from_fn(8, 6, |x, y| image::Rgb([x as u8 * 30, y as u8 * 40, 90]))
+            .write_to(&mut out, image::ImageFormat::Png)
+            .unwrap();
+        out.into_inner()
+    })
+}
+
+/// Reads up to four frames of a clip that opened.
+fn read_clip(path: &std::path::Path) {
+    if let Ok(source) = vsph::video::open(path, None) {
+        let mut source = vsph::video::Selected::new(source, 0, 4, 1);
+        while let Ok(Some(_)) = source.next_frame() {}
+    }
+}
+
 /// Reads every message of a recording that opened, decoding the channels vsph knows.
 fn read_all(log: &LogReader) {
     for m in log.stream(None, ReadOrder::File).unwrap().flatten() {
@@ -91,10 +112,24 @@ proptest! {
     fn y4m_streams_are_read_or_refused(header in "YUV4MPEG2( [WHFCIAX][0-9A-Za-z:=]{0,12}){0,6}\n", body in prop::collection::vec(any::<u8>(), 0..600)) {
         let path = scratch_file("clip.y4m");
         std::fs::write(&path, [header.as_bytes(), b"FRAME\n", &body].concat()).unwrap();
-        if let Ok(source) = vsph::video::open(&path, None) {
-            let mut source = vsph::video::Selected::new(source, 0, 4, 1);
-            while let Ok(Some(_)) = source.next_frame() {}
-        }
+        read_clip(&path);
+    }
+
+    #[test]
+    fn gif_files_are_read_or_refused(w in any::<u16>(), h in any::<u16>(), flags in any::<u8>(), body in prop::collection::vec(any::<u8>(), 0..300)) {
+        let path = scratch_file("clip.gif");
+        let head = [&b"GIF89a"[..], &w.to_le_bytes(), &h.to_le_bytes(), &[flags, 0, 0]].concat();
+        std::fs::write(&path, [&head[..], &body, b";"].concat()).unwrap();
+        read_clip(&path);
+    }
+
+    #[test]
+    fn image_directories_with_a_mutated_png_are_read_or_refused(flips in prop::collection::vec((any::<Index>(), any::<u8>()), 1..4), cut in any::<Option<Index>>()) {
+        let dir = scratch_file("frames");
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::write(dir.join("f0.png"), png()).unwrap();
+        std::fs::write(dir.join("f1.png"), mutate(png(), &flips, cut)).unwrap();
+        read_clip(&dir);
     }
 
     #[test]
