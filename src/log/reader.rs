@@ -217,6 +217,28 @@ impl LogReader {
         Ok(schema_name.to_string())
     }
 
+    /// The messages of `topic` in frame order, each decoded as `kind` as it is read: (frame,
+    /// the artifact or why it did not decode).
+    pub fn stream_decoded<'a>(
+        &'a self,
+        topic: &'a str,
+        kind: &'a ChannelKind,
+    ) -> Result<impl Iterator<Item = (u32, Result<Artifact>)> + 'a> {
+        let schema_name = self.check_channel(topic, kind)?;
+        Ok(self.stream(Some(&[topic]), ReadOrder::LogTime)?.map(move |m| match m {
+            Ok(m) => {
+                let decoded = codec::decode(kind, &schema_name, &m.data).map_err(|source| LogError::Decode {
+                    path: self.path.clone(),
+                    topic: topic.to_string(),
+                    frame: m.frame,
+                    source,
+                });
+                (m.frame, decoded)
+            }
+            Err(e) => (0, Err(e)),
+        }))
+    }
+
     /// The messages of `topic` in frame order, decoded as `kind`.
     pub fn read(&self, topic: &str, kind: &ChannelKind) -> Result<Vec<(u32, Artifact)>> {
         let schema_name = self.check_channel(topic, kind)?;

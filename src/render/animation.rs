@@ -31,8 +31,9 @@ pub fn export_frames(log: &Path, dir: &Path, mp4: bool) -> Result<Animation, Log
     std::fs::create_dir_all(dir).map_err(|source| LogError::Export { path: dir.to_path_buf(), source })?;
     remove_old_frames(dir).map_err(|source| LogError::Export { path: dir.to_path_buf(), source })?;
     let mut frames = Vec::new();
-    for (k, artifact) in reader.read(RENDER_FRAME, &ChannelKind::Image)? {
-        let Artifact::Image(img) = artifact else { unreachable!("the image codec yields images") };
+    // One frame at a time: a long recording's frames are never held together.
+    for (k, artifact) in reader.stream_decoded(RENDER_FRAME, &ChannelKind::Image)? {
+        let Artifact::Image(img) = artifact? else { unreachable!("the image codec yields images") };
         let path = dir.join(format!("frame_{k:06}.png"));
         image::save_buffer(&path, &img.data, img.width, img.height, image::ExtendedColorType::Rgb8)
             .map_err(|e| LogError::Export { path: path.clone(), source: std::io::Error::other(e) })?;

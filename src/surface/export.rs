@@ -39,8 +39,8 @@ pub fn export_meshes(log: &Path, dir: &Path, format: MeshFormat) -> Result<Vec<P
     for topic in &topics {
         let object = solid_name(topic, MESH_SOLID_PREFIX).unwrap_or("fluid");
         let mut colour = None;
-        for (frame, artifact) in reader.read(topic, &ChannelKind::Mesh)? {
-            let Artifact::Mesh(m) = artifact else { unreachable!("the mesh codec yields meshes") };
+        for (frame, artifact) in reader.stream_decoded(topic, &ChannelKind::Mesh)? {
+            let Artifact::Mesh(m) = artifact? else { unreachable!("the mesh codec yields meshes") };
             colour.get_or_insert(m.color);
             let stem = dir.join(format!("{object}_{frame:06}"));
             let path = match format {
