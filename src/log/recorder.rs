@@ -204,13 +204,7 @@ impl Recorder {
     /// Finishes the recording and moves it to its path; the path it is at.
     pub fn finish(mut self) -> Result<PathBuf> {
         self.close(&[("status", "complete")])?;
-        let path = self.path.clone();
-        std::fs::rename(&self.partial, &path).map_err(|source| LogError::Rename {
-            from: self.partial.clone(),
-            to: path.clone(),
-            source,
-        })?;
-        Ok(path)
+        self.move_to_path()
     }
 
     /// Finishes the recording at its path, marked as cut short because of `reason` (a recovered
@@ -218,13 +212,17 @@ impl Recorder {
     pub fn finish_cut_short(mut self, reason: &str) -> Result<PathBuf> {
         let frames = self.frames_committed.to_string();
         self.close(&[("status", "cut short"), ("reason", reason), ("frames", &frames)])?;
-        let path = self.path.clone();
-        std::fs::rename(&self.partial, &path).map_err(|source| LogError::Rename {
+        self.move_to_path()
+    }
+
+    /// Renames the closed partial file to the recording's path.
+    fn move_to_path(&self) -> Result<PathBuf> {
+        std::fs::rename(&self.partial, &self.path).map_err(|source| LogError::Rename {
             from: self.partial.clone(),
-            to: path.clone(),
+            to: self.path.clone(),
             source,
         })?;
-        Ok(path)
+        Ok(self.path.clone())
     }
 
     /// Finishes a recording that stopped early because of `reason`, marked as cut short, in
