@@ -173,11 +173,6 @@ impl LogReader {
         self.stream(topics, ReadOrder::LogTime)?.collect()
     }
 
-    /// Every message in file order, grouped by recording round (equal publish time).
-    pub fn rounds(&self) -> Result<Vec<Vec<RawMessage>>> {
-        self.stream_rounds()?.collect()
-    }
-
     /// The recording rounds one at a time, in file order: only one round's messages (and one
     /// chunk) are in memory at once.
     pub fn stream_rounds(&self) -> Result<Rounds<'_>> {

@@ -340,7 +340,8 @@ fn a_killed_recording_is_recovered_up_to_its_last_complete_frame() {
     let o = vsph(&dir, &[&args[..], &["whole.mcap"]].concat());
     assert!(o.status.success(), "{}", stderr(&o));
     let rounds_of = |name: &str| -> Vec<Vec<Row>> {
-        let rounds = LogReader::open(&dir.join(name)).unwrap().rounds().unwrap();
+        let log = LogReader::open(&dir.join(name)).unwrap();
+        let rounds: Vec<Vec<_>> = log.stream_rounds().unwrap().collect::<Result<_, _>>().unwrap();
         let row = |m: vsph::log::reader::RawMessage| (m.topic, m.frame, m.log_time, m.publish_time, m.data);
         rounds.into_iter().map(|r| r.into_iter().map(row).collect()).collect()
     };
