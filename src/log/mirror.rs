@@ -58,6 +58,26 @@ mod imp {
     /// Most velocity arrows drawn for one particle set.
     const MAX_ARROWS: usize = 5000;
 
+    /// Where `rerun` listens by default.
+    const DEFAULT_VIEWER_URL: &str = "rerun+http://127.0.0.1:9876/proxy";
+
+    /// Checks that something listens at the viewer's address before the run starts: the gRPC
+    /// client connects lazily and would report a missing viewer only when the recording ends.
+    fn probe_viewer(url: &str) -> Result<()> {
+        use std::net::{TcpStream, ToSocketAddrs};
+        let authority = url.split_once("://").map_or(url, |(_, rest)| rest).split('/').next().unwrap_or("");
+        let Ok(addrs) = authority.to_socket_addrs() else {
+            return Ok(()); // no explicit port to try: leave it to the client
+        };
+        let timeout = std::time::Duration::from_secs(2);
+        if addrs.into_iter().any(|a| TcpStream::connect_timeout(&a, timeout).is_ok()) {
+            return Ok(());
+        }
+        anyhow::bail!(
+            "no Rerun viewer is listening at {url} (start one with `rerun`, or save a file with --rerun FILE.rrd)"
+        )
+    }
+
     /// A Rerun recording stream that mirrors the MCAP log.
     pub struct Mirror {
         rec: rerun::RecordingStream,
@@ -79,10 +99,14 @@ mod imp {
                 MirrorTarget::Save(path) => {
                     builder.save(path).with_context(|| format!("cannot create Rerun file {}", path.display()))?
                 }
-                MirrorTarget::Connect(None) => builder.connect_grpc().context("cannot connect to a Rerun viewer")?,
-                MirrorTarget::Connect(Some(url)) => builder
-                    .connect_grpc_opts(url.clone())
-                    .with_context(|| format!("cannot connect to a Rerun viewer at {url}"))?,
+                MirrorTarget::Connect(url) => {
+                    let url = url.clone().unwrap_or_else(|| DEFAULT_VIEWER_URL.to_string());
+                    let rec = builder
+                        .connect_grpc_opts(url.clone())
+                        .with_context(|| format!("cannot connect to a Rerun viewer at {url}"))?;
+                    probe_viewer(&url)?;
+                    rec
+                }
                 MirrorTarget::Spawn => builder
                     .spawn()
                     .context("cannot spawn the Rerun viewer (is `rerun` on PATH? `pip install rerun-sdk==0.35.0`)")?,

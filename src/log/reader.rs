@@ -2,6 +2,7 @@
 //! to artifacts. A channel whose schema or encoding is not what its codec expects is refused
 //! with an error naming both.
 
+use std::borrow::Borrow;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -181,7 +182,17 @@ impl LogReader {
 
     /// The messages of the given topics (all if `None`) in `order`, read chunk by chunk as the
     /// iterator advances.
-    pub fn stream(&self, topics: Option<&[&str]>, order: ReadOrder) -> Result<Messages<'_>> {
+    pub fn stream(&self, topics: Option<&[&str]>, order: ReadOrder) -> Result<Messages<&Self>> {
+        Messages::new(self, topics, order)
+    }
+
+    /// [`LogReader::stream`] holding the reader itself, for a consumer that outlives the borrow
+    /// (a clip read from a recording's image topic).
+    pub fn into_stream(self, topics: Option<&[&str]>, order: ReadOrder) -> Result<Messages<Self>> {
+        Messages::new(self, topics, order)
+    }
+
+    fn indexed_reader(&self, topics: Option<&[&str]>, order: ReadOrder) -> Result<Option<IndexedReader>> {
         let mut opts = IndexedReaderOptions::new().with_order(order).with_record_length_limit(MAX_RECORD_BYTES);
         let mut empty = false;
         if let Some(t) = topics {
@@ -192,7 +203,7 @@ impl LogReader {
         }
         let reader = IndexedReader::new_with_options(&self.summary, opts)
             .map_err(|source| LogError::Mcap { path: self.path.clone(), source })?;
-        Ok(Messages { log: self, reader: (!empty).then_some(reader) })
+        Ok((!empty).then_some(reader))
     }
 
     /// Checks that `topic` exists and carries `kind`.
@@ -280,18 +291,26 @@ impl LogReader {
     }
 }
 
-/// Messages of a recording as they are read ([`LogReader::stream`]).
-pub struct Messages<'a> {
-    log: &'a LogReader,
+/// Messages of a recording as they are read ([`LogReader::stream`]), from a borrowed or an
+/// owned reader.
+pub struct Messages<L: Borrow<LogReader>> {
+    log: L,
     /// `None`: nothing to read.
     reader: Option<IndexedReader>,
 }
 
-impl Iterator for Messages<'_> {
+impl<L: Borrow<LogReader>> Messages<L> {
+    fn new(log: L, topics: Option<&[&str]>, order: ReadOrder) -> Result<Self> {
+        let reader = log.borrow().indexed_reader(topics, order)?;
+        Ok(Self { log, reader })
+    }
+}
+
+impl<L: Borrow<LogReader>> Iterator for Messages<L> {
     type Item = Result<RawMessage>;
 
     fn next(&mut self) -> Option<Self::Item> {
-        let log = self.log;
+        let log = self.log.borrow();
         let mcap_err = |source| LogError::Mcap { path: log.path.clone(), source };
         let reader = self.reader.as_mut()?;
         loop {
@@ -330,7 +349,7 @@ impl Iterator for Messages<'_> {
 
 /// Recording rounds as they are read ([`LogReader::stream_rounds`]).
 pub struct Rounds<'a> {
-    messages: Messages<'a>,
+    messages: Messages<&'a LogReader>,
     /// The first message of the next round, read ahead.
     next: Option<RawMessage>,
 }

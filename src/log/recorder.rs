@@ -256,8 +256,10 @@ impl Recorder {
             w.into_inner().flush().map_err(|e| err(e.into()))?;
             log::info!("closed {} with {} frames", self.partial.display(), self.frames_committed);
         }
-        if let Some(m) = self.mirror.take() {
-            m.finish().map_err(LogError::Mirror)?;
+        // The MCAP file is whole by now: a viewer that went away costs the mirror, not the
+        // recording (it once turned a complete recording into exit 2).
+        if let Some(Err(e)) = self.mirror.take().map(Mirror::finish) {
+            eprintln!("vsph: warning: the Rerun mirror is incomplete: {e:#}");
         }
         Ok(())
     }

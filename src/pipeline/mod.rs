@@ -18,9 +18,10 @@ use anyhow::{Context, Result, anyhow, bail};
 
 use crate::artifact::Artifact;
 use crate::log::codec::ChannelKind;
+use crate::log::error::LogError;
 use crate::log::mirror::{Mirror, MirrorTarget};
 use crate::log::reader::{LogReader, RunInfo};
-use crate::log::recorder::Recorder;
+use crate::log::recorder::{Recorder, partial_path};
 use crate::log::topics::StageChannels;
 use crate::log::topics::{self, RUN_INFO, VIDEO_FRAME};
 use crate::progress::Progress;
@@ -212,7 +213,8 @@ impl Runner {
     /// On an error, keeps what was recorded (marked as cut short, beside the output path, which
     /// is left as it was) and says where.
     fn fail(self, e: anyhow::Error) -> anyhow::Error {
-        let (frames, target) = (self.rec.frames_committed(), self.rec.path().display().to_string());
+        let (frames, target_path) = (self.rec.frames_committed(), self.rec.path().to_path_buf());
+        let target = target_path.display().to_string();
         let Runner { rec, stages, .. } = self;
         drop(stages);
         match rec.abandon(&format!("{e:#}")) {
@@ -221,7 +223,22 @@ impl Runner {
                 kept.display()
             )),
             Ok(None) => e.context(format!("stopped before the first frame; {target} was not written")),
-            Err(close) => e.context(format!("stopped, and the recording could not be kept: {:#}", anyhow!(close))),
+            Err(close) => {
+                // A full disk fails the close as it failed the run: say it once.
+                let run_failed_writing =
+                    e.chain().any(|c| matches!(c.downcast_ref::<LogError>(), Some(LogError::Write { .. })));
+                let also = if run_failed_writing { String::new() } else { format!(" ({:#})", anyhow!(close)) };
+                let partial = partial_path(&target_path);
+                if frames == 0 {
+                    let _ = std::fs::remove_file(&partial);
+                    return e.context(format!("stopped before the first frame; {target} was not written"));
+                }
+                let partial = partial.display();
+                e.context(format!(
+                    "stopped; {partial} could not be finished{also}: `vsph recover {partial} OUT` rewrites the \
+                     frames it holds ({target} was not written)"
+                ))
+            }
         }
     }
 }

@@ -26,6 +26,19 @@ pub enum StageError {
     TooLarge { key: &'static str, detail: String },
     #[error("nothing to correct: {fluid} fluid particles simulated, {video} video particles away from the solids")]
     NothingToCorrect { fluid: usize, video: usize },
+    #[error(
+        "solid `{name}` spans x {x:?}, y {y:?}, z {z:?} px, outside the water's box x {water_x:?}, y {water_y:?}, \
+         z from {water_z:.1} px up: nothing would hold it; place it over the water"
+    )]
+    SolidOutsideWater {
+        name: String,
+        x: [f32; 2],
+        y: [f32; 2],
+        z: [f32; 2],
+        water_x: [f32; 2],
+        water_y: [f32; 2],
+        water_z: f32,
+    },
     #[error("unknown stage `{name}` (stages: {known})")]
     UnknownStage { name: String, known: String },
     #[error("`{0}` is not a processing stage")]

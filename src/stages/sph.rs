@@ -70,6 +70,7 @@ impl SphStage {
         let (spacing, rho0, mass) = (f64::from(params.spacing), f64::from(params.rest_density), params.mass);
         let bodies: Vec<RigidBody> =
             super::solid_specs(&self.scene)?.iter().map(|s| RigidBody::sample(s, spacing, rho0, mass)).collect();
+        bodies.iter().try_for_each(|b| check_over_water(b, domain))?;
         // The solids displace the water; what their clearance takes is laid back beside them.
         let mut placed = place(p, &bodies, params.spacing, 4.0 * params.kernels.h);
         let state = FluidState::with_ids(
@@ -393,4 +394,23 @@ fn probe_pressure_ratio(fluid: &Fluid, gauge: &SurfaceGauge) -> f64 {
         }
     }
     if n == 0 { 0.0 } else { sum / n as f64 }
+}
+/// Refuses a solid that misses the water's box sideways or lies wholly below it: nothing
+/// (no wall, no water) would hold it, and it would fall without end.
+fn check_over_water(body: &RigidBody, domain: ([f32; 3], [f32; 3])) -> Result<()> {
+    let (lo, hi) = bounds(&body.points());
+    let (wlo, whi) = domain;
+    let misses = |k: usize| hi[k] < wlo[k] || lo[k] > whi[k];
+    if !(misses(0) || misses(1) || hi[2] < wlo[2]) {
+        return Ok(());
+    }
+    Err(StageError::SolidOutsideWater {
+        name: body.name.clone(),
+        x: [lo[0], hi[0]],
+        y: [lo[1], hi[1]],
+        z: [lo[2], hi[2]],
+        water_x: [wlo[0], whi[0]],
+        water_y: [wlo[1], whi[1]],
+        water_z: wlo[2],
+    })
 }

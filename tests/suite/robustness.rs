@@ -449,3 +449,75 @@ fn a_replay_scene_may_change_only_what_the_replay_reruns() {
     let info = LogReader::open(&dir.join("fps.toml.mcap")).unwrap().run_info().unwrap();
     assert_eq!(info.fps, 25.0);
 }
+
+/// A full disk, simulated by a file size limit (`ulimit -f`, SIGXFSZ ignored, so a write past it
+/// fails with EFBIG as on a full file system): the run stops naming the file and the way back,
+/// the output path is not written, nothing claims to be complete, and `recover` rewrites the
+/// frames that reached the disk. (A hostile run once got "holds 5 frames" for an unreadable file.)
+#[test]
+fn a_full_disk_stops_the_recording_and_leaves_a_recoverable_file() {
+    let dir = scratch("full_disk");
+    let o = vsph(&dir, &["synth", "--out", "clip", "--size", "48x40", "--frames", "3"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let record = format!("{} record --input clip --until volume --out big.mcap", env!("CARGO_BIN_EXE_vsph"));
+    // 400 blocks of 512 bytes: the first frame's chunk fits, the whole run (about 550 kB) does not.
+    let o = std::process::Command::new("sh")
+        .args(["-c", &format!("trap '' XFSZ; ulimit -f 400; exec {record}")])
+        .current_dir(&dir)
+        .output()
+        .unwrap();
+    assert_clean_error(&o, "stopped; big.partial.mcap could not be finished");
+    let err = stderr(&o);
+    assert!(err.contains("`vsph recover big.partial.mcap OUT`") && err.contains("File too large"), "{err}");
+    assert!(!dir.join("big.mcap").exists());
+    assert_clean_error(&vsph(&dir, &["inspect", "big.partial.mcap"]), "truncated MCAP file");
+    let o = vsph(&dir, &["recover", "big.partial.mcap", "back.mcap"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let log = LogReader::open(&dir.join("back.mcap")).unwrap();
+    assert_eq!(log.status().unwrap().unwrap()["status"], "cut short");
+    let frames = log.raw_messages(Some(&[VIDEO_FRAME])).unwrap().len();
+    assert!((1..3).contains(&frames), "{frames} frames recovered");
+}
+
+/// A solid placed beside the water (a hostile run's find: nothing held it, and it fell for the
+/// whole run) is refused when the simulation starts, naming it and both extents.
+#[test]
+fn a_solid_beside_the_water_is_refused() {
+    let dir = scratch("solid_beside_water");
+    let o = vsph(&dir, &["synth", "--out", "clip", "--size", "48x40", "--frames", "2"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let scene = std::fs::read_to_string(dir.join("clip/scene.toml")).unwrap()
+        + "[[solid]]\nname = \"far\"\nshape = \"sphere\"\nradius = 3.0\nrelative_density = 0.5\nposition = [500.0, 20.0, 0.0]\n";
+    std::fs::write(dir.join("scene.toml"), scene).unwrap();
+    let o = vsph(&dir, &["record", "--input", "clip", "--scene", "scene.toml", "--until", "sph", "--out", "a.mcap"]);
+    assert_clean_error(&o, "stage sph, frame 0: solid `far` spans x [498.5, 501.5], y [18.5, 21.5]");
+    assert!(stderr(&o).contains("outside the water's box x [-0.5, 47.5], y [0.5, 39.5]"), "{}", stderr(&o));
+    assert!(!dir.join("a.mcap").exists());
+}
+
+/// `--rerun-connect` to an address where no viewer listens is refused before the run (it once
+/// failed only at the end, with exit 2 after a complete recording); a viewer that accepts and
+/// then goes away costs the mirror, with a warning, not the recording.
+#[cfg(feature = "rerun")]
+#[test]
+fn a_missing_rerun_viewer_is_found_before_the_run_and_a_lost_one_costs_only_the_mirror() {
+    let dir = scratch("rerun_connect");
+    let o = vsph(&dir, &["synth", "--out", "clip", "--size", "48x40", "--frames", "2"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let free = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let unused = format!("rerun+http://{}/proxy", free.local_addr().unwrap());
+    drop(free);
+    let record = |url: &str| {
+        vsph(&dir, &["record", "--input", "clip", "--until", "volume", "--out", "a.mcap", "--rerun-connect", url])
+    };
+    assert_clean_error(&record(&unused), &format!("no Rerun viewer is listening at {unused}"));
+    assert!(!dir.join("a.mcap").exists() && !dir.join("a.partial.mcap").exists());
+    // A listener that hangs up on every connection: not a viewer.
+    let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let url = format!("rerun+http://{}/proxy", listener.local_addr().unwrap());
+    std::thread::spawn(move || listener.incoming().for_each(drop));
+    let o = record(&url);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("warning: the Rerun mirror is incomplete"), "{}", stderr(&o));
+    assert_eq!(LogReader::open(&dir.join("a.mcap")).unwrap().status().unwrap().unwrap()["status"], "complete");
+}
