@@ -521,3 +521,30 @@ fn a_missing_rerun_viewer_is_found_before_the_run_and_a_lost_one_costs_only_the_
     assert!(stderr(&o).contains("warning: the Rerun mirror is incomplete"), "{}", stderr(&o));
     assert_eq!(LogReader::open(&dir.join("a.mcap")).unwrap().status().unwrap().unwrap()["status"], "complete");
 }
+
+/// Recording, replaying and diffing stream: a 73 MB recording (400 frames of a 48×40 clip up to
+/// the volume particles) is written, replayed and diffed by processes whose address space is
+/// capped at 60 MB (`ulimit -v`), so none of them can hold the file.
+#[test]
+fn a_recording_larger_than_the_address_space_is_written_replayed_and_diffed() {
+    let dir = scratch("larger_than_memory");
+    let o = vsph(&dir, &["synth", "--out", "clip", "--size", "48x40", "--frames", "400"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let capped = |args: &str| {
+        let line = format!("ulimit -v 60000; exec {} {args}", env!("CARGO_BIN_EXE_vsph"));
+        std::process::Command::new("sh")
+            .args(["-c", &line])
+            .env("MALLOC_ARENA_MAX", "1")
+            .current_dir(&dir)
+            .output()
+            .unwrap()
+    };
+    let o = capped("record --input clip --until volume --out long.mcap");
+    assert!(o.status.success(), "{}", stderr(&o));
+    let size = std::fs::metadata(dir.join("long.mcap")).unwrap().len();
+    assert!(size > 61_440_000, "the recording is {size} bytes, not more than the cap");
+    let o = capped("replay long.mcap --from volume --out again.mcap");
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = capped("diff long.mcap again.mcap");
+    assert!(o.status.success(), "{}", common::stdout(&o));
+}
