@@ -12,6 +12,7 @@ use crate::stages::{self as stage, Outbox, Stage};
 use crate::synth::{Preset, SynthSpec};
 
 pub mod npy;
+pub mod pipeline;
 
 /// The values of the `.npy` file at `path`, flattened.
 fn read_npy(path: &std::path::Path) -> Result<Vec<f64>, npy::NpyError> {

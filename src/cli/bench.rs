@@ -33,6 +33,25 @@ enum Target {
         #[arg(long, short)]
         scene: Option<PathBuf>,
     },
+    /// Every stage of a recorded run, ms per video frame (synthetic waves with the default
+    /// scene and a floating box, unless given a clip or a scene).
+    Pipeline {
+        /// Frame size WxH of the synthetic clip.
+        #[arg(long, value_parser = parse_size, default_value = "352x288")]
+        size: (u32, u32),
+        /// Frames timed, after the warm-up frames.
+        #[arg(long, default_value_t = 5)]
+        frames: u32,
+        /// Frames run first and not timed.
+        #[arg(long, default_value_t = 2)]
+        warmup: u32,
+        /// Scene (default: the built-in defaults, plus a floating box when it has no solid).
+        #[arg(long, short)]
+        scene: Option<PathBuf>,
+        /// A clip to run instead of synthetic waves.
+        #[arg(long)]
+        input: Option<PathBuf>,
+    },
     /// Outlier removal on the peers' data (a directory with sor_cloud.npy and sor_spikes.npy
     /// from ../shared/peers/pointcloud/gen_data.py).
     Sor {
@@ -72,11 +91,25 @@ pub fn run(a: BenchArgs) -> Result<ExitCode> {
         Some(Target::Sph { frames, scene }) => {
             out!("{}", vsph::bench::sph(&load_scene(scene.as_deref())?, (117, 96), 20, frames.max(1) * 8));
         }
+        Some(Target::Pipeline { size, frames, warmup, scene, input }) => {
+            let scene = load_scene(scene.as_deref())?;
+            let work = tempfile_dir()?;
+            let report = vsph::bench::pipeline::pipeline(input.as_deref(), &scene, size, frames.max(1), warmup, &work);
+            let _ = std::fs::remove_dir_all(&work);
+            out!("{}", report?);
+        }
         Some(Target::Sor { dir, runs }) => out!("{}", vsph::bench::outlier_removal(&dir, runs.max(3))?),
         Some(Target::Icp { dir }) => out!("{}", vsph::bench::icp(&dir)?),
         Some(Target::Surface { dir, runs }) => out!("{}", vsph::bench::surface(&dir, runs.clamp(1, 3))?),
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// A fresh folder for the benchmarked recording, under the system's temporary directory.
+fn tempfile_dir() -> Result<PathBuf> {
+    let dir = std::env::temp_dir().join(format!("vsph-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).map_err(|e| anyhow::anyhow!("cannot create {}: {e}", dir.display()))?;
+    Ok(dir)
 }
 
 fn reconstruction(a: &ReconArgs) -> Result<()> {

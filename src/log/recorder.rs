@@ -174,11 +174,12 @@ impl Recorder {
     }
 
     /// Records the wall-clock time of `stage` on `frame`, if timing is on.
-    pub fn log_timing(&mut self, frame: u32, stage: &str, milliseconds: f64) -> Result<()> {
+    pub fn log_timing(&mut self, frame: u32, stage: &str, milliseconds: f64, calls: u32) -> Result<()> {
         if !self.record_timing {
             return Ok(());
         }
-        let record = serde_json::json!({ "frame": frame, "stage": stage, "milliseconds": milliseconds });
+        let record =
+            serde_json::json!({ "frame": frame, "stage": stage, "milliseconds": milliseconds, "calls": calls });
         self.log(RUN_TIMING, frame, &Artifact::Json(record))
     }
 

@@ -75,8 +75,8 @@ pub enum Cadence {
     PerFrame,
     /// One message per recording.
     Once,
-    /// One message per stage per delivered message (timings).
-    PerMessage,
+    /// One message per stage per recording round (timings).
+    PerStage,
 }
 
 /// One channel: its topic, what it carries and how often.
@@ -203,7 +203,7 @@ pub const PIPELINE: [StageChannels; 10] = [
 /// The runner's own channels: the run's description and the stages' timings.
 pub const RUNNER: [Channel; 2] = [
     Channel { topic: Topic::Exact(RUN_INFO), kind: ChannelKind::Json(RUN_INFO_SCHEMA), cadence: Cadence::Once },
-    Channel { topic: Topic::Exact(RUN_TIMING), kind: ChannelKind::Json(TIMING_SCHEMA), cadence: Cadence::PerMessage },
+    Channel { topic: Topic::Exact(RUN_TIMING), kind: ChannelKind::Json(TIMING_SCHEMA), cadence: Cadence::PerStage },
 ];
 
 /// The channels of the stage `name` ([`PIPELINE`]).
@@ -242,7 +242,7 @@ pub fn markdown_table() -> String {
     let cadence = |c: Cadence| match c {
         Cadence::PerFrame => "per frame",
         Cadence::Once => "once",
-        Cadence::PerMessage => "per stage message",
+        Cadence::PerStage => "per stage and frame",
     };
     let writes = |channels: &[Channel]| -> String {
         channels

@@ -121,6 +121,8 @@ struct Runner {
     rec: Recorder,
     stages: Vec<(&'static StageChannels, Box<dyn Stage>)>,
     frame: u32,
+    /// Each stage's wall-clock time this round [ms] and the messages it handled.
+    round_times: Vec<(&'static str, f64, u32)>,
 }
 
 impl Runner {
@@ -147,10 +149,19 @@ impl Runner {
                 .1
                 .on_message(topic, frame, artifact, &mut out)
                 .with_context(|| format!("stage {name}, frame {frame}"))?;
-            self.rec.log_timing(frame, name, start.elapsed().as_secs_f64() * 1e3)?;
+            self.time(name, start);
             self.emit(i, out)?;
         }
         Ok(())
+    }
+
+    /// Adds the time since `start` to `stage`'s in this round.
+    fn time(&mut self, stage: &'static str, start: Instant) {
+        let ms = start.elapsed().as_secs_f64() * 1e3;
+        match self.round_times.iter_mut().find(|t| t.0 == stage) {
+            Some(t) => (t.1, t.2) = (t.1 + ms, t.2 + 1),
+            None => self.round_times.push((stage, ms, 1)),
+        }
     }
 
     /// Publishes what stage `i` emitted, refusing a topic it does not declare.
@@ -184,6 +195,9 @@ impl Runner {
                     .unwrap_or_else(|| "unknown panic".into());
                 bail!("internal error (panic) at frame {}: {msg}", self.frame);
             }
+        }
+        for (stage, ms, calls) in std::mem::take(&mut self.round_times) {
+            self.rec.log_timing(self.frame, stage, ms, calls)?;
         }
         self.rec.commit_frame()?;
         self.frame += 1;
@@ -293,7 +307,7 @@ pub fn record(input: &Input, scene: &Scene, until: Option<&str>, out: &Output) -
     let stages = build_stages(&names, &scene)?;
     let rec = open_recorder(out, fps)?;
     log::info!("recording {label} at {fps} fps through {} into {}", names.join(", "), out.path.display());
-    let mut runner = Runner { rec, stages, frame: 0 };
+    let mut runner = Runner { rec, stages, frame: 0, round_times: Vec::new() };
     let progress = Progress::new(out.progress, None, "recording");
     let mut info = RunInfo {
         vsph_version: env!("CARGO_PKG_VERSION").into(),
@@ -316,7 +330,7 @@ pub fn record(input: &Input, scene: &Scene, until: Option<&str>, out: &Output) -
                 info.height = frame.image.height;
                 r.publish(None, RUN_INFO, 0, &Artifact::Json(serde_json::to_value(&info)?))?;
             }
-            r.rec.log_timing(k, "frames", start.elapsed().as_secs_f64() * 1e3)?;
+            r.time("frames", start);
             for (topic, artifact) in &frame.truth {
                 r.publish(None, topic, k, artifact)?;
             }
@@ -402,7 +416,7 @@ pub fn replay(log: &std::path::Path, mode: ReplayMode, scene: Option<&Scene>, ou
     check_replay_scene(&recorded_scene, &scene, &rerun)?;
     let stages = build_stages(&rerun, &scene)?;
     info.scene_toml = scene.to_toml();
-    let mut runner = Runner { rec: open_recorder(out, info.fps)?, stages, frame: 0 };
+    let mut runner = Runner { rec: open_recorder(out, info.fps)?, stages, frame: 0, round_times: Vec::new() };
     let frames_rerun = rerun.contains(&"frames");
     // The frame count from the (CRC-checked) statistics; the rounds are read one at a time.
     let frames = reader.channels().iter().find(|c| c.topic == VIDEO_FRAME).map_or(0, |c| c.message_count) as u32;
@@ -494,7 +508,7 @@ mod tests {
         std::fs::create_dir_all(&dir).unwrap();
         let rec = Recorder::create(&dir.join("run.mcap"), 25.0, None).unwrap();
         let sfs = topics::stage_channels("sfs").unwrap();
-        let mut runner = Runner { rec, stages: vec![(sfs, Box::new(Stray))], frame: 0 };
+        let mut runner = Runner { rec, stages: vec![(sfs, Box::new(Stray))], frame: 0, round_times: Vec::new() };
         let image = Artifact::Image(RgbImage { width: 1, height: 1, data: vec![0; 3] });
         let err = runner.round(|r| r.publish(None, VIDEO_FRAME, 0, &image).map(|()| true)).unwrap_err();
         let message = format!("{err:#}");

@@ -51,6 +51,7 @@ use nalgebra::Vector3;
 use super::forcing::ColumnForcing;
 use super::grid::NeighbourGrid;
 use super::kernels::Kernels;
+use super::neighbours::NeighbourLists;
 use super::solid::RigidBody;
 
 /// Constants of one fluid simulation, in pixels and seconds; densities are the scene's ρ₀ in
@@ -265,10 +266,9 @@ struct Scratch {
     scalars: Vec<f32>,
 }
 
-/// Neighbours kept per particle by the density pass for the force pass.
-const NEIGHBOUR_CAPACITY: usize = 64;
-/// A neighbour count marking a list that overflowed (the force pass searches the grid again).
-const OVERFLOW: u16 = u16::MAX;
+/// The neighbour lists' skin [particle spacings]: lists of every particle within h + skin serve
+/// until a particle has moved skin/2 (see [`super::neighbours`]).
+pub const LIST_SKIN: f32 = 0.5;
 
 /// A fluid simulation: state, constants, the neighbour grid and the neighbour lists.
 pub struct Fluid {
@@ -283,10 +283,9 @@ pub struct Fluid {
     pub contact_distance: f32,
     /// Accelerations and drifts by column added to every particle's (the coupling's nudge).
     pub forcing: Option<ColumnForcing>,
+    /// The particles by cell as the lists were last built (cells h + skin wide).
     grid: NeighbourGrid,
-    /// `NEIGHBOUR_CAPACITY` slots per particle, filled by `update_density`.
-    neighbours: Vec<u32>,
-    neighbour_count: Vec<u16>,
+    lists: NeighbourLists,
     samples: Samples,
     scratch: Scratch,
 }
@@ -369,7 +368,8 @@ fn sub(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
 impl Fluid {
     pub fn new(params: FluidParams, state: FluidState) -> Self {
         let contact_distance = 0.75 * params.spacing;
-        let grid = NeighbourGrid::new(params.kernels.h, params.domain_lo, params.domain_hi);
+        let lists = NeighbourLists::new(params.kernels.h, LIST_SKIN * params.spacing);
+        let grid = NeighbourGrid::new(lists.reach(), params.domain_lo, params.domain_hi);
         let samples = Samples::new(&params);
         Self {
             params,
@@ -379,47 +379,37 @@ impl Fluid {
             contact_distance,
             forcing: None,
             grid,
-            neighbours: Vec::new(),
-            neighbour_count: Vec::new(),
+            lists,
             samples,
             scratch: Scratch::default(),
         }
     }
 
-    /// Sorts the particles by cell (the state is permuted into slot order), then densities and
-    /// pressures from the current positions.
+    /// Where the neighbour lists have gone stale, sorts the particles by cell (the state is
+    /// permuted into slot order) and rebuilds the lists; then densities and pressures from the
+    /// current positions.
     pub fn update_density(&mut self) {
-        self.grid.build(&self.state.position);
-        self.state.permute(self.grid.order(), &mut self.scratch);
+        if self.lists.is_stale(&self.state.position) {
+            self.grid.build(&self.state.position);
+            self.state.permute(self.grid.order(), &mut self.scratch);
+            self.lists.build(&self.grid, &self.state.position);
+        }
         self.samples.gather(&self.bodies);
-        let (p, grid, pos, samples) = (&self.params, &self.grid, &self.state.position, &self.samples);
+        let (p, lists, pos, samples) = (&self.params, &self.lists, &self.state.position, &self.samples);
         let (b, inv_rho0) = (p.stiffness(), 1.0 / p.rest_density);
         let h2 = p.kernels.h * p.kernels.h;
-        self.neighbours.resize(pos.len() * NEIGHBOUR_CAPACITY, 0);
-        self.neighbour_count.resize(pos.len(), 0);
-        self.state
-            .density
-            .par_iter_mut()
-            .zip(self.state.pressure.par_iter_mut())
-            .zip(self.neighbours.par_chunks_mut(NEIGHBOUR_CAPACITY).zip(self.neighbour_count.par_iter_mut()))
-            .enumerate()
-            .for_each(|(i, ((rho, pr), (list, count)))| {
+        let w0 = p.kernels.w(0.0);
+        self.state.density.par_iter_mut().zip(self.state.pressure.par_iter_mut()).enumerate().for_each(
+            |(i, (rho, pr))| {
                 let xi = pos[i];
-                let (mut sum, mut n) = (0.0, 0usize);
-                grid.for_each_near(xi, |j| {
-                    let d = sub(xi, pos[j]);
+                let mut sum = w0;
+                for &j in lists.of(i) {
+                    let d = sub(xi, pos[j as usize]);
                     let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
                     if r2 < h2 {
                         sum += p.kernels.w(r2);
-                        if j != i {
-                            if n < NEIGHBOUR_CAPACITY {
-                                list[n] = j as u32;
-                            }
-                            n += 1;
-                        }
                     }
-                });
-                *count = if n <= NEIGHBOUR_CAPACITY { n as u16 } else { OVERFLOW };
+                }
                 p.for_each_wall_point(xi, |d| sum += p.kernels.w(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]));
                 let mut solid = 0.0;
                 if !samples.position.is_empty() {
@@ -430,7 +420,8 @@ impl Fluid {
                 }
                 *rho = p.mass * sum + solid;
                 *pr = (b * ((*rho * inv_rho0).powf(p.gamma) - 1.0)).max(0.0);
-            });
+            },
+        );
         if !self.samples.position.is_empty() {
             self.samples.extrapolate_pressure(&self.params, &self.grid, &self.state);
         }
@@ -438,12 +429,12 @@ impl Fluid {
 
     /// Accelerations (pressure, viscosity, gravity, walls) from the current state.
     pub fn update_acceleration(&mut self) {
-        let (p, grid) = (&self.params, &self.grid);
+        let p = &self.params;
         let (pos, vel, rho, pr) =
             (&self.state.position, &self.state.velocity, &self.state.density, &self.state.pressure);
         let mu = p.viscosity * p.rest_density;
         let h2 = p.kernels.h * p.kernels.h;
-        let (lists, counts, samples) = (&self.neighbours, &self.neighbour_count, &self.samples);
+        let (lists, samples) = (&self.lists, &self.samples);
         let w0 = p.kernels.w(0.0);
         self.state.acceleration.par_iter_mut().enumerate().for_each(|(i, acc)| {
             let (xi, vi) = (pos[i], vel[i]);
@@ -452,14 +443,12 @@ impl Fluid {
             // included) for the wall's pressure.
             let near_wall = p.near_wall(xi);
             let (mut sum_w, mut sum_wp) = (w0, w0 * pr[i]);
-            let mut pair = |j: usize| {
-                if j == i {
-                    return;
-                }
+            for &j in lists.of(i) {
+                let j = j as usize;
                 let d = sub(xi, pos[j]);
                 let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
                 if r2 >= h2 || r2 == 0.0 {
-                    return;
+                    continue;
                 }
                 if near_wall {
                     let w = p.kernels.w(r2);
@@ -476,13 +465,6 @@ impl Fluid {
                 for k in 0..3 {
                     a[k] += fp * d[k] + fv * (vel[j][k] - vi[k]);
                 }
-            };
-            // The density pass's neighbour list, or the grid where it overflowed.
-            match counts[i] {
-                OVERFLOW => grid.for_each_near(xi, pair),
-                n => lists[i * NEIGHBOUR_CAPACITY..i * NEIGHBOUR_CAPACITY + n as usize]
-                    .iter()
-                    .for_each(|&j| pair(j as usize)),
             }
             wall_acceleration(p, xi, vi, &mut a);
             let inv_rho2 = 1.0 / (rho[i] * rho[i]);
@@ -631,6 +613,11 @@ impl Fluid {
                 x[k] += (v[k] + d[k]) * dt;
             }
         });
+    }
+
+    /// Neighbour-list builds so far (one per step would mean the skin buys nothing).
+    pub fn list_builds(&self) -> u64 {
+        self.lists.builds
     }
 
     /// Largest particle speed.

@@ -1,5 +1,5 @@
 //! The SPH simulation (paper §5.1–5.2): kernels (`kernels`), the uniform-grid neighbour
-//! search (`grid`), the weakly compressible fluid with its walls (`fluid`), rigid solids coupled
+//! search (`grid`) and the Verlet lists kept across steps (`neighbours`), the weakly compressible fluid with its walls (`fluid`), rigid solids coupled
 //! to it two ways (`solid`, with OBJ meshes from `obj`), the first water placed around them (`placement`), the column
 //! forcing of the coupling (`forcing`) and the surface gauges (`gauge`); the `sph` stage that
 //! runs them is `crate::stages::sph`.
@@ -9,6 +9,7 @@ pub mod forcing;
 pub mod gauge;
 pub mod grid;
 pub mod kernels;
+pub mod neighbours;
 pub mod obj;
 pub mod placement;
 pub mod solid;

@@ -162,6 +162,7 @@ impl SphStage {
             ("kinetic_energy_j", ke),
             ("cfl", cfl),
             ("probe_pressure_ratio", probe_pressure_ratio(fluid, &gauge)),
+            ("neighbour_list_builds", fluid.list_builds() as f64),
         ];
         if let Some((first, placed)) = &self.start
             && *first == frame

@@ -195,10 +195,38 @@ fn timing_is_opt_in_and_ignored_by_diff() {
     record_demo(&dir, "a.mcap", &[], &[]);
     record_demo(&dir, "t.mcap", &["--timing"], &[]);
     let i = inspect(&dir.join("t.mcap")).unwrap();
-    assert!(i.channels.iter().any(|c| c.info.topic == "/run/timing" && c.info.message_count > 6));
     assert!(i.timings.contains_key("frames"));
+    // One record per stage and frame, however often the stage was fed in it.
+    let log = LogReader::open(&dir.join("t.mcap")).unwrap();
+    let kind = vsph::log::topics::kind_of("/run/timing").unwrap();
+    let mut seen = std::collections::BTreeSet::new();
+    for (frame, record) in log.stream_decoded("/run/timing", &kind).unwrap() {
+        let Artifact::Json(v) = record.unwrap() else { panic!("a JSON record") };
+        let stage = v["stage"].as_str().unwrap().to_string();
+        assert!(v["calls"].as_u64().unwrap() >= 1 && v["milliseconds"].as_f64().unwrap() >= 0.0, "{v}");
+        assert!(seen.insert((frame, stage.clone())), "two records of {stage} in frame {frame}");
+    }
+    assert_eq!(seen.iter().filter(|(_, s)| s == "frames").count(), 6);
+    assert!(seen.contains(&(5, "volume".to_string())), "{seen:?}");
     assert!(vsph(&dir, &["diff", "a.mcap", "t.mcap"]).status.success());
     assert_eq!(vsph(&dir, &["diff", "a.mcap", "t.mcap", "--include-timing"]).status.code(), Some(1));
+}
+
+/// `bench pipeline` runs every stage on a clip with a floating box and prints each one's time
+/// per frame in pipeline order, with the simulated particle count.
+#[test]
+fn bench_pipeline_times_every_stage_per_frame() {
+    let dir = scratch("bench_pipeline");
+    let o = vsph(&dir, &["bench", "pipeline", "--size", "48x40", "--frames", "2", "--warmup", "1"]);
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    let text = stdout(&o);
+    assert!(text.contains("(48x40), median of 2 frames"), "{text}");
+    let rows: Vec<&str> = text.lines().filter_map(|l| l.split_whitespace().next()).collect();
+    let stages = ["frames", "sfs", "clean", "remap", "velocity", "volume", "sph", "correct", "mesh", "render", "total"];
+    let at: Vec<usize> = stages.iter().map(|s| rows.iter().position(|r| r == s).expect(s)).collect();
+    assert!(at.windows(2).all(|w| w[0] < w[1]), "{text}");
+    let particles: f64 = text.split("simulated particles: ").nth(1).unwrap().lines().next().unwrap().parse().unwrap();
+    assert!(particles > 1000.0, "{text}");
 }
 
 /// The golden recording in fixtures/ was made by `tools/regen-golden.sh`; any change in what

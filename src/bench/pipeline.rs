@@ -1,0 +1,175 @@
+//! `vsph bench pipeline`: every stage of the recorded pipeline, per video frame, in one run —
+//! the figure beside the paper's Table 1 (reconstruction and SPH per frame). The clip is
+//! synthetic waves of the chosen size (the paper's 352×288 by default) or the user's; the scene
+//! is the user's or the default one (what a user with their own clip gets) with a floating box
+//! of half the water's density in the middle when it has no solid. The run is a real `record`
+//! with timings into a temporary file; `/run/timing` (one record per stage and frame) is read
+//! back, and each stage's figure is its median over the frames after the warm-up ones.
+
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+
+use crate::artifact::Artifact;
+use crate::log::codec::ChannelKind;
+use crate::log::reader::LogReader;
+use crate::log::topics::{self, RUN_TIMING, SPH_STATE};
+use crate::pipeline::{self, Input, Output};
+use crate::scene::{Scene, Solid, SolidShape};
+use crate::synth::{Preset, SynthSpec};
+
+/// One stage's time per video frame.
+#[derive(Clone, Debug)]
+pub struct StageRow {
+    pub stage: String,
+    /// Median over the timed frames [ms].
+    pub median_ms: f64,
+    /// Messages the stage handled per frame (sph and correct are fed twice).
+    pub calls: f64,
+}
+
+#[derive(Clone, Debug)]
+pub struct PipelineReport {
+    pub input: String,
+    pub width: u32,
+    pub height: u32,
+    /// Frames timed (after the warm-up).
+    pub frames: usize,
+    pub threads: usize,
+    pub rows: Vec<StageRow>,
+    /// Median over the timed frames of the sum over stages [ms].
+    pub total_ms: f64,
+    /// Simulated particles at the last frame (fluid and solid samples).
+    pub particles: Option<f64>,
+}
+
+/// A box of half the water's density, a tenth of the frame wide, in the middle.
+fn floating_box(width: u32, height: u32) -> Solid {
+    let side = f64::from(width.min(height)) / 10.0;
+    Solid {
+        name: "box".into(),
+        shape: SolidShape::Box,
+        size: Some([side, side, 0.6 * side]),
+        radius: None,
+        path: None,
+        relative_density: 0.5,
+        position: [f64::from(width) / 2.0, f64::from(height) / 2.0, 0.0],
+        orientation_deg: [0.0, 0.0, 10.0],
+        velocity: [0.0; 3],
+        angular_velocity: [0.0; 3],
+    }
+}
+
+/// Records `frames + warmup` frames of `clip` (synthetic waves of `size` if `None`) with
+/// `scene` and timings into `work`, and reports the medians of the last `frames`.
+pub fn pipeline(
+    clip: Option<&Path>,
+    scene: &Scene,
+    size: (u32, u32),
+    frames: u32,
+    warmup: u32,
+    work: &Path,
+) -> Result<PipelineReport> {
+    let mut scene = scene.clone();
+    scene.video.first_frame = 0;
+    scene.video.frame_count = frames + warmup;
+    let input = match clip {
+        Some(path) => Input::Path { path: path.to_path_buf(), topic: None },
+        None => {
+            let mut spec = SynthSpec::preset(Preset::Waves);
+            (spec.width, spec.height, spec.frames) = (size.0, size.1, frames + warmup);
+            scene.sfs.light = crate::synth::scene_light(&spec);
+            Input::Synth(spec)
+        }
+    };
+    let out = PathBuf::from(work).join("bench-pipeline.mcap");
+    let output = Output { path: out.clone(), mirror: None, timing: true, progress: true };
+    if scene.solids.is_empty() {
+        // The frame size is known once the clip is open; a synthetic one has it already.
+        let (w, h) = match &input {
+            Input::Synth(s) => (s.width, s.height),
+            _ => crate::video::open(clip.expect("a clip"), None)?
+                .next_frame()?
+                .map_or((0, 0), |f| (f.image.width, f.image.height)),
+        };
+        scene.solids.push(floating_box(w, h));
+    }
+    pipeline::record(&input, &scene, None, &output).context("the benchmarked run")?;
+    let report = read_report(&out, warmup..warmup + frames);
+    let _ = std::fs::remove_file(&out);
+    report
+}
+
+/// One `/run/timing` record: frame, milliseconds, calls.
+type FrameTime = (u32, f64, f64);
+
+/// Per-stage medians of `/run/timing` over the rounds `timed` (the end-of-input round, where
+/// the lagging stages flush, is not one), stages in pipeline order.
+fn read_report(path: &Path, timed: std::ops::Range<u32>) -> Result<PipelineReport> {
+    let log = LogReader::open(path)?;
+    let info = log.run_info()?;
+    let kind = topics::kind_of(RUN_TIMING).expect("a declared channel");
+    let mut stages: Vec<(String, Vec<FrameTime>)> = Vec::new();
+    for (frame, record) in log.stream_decoded(RUN_TIMING, &kind)? {
+        let Artifact::Json(v) = record? else { continue };
+        let (Some(stage), Some(ms)) = (v["stage"].as_str(), v["milliseconds"].as_f64()) else { continue };
+        let calls = v["calls"].as_f64().unwrap_or(1.0);
+        match stages.iter_mut().find(|s| s.0 == stage) {
+            Some(s) => s.1.push((frame, ms, calls)),
+            None => stages.push((stage.to_string(), vec![(frame, ms, calls)])),
+        }
+    }
+    let rank = |stage: &str| topics::PIPELINE.iter().position(|s| s.stage == stage).map_or(0, |k| k + 1);
+    stages.sort_by_key(|s| rank(&s.0));
+    let timed = |rows: &[FrameTime]| rows.iter().filter(|r| timed.contains(&r.0)).copied().collect::<Vec<_>>();
+    let mut per_frame_total = std::collections::BTreeMap::<u32, f64>::new();
+    let rows = stages
+        .iter()
+        .map(|(stage, rows)| {
+            let rows = timed(rows);
+            for r in &rows {
+                *per_frame_total.entry(r.0).or_default() += r.1;
+            }
+            let calls = rows.iter().map(|r| r.2).sum::<f64>() / rows.len().max(1) as f64;
+            StageRow { stage: stage.clone(), median_ms: super::median(rows.iter().map(|r| r.1).collect()), calls }
+        })
+        .collect();
+    let stats = format!("{SPH_STATE}/stats");
+    let particles = log
+        .stream_decoded(&stats, &ChannelKind::Json(topics::FRAME_STATS_SCHEMA))
+        .ok()
+        .and_then(|s| s.filter_map(|(_, a)| a.ok()).last())
+        .and_then(|a| match a {
+            Artifact::Json(v) => v["stats"]["particles"].as_f64(),
+            _ => None,
+        });
+    Ok(PipelineReport {
+        input: info.input,
+        width: info.width,
+        height: info.height,
+        frames: per_frame_total.len(),
+        threads: rayon::current_num_threads(),
+        rows,
+        total_ms: super::median(per_frame_total.into_values().collect()),
+        particles,
+    })
+}
+
+impl fmt::Display for PipelineReport {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        writeln!(
+            f,
+            "pipeline on {} ({}x{}), median of {} frames, {} threads",
+            self.input, self.width, self.height, self.frames, self.threads
+        )?;
+        if let Some(n) = self.particles {
+            writeln!(f, "simulated particles: {n:.0}")?;
+        }
+        writeln!(f, "{:<10} {:>12} {:>8}", "stage", "ms/frame", "calls")?;
+        for r in &self.rows {
+            writeln!(f, "{:<10} {:>12.1} {:>8.1}", r.stage, r.median_ms, r.calls)?;
+        }
+        writeln!(f, "{:<10} {:>12.1}", "total", self.total_ms)
+    }
+}
