@@ -72,8 +72,6 @@ pub fn demo_scene() -> Scene {
     let mut scene = Scene::default();
     scene.sfs.light = crate::synth::scene_light(&demo_spec());
     scene.sfs.method = crate::scene::SfsMethod::Global;
-    // 8× coarser flow: 30× faster, correlation with the water's flow 0.901 against 0.904.
-    scene.velocity.coarsening = 3;
     let spec = demo_spec();
     scene.solids.push(crate::scene::Solid {
         name: "box".into(),

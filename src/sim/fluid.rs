@@ -286,6 +286,8 @@ pub struct Fluid {
     /// The particles by cell as the lists were last built (cells h + skin wide).
     grid: NeighbourGrid,
     lists: NeighbourLists,
+    /// p/ρ² and 1/ρ of each particle, for the force pass.
+    pair_terms: (Vec<f32>, Vec<f32>),
     samples: Samples,
     scratch: Scratch,
 }
@@ -293,6 +295,10 @@ pub struct Fluid {
 /// The solids' sample particles of the current step, sorted by cell.
 struct Samples {
     grid: NeighbourGrid,
+    /// The samples' bounding box grown by the kernel support: a fluid particle outside it has
+    /// no sample within reach, and skips the grid's 27 cells.
+    reach_lo: [f32; 3],
+    reach_hi: [f32; 3],
     position: Vec<[f32; 3]>,
     psi: Vec<f32>,
     body: Vec<u32>,
@@ -306,6 +312,8 @@ impl Samples {
     fn new(params: &FluidParams) -> Self {
         Self {
             grid: NeighbourGrid::new(params.kernels.h, params.domain_lo, params.domain_hi),
+            reach_lo: [f32::MAX; 3],
+            reach_hi: [f32::MIN; 3],
             position: Vec::new(),
             psi: Vec::new(),
             body: Vec::new(),
@@ -314,7 +322,13 @@ impl Samples {
         }
     }
 
-    fn gather(&mut self, bodies: &[RigidBody]) {
+    /// Whether a sample may lie within the kernel support of `x`.
+    #[inline]
+    fn within_reach(&self, x: [f32; 3]) -> bool {
+        (0..3).all(|k| x[k] >= self.reach_lo[k] && x[k] <= self.reach_hi[k])
+    }
+
+    fn gather(&mut self, bodies: &[RigidBody], h: f32) {
         let (mut position, mut psi, mut body) = (Vec::new(), Vec::new(), Vec::new());
         for (bi, b) in bodies.iter().enumerate() {
             position.extend(b.points());
@@ -322,6 +336,8 @@ impl Samples {
             body.extend(std::iter::repeat_n(bi as u32, b.psi.len()));
         }
         self.grid.build(&position);
+        let (lo, hi) = super::grid::bounds(&position);
+        (self.reach_lo, self.reach_hi) = (lo.map(|v| v - h), hi.map(|v| v + h));
         let order = self.grid.order();
         self.position = order.iter().map(|&i| position[i as usize]).collect();
         self.psi = order.iter().map(|&i| psi[i as usize]).collect();
@@ -380,6 +396,7 @@ impl Fluid {
             forcing: None,
             grid,
             lists,
+            pair_terms: Default::default(),
             samples,
             scratch: Scratch::default(),
         }
@@ -394,10 +411,9 @@ impl Fluid {
             self.state.permute(self.grid.order(), &mut self.scratch);
             self.lists.build(&self.grid, &self.state.position);
         }
-        self.samples.gather(&self.bodies);
+        self.samples.gather(&self.bodies, self.params.kernels.h);
         let (p, lists, pos, samples) = (&self.params, &self.lists, &self.state.position, &self.samples);
         let (b, inv_rho0) = (p.stiffness(), 1.0 / p.rest_density);
-        let h2 = p.kernels.h * p.kernels.h;
         let w0 = p.kernels.w(0.0);
         self.state.density.par_iter_mut().zip(self.state.pressure.par_iter_mut()).enumerate().for_each(
             |(i, (rho, pr))| {
@@ -405,14 +421,11 @@ impl Fluid {
                 let mut sum = w0;
                 for &j in lists.of(i) {
                     let d = sub(xi, pos[j as usize]);
-                    let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-                    if r2 < h2 {
-                        sum += p.kernels.w(r2);
-                    }
+                    sum += p.kernels.w(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
                 }
                 p.for_each_wall_point(xi, |d| sum += p.kernels.w(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]));
                 let mut solid = 0.0;
-                if !samples.position.is_empty() {
+                if samples.within_reach(xi) {
                     samples.grid.for_each_near(xi, |b| {
                         let d = sub(xi, samples.position[b]);
                         solid += samples.psi[b] * p.kernels.w(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
@@ -433,9 +446,16 @@ impl Fluid {
         let (pos, vel, rho, pr) =
             (&self.state.position, &self.state.velocity, &self.state.density, &self.state.pressure);
         let mu = p.viscosity * p.rest_density;
-        let h2 = p.kernels.h * p.kernels.h;
         let (lists, samples) = (&self.lists, &self.samples);
         let w0 = p.kernels.w(0.0);
+        // Per particle once, not per pair: p/ρ² and 1/ρ.
+        let (pressure_term, inv_rho) = (&mut self.pair_terms.0, &mut self.pair_terms.1);
+        pressure_term.clear();
+        pressure_term.par_extend(pr.par_iter().zip(rho).map(|(p, r)| p / (r * r)));
+        inv_rho.clear();
+        inv_rho.par_extend(rho.par_iter().map(|r| 1.0 / r));
+        let (pressure_term, inv_rho) = (&*pressure_term, &*inv_rho);
+        let (pressure_mass, drag_mass) = (p.pressure_scale * p.mass, mu * p.mass);
         self.state.acceleration.par_iter_mut().enumerate().for_each(|(i, acc)| {
             let (xi, vi) = (pos[i], vel[i]);
             let mut a = p.gravity;
@@ -443,25 +463,23 @@ impl Fluid {
             // included) for the wall's pressure.
             let near_wall = p.near_wall(xi);
             let (mut sum_w, mut sum_wp) = (w0, w0 * pr[i]);
+            let (own, drag_i) = (pressure_term[i], drag_mass * inv_rho[i]);
+            // No data-dependent branch per pair: beyond h the kernels are 0.
             for &j in lists.of(i) {
                 let j = j as usize;
                 let d = sub(xi, pos[j]);
                 let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-                if r2 >= h2 || r2 == 0.0 {
-                    continue;
-                }
+                let r = r2.sqrt();
                 if near_wall {
-                    let w = p.kernels.w(r2);
+                    let w = p.kernels.w_at(r);
                     sum_w += w;
                     sum_wp += w * pr[j];
                 }
-                let r = r2.sqrt();
-                let inv = 1.0 / (rho[i] * rho[j]);
-                let fp = p.pressure_scale
-                    * p.mass
-                    * (pr[i] / (rho[i] * rho[i]) + pr[j] / (rho[j] * rho[j]))
-                    * p.kernels.grad_over_r(r);
-                let fv = mu * p.mass * inv * p.kernels.visc_laplacian(r);
+                let fp = pressure_mass * (own + pressure_term[j]) * p.kernels.grad_over_r(r);
+                // A particle on top of another (r = 0) gets no drag from it: no direction
+                // separates them.
+                let apart = f32::from(u8::from(r2 > 0.0));
+                let fv = apart * drag_i * inv_rho[j] * p.kernels.visc_laplacian(r);
                 for k in 0..3 {
                     a[k] += fp * d[k] + fv * (vel[j][k] - vi[k]);
                 }
@@ -481,7 +499,7 @@ impl Fluid {
                     a[k] += g * d[k] - v * vi[k];
                 }
             });
-            if !samples.position.is_empty() {
+            if samples.within_reach(xi) {
                 let own = pr[i] / (rho[i] * rho[i]);
                 samples.grid.for_each_near(xi, |b| {
                     let d = sub(xi, samples.position[b]);
@@ -561,6 +579,9 @@ impl Fluid {
         let touching: Vec<(usize, usize)> = (0..pos.len())
             .into_par_iter()
             .filter_map(|i| {
+                if !samples.within_reach(pos[i]) {
+                    return None;
+                }
                 let mut best: Option<(f32, usize)> = None;
                 samples.grid.for_each_near(pos[i], |b| {
                     let d = sub(pos[i], samples.position[b]);

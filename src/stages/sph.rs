@@ -248,6 +248,22 @@ impl SphStage {
                     ),
                 });
             }
+            // A solid shot away (a box of 1e-3 water's density once left at 1e27 px, then NaN,
+            // with every fluid particle finite) is a blow-up too.
+            let fast = |v: &nalgebra::Vector3<f64>| !v.iter().all(|x| x.is_finite()) || v.norm() > f64::from(max_speed);
+            if let Some(b) =
+                fluid.bodies.iter().find(|b| fast(&b.velocity) || !b.position.iter().all(|x| x.is_finite()))
+            {
+                return Err(StageError::Numerics {
+                    frame,
+                    problem: format!(
+                        "the simulation blew up: solid `{}` has velocity {:?} px/s at {:?} px (sph.max_speed = {max_speed} px/s)",
+                        b.name,
+                        b.velocity.as_slice(),
+                        b.position.as_slice()
+                    ),
+                });
+            }
         }
         Ok(())
     }

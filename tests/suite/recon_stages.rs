@@ -259,7 +259,10 @@ fn the_flow_is_taken_at_the_frames_time() {
     use vsph::stages::recon::VelocityStage;
     let spec = SynthSpec::preset(Preset::Waves);
     let rendered: Vec<_> = (0..6).map(|k| spec.render(k)).collect();
-    let scene = Scene::default();
+    // On the image grid, where the figures above were measured; the default 8× coarser solve
+    // gives 0.919–0.926 along x and 0.797–0.831 along y (measured).
+    let mut scene = Scene::default();
+    scene.velocity.coarsening = 0;
     let mut stage = VelocityStage::new(&scene);
     let heights: Vec<Artifact> = rendered
         .iter()

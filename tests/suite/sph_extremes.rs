@@ -94,7 +94,7 @@ fn a_missing_mesh_is_named_and_extreme_solid_densities_stay_finite() {
         .unwrap();
         match run(&scene, lattice(6), 3) {
             Ok(states) => assert!(finite(&states), "density {density}"),
-            Err(e) => assert!(e.to_string().contains("blew up: particle id"), "density {density}: {e}"),
+            Err(e) => assert!(e.to_string().contains("the simulation blew up: "), "density {density}: {e}"),
         }
     }
 }
