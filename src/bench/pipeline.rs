@@ -40,7 +40,7 @@ pub struct PipelineReport {
     pub rows: Vec<StageRow>,
     /// Median over the timed frames of the sum over stages [ms].
     pub total_ms: f64,
-    /// Simulated particles at the last frame (fluid and solid samples).
+    /// Simulated fluid particles at the last frame.
     pub particles: Option<f64>,
 }
 

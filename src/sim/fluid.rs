@@ -503,7 +503,6 @@ impl Fluid {
                 }
             });
             if samples.within_reach(xi) {
-                let own = pr[i] / (rho[i] * rho[i]);
                 samples.grid.for_each_near(xi, |b| {
                     let d = sub(xi, samples.position[b]);
                     let r = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
