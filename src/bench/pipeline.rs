@@ -16,7 +16,7 @@ use crate::log::codec::ChannelKind;
 use crate::log::reader::LogReader;
 use crate::log::topics::{self, RUN_TIMING, SPH_STATE};
 use crate::pipeline::{self, Input, Output};
-use crate::scene::{Scene, Solid, SolidShape};
+use crate::scene::Scene;
 use crate::synth::{Preset, SynthSpec};
 
 /// One stage's time per video frame.
@@ -42,23 +42,6 @@ pub struct PipelineReport {
     pub total_ms: f64,
     /// Simulated fluid particles at the last frame.
     pub particles: Option<f64>,
-}
-
-/// A box of half the water's density, a tenth of the frame wide, in the middle.
-fn floating_box(width: u32, height: u32) -> Solid {
-    let side = f64::from(width.min(height)) / 10.0;
-    Solid {
-        name: "box".into(),
-        shape: SolidShape::Box,
-        size: Some([side, side, 0.6 * side]),
-        radius: None,
-        path: None,
-        relative_density: 0.5,
-        position: [f64::from(width) / 2.0, f64::from(height) / 2.0, 0.0],
-        orientation_deg: [0.0, 0.0, 10.0],
-        velocity: [0.0; 3],
-        angular_velocity: [0.0; 3],
-    }
 }
 
 /// Records `frames + warmup` frames of `clip` (synthetic waves of `size` if `None`) with
@@ -93,7 +76,9 @@ pub fn pipeline(
                 .next_frame()?
                 .map_or((0, 0), |f| (f.image.width, f.image.height)),
         };
-        scene.solids.push(floating_box(w, h));
+        // A tenth of the frame wide.
+        let side = f64::from(w.min(h)) / 10.0;
+        scene.solids.push(pipeline::floating_box((w, h), [side, side, 0.6 * side]));
     }
     pipeline::record(&input, &scene, None, &output).context("the benchmarked run")?;
     let report = read_report(&out, warmup..warmup + frames);

@@ -73,19 +73,25 @@ pub fn demo_scene() -> Scene {
     scene.sfs.light = crate::synth::scene_light(&demo_spec());
     scene.sfs.method = crate::scene::SfsMethod::Global;
     let spec = demo_spec();
-    scene.solids.push(crate::scene::Solid {
+    scene.solids.push(floating_box((spec.width, spec.height), [30.0, 30.0, 18.0]));
+    scene
+}
+
+/// A box of `size` px and half the water's density, turned 10° about z, in the middle of a
+/// `frame` (width, height) clip: the demo's solid, and the one `bench pipeline` adds.
+pub fn floating_box(frame: (u32, u32), size: [f64; 3]) -> crate::scene::Solid {
+    crate::scene::Solid {
         name: "box".into(),
         shape: crate::scene::SolidShape::Box,
-        size: Some([30.0, 30.0, 18.0]),
+        size: Some(size),
         radius: None,
         path: None,
         relative_density: 0.5,
-        position: [f64::from(spec.width) / 2.0, f64::from(spec.height) / 2.0, 0.0],
+        position: [f64::from(frame.0) / 2.0, f64::from(frame.1) / 2.0, 0.0],
         orientation_deg: [0.0, 0.0, 10.0],
         velocity: [0.0; 3],
         angular_velocity: [0.0; 3],
-    });
-    scene
+    }
 }
 
 /// Refuses an output that would overwrite an input: the input file itself, or a file in the

@@ -19,7 +19,8 @@ use std::f32::consts::PI;
 /// loop over a neighbour list holds no data-dependent jump: on the default scene's 352×288
 /// volume (238,632 particles, lists of 74 within h + skin, about half of them within h) the
 /// density pass went from 2.20 s to 1.71 s per video frame when the `r < h` test left it
-/// (measured on 2 cores); on a lattice, where the test is predictable, it gained nothing.
+/// (single runs on 2 cores, which vary by up to 25 %); on a lattice, where the test is
+/// predictable, it was not faster.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Kernels {
     pub h: f32,

@@ -98,11 +98,6 @@ impl NeighbourLists {
     pub fn of(&self, i: usize) -> &[u32] {
         &self.index[self.start[i] as usize..self.start[i + 1] as usize]
     }
-
-    /// Mean list length.
-    pub fn mean_len(&self) -> f64 {
-        self.index.len() as f64 / self.built_at.len().max(1) as f64
-    }
 }
 
 #[cfg(test)]
