@@ -52,6 +52,7 @@ use super::forcing::ColumnForcing;
 use super::grid::NeighbourGrid;
 use super::kernels::Kernels;
 use super::neighbours::NeighbourLists;
+use super::pairs::{self, ForceScales, Lanes};
 use super::solid::RigidBody;
 
 /// Constants of one fluid simulation, in pixels and seconds; densities are the scene's ρ₀ in
@@ -167,28 +168,37 @@ impl FluidParams {
         let walls = self.walls();
         let reach = (h / s).ceil() as i32;
         let behind = |w: &(usize, f32, f32), p: &[f32; 3]| (p[w.0] - w.2) * w.1 < 0.0;
+        // The lattice steps within √room of the normal through x, with a margin far above
+        // rounding: only points that the exact test below rejects are left out.
+        let steps = |room: f32| ((room.max(0.0).sqrt() / s) * (1.0 + 1e-4)).floor().min(reach as f32) as i32;
         for (wi, &(axis, sign, at)) in walls.iter().enumerate() {
             let z = (x[axis] - at) * sign;
             if z >= h || z < -s {
                 continue;
             }
+            // Only an earlier wall within reach of x can have points of this one behind it.
+            let corner = walls[..wi].iter().any(|&(ax, sg, w)| (x[ax] - w) * sg < h + s);
             let (a, b) = ((axis + 1) % 3, (axis + 2) % 3);
             for k in 0..=reach {
                 let dn = z + s / 2.0 + k as f32 * s;
                 if dn >= h {
                     break;
                 }
-                for i in -reach..=reach {
-                    for j in -reach..=reach {
+                let room = h * h - dn * dn;
+                let ni = steps(room);
+                for i in -ni..=ni {
+                    let di = i as f32 * s;
+                    let nj = steps(room - di * di);
+                    for j in -nj..=nj {
                         let mut d = [0.0f32; 3];
                         d[axis] = sign * dn;
-                        d[a] = i as f32 * s;
+                        d[a] = di;
                         d[b] = j as f32 * s;
                         if d[0] * d[0] + d[1] * d[1] + d[2] * d[2] >= h * h {
                             continue;
                         }
                         let point = [x[0] - d[0], x[1] - d[1], x[2] - d[2]];
-                        if walls[..wi].iter().any(|w| behind(w, &point)) {
+                        if corner && walls[..wi].iter().any(|w| behind(w, &point)) {
                             continue;
                         }
                         f(d);
@@ -289,8 +299,8 @@ pub struct Fluid {
     /// The particles by cell as the lists were last built (cells h + skin wide).
     grid: NeighbourGrid,
     lists: NeighbourLists,
-    /// p/ρ² and 1/ρ of each particle, for the force pass.
-    pair_terms: (Vec<f32>, Vec<f32>),
+    /// The attributes the pair sums read, array by array.
+    lanes: Lanes,
     samples: Samples,
     scratch: Scratch,
 }
@@ -384,6 +394,11 @@ fn sub(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
     [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
 }
 
+fn distance(a: [f32; 3], b: [f32; 3]) -> f32 {
+    let d = sub(a, b);
+    (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt()
+}
+
 impl Fluid {
     pub fn new(params: FluidParams, state: FluidState) -> Self {
         let contact_distance = 0.75 * params.spacing;
@@ -399,7 +414,7 @@ impl Fluid {
             forcing: None,
             grid,
             lists,
-            pair_terms: Default::default(),
+            lanes: Lanes::default(),
             samples,
             scratch: Scratch::default(),
         }
@@ -415,17 +430,14 @@ impl Fluid {
             self.lists.build(&self.grid, &self.state.position);
         }
         self.samples.gather(&self.bodies, self.params.kernels.h);
-        let (p, lists, pos, samples) = (&self.params, &self.lists, &self.state.position, &self.samples);
+        self.lanes.load_positions(&self.state.position);
+        pairs::kernel_sums(&mut self.state.density, &self.lists, &self.lanes, &self.params.kernels);
+        let (p, pos, samples) = (&self.params, &self.state.position, &self.samples);
         let (b, inv_rho0) = (p.stiffness(), 1.0 / p.rest_density);
         let w0 = p.kernels.w(0.0);
-        self.state.density.par_iter_mut().zip(self.state.pressure.par_iter_mut()).enumerate().for_each(
-            |(i, (rho, pr))| {
-                let xi = pos[i];
-                let mut sum = w0;
-                for &j in lists.of(i) {
-                    let d = sub(xi, pos[j as usize]);
-                    sum += p.kernels.w(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
-                }
+        self.state.density.par_iter_mut().zip(self.state.pressure.par_iter_mut()).zip(pos).for_each(
+            |((rho, pr), &xi)| {
+                let mut sum = w0 + *rho;
                 p.for_each_wall_point(xi, |d| sum += p.kernels.w(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]));
                 let mut solid = 0.0;
                 if samples.within_reach(xi) {
@@ -446,63 +458,44 @@ impl Fluid {
     /// Accelerations (pressure, viscosity, gravity, walls) from the current state.
     pub fn update_acceleration(&mut self) {
         let p = &self.params;
+        let mu = p.viscosity * p.rest_density;
+        let scales = ForceScales { pressure_mass: p.pressure_scale * p.mass, drag_mass: mu * p.mass };
+        self.lanes.load_motion(&self.state.velocity, &self.state.density, &self.state.pressure);
+        pairs::accelerations(&mut self.state.acceleration, &self.lists, &self.lanes, &p.kernels, scales);
         let (pos, vel, rho, pr) =
             (&self.state.position, &self.state.velocity, &self.state.density, &self.state.pressure);
-        let mu = p.viscosity * p.rest_density;
-        let (lists, samples) = (&self.lists, &self.samples);
+        let (lists, lanes, samples) = (&self.lists, &self.lanes, &self.samples);
         let w0 = p.kernels.w(0.0);
-        // Per particle once, not per pair: p/ρ² and 1/ρ.
-        let (pressure_term, inv_rho) = (&mut self.pair_terms.0, &mut self.pair_terms.1);
-        pressure_term.clear();
-        pressure_term.par_extend(pr.par_iter().zip(rho).map(|(p, r)| p / (r * r)));
-        inv_rho.clear();
-        inv_rho.par_extend(rho.par_iter().map(|r| 1.0 / r));
-        let (pressure_term, inv_rho) = (&*pressure_term, &*inv_rho);
-        let (pressure_mass, drag_mass) = (p.pressure_scale * p.mass, mu * p.mass);
         self.state.acceleration.par_iter_mut().enumerate().for_each(|(i, acc)| {
             let (xi, vi) = (pos[i], vel[i]);
-            let mut a = p.gravity;
-            // Next to a wall, the Shepard mean of the pressure around the particle (itself
-            // included) for the wall's pressure.
-            let near_wall = p.near_wall(xi);
-            let (mut sum_w, mut sum_wp) = (w0, w0 * pr[i]);
-            let (own, drag_i) = (pressure_term[i], drag_mass * inv_rho[i]);
-            // No data-dependent branch per pair: beyond h the kernels are 0.
-            for &j in lists.of(i) {
-                let j = j as usize;
-                let d = sub(xi, pos[j]);
-                let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-                let r = r2.sqrt();
-                if near_wall {
-                    let w = p.kernels.w_at(r);
-                    sum_w += w;
-                    sum_wp += w * pr[j];
-                }
-                let fp = pressure_mass * (own + pressure_term[j]) * p.kernels.grad_over_r(r);
-                // A particle on top of another (r = 0) gets no drag from it: no direction
-                // separates them.
-                let apart = f32::from(u8::from(r2 > 0.0));
-                let fv = apart * drag_i * inv_rho[j] * p.kernels.visc_laplacian(r);
-                for k in 0..3 {
-                    a[k] += fp * d[k] + fv * (vel[j][k] - vi[k]);
-                }
-            }
+            let mut a = [0, 1, 2].map(|k| acc[k] + p.gravity[k]);
             wall_acceleration(p, xi, vi, &mut a);
-            let inv_rho2 = 1.0 / (rho[i] * rho[i]);
-            let mean_pressure = sum_wp / sum_w;
-            let drag = mu * p.mass / (rho[i] * p.rest_density);
-            p.for_each_wall_point(xi, |d| {
-                let r = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
-                // p_b = p̄ᵢ + ρᵢ g·(x_b − xᵢ), x_b − xᵢ = −d.
-                let g_d = p.gravity[0] * d[0] + p.gravity[1] * d[1] + p.gravity[2] * d[2];
-                let wall_pressure = (mean_pressure - rho[i] * g_d).max(0.0);
-                let push = p.pressure_scale * p.mass * (pr[i] + wall_pressure) * inv_rho2;
-                let (g, v) = (push * p.kernels.grad_over_r(r), drag * p.kernels.visc_laplacian(r));
-                for k in 0..3 {
-                    a[k] += g * d[k] - v * vi[k];
+            if p.near_wall(xi) {
+                // Next to a wall, the Shepard mean of the pressure around the particle (itself
+                // included) for the wall's pressure.
+                let (mut sum_w, mut sum_wp) = (w0, w0 * pr[i]);
+                for &j in lists.of(i) {
+                    let w = p.kernels.w_at(distance(xi, pos[j as usize]));
+                    sum_w += w;
+                    sum_wp += w * pr[j as usize];
                 }
-            });
+                let inv_rho2 = 1.0 / (rho[i] * rho[i]);
+                let mean_pressure = sum_wp / sum_w;
+                let drag = mu * p.mass / (rho[i] * p.rest_density);
+                p.for_each_wall_point(xi, |d| {
+                    let r = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+                    // p_b = p̄ᵢ + ρᵢ g·(x_b − xᵢ), x_b − xᵢ = −d.
+                    let g_d = p.gravity[0] * d[0] + p.gravity[1] * d[1] + p.gravity[2] * d[2];
+                    let wall_pressure = (mean_pressure - rho[i] * g_d).max(0.0);
+                    let push = p.pressure_scale * p.mass * (pr[i] + wall_pressure) * inv_rho2;
+                    let (g, v) = (push * p.kernels.grad_over_r(r), drag * p.kernels.visc_laplacian(r));
+                    for k in 0..3 {
+                        a[k] += g * d[k] - v * vi[k];
+                    }
+                });
+            }
             if samples.within_reach(xi) {
+                let own = lanes.pressure_term(i);
                 samples.grid.for_each_near(xi, |b| {
                     let d = sub(xi, samples.position[b]);
                     let r = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();

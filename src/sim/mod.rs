@@ -1,5 +1,6 @@
 //! The SPH simulation (paper §5.1–5.2): kernels (`kernels`), the uniform-grid neighbour
-//! search (`grid`) and the Verlet lists kept across steps (`neighbours`), the weakly compressible fluid with its walls (`fluid`), rigid solids coupled
+//! search (`grid`) the Verlet lists kept across steps (`neighbours`), the pair sums over them eight lanes at a
+//! time (`pairs`), the weakly compressible fluid with its walls (`fluid`), rigid solids coupled
 //! to it two ways (`solid`, with OBJ meshes from `obj`), the first water placed around them (`placement`), the column
 //! forcing of the coupling (`forcing`) and the surface gauges (`gauge`); the `sph` stage that
 //! runs them is `crate::stages::sph`.
@@ -11,5 +12,6 @@ pub mod grid;
 pub mod kernels;
 pub mod neighbours;
 pub mod obj;
+pub mod pairs;
 pub mod placement;
 pub mod solid;
