@@ -447,7 +447,7 @@ impl Fluid {
                     });
                 }
                 *rho = p.mass * sum + solid;
-                *pr = (b * ((*rho * inv_rho0).powf(p.gamma) - 1.0)).max(0.0);
+                *pr = (b * (tait_power(*rho * inv_rho0, p.gamma) - 1.0)).max(0.0);
             },
         );
         if !self.samples.position.is_empty() {
@@ -460,7 +460,7 @@ impl Fluid {
         let p = &self.params;
         let mu = p.viscosity * p.rest_density;
         let scales = ForceScales { pressure_mass: p.pressure_scale * p.mass, drag_mass: mu * p.mass };
-        self.lanes.load_motion(&self.state.velocity, &self.state.density, &self.state.pressure);
+        self.lanes.load_motion(&self.state.position, &self.state.velocity, &self.state.density, &self.state.pressure);
         pairs::accelerations(&mut self.state.acceleration, &self.lists, &self.lanes, &p.kernels, scales);
         let (pos, vel, rho, pr) =
             (&self.state.position, &self.state.velocity, &self.state.density, &self.state.pressure);
@@ -642,6 +642,25 @@ impl Fluid {
     }
 }
 
+/// x^γ of the Tait equation: for a whole γ up to 16 (the default 7) by repeated squaring, a
+/// few multiplications in a fixed order instead of a call to `powf`, which took 2–3 % of the
+/// SPH's time on the default scene (measured); otherwise `powf`.
+#[inline]
+fn tait_power(x: f32, gamma: f32) -> f32 {
+    if gamma.fract() != 0.0 || !(1.0..=16.0).contains(&gamma) {
+        return x.powf(gamma);
+    }
+    let (mut e, mut base, mut out) = (gamma as u32, x, 1.0f32);
+    while e > 0 {
+        if e & 1 == 1 {
+            out *= base;
+        }
+        base *= base;
+        e >>= 1;
+    }
+    out
+}
+
 /// Spring–damper walls on the five closed faces of the domain (the top is open).
 fn wall_acceleration(p: &FluidParams, x: [f32; 3], v: [f32; 3], a: &mut [f32; 3]) {
     for k in 0..3 {
@@ -655,5 +674,23 @@ fn wall_acceleration(p: &FluidParams, x: [f32; 3], v: [f32; 3], a: &mut [f32; 3]
                 a[k] -= p.wall_stiffness * above + p.wall_damping * v[k].max(0.0);
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::tait_power;
+
+    #[test]
+    fn the_tait_power_is_powf_to_rounding() {
+        for gamma in [1.0f32, 2.0, 7.0, 16.0, 7.5, 0.5] {
+            for k in 0..200 {
+                let x = 0.8 + k as f32 * 0.002;
+                let (fast, exact) = (tait_power(x, gamma), f64::from(x).powf(f64::from(gamma)));
+                assert!(((f64::from(fast) - exact) / exact).abs() < 1e-6, "{x}^{gamma}: {fast} against {exact}");
+            }
+        }
+        assert_eq!(tait_power(1.5, 1.0), 1.5);
+        assert_eq!(tait_power(3.0, 2.0), 9.0);
     }
 }

@@ -24,12 +24,12 @@ use std::f32::consts::PI;
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Kernels {
     pub h: f32,
-    inv_h: f32,
+    pub(super) inv_h: f32,
     /// 21/(2π h³) of W.
-    w: f32,
+    pub(super) w: f32,
     /// 210/(π h⁵) of |∇W|/r.
-    grad: f32,
-    visc_lap: f32,
+    pub(super) grad: f32,
+    pub(super) visc_lap: f32,
 }
 
 impl Kernels {

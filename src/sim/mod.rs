@@ -1,5 +1,5 @@
 //! The SPH simulation (paper §5.1–5.2): kernels (`kernels`), the uniform-grid neighbour
-//! search (`grid`) the Verlet lists kept across steps (`neighbours`), the pair sums over them eight lanes at a
+//! search (`grid`), the Verlet lists kept across steps (`neighbours`), the pair sums over them eight lanes at a
 //! time (`pairs`), the weakly compressible fluid with its walls (`fluid`), rigid solids coupled
 //! to it two ways (`solid`, with OBJ meshes from `obj`), the first water placed around them (`placement`), the column
 //! forcing of the coupling (`forcing`) and the surface gauges (`gauge`); the `sph` stage that
