@@ -13,6 +13,10 @@ use rayon::prelude::*;
 
 use super::grid::NeighbourGrid;
 
+/// Grid cells per reach of a build ([`NeighbourGrid::for_each_within`] trims its runs to the
+/// ball at any cell size).
+pub const CELLS_PER_REACH: f32 = 2.0;
+
 /// Particles per chunk of the parallel build.
 const CHUNK: usize = 2048;
 
@@ -37,7 +41,7 @@ impl NeighbourLists {
         Self { reach: h + skin, skin, ..Self::default() }
     }
 
-    /// The radius a build searches: the grid it is built from needs cells at least this wide.
+    /// The radius a build searches.
     pub fn reach(&self) -> f32 {
         self.reach
     }
@@ -55,8 +59,8 @@ impl NeighbourLists {
         })
     }
 
-    /// Builds the lists of `positions` from `grid`, built on the same positions with cells of
-    /// at least [`NeighbourLists::reach`] and slot k holding particle k.
+    /// Builds the lists of `positions` from `grid`, built on the same positions with slot k
+    /// holding particle k (any cell size; [`CELLS_PER_REACH`] per reach searches fewest).
     pub fn build(&mut self, grid: &NeighbourGrid, positions: &[[f32; 3]]) {
         let n = positions.len();
         let reach2 = self.reach * self.reach;
@@ -67,7 +71,7 @@ impl NeighbourLists {
             for i in c * CHUNK..((c + 1) * CHUNK).min(n) {
                 let xi = positions[i];
                 let before = index.len();
-                grid.for_each_near(xi, |j| {
+                grid.for_each_within(xi, self.reach, |j| {
                     let xj = positions[j];
                     let d = [xi[0] - xj[0], xi[1] - xj[1], xi[2] - xj[2]];
                     if j != i && d[0] * d[0] + d[1] * d[1] + d[2] * d[2] < reach2 {

@@ -213,7 +213,7 @@ fn accelerations_chunk(
 mod avx2 {
     use std::arch::x86_64::*;
 
-    use super::{ForceScales, LANES, Lanes, NeighbourLists, total};
+    use super::{ForceScales, LANES, Lanes, NeighbourLists};
     use crate::sim::kernels::Kernels;
 
     /// The kernels' constants, one per lane.
@@ -269,13 +269,14 @@ mod avx2 {
         }
     }
 
+    /// [`super::total`] in vector form, the same additions in the same order: the halves
+    /// added (a[q] + a[q + 4]), then those two apart (h[0] + h[2], h[1] + h[3]), then the two.
     #[inline]
     #[target_feature(enable = "avx2")]
-    fn lanes_of(v: __m256) -> [f32; LANES] {
-        let mut a = [0.0f32; LANES];
-        // SAFETY: `a` holds 8 f32.
-        unsafe { _mm256_storeu_ps(a.as_mut_ptr(), v) };
-        a
+    fn total(a: __m256) -> f32 {
+        let h = _mm_add_ps(_mm256_castps256_ps128(a), _mm256_extractf128_ps::<1>(a));
+        let pair = _mm_add_ps(h, _mm_movehl_ps(h, h));
+        _mm_cvtss_f32(_mm_add_ss(pair, _mm_movehdup_ps(pair)))
     }
 
     /// The [`LANES`] slots of `row` from `start` on as a vector, past its end the last slot
@@ -339,7 +340,7 @@ mod avx2 {
                 let (dx, dy, dz) = (_mm256_sub_ps(xi, xj), _mm256_sub_ps(yi, yj), _mm256_sub_ps(zi, zj));
                 acc = _mm256_add_ps(acc, c.w_at(_mm256_sqrt_ps(norm2(dx, dy, dz))));
             }
-            *sum = total(lanes_of(acc));
+            *sum = total(acc);
         }
     }
 
@@ -421,7 +422,7 @@ mod avx2 {
                 ay = _mm256_add_ps(ay, term(dy, vyj, vyi));
                 az = _mm256_add_ps(az, term(dz, vzj, vzi));
             }
-            *acc = [total(lanes_of(ax)), total(lanes_of(ay)), total(lanes_of(az))];
+            *acc = [total(ax), total(ay), total(az)];
         }
     }
 }
