@@ -51,7 +51,7 @@ use nalgebra::Vector3;
 use super::forcing::ColumnForcing;
 use super::grid::NeighbourGrid;
 use super::kernels::Kernels;
-use super::neighbours::{CELLS_PER_REACH, NeighbourLists};
+use super::neighbours::NeighbourLists;
 use super::pairs::{self, ForceScales, Lanes};
 use super::solid::RigidBody;
 
@@ -296,9 +296,7 @@ pub struct Fluid {
     pub contact_distance: f32,
     /// Accelerations and drifts by column added to every particle's (the coupling's nudge).
     pub forcing: Option<ColumnForcing>,
-    /// The particles by cell as the lists were last built (cells half of h + skin wide): every
-    /// particle now within h of a point was then within h + skin/2 of it, so a query of radius
-    /// h + skin finds it.
+    /// The particles by cell as the lists were last built (cells h + skin wide).
     grid: NeighbourGrid,
     lists: NeighbourLists,
     /// The attributes the pair sums read, array by array.
@@ -362,9 +360,8 @@ impl Samples {
 
     /// The pressure of each sample extrapolated from the fluid within the support (Adami, Hu &
     /// Adams 2012, eq. 27): p_b = (Σ_f p_f W_bf + (g − a_b)·Σ_f ρ_f (x_b − x_f) W_bf) / Σ_f W_bf,
-    /// at least 0; ρ_b from the Tait equation. Stored as p_b/ρ_b². `grid` holds the fluid by
-    /// cell as it was up to `reach − h` ago (see [`Fluid::grid`]).
-    fn extrapolate_pressure(&mut self, p: &FluidParams, (grid, reach): (&NeighbourGrid, f32), st: &FluidState) {
+    /// at least 0; ρ_b from the Tait equation. Stored as p_b/ρ_b².
+    fn extrapolate_pressure(&mut self, p: &FluidParams, grid: &NeighbourGrid, st: &FluidState) {
         let (position, body, acc) = (&self.position, &self.body, &self.body_acceleration);
         let b_stiffness = p.stiffness();
         self.pressure_term = (0..position.len())
@@ -374,7 +371,7 @@ impl Samples {
                 let a = acc[body[b] as usize];
                 let ga = [p.gravity[0] - a[0], p.gravity[1] - a[1], p.gravity[2] - a[2]];
                 let (mut sw, mut sp) = (0.0f32, 0.0f32);
-                grid.for_each_within(xb, reach, |f| {
+                grid.for_each_near(xb, |f| {
                     let d = sub(xb, st.position[f]);
                     let w = p.kernels.w(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
                     if w > 0.0 {
@@ -406,7 +403,7 @@ impl Fluid {
     pub fn new(params: FluidParams, state: FluidState) -> Self {
         let contact_distance = 0.75 * params.spacing;
         let lists = NeighbourLists::new(params.kernels.h, LIST_SKIN * params.spacing);
-        let grid = NeighbourGrid::new(lists.reach() / CELLS_PER_REACH, params.domain_lo, params.domain_hi);
+        let grid = NeighbourGrid::new(lists.reach(), params.domain_lo, params.domain_hi);
         let samples = Samples::new(&params);
         Self {
             params,
@@ -454,7 +451,7 @@ impl Fluid {
             },
         );
         if !self.samples.position.is_empty() {
-            self.samples.extrapolate_pressure(&self.params, (&self.grid, self.lists.reach()), &self.state);
+            self.samples.extrapolate_pressure(&self.params, &self.grid, &self.state);
         }
     }
 
@@ -521,7 +518,7 @@ impl Fluid {
             .map(|b| {
                 let xb = samples.position[b];
                 let mut f = [0.0f64; 3];
-                self.grid.for_each_within(xb, self.lists.reach(), |i| {
+                self.grid.for_each_near(xb, |i| {
                     let d = sub(st.position[i], xb);
                     let r = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
                     let push = p.pressure_scale

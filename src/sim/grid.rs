@@ -148,59 +148,31 @@ impl NeighbourGrid {
         &self.order
     }
 
+    /// The cell `p` falls in (clamped into the grid): two points of one cell have the same
+    /// 27 cells around them.
+    pub fn cell_of(&self, p: [f32; 3]) -> usize {
+        self.index(self.coords(p))
+    }
+
     /// Calls `f(k)` for every slot k in the 27 cells around `p` (a superset of the particles
     /// within one cell edge), in a fixed order; [`NeighbourGrid::particle`] maps a slot to its
     /// particle.
     #[inline]
     pub fn for_each_near(&self, p: [f32; 3], mut f: impl FnMut(usize)) {
+        self.for_each_run_near(p, |slots| slots.for_each(&mut f));
+    }
+
+    /// The slots of [`NeighbourGrid::for_each_near`] as its runs of consecutive slots (three
+    /// cells along x each), in the same order.
+    #[inline]
+    pub fn for_each_run_near(&self, p: [f32; 3], mut f: impl FnMut(std::ops::Range<usize>)) {
         let c = self.coords(p);
         let range = |k: usize| c[k].saturating_sub(1)..=(c[k] + 1).min(self.dims[k] - 1);
         for z in range(2) {
             for y in range(1) {
                 let row = (z * self.dims[1] + y) * self.dims[0];
                 let xs = range(0);
-                let (a, b) = (self.cell_start[row + xs.start()] as usize, self.cell_start[row + xs.end() + 1] as usize);
-                for k in a..b {
-                    f(k);
-                }
-            }
-        }
-    }
-    /// Calls `f(k)` for every slot k of the cells that the ball of `radius` around `p` meets
-    /// (a superset of the particles closer than `radius`, for any cell size), in a fixed
-    /// order: row by row (z, then y), each row one run of consecutive slots trimmed along x
-    /// to the ball. With cells half the radius the runs hold 41 % of the candidates of
-    /// [`NeighbourGrid::for_each_near`]'s 27 cells of edge `radius`, 3.7 per particle within
-    /// against 8.9 (on random points; tested below).
-    #[inline]
-    pub fn for_each_within(&self, p: [f32; 3], radius: f32, mut f: impl FnMut(usize)) {
-        let c = self.cell;
-        // The query projected onto the grid's box, where particles outside it are clamped:
-        // projection onto a box does not lengthen a distance, so no particle is lost.
-        let q: [f32; 3] = [0, 1, 2].map(|k| (p[k] - self.origin[k]).clamp(0.0, self.dims[k] as f32 * c));
-        // A margin far above rounding keeps every cell the ball reaches.
-        let r = radius * (1.0 + 1e-4);
-        let span = |k: usize, r: f32| {
-            let lo = ((q[k] - r) / c).floor().max(0.0) as usize;
-            let hi = (((q[k] + r) / c).floor().max(0.0) as usize).min(self.dims[k] - 1);
-            lo..=hi
-        };
-        // The distance from q along axis k to cell `i`'s slab (0 inside it).
-        let gap = |k: usize, i: usize| (i as f32 * c - q[k]).max(q[k] - (i + 1) as f32 * c).max(0.0);
-        for z in span(2, r) {
-            let dz = gap(2, z);
-            for y in span(1, r) {
-                let dy = gap(1, y);
-                let room = r * r - dz * dz - dy * dy;
-                if room < 0.0 {
-                    continue;
-                }
-                let xs = span(0, room.sqrt());
-                let row = (z * self.dims[1] + y) * self.dims[0];
-                let (a, b) = (self.cell_start[row + xs.start()] as usize, self.cell_start[row + xs.end() + 1] as usize);
-                for k in a..b {
-                    f(k);
-                }
+                f(self.cell_start[row + xs.start()] as usize..self.cell_start[row + xs.end() + 1] as usize);
             }
         }
     }
@@ -231,47 +203,6 @@ mod tests {
             let brute: Vec<usize> =
                 (0..pts.len()).filter(|&j| (0..3).map(|k| (p[k] - pts[j][k]).powi(2)).sum::<f32>() < h * h).collect();
             assert_eq!(found, brute, "particle {i}");
-        }
-    }
-
-    /// The brute-force twin of the trimmed query, with cells a third, half and all of the
-    /// radius, query points inside and outside the grid's box (particles outside it clamped);
-    /// at half the radius it visits under 60 % of the slots of the 27 cells of edge `radius`.
-    #[test]
-    fn the_ball_query_finds_every_particle_within_the_radius() {
-        let mut rng = Rng::new(9);
-        let pts: Vec<[f32; 3]> = (0..3000).map(|_| [0, 1, 2].map(|_| rng.uniform(-6.0, 46.0) as f32)).collect();
-        let radius = 4.5f32;
-        let mut coarse = NeighbourGrid::new(radius, [0.0; 3], [40.0; 3]);
-        coarse.build(&pts);
-        let mut cells27 = 0usize;
-        for p in pts.iter().step_by(7) {
-            coarse.for_each_near(*p, |_| cells27 += 1);
-        }
-        for cell in [radius / 3.0, radius / 2.0, radius] {
-            let mut grid = NeighbourGrid::new(cell, [0.0; 3], [40.0; 3]);
-            grid.build(&pts);
-            let (mut candidates, mut within) = (0usize, 0usize);
-            for p in pts.iter().step_by(7) {
-                let mut found = Vec::new();
-                grid.for_each_within(*p, radius, |slot| {
-                    candidates += 1;
-                    let j = grid.particle(slot);
-                    if (0..3).map(|k| (p[k] - pts[j][k]).powi(2)).sum::<f32>() < radius * radius {
-                        found.push(j);
-                    }
-                });
-                found.sort_unstable();
-                let brute: Vec<usize> = (0..pts.len())
-                    .filter(|&j| (0..3).map(|k| (p[k] - pts[j][k]).powi(2)).sum::<f32>() < radius * radius)
-                    .collect();
-                within += brute.len();
-                assert_eq!(found, brute, "cell {cell}, query {p:?}");
-            }
-            if cell == radius / 2.0 {
-                assert!(candidates * 10 < cells27 * 6, "{candidates} candidates against {cells27} in 27 cells");
-                assert!(candidates < 4 * within, "{candidates} candidates for {within} within");
-            }
         }
     }
 }

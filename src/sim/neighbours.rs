@@ -8,17 +8,121 @@
 //!
 //! The lists are in compressed rows (`start`, `index`), built in fixed chunks of particles and
 //! concatenated in chunk order: the same positions give the same lists at any thread count.
+//! Particles sorted by cell come cell by cell, and all of one cell's particles share the 27
+//! cells around it: a build copies those cells' candidates once per cell into arrays by
+//! coordinate ([`Candidates`]) and filters them for each particle of the cell, eight at a time
+//! in AVX2 where the processor has it (the same lists as the portable filter: a set, kept in
+//! slot order). Queried particle by particle through the grid, a build of the 352×288
+//! pipeline's 238,632 particles took 93–170 ms, several steps' pair sums (measured).
 
 use rayon::prelude::*;
 
 use super::grid::NeighbourGrid;
 
-/// Grid cells per reach of a build ([`NeighbourGrid::for_each_within`] trims its runs to the
-/// ball at any cell size).
-pub const CELLS_PER_REACH: f32 = 2.0;
-
 /// Particles per chunk of the parallel build.
 const CHUNK: usize = 2048;
+
+/// One chunk's part of a build: its particles' list lengths and entries, and the candidates of
+/// the cell it is in.
+#[derive(Clone, Debug, Default)]
+struct Chunk {
+    counts: Vec<u32>,
+    index: Vec<u32>,
+    candidates: Candidates,
+}
+
+/// Every slot of the 27 cells around one cell, with its coordinates one array each.
+#[derive(Clone, Debug, Default)]
+struct Candidates {
+    cell: Option<usize>,
+    slot: Vec<u32>,
+    x: Vec<f32>,
+    y: Vec<f32>,
+    z: Vec<f32>,
+}
+
+impl Candidates {
+    /// Makes these the candidates of the cell `p` is in (nothing to do if they are).
+    fn gather(&mut self, grid: &NeighbourGrid, positions: &[[f32; 3]], p: [f32; 3]) {
+        let cell = grid.cell_of(p);
+        if self.cell == Some(cell) {
+            return;
+        }
+        self.cell = Some(cell);
+        for v in [&mut self.x, &mut self.y, &mut self.z] {
+            v.clear();
+        }
+        self.slot.clear();
+        grid.for_each_run_near(p, |run| {
+            self.slot.extend(run.clone().map(|k| k as u32));
+            for (k, v) in [&mut self.x, &mut self.y, &mut self.z].into_iter().enumerate() {
+                v.extend(positions[run.clone()].iter().map(|q| q[k]));
+            }
+        });
+    }
+
+    /// Appends to `out`, in slot order, every candidate other than slot `me` closer than
+    /// √reach2 to `p`.
+    fn within(&self, p: [f32; 3], me: u32, reach2: f32, out: &mut Vec<u32>) {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the processor has AVX2 (checked just above).
+            return unsafe { avx2::within(self, p, me, reach2, out) };
+        }
+        self.within_from(0, p, me, reach2, out);
+    }
+
+    /// [`Candidates::within`] one candidate at a time from candidate `first` on.
+    fn within_from(&self, first: usize, p: [f32; 3], me: u32, reach2: f32, out: &mut Vec<u32>) {
+        for k in first..self.slot.len() {
+            let d = [p[0] - self.x[k], p[1] - self.y[k], p[2] - self.z[k]];
+            if self.slot[k] != me && d[0] * d[0] + d[1] * d[1] + d[2] * d[2] < reach2 {
+                out.push(self.slot[k]);
+            }
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+mod avx2 {
+    use std::arch::x86_64::*;
+
+    use super::Candidates;
+
+    /// [`Candidates::within`], eight candidates compared at once and the near ones taken from
+    /// the comparison's bit mask in order; the squared distance added as the portable filter
+    /// adds it.
+    #[target_feature(enable = "avx2")]
+    pub(super) fn within(c: &Candidates, p: [f32; 3], me: u32, reach2: f32, out: &mut Vec<u32>) {
+        let n = c.slot.len();
+        assert!(c.x.len() == n && c.y.len() == n && c.z.len() == n);
+        let whole = n / 8 * 8;
+        let (px, py, pz, r2) =
+            (_mm256_set1_ps(p[0]), _mm256_set1_ps(p[1]), _mm256_set1_ps(p[2]), _mm256_set1_ps(reach2));
+        let me_lanes = _mm256_set1_epi32(me as i32);
+        for s in (0..whole).step_by(8) {
+            // SAFETY: s + 8 <= n, the length of every array read.
+            let (xs, ys, zs, slots) = unsafe {
+                (
+                    _mm256_loadu_ps(c.x.as_ptr().add(s)),
+                    _mm256_loadu_ps(c.y.as_ptr().add(s)),
+                    _mm256_loadu_ps(c.z.as_ptr().add(s)),
+                    _mm256_loadu_si256(c.slot.as_ptr().add(s).cast()),
+                )
+            };
+            let (dx, dy, dz) = (_mm256_sub_ps(px, xs), _mm256_sub_ps(py, ys), _mm256_sub_ps(pz, zs));
+            let d2 = _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(dx, dx), _mm256_mul_ps(dy, dy)), _mm256_mul_ps(dz, dz));
+            let near = _mm256_cmp_ps::<_CMP_LT_OQ>(d2, r2);
+            let same = _mm256_castsi256_ps(_mm256_cmpeq_epi32(slots, me_lanes));
+            let mut mask = _mm256_movemask_ps(_mm256_andnot_ps(same, near)) as u32;
+            while mask != 0 {
+                out.push(c.slot[s + mask.trailing_zeros() as usize]);
+                mask &= mask - 1;
+            }
+        }
+        c.within_from(whole, p, me, reach2, out);
+    }
+}
 
 #[derive(Clone, Debug, Default)]
 pub struct NeighbourLists {
@@ -30,8 +134,8 @@ pub struct NeighbourLists {
     index: Vec<u32>,
     /// The positions the lists were built from.
     built_at: Vec<[f32; 3]>,
-    /// Per-chunk scratch of a build: counts and indices.
-    chunks: Vec<(Vec<u32>, Vec<u32>)>,
+    /// Per-chunk scratch of a build.
+    chunks: Vec<Chunk>,
     /// Builds so far, for the report.
     pub builds: u64,
 }
@@ -41,7 +145,7 @@ impl NeighbourLists {
         Self { reach: h + skin, skin, ..Self::default() }
     }
 
-    /// The radius a build searches.
+    /// The radius a build searches: the grid it is built from needs cells at least this wide.
     pub fn reach(&self) -> f32 {
         self.reach
     }
@@ -59,25 +163,21 @@ impl NeighbourLists {
         })
     }
 
-    /// Builds the lists of `positions` from `grid`, built on the same positions with slot k
-    /// holding particle k (any cell size; [`CELLS_PER_REACH`] per reach searches fewest).
+    /// Builds the lists of `positions` from `grid`, built on the same positions with cells of
+    /// at least [`NeighbourLists::reach`] and slot k holding particle k.
     pub fn build(&mut self, grid: &NeighbourGrid, positions: &[[f32; 3]]) {
         let n = positions.len();
         let reach2 = self.reach * self.reach;
         self.chunks.resize_with(n.div_ceil(CHUNK), Default::default);
-        self.chunks.par_iter_mut().enumerate().for_each(|(c, (counts, index))| {
+        self.chunks.par_iter_mut().enumerate().for_each(|(c, chunk)| {
+            let Chunk { counts, index, candidates } = chunk;
             counts.clear();
             index.clear();
+            candidates.cell = None;
             for i in c * CHUNK..((c + 1) * CHUNK).min(n) {
-                let xi = positions[i];
                 let before = index.len();
-                grid.for_each_within(xi, self.reach, |j| {
-                    let xj = positions[j];
-                    let d = [xi[0] - xj[0], xi[1] - xj[1], xi[2] - xj[2]];
-                    if j != i && d[0] * d[0] + d[1] * d[1] + d[2] * d[2] < reach2 {
-                        index.push(j as u32);
-                    }
-                });
+                candidates.gather(grid, positions, positions[i]);
+                candidates.within(positions[i], i as u32, reach2, index);
                 counts.push((index.len() - before) as u32);
             }
         });
@@ -85,7 +185,7 @@ impl NeighbourLists {
         self.start.reserve(n + 1);
         self.start.push(0);
         self.index.clear();
-        for (counts, index) in &self.chunks {
+        for Chunk { counts, index, .. } in &self.chunks {
             for &c in counts {
                 let last = *self.start.last().expect("start holds 0");
                 self.start.push(last + c);
@@ -111,6 +211,26 @@ mod tests {
 
     fn distance2(a: [f32; 3], b: [f32; 3]) -> f32 {
         (0..3).map(|k| (a[k] - b[k]).powi(2)).sum()
+    }
+
+    /// The AVX2 filter and the portable one keep the same candidates in the same order, on
+    /// candidates at distances around the reach (and the particle itself among them).
+    #[test]
+    fn every_instruction_set_filters_alike() {
+        let mut rng = Rng::new(3);
+        let mut c = Candidates::default();
+        for k in 0..203u32 {
+            c.slot.push(k * 3);
+            for v in [&mut c.x, &mut c.y, &mut c.z] {
+                v.push(rng.uniform(-4.0, 4.0) as f32);
+            }
+        }
+        let p = [c.x[17], c.y[17], c.z[17]];
+        let (mut fast, mut portable) = (Vec::new(), Vec::new());
+        c.within(p, c.slot[17], 9.0, &mut fast);
+        c.within_from(0, p, c.slot[17], 9.0, &mut portable);
+        assert_eq!(fast, portable);
+        assert!(!fast.contains(&c.slot[17]) && fast.len() > 20 && fast.len() < 150, "{} kept", fast.len());
     }
 
     /// The brute-force twin: every pair within h + skin, and after moves of less than skin/2
