@@ -52,7 +52,7 @@ use super::forcing::ColumnForcing;
 use super::grid::NeighbourGrid;
 use super::kernels::Kernels;
 use super::neighbours::NeighbourLists;
-use super::pairs::{self, ForceScales, Lanes};
+use super::pairs::{self, ForceScales, LANES, Lanes};
 use super::solid::RigidBody;
 
 /// Constants of one fluid simulation, in pixels and seconds; densities are the scene's ρ₀ in
@@ -83,6 +83,39 @@ pub struct FluidParams {
     /// Whether each wall is backed by its frozen half-lattice of particles (`sph.boundary =
     /// "particles"`); without it only the paper's springs act (`"spring"`).
     pub wall_particles: bool,
+    /// The lateral offsets of one layer of a wall's frozen points, for [`FluidParams::single_wall`].
+    wall_layer: WallLayer,
+}
+
+/// Every lateral offset (i·s, j·s) closer than h of one layer of a wall's frozen points (9 at
+/// the default support h = 2s), one coordinate per array, padded to whole groups of [`LANES`]
+/// with offsets far beyond the support (where every kernel is 0): the points beyond h at a
+/// layer's depth add nothing either.
+#[derive(Clone, Debug, PartialEq)]
+struct WallLayer {
+    a: Vec<f32>,
+    b: Vec<f32>,
+}
+
+impl WallLayer {
+    fn new(h: f32, s: f32) -> Self {
+        let reach = (h / s).ceil() as i32;
+        let (mut a, mut b) = (Vec::new(), Vec::new());
+        for i in -reach..=reach {
+            for j in -reach..=reach {
+                // Beyond h laterally, a point is beyond h at any depth.
+                if ((i * i + j * j) as f32) * s * s < h * h {
+                    a.push(i as f32 * s);
+                    b.push(j as f32 * s);
+                }
+            }
+        }
+        while a.len() % LANES != 0 {
+            a.push(1.0e6);
+            b.push(0.0);
+        }
+        Self { a, b }
+    }
 }
 
 /// The water's material: rest density ρ₀ (the scene's value in kg/m³, used per px³: masses are
@@ -142,6 +175,7 @@ impl FluidParams {
             wall_stiffness: walls.0,
             wall_damping: walls.1,
             wall_particles: true,
+            wall_layer: WallLayer::new(support_factor * spacing, spacing),
         }
     }
 
@@ -208,6 +242,85 @@ impl FluidParams {
         }
     }
 
+    /// The wall (axis, sign, coordinate) and the distance z from it, when the frozen points of
+    /// exactly that one wall reach `x` and every other wall is at least h + s away: then no
+    /// point is excluded behind a corner, and each layer of points is the whole lateral
+    /// pattern [`WallLayer`] at depth z + s/2 + k·s (the kernels drop the points beyond h).
+    fn single_wall(&self, x: [f32; 3]) -> Option<((usize, f32, f32), f32)> {
+        if !self.wall_particles {
+            return None;
+        }
+        let (h, s) = (self.kernels.h, self.spacing);
+        let mut found = None;
+        for w in self.walls() {
+            let z = (x[w.0] - w.2) * w.1;
+            if z < h + s {
+                if found.is_some() || z >= h || z < -s {
+                    return None;
+                }
+                found = Some((w, z));
+            }
+        }
+        found
+    }
+
+    /// The depths z + s/2 + k·s below h of a single wall's layers of frozen points at distance
+    /// z (see [`FluidParams::single_wall`]).
+    #[inline(always)]
+    fn wall_depths(&self, z: f32) -> impl Iterator<Item = f32> {
+        let (h, s) = (self.kernels.h, self.spacing);
+        (0..).map(move |k| z + s / 2.0 + k as f32 * s).take_while(move |&dn| dn < h)
+    }
+
+    /// Σ_b W(|x − x_b|) over a single wall's frozen points at distance z.
+    fn single_wall_density(&self, z: f32) -> f32 {
+        let layer = &self.wall_layer;
+        let mut acc = [0.0f32; LANES];
+        for dn in self.wall_depths(z) {
+            for (a, b) in layer.a.chunks_exact(LANES).zip(layer.b.chunks_exact(LANES)) {
+                for l in 0..LANES {
+                    acc[l] += self.kernels.w_at((dn * dn + a[l] * a[l] + b[l] * b[l]).sqrt());
+                }
+            }
+        }
+        pairs::total(acc)
+    }
+
+    /// What a single wall's frozen points at distance z give the acceleration of a particle
+    /// of density ρ, pressure p and velocity v, with p̄ the Shepard mean around it and
+    /// `drag` = μm/(ρρ₀): the sums of [`Fluid::update_acceleration`]'s wall term, pressure
+    /// p_b = max(p̄ − ρ g·(x − x_b), 0).
+    fn single_wall_acceleration(&self, wall: (usize, f32, f32), z: f32, particle: WallSide) -> [f32; 3] {
+        let (axis, sign, _) = wall;
+        let (ax_a, ax_b) = ((axis + 1) % 3, (axis + 2) % 3);
+        let g = self.gravity;
+        let WallSide { density, pressure, mean_pressure, drag, velocity } = particle;
+        let scale = self.pressure_scale * self.mass / (density * density);
+        let layer = &self.wall_layer;
+        let (mut n, mut la, mut lb, mut visc) = ([0.0f32; LANES], [0.0f32; LANES], [0.0f32; LANES], [0.0f32; LANES]);
+        for dn in self.wall_depths(z) {
+            let dn = sign * dn;
+            for (a, b) in layer.a.chunks_exact(LANES).zip(layer.b.chunks_exact(LANES)) {
+                for l in 0..LANES {
+                    let r = (dn * dn + a[l] * a[l] + b[l] * b[l]).sqrt();
+                    let g_d = g[axis] * dn + g[ax_a] * a[l] + g[ax_b] * b[l];
+                    let wall_pressure = (mean_pressure - density * g_d).max(0.0);
+                    let push = scale * (pressure + wall_pressure) * self.kernels.grad_over_r(r);
+                    n[l] += push * dn;
+                    la[l] += push * a[l];
+                    lb[l] += push * b[l];
+                    visc[l] += self.kernels.visc_laplacian(r);
+                }
+            }
+        }
+        let mut out = [0.0f32; 3];
+        out[axis] = pairs::total(n);
+        out[ax_a] = pairs::total(la);
+        out[ax_b] = pairs::total(lb);
+        let v = drag * pairs::total(visc);
+        [0, 1, 2].map(|k| out[k] - v * velocity[k])
+    }
+
     /// Whether `x` is within the kernel support of a wall backed by boundary points.
     fn near_wall(&self, x: [f32; 3]) -> bool {
         self.wall_particles && self.walls().iter().any(|&(axis, sign, at)| (x[axis] - at) * sign < self.kernels.h)
@@ -266,6 +379,17 @@ impl FluidState {
     pub fn is_empty(&self) -> bool {
         self.position.is_empty()
     }
+}
+
+/// What the walls' pressure and drag on a particle depend on (see
+/// [`FluidParams::single_wall_acceleration`]).
+#[derive(Clone, Copy, Debug)]
+struct WallSide {
+    density: f32,
+    pressure: f32,
+    mean_pressure: f32,
+    drag: f32,
+    velocity: [f32; 3],
 }
 
 /// Buffers the sort by cell permutes through.
@@ -438,7 +562,10 @@ impl Fluid {
         self.state.density.par_iter_mut().zip(self.state.pressure.par_iter_mut()).zip(pos).for_each(
             |((rho, pr), &xi)| {
                 let mut sum = w0 + *rho;
-                p.for_each_wall_point(xi, |d| sum += p.kernels.w(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]));
+                match p.single_wall(xi) {
+                    Some((_, z)) => sum += p.single_wall_density(z),
+                    None => p.for_each_wall_point(xi, |d| sum += p.kernels.w(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])),
+                }
                 let mut solid = 0.0;
                 if samples.within_reach(xi) {
                     samples.grid.for_each_near(xi, |b| {
@@ -482,17 +609,25 @@ impl Fluid {
                 let inv_rho2 = 1.0 / (rho[i] * rho[i]);
                 let mean_pressure = sum_wp / sum_w;
                 let drag = mu * p.mass / (rho[i] * p.rest_density);
-                p.for_each_wall_point(xi, |d| {
-                    let r = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
-                    // p_b = p̄ᵢ + ρᵢ g·(x_b − xᵢ), x_b − xᵢ = −d.
-                    let g_d = p.gravity[0] * d[0] + p.gravity[1] * d[1] + p.gravity[2] * d[2];
-                    let wall_pressure = (mean_pressure - rho[i] * g_d).max(0.0);
-                    let push = p.pressure_scale * p.mass * (pr[i] + wall_pressure) * inv_rho2;
-                    let (g, v) = (push * p.kernels.grad_over_r(r), drag * p.kernels.visc_laplacian(r));
+                if let Some((wall, z)) = p.single_wall(xi) {
+                    let side = WallSide { density: rho[i], pressure: pr[i], mean_pressure, drag, velocity: vi };
+                    let w = p.single_wall_acceleration(wall, z, side);
                     for k in 0..3 {
-                        a[k] += g * d[k] - v * vi[k];
+                        a[k] += w[k];
                     }
-                });
+                } else {
+                    p.for_each_wall_point(xi, |d| {
+                        let r = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+                        // p_b = p̄ᵢ + ρᵢ g·(x_b − xᵢ), x_b − xᵢ = −d.
+                        let g_d = p.gravity[0] * d[0] + p.gravity[1] * d[1] + p.gravity[2] * d[2];
+                        let wall_pressure = (mean_pressure - rho[i] * g_d).max(0.0);
+                        let push = p.pressure_scale * p.mass * (pr[i] + wall_pressure) * inv_rho2;
+                        let (g, v) = (push * p.kernels.grad_over_r(r), drag * p.kernels.visc_laplacian(r));
+                        for k in 0..3 {
+                            a[k] += g * d[k] - v * vi[k];
+                        }
+                    });
+                }
             }
             if samples.within_reach(xi) {
                 let own = lanes.pressure_term(i);
@@ -679,7 +814,52 @@ fn wall_acceleration(p: &FluidParams, x: [f32; 3], v: [f32; 3], a: &mut [f32; 3]
 
 #[cfg(test)]
 mod tests {
-    use super::tait_power;
+    use super::*;
+    use crate::synth::Rng;
+
+    /// The brute-force twin of the single-wall sums: every frozen point enumerated one by one
+    /// (as next to a corner), for particles beside each of the five walls, with a gravity
+    /// that has lateral parts too.
+    #[test]
+    fn a_single_walls_sums_match_its_points_one_by_one() {
+        let water = Water { rest_density: 1000.0, speed_of_sound: 2000.0, gamma: 7.0, viscosity: 80.0 };
+        let p = FluidParams::new(3.0, 2.0, water, [30.0, -20.0, -981.0], ([0.0; 3], [60.0, 50.0, 70.0]), (1e4, 10.0));
+        let mut rng = Rng::new(21);
+        let mut tested = [0usize; 5];
+        for _ in 0..4000 {
+            let x = [0, 1, 2].map(|k| rng.uniform(-3.0, [60.0, 50.0, 70.0][k]) as f32);
+            let Some((wall, z)) = p.single_wall(x) else { continue };
+            tested[p.walls().iter().position(|w| *w == wall).unwrap()] += 1;
+            let mut density = 0.0f64;
+            p.for_each_wall_point(x, |d| density += f64::from(p.kernels.w(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])));
+            let fast = f64::from(p.single_wall_density(z));
+            assert!((fast - density).abs() <= 1e-5 * density.max(1e-3), "{x:?}: {fast} against {density}");
+            let side = WallSide {
+                density: 1010.0,
+                pressure: 3.0e5,
+                mean_pressure: 2.5e5,
+                drag: 0.07,
+                velocity: [2.0, -1.0, 5.0],
+            };
+            let scale = p.pressure_scale * p.mass / (side.density * side.density);
+            let mut a = [0.0f64; 3];
+            p.for_each_wall_point(x, |d| {
+                let r = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+                let g_d = p.gravity[0] * d[0] + p.gravity[1] * d[1] + p.gravity[2] * d[2];
+                let push = scale * (side.pressure + (side.mean_pressure - side.density * g_d).max(0.0));
+                let (g, v) = (push * p.kernels.grad_over_r(r), side.drag * p.kernels.visc_laplacian(r));
+                for k in 0..3 {
+                    a[k] += f64::from(g * d[k] - v * side.velocity[k]);
+                }
+            });
+            let fast = p.single_wall_acceleration(wall, z, side);
+            let size = a.iter().map(|v| v.abs()).fold(1e-3, f64::max);
+            for k in 0..3 {
+                assert!((f64::from(fast[k]) - a[k]).abs() <= 1e-5 * size, "{x:?}: {fast:?} against {a:?}");
+            }
+        }
+        assert!(tested.iter().all(|&n| n > 20), "particles beside each wall: {tested:?}");
+    }
 
     #[test]
     fn the_tait_power_is_powf_to_rounding() {
