@@ -111,7 +111,7 @@ impl WallLayer {
             }
         }
         while a.len() % LANES != 0 {
-            a.push(1.0e6);
+            a.push(pairs::FAR);
             b.push(0.0);
         }
         Self { a, b }

@@ -33,7 +33,7 @@ const CHUNK: usize = 1024;
 
 /// Where the padding slot sits [px]: its kernels vanish at any particle of a domain smaller
 /// than this, and its distances stay finite in f32.
-const FAR: f32 = 1.0e6;
+pub(super) const FAR: f32 = 1.0e6;
 
 /// What the acceleration sum reads of a neighbour, in one aligned record: position, p/ρ²,
 /// velocity, 1/ρ (one 256-bit load).
