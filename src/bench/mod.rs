@@ -47,9 +47,14 @@ pub struct BenchReport {
 /// (the first two frames warm up and are not counted; the velocity stage emits with a lag of
 /// two frames, so every stage has then reached its steady state). Each stage's figure is the
 /// median over the frames of its time per frame: a shared machine's hiccups do not move it.
+/// The scene's light is the clip's own, as in [`pipeline::pipeline`]: with another light the height
+/// field, and so the volume's depth and the cleaning's work, would be another clip's.
 pub fn reconstruction(scene: &Scene, width: u32, height: u32, frames: u32) -> anyhow::Result<BenchReport> {
     let mut spec = SynthSpec::preset(Preset::Waves);
     (spec.width, spec.height, spec.frames) = (width, height, frames + 2);
+    let mut scene = scene.clone();
+    scene.sfs.light = crate::synth::scene_light(&spec);
+    let scene = &scene;
     let names = ["sfs", "clean", "remap", "velocity", "volume"];
     let mut stages: Vec<Box<dyn Stage>> = names.iter().map(|n| stage::build(n, scene)).collect::<Result<_, _>>()?;
     let declared: Vec<_> = names.iter().map(|n| topics::stage_channels(n).expect("a pipeline stage")).collect();

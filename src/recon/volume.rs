@@ -229,52 +229,115 @@ pub fn column_count(depth: f64, radius: f64) -> usize {
     if depth < radius { 1 } else { ((depth - radius) / (2.0 * radius)).floor() as usize + 2 }
 }
 
-/// The particle count of a column of `depth` and the spacing of its layers below the top
-/// (for "hydrostatic": the height of its top above the bed), the gaps rounded.
-pub fn column_layers(depth: f64, radius: f64, layers: Layering) -> (usize, f64) {
-    match layers {
-        Layering::Lattice => (column_count(depth, radius), 2.0 * radius),
-        Layering::Even | Layering::Hydrostatic(_) => {
-            layers_of(depth, layers.gaps(depth, radius).round(), radius, layers)
-        }
-    }
-}
-
-/// [`column_layers`] for "even" and "hydrostatic" with `whole` gaps.
-fn layers_of(depth: f64, whole: f64, radius: f64, layers: Layering) -> (usize, f64) {
-    let spacing = 2.0 * radius;
-    match layers {
-        Layering::Hydrostatic(eos) => {
-            if whole < 1.0 {
-                return (1, depth);
-            }
-            let mut d = 0.0;
-            for _ in 0..whole as usize {
-                d += eos.spacing(spacing, d + spacing / 2.0);
-            }
-            (whole as usize + 1, d)
-        }
-        _ if whole < 1.0 => (1, spacing),
-        _ => (whole as usize + 1, depth / whole),
-    }
-}
-
 impl Layering {
     /// The gaps between layers a column of `depth` holds, fractional: depth/2R, or for
-    /// "hydrostatic" the compressed gaps from the surface down, the last one in part.
+    /// "hydrostatic" the compressed gaps from the surface down, the last one in part. For many
+    /// columns, [`LayerTable::gaps`] tabulates the gaps once.
     pub fn gaps(&self, depth: f64, radius: f64) -> f64 {
-        let spacing = 2.0 * radius;
-        match self {
-            Self::Lattice | Self::Even => depth / spacing,
-            Self::Hydrostatic(eos) => {
-                let (mut d, mut gaps) = (0.0, 0.0);
-                while d < depth {
-                    let step = eos.spacing(spacing, d + spacing / 2.0);
-                    gaps += ((depth - d) / step).min(1.0);
-                    d += step;
-                }
-                gaps
+        LayerTable::new(*self, radius, depth).gaps(depth)
+    }
+}
+
+/// The layers of columns up to a given depth, counted from the top down. For "hydrostatic"
+/// the gaps s(1 − δ(d)/κ) do not depend on the column (d is measured from its top), so they
+/// are tabulated once, with one `powf` each, instead of once per column and use (at 352×288,
+/// 11,232 columns of 21 particles: about 0.7 million `powf` a frame, measured as a quarter of
+/// the volume stage). The table sums the gaps in the order a column's loop would, so that every
+/// depth and count is the same to the bit.
+#[derive(Clone, Debug)]
+pub struct LayerTable {
+    layers: Layering,
+    radius: f64,
+    /// "hydrostatic": the gaps, top down, and the depth below the top at which each begins
+    /// (`below_top[k + 1] = below_top[k] + gap[k]`, one more entry than `gap`).
+    gap: Vec<f64>,
+    below_top: Vec<f64>,
+}
+
+/// Gaps tabulated past the deepest column: the error diffusion moves a column's whole count by
+/// less than one gap.
+const SPARE_GAPS: usize = 3;
+
+impl LayerTable {
+    /// The table for columns of depths up to `deepest` [px] at radius R.
+    pub fn new(layers: Layering, radius: f64, deepest: f64) -> Self {
+        let (mut gap, mut below_top) = (Vec::new(), vec![0.0]);
+        if let Layering::Hydrostatic(eos) = layers {
+            let spacing = 2.0 * radius;
+            let mut d = 0.0;
+            let mut spare = 0;
+            while spare < SPARE_GAPS {
+                spare += usize::from(d > deepest);
+                let step = eos.spacing(spacing, d + spacing / 2.0);
+                gap.push(step);
+                d += step;
+                below_top.push(d);
             }
+        }
+        Self { layers, radius, gap, below_top }
+    }
+
+    /// The table for the depths above `bed` of the column tops `tops`.
+    pub fn for_tops(layers: Layering, radius: f64, bed: f64, tops: impl Iterator<Item = f64>) -> Self {
+        Self::new(layers, radius, tops.fold(0.0, |m, z| m.max(z - bed)))
+    }
+
+    /// The depth below the top of the lower end of the first `whole` gaps.
+    fn depth_of(&self, whole: usize) -> f64 {
+        *self.below_top.get(whole).unwrap_or_else(|| {
+            panic!(
+                "{whole} gaps asked of a layer table of {} (the deepest column's and {SPARE_GAPS} more)",
+                self.gap.len()
+            )
+        })
+    }
+
+    /// [`Layering::gaps`] for a column of `depth` (at most the table's deepest and a gap).
+    pub fn gaps(&self, depth: f64) -> f64 {
+        let spacing = 2.0 * self.radius;
+        match self.layers {
+            Layering::Lattice | Layering::Even => depth / spacing,
+            Layering::Hydrostatic(_) => {
+                // The gaps that begin above the bottom: all but the last two are whole (the
+                // bottom lies more than a gap below them), the last two are summed as a column's
+                // loop sums them.
+                let begun = self.below_top.partition_point(|&d| d < depth);
+                assert!(begun < self.below_top.len(), "a column {depth} px deep is below the layer table");
+                let whole = begun.saturating_sub(2);
+                (whole..begun).fold(whole as f64, |g, k| g + ((depth - self.below_top[k]) / self.gap[k]).min(1.0))
+            }
+        }
+    }
+
+    /// The particle count of a column of `depth` and the spacing of its layers below the top
+    /// (for "hydrostatic": the height of its top above the bed), the gaps rounded.
+    pub fn column_layers(&self, depth: f64) -> (usize, f64) {
+        match self.layers {
+            Layering::Lattice => (column_count(depth, self.radius), 2.0 * self.radius),
+            Layering::Even | Layering::Hydrostatic(_) => self.layers_of(depth, self.gaps(depth).round()),
+        }
+    }
+
+    /// [`Self::column_layers`] for "even" and "hydrostatic" with `whole` gaps.
+    fn layers_of(&self, depth: f64, whole: f64) -> (usize, f64) {
+        let spacing = 2.0 * self.radius;
+        match self.layers {
+            Layering::Hydrostatic(_) if whole < 1.0 => (1, depth),
+            Layering::Hydrostatic(_) => (whole as usize + 1, self.depth_of(whole as usize)),
+            _ if whole < 1.0 => (1, spacing),
+            _ => (whole as usize + 1, depth / whole),
+        }
+    }
+
+    /// Heights above the bed of the `n` particles of a column of `depth`, bottom up, into `out`
+    /// (`param` from [`Self::column_layers`]); the top is on the surface but for "hydrostatic".
+    fn column_heights(&self, depth: f64, n: usize, param: f64, out: &mut Vec<f64>) {
+        out.clear();
+        match self.layers {
+            Layering::Lattice | Layering::Even => {
+                out.extend((0..n).map(|m| if m + 1 == n { depth } else { param * m as f64 }))
+            }
+            Layering::Hydrostatic(_) => out.extend((0..n).rev().map(|u| (param - self.depth_of(u)).max(0.0))),
         }
     }
 }
@@ -311,26 +374,6 @@ fn diffuse(gaps: &[f64], columns_x: usize) -> Vec<f64> {
     whole
 }
 
-/// Heights above the bed of the `n` particles of a column of `depth`, bottom up, into `out`
-/// (`param` from [`column_layers`]); the top is on the surface but for "hydrostatic".
-fn column_heights(depth: f64, n: usize, param: f64, radius: f64, layers: Layering, out: &mut Vec<f64>) {
-    out.clear();
-    match layers {
-        Layering::Lattice | Layering::Even => {
-            out.extend((0..n).map(|m| if m + 1 == n { depth } else { param * m as f64 }))
-        }
-        Layering::Hydrostatic(eos) => {
-            let spacing = 2.0 * radius;
-            let mut d = 0.0;
-            out.resize(n, 0.0);
-            for u in 0..n {
-                out[n - 1 - u] = (param - d).max(0.0);
-                d += eos.spacing(spacing, d + spacing / 2.0);
-            }
-        }
-    }
-}
-
 /// Eq. 8.
 pub fn kernel(d: f64, sigma: f64) -> f64 {
     if d > sigma {
@@ -343,13 +386,14 @@ pub fn kernel(d: f64, sigma: f64) -> f64 {
 
 /// The volume particles under `tops` with the bed at `bed` (see the module doc).
 pub fn fill(tops: &[ColumnTop], columns_x: usize, bed: f64, radius: f64, sigma: f64, layers: Layering) -> ParticleSet {
+    let table = LayerTable::for_tops(layers, radius, bed, tops.iter().map(|t| t.z));
     let layout: Vec<(usize, f64)> = match layers {
         Layering::Hydrostatic(_) => {
-            let gaps: Vec<f64> = tops.par_iter().map(|t| layers.gaps(t.z - bed, radius)).collect();
+            let gaps: Vec<f64> = tops.par_iter().map(|t| table.gaps(t.z - bed)).collect();
             let whole = diffuse(&gaps, columns_x);
-            tops.par_iter().zip(whole).map(|(t, w)| layers_of(t.z - bed, w, radius, layers)).collect()
+            tops.par_iter().zip(whole).map(|(t, w)| table.layers_of(t.z - bed, w)).collect()
         }
-        _ => tops.par_iter().map(|t| column_layers(t.z - bed, radius, layers)).collect(),
+        _ => tops.par_iter().map(|t| table.column_layers(t.z - bed)).collect(),
     };
     let mut start = Vec::with_capacity(tops.len() + 1);
     start.push(0);
@@ -367,7 +411,7 @@ pub fn fill(tops: &[ColumnTop], columns_x: usize, bed: f64, radius: f64, sigma: 
             for c in cols {
                 let (t, (n, param)) = (&tops[c], layout[c]);
                 let depth = t.z - bed;
-                column_heights(depth, n, param, radius, layers, &mut heights);
+                table.column_heights(depth, n, param, &mut heights);
                 let on_surface = !matches!(layers, Layering::Hydrostatic(_));
                 for (m, &above) in heights.iter().enumerate() {
                     let zm = if m + 1 == n && on_surface { t.z } else { bed + above };
@@ -586,19 +630,59 @@ mod tests {
         let eos = Compression::new(981.0, 2000.0, 7.0, 3.0, 2.0);
         assert!((eos.response - 0.970).abs() < 0.01, "κ = {}", eos.response);
         let layers = Layering::Hydrostatic(eos);
-        let (n, top) = column_layers(60.0, 1.5, layers);
+        let table = LayerTable::new(layers, 1.5, 60.0);
+        let (n, top) = table.column_layers(60.0);
         // 20.15 compressed gaps in 60 px: 20 of them, the top 0.44 px under the surface.
         assert_eq!(n, 21);
         assert!((top - 59.6).abs() < 0.05, "top {top}");
         let mut z = Vec::new();
-        column_heights(60.0, n, top, 1.5, layers, &mut z);
+        table.column_heights(60.0, n, top, &mut z);
         assert_eq!((z[0], z[n - 1]), (0.0, top));
         let gaps: Vec<f64> = z.windows(2).map(|w| w[1] - w[0]).collect();
         assert!(gaps.windows(2).all(|g| g[0] < g[1]), "deeper gaps are closer: {gaps:?}");
         // The deepest gap: the Tait density at 60 px, (1 + γg·60/c²)^(1/γ) − 1 = 1.41 %, over κ.
         assert!((gaps[0] / 3.0 - (1.0 - 0.01412 / eos.response)).abs() < 1e-3, "{}", gaps[0]);
         // Shallow water: one particle.
-        assert_eq!(column_layers(1.0, 1.5, layers), (1, 1.0));
+        assert_eq!(table.column_layers(1.0), (1, 1.0));
+    }
+
+    #[test]
+    fn the_layer_table_gives_a_columns_own_loop_to_the_bit() {
+        // The twin: each column walks its gaps from the top down (a powf per gap).
+        let eos = Compression::new(981.0, 2000.0, 7.0, 3.0, 2.0);
+        let (spacing, deepest) = (3.0, 70.0);
+        let walk = |depth: f64| -> (f64, Vec<f64>) {
+            let (mut d, mut gaps, mut below_top) = (0.0, 0.0, vec![0.0]);
+            while d < depth {
+                let step = eos.spacing(spacing, d + spacing / 2.0);
+                gaps += ((depth - d) / step).min(1.0);
+                d += step;
+                below_top.push(d);
+            }
+            (gaps, below_top)
+        };
+        let table = LayerTable::new(Layering::Hydrostatic(eos), 1.5, deepest);
+        let (_, bounds) = walk(deepest);
+        // Depths across the range, on gap boundaries and a hair either side of them.
+        let depths = (0..=7000)
+            .map(|k| f64::from(k) / 100.0)
+            .chain(bounds.iter().flat_map(|&b| [b.next_down(), b, b.next_up()]));
+        for depth in depths.filter(|&d| (0.0..=deepest).contains(&d)) {
+            let (gaps, below_top) = walk(depth);
+            assert_eq!(table.gaps(depth).to_bits(), gaps.to_bits(), "{depth} px");
+            let whole = gaps.round() as usize;
+            if whole >= 1 {
+                let (n, top) = table.column_layers(depth);
+                assert_eq!((n, top.to_bits()), (whole + 1, bounds[whole].to_bits()), "{depth} px");
+                let mut z = Vec::new();
+                table.column_heights(depth, n, top, &mut z);
+                let expect: Vec<f64> = (0..n).rev().map(|u| (top - below_top[u]).max(0.0)).collect();
+                assert_eq!(z, expect, "{depth} px");
+            }
+        }
+        // A count past the table is a clear error, not a silent layer.
+        let shallow = LayerTable::new(Layering::Hydrostatic(eos), 1.5, 6.0);
+        assert!(std::panic::catch_unwind(|| shallow.column_heights(6.0, 12, 30.0, &mut Vec::new())).is_err());
     }
 
     #[test]
@@ -619,7 +703,8 @@ mod tests {
             count[((q[1] - 1.0) / 3.0).round() as usize * nx + ((q[0] - 1.0) / 3.0).round() as usize] += 1.0;
         }
         let wanted: Vec<f64> = tops.iter().map(|t| layers.gaps(t.z, 1.5) + 1.0).collect();
-        let rounded: Vec<f64> = tops.iter().map(|t| column_layers(t.z, 1.5, layers).0 as f64).collect();
+        let table = LayerTable::new(layers, 1.5, 62.0);
+        let rounded: Vec<f64> = tops.iter().map(|t| table.column_layers(t.z).0 as f64).collect();
         let block_error = |n: &[f64]| -> f64 {
             let mut worst = 0.0f64;
             for j in (0..ny).step_by(4) {

@@ -45,7 +45,7 @@ use crate::correct::nudge::{FrameSurfaces, NudgeParams, nudge};
 use crate::log::topics::{
     CORRECT_ICP, CORRECT_NUDGE, CORRECT_PREDICTION, CORRECT_STATE, RECON_HEIGHT, RECON_VOLUME, SPH_STATE,
 };
-use crate::recon::volume::{Layering, surface_columns};
+use crate::recon::volume::{LayerTable, Layering, surface_columns};
 use crate::scene::{CorrectMode, IcpPoints, MergedVelocity, Scene};
 use crate::sim::forcing::ColumnLattice;
 use crate::sim::grid::clear_of;
@@ -350,7 +350,8 @@ impl Stage for CorrectStage {
         let (layers, radius) = (self.params.layers, f64::from(self.params.spacing) / 2.0);
         // Per column, the particles its surface holds over the bed.
         let held = |c: &[([f64; 2], f64)]| -> Vec<([f64; 2], f64)> {
-            c.iter().map(|&(a, h)| (a, layers.gaps((h - f64::from(bed)).max(0.0), radius) + 1.0)).collect()
+            let table = LayerTable::for_tops(layers, radius, f64::from(bed), c.iter().map(|&(_, h)| h));
+            c.iter().map(|&(a, h)| (a, table.gaps((h - f64::from(bed)).max(0.0)) + 1.0)).collect()
         };
         let held_now = held(&columns);
         let before = before.map(|c| lattice.level(&held(&c), bed));
