@@ -100,8 +100,8 @@ impl fmt::Display for BenchReport {
         for t in &self.times {
             writeln!(f, "{:<10} {:>12.2}", t.stage, t.ms_per_frame)?;
         }
-        let total: f64 = self.times.iter().filter(|t| t.stage != "remap").map(|t| t.ms_per_frame).sum();
-        writeln!(f, "sfs + clean + velocity + volume: {total:.1} ms/frame")?;
+        let total: f64 = self.times.iter().map(|t| t.ms_per_frame).sum();
+        writeln!(f, "reconstruction (all five stages): {total:.1} ms/frame")?;
         writeln!(f, "volume particles per frame: {}", self.volume_particles)
     }
 }

@@ -9,43 +9,73 @@
 //! `/recon/remap/stats` (mean absolute difference to the frame per channel, and the Pearson
 //! correlation of the two luma images).
 
+use rayon::prelude::*;
+
 use crate::artifact::RgbImage;
 
 fn grey_of(p: &[u8]) -> u8 {
     (0.299 * f32::from(p[0]) + 0.587 * f32::from(p[1]) + 0.114 * f32::from(p[2])).round().clamp(0.0, 255.0) as u8
 }
 
-/// The grey → colour table of `frame` (eq. 3).
+/// Rows per parallel task of the table (a fixed cut, so the table is the same at any thread
+/// count).
+const ROWS_PER_TASK: usize = 16;
+
+/// The best pixel found so far for each grey: (s_i, colour), the first in raster order on ties.
+type Best = [Option<(u32, [u8; 3])>; 256];
+
+/// The grey → colour table of `frame` (eq. 3), found in bands of rows in parallel and the bands'
+/// tables merged in order.
 pub fn colour_table(frame: &RgbImage) -> [Option<[u8; 3]>; 256] {
-    let (w, h) = (frame.width as i64, frame.height as i64);
-    let px = |r: i64, c: i64| &frame.data[3 * (r * w + c) as usize..3 * (r * w + c) as usize + 3];
-    let mut best: [Option<(u64, [u8; 3])>; 256] = [None; 256];
-    for r in 0..h {
-        for c in 0..w {
-            let ci = px(r, c);
-            let mut s = 0u64;
-            for (dr, dc) in [(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)] {
-                let (rr, cc) = (r + dr, c + dc);
-                if rr < 0 || cc < 0 || rr >= h || cc >= w {
-                    continue;
-                }
-                let cj = px(rr, cc);
-                s += (0..3).map(|k| (i64::from(ci[k]) - i64::from(cj[k])).pow(2) as u64).sum::<u64>();
-            }
-            let g = grey_of(ci) as usize;
-            if best[g].is_none_or(|(bs, _)| s < bs) {
-                best[g] = Some((s, [ci[0], ci[1], ci[2]]));
+    let h = frame.height as usize;
+    let bands: Vec<Best> = (0..h.div_ceil(ROWS_PER_TASK))
+        .into_par_iter()
+        .map(|b| band_table(frame, b * ROWS_PER_TASK..((b + 1) * ROWS_PER_TASK).min(h)))
+        .collect();
+    let mut best: Best = [None; 256];
+    for band in bands {
+        for (b, candidate) in best.iter_mut().zip(band) {
+            if let Some((s, _)) = candidate
+                && b.is_none_or(|(bs, _)| s < bs)
+            {
+                *b = candidate;
             }
         }
     }
     best.map(|b| b.map(|(_, c)| c))
 }
 
+/// [`colour_table`]'s candidates among the pixels of `rows`.
+fn band_table(frame: &RgbImage, rows: std::ops::Range<usize>) -> Best {
+    let (w, h) = (frame.width as usize, frame.height as usize);
+    let data = &frame.data;
+    let mut best: Best = [None; 256];
+    let sq = |a: usize, b: usize| -> u32 { (0..3).map(|k| u32::from(data[a + k].abs_diff(data[b + k])).pow(2)).sum() };
+    for r in rows {
+        let (r0, r1) = (r.saturating_sub(1), (r + 1).min(h - 1));
+        for c in 0..w {
+            let (c0, c1) = (c.saturating_sub(1), (c + 1).min(w - 1));
+            let i = 3 * (r * w + c);
+            let mut s = 0;
+            for rr in r0..=r1 {
+                for cc in c0..=c1 {
+                    s += sq(i, 3 * (rr * w + cc));
+                }
+            }
+            let g = grey_of(&data[i..i + 3]) as usize;
+            if best[g].is_none_or(|(bs, _)| s < bs) {
+                best[g] = Some((s, [data[i], data[i + 1], data[i + 2]]));
+            }
+        }
+    }
+    best
+}
+
 /// The remapped image of height field `h` over `frame`, with (mean absolute difference,
 /// luma correlation).
 pub fn remap(h: &[f32], frame: &RgbImage) -> (RgbImage, f64, f64) {
     let table = colour_table(frame);
-    let greys: Vec<u8> = frame.data.chunks_exact(3).map(grey_of).collect();
+    let greys: Vec<u8> = frame.data.par_chunks_exact(3).map(grey_of).collect();
     let (g_min, g_max) = greys.iter().fold((255u8, 0u8), |(lo, hi), &g| (lo.min(g), hi.max(g)));
     let (h_min, h_max) = h.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), &v| (lo.min(v), hi.max(v)));
     let nearest = |g: usize| -> [u8; 3] {
@@ -57,19 +87,19 @@ pub fn remap(h: &[f32], frame: &RgbImage) -> (RgbImage, f64, f64) {
     };
     let lut: Vec<[u8; 3]> = (0..256).map(nearest).collect();
     let span = f64::from(h_max) - f64::from(h_min);
-    let mut data = Vec::with_capacity(frame.data.len());
-    for &v in h {
+    let colour = |v: f32| -> [u8; 3] {
         let g = if span > 0.0 {
             (f64::from(v) - f64::from(h_min)) * (f64::from(g_max) - f64::from(g_min)) / span + f64::from(g_min)
         } else {
             f64::from(g_min)
         };
-        data.extend_from_slice(&lut[g.round().clamp(0.0, 255.0) as usize]);
-    }
+        lut[g.round().clamp(0.0, 255.0) as usize]
+    };
+    let data: Vec<u8> = h.par_iter().flat_map_iter(|&v| colour(v)).collect();
     let out = RgbImage { width: frame.width, height: frame.height, data };
-    let mad = out.data.iter().zip(&frame.data).map(|(a, b)| f64::from(a.abs_diff(*b))).sum::<f64>()
+    let mad = out.data.par_iter().zip(&frame.data).map(|(a, b)| u64::from(a.abs_diff(*b))).sum::<u64>() as f64
         / frame.data.len().max(1) as f64;
-    let ga: Vec<f64> = out.data.chunks_exact(3).map(|p| f64::from(grey_of(p))).collect();
+    let ga: Vec<f64> = out.data.par_chunks_exact(3).map(|p| f64::from(grey_of(p))).collect();
     let gb: Vec<f64> = greys.iter().map(|&g| f64::from(g)).collect();
     (out, mad, pearson(&ga, &gb))
 }

@@ -491,11 +491,15 @@ impl Columns<'_> {
 /// can hold a neighbour. A particle's velocity and acceleration are its column top's times
 /// its factor, so each neighbour column contributes its top's values times Σ W·factor over
 /// its particles in reach. Both columns' particles are sorted by height: the neighbours of
-/// successive particles are windows that only move up the neighbour column.
+/// successive particles are windows that only move up the neighbour column, and a window is
+/// weighed [`LANES`] particles at a time in f32 ([`Padded`]): at 352×288 (238,907 particles,
+/// 2 cores) the volume stage took 14.2 ms against 16.5 ms with the pairs one by one in f64
+/// (medians of 5 runs of `vsph bench recon` each, in turn; measured).
 fn smooth(col: &Columns, columns_x: usize, column_spacing: f64, sigma: f64) -> (Vec<[f32; 3]>, Vec<[f32; 3]>) {
     let total = col.z.len();
     let (mut vel, mut acc) = (vec![[0f32; 3]; total], vec![[0f32; 3]; total]);
     let neighbours = NeighbourColumns::new(col, columns_x, column_spacing, sigma);
+    let padded = Padded::new(col);
     per_task(&mut vel, col.start).into_par_iter().zip(per_task(&mut acc, col.start)).for_each_init(
         Vec::new,
         |in_reach, ((cols, vel), (_, acc))| {
@@ -504,11 +508,263 @@ fn smooth(col: &Columns, columns_x: usize, column_spacing: f64, sigma: f64) -> (
                 neighbours.of(c, in_reach);
                 let range = col.range(c);
                 let at = range.start - first..range.end - first;
-                smooth_column(col, c, in_reach, sigma, &mut vel[at.clone()], &mut acc[at]);
+                padded.smooth_column(c, in_reach, sigma as f32, &mut vel[at.clone()], &mut acc[at]);
             }
         },
     );
     (vel, acc)
+}
+
+/// Neighbour particles weighed side by side (one AVX2 register of f32).
+const LANES: usize = 8;
+
+/// One value per lane.
+type Lane = [f32; LANES];
+
+/// The particle columns in f32 for the smoothing, each followed by [`LANES`] padding particles
+/// far above it (out of reach, weight 0), so that a window of [`LANES`] particles can start at
+/// any particle of a column; the column tops' velocity and acceleration in f32.
+struct Padded {
+    z: Vec<f32>,
+    factor: Vec<f32>,
+    /// Column c is `start[c]..start[c] + len[c]`.
+    start: Vec<usize>,
+    len: Vec<usize>,
+    vel: Vec<[f32; 3]>,
+    acc: Vec<[f32; 3]>,
+}
+
+/// The padding particles' height [px]: out of reach of any particle, finite in f32.
+const FAR: f32 = 1.0e6;
+
+impl Padded {
+    fn new(col: &Columns) -> Self {
+        let columns = col.start.len() - 1;
+        let mut p = Self {
+            z: Vec::with_capacity(col.z.len() + LANES * columns),
+            factor: Vec::with_capacity(col.z.len() + LANES * columns),
+            start: Vec::with_capacity(columns),
+            len: Vec::with_capacity(columns),
+            vel: col.tops.iter().map(|t| t.vel.map(|v| v as f32)).collect(),
+            acc: col.tops.iter().map(|t| t.acc.map(|v| v as f32)).collect(),
+        };
+        for c in 0..columns {
+            let range = col.range(c);
+            p.start.push(p.z.len());
+            p.len.push(range.len());
+            p.z.extend(col.z[range.clone()].iter().map(|&z| z as f32).chain([FAR; LANES]));
+            p.factor.extend(col.factor[range].iter().map(|&f| f as f32).chain([0.0; LANES]));
+        }
+        p
+    }
+
+    /// The smoothed velocities and accelerations of column `c` from its `neighbours`.
+    fn smooth_column(
+        &self,
+        c: usize,
+        neighbours: &mut [InReach],
+        sigma: f32,
+        vel: &mut [[f32; 3]],
+        acc: &mut [[f32; 3]],
+    ) {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the processor has AVX2 (checked above).
+            unsafe { self.smooth_column_avx2(c, neighbours, sigma, vel, acc) };
+            return;
+        }
+        self.smooth_column_with::<LaneSums>(c, neighbours, sigma, vel, acc);
+    }
+
+    /// [`Self::smooth_column_with`] on AVX2 registers.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn smooth_column_avx2(
+        &self,
+        c: usize,
+        neighbours: &mut [InReach],
+        sigma: f32,
+        vel: &mut [[f32; 3]],
+        acc: &mut [[f32; 3]],
+    ) {
+        self.smooth_column_with::<avx2::Sums>(c, neighbours, sigma, vel, acc);
+    }
+
+    #[inline(always)]
+    fn smooth_column_with<S: WindowSums>(
+        &self,
+        c: usize,
+        neighbours: &mut [InReach],
+        sigma: f32,
+        vel: &mut [[f32; 3]],
+        acc: &mut [[f32; 3]],
+    ) {
+        let z = &self.z[self.start[c]..self.start[c] + self.len[c]];
+        let reach = Reach { sigma2: sigma * sigma, inv_sigma: 1.0 / sigma };
+        // The bed layer stays at rest (no slip).
+        let skip = usize::from(z.len() > 1);
+        vel[..skip].fill([0.0; 3]);
+        acc[..skip].fill([0.0; 3]);
+        for ((&zm, v_out), a_out) in z.iter().zip(vel.iter_mut()).zip(acc.iter_mut()).skip(skip) {
+            let mut sums = S::default();
+            for nb in neighbours.iter_mut() {
+                let (base, len) = (self.start[nb.column], self.len[nb.column]);
+                let h2 = nb.h2 as f32;
+                // A neighbour below reach stays below it for the higher particles.
+                while nb.lowest < len && {
+                    let q = self.z[base + nb.lowest];
+                    q < zm && h2 + (q - zm) * (q - zm) >= reach.sigma2
+                } {
+                    nb.lowest += 1;
+                }
+                let top = (self.vel[nb.column], self.acc[nb.column]);
+                let mut at = base + nb.lowest;
+                // The window goes on while its last particle is in reach.
+                while sums.add(&self.z[at..at + LANES], &self.factor[at..at + LANES], zm, h2, &reach, top) {
+                    at += LANES;
+                }
+            }
+            let (weight, v, a) = sums.totals();
+            *v_out = v.map(|x| x / weight);
+            *a_out = a.map(|x| x / weight);
+        }
+    }
+}
+
+/// The kernel's support σ as the smoothing reads it.
+struct Reach {
+    sigma2: f32,
+    inv_sigma: f32,
+}
+
+/// The running sums of one particle's smoothing, [`LANES`] neighbours at a time: per lane Σ W
+/// and Σ W·factor times the neighbour column's top velocity and acceleration, added in lanes
+/// and totalled in one fixed tree at the end (the same bits on any instruction set).
+trait WindowSums: Default {
+    /// Adds the [`LANES`] neighbours at heights `zq` with factors `fq` of a column whose axis
+    /// lies `h2` (squared) from the particle's at height `zm`, its top's values `top`; returns
+    /// whether the last of them is in reach (the window goes on).
+    fn add(&mut self, zq: &[f32], fq: &[f32], zm: f32, h2: f32, reach: &Reach, top: ([f32; 3], [f32; 3])) -> bool;
+
+    /// Σ W, Σ W·factor·v, Σ W·factor·a.
+    fn totals(self) -> (f32, [f32; 3], [f32; 3]);
+}
+
+/// The portable [`WindowSums`].
+#[derive(Default)]
+struct LaneSums {
+    weight: Lane,
+    v: [Lane; 3],
+    a: [Lane; 3],
+}
+
+impl WindowSums for LaneSums {
+    #[inline(always)]
+    fn add(
+        &mut self,
+        zq: &[f32],
+        fq: &[f32],
+        zm: f32,
+        h2: f32,
+        reach: &Reach,
+        (top_v, top_a): ([f32; 3], [f32; 3]),
+    ) -> bool {
+        let mut last = false;
+        for j in 0..LANES {
+            let dz = zq[j] - zm;
+            let d2 = h2 + dz * dz;
+            let x = d2.sqrt() * reach.inv_sigma;
+            let in_reach = d2 < reach.sigma2;
+            let w = if in_reach { 1.0 - 1.5 * x + 0.5 * x * x * x } else { 0.0 };
+            self.weight[j] += w;
+            let wf = w * fq[j];
+            for k in 0..3 {
+                self.v[k][j] += top_v[k] * wf;
+                self.a[k][j] += top_a[k] * wf;
+            }
+            last = in_reach;
+        }
+        last
+    }
+
+    fn totals(self) -> (f32, [f32; 3], [f32; 3]) {
+        (total(self.weight), self.v.map(total), self.a.map(total))
+    }
+}
+
+/// The lanes' sums added in one fixed tree.
+fn total(a: Lane) -> f32 {
+    let h = [a[0] + a[4], a[1] + a[5], a[2] + a[6], a[3] + a[7]];
+    (h[0] + h[2]) + (h[1] + h[3])
+}
+
+/// [`WindowSums`] in AVX2 intrinsics: [`LaneSums`]'s operations lane for lane, without fused
+/// multiply–adds.
+#[cfg(target_arch = "x86_64")]
+mod avx2 {
+    use std::arch::x86_64::*;
+
+    use super::{LANES, Lane, Reach, WindowSums, total};
+
+    pub(super) struct Sums {
+        weight: __m256,
+        v: [__m256; 3],
+        a: [__m256; 3],
+    }
+
+    impl Default for Sums {
+        #[inline(always)]
+        fn default() -> Self {
+            // SAFETY: only built in `Padded::smooth_column_avx2`, on a processor with AVX2.
+            let zero = unsafe { _mm256_setzero_ps() };
+            Self { weight: zero, v: [zero; 3], a: [zero; 3] }
+        }
+    }
+
+    impl WindowSums for Sums {
+        #[inline(always)]
+        fn add(
+            &mut self,
+            zq: &[f32],
+            fq: &[f32],
+            zm: f32,
+            h2: f32,
+            reach: &Reach,
+            (top_v, top_a): ([f32; 3], [f32; 3]),
+        ) -> bool {
+            assert!(zq.len() >= LANES && fq.len() >= LANES);
+            // SAFETY: on a processor with AVX2 (see `default`); the loads read LANES values of
+            // slices at least that long.
+            unsafe {
+                let dz = _mm256_sub_ps(_mm256_loadu_ps(zq.as_ptr()), _mm256_set1_ps(zm));
+                let d2 = _mm256_add_ps(_mm256_set1_ps(h2), _mm256_mul_ps(dz, dz));
+                let x = _mm256_mul_ps(_mm256_sqrt_ps(d2), _mm256_set1_ps(reach.inv_sigma));
+                let x3 = _mm256_mul_ps(_mm256_mul_ps(_mm256_mul_ps(_mm256_set1_ps(0.5), x), x), x);
+                let kernel =
+                    _mm256_add_ps(_mm256_sub_ps(_mm256_set1_ps(1.0), _mm256_mul_ps(_mm256_set1_ps(1.5), x)), x3);
+                let in_reach = _mm256_cmp_ps::<_CMP_LT_OQ>(d2, _mm256_set1_ps(reach.sigma2));
+                let w = _mm256_and_ps(in_reach, kernel);
+                self.weight = _mm256_add_ps(self.weight, w);
+                let wf = _mm256_mul_ps(w, _mm256_loadu_ps(fq.as_ptr()));
+                for k in 0..3 {
+                    self.v[k] = _mm256_add_ps(self.v[k], _mm256_mul_ps(_mm256_set1_ps(top_v[k]), wf));
+                    self.a[k] = _mm256_add_ps(self.a[k], _mm256_mul_ps(_mm256_set1_ps(top_a[k]), wf));
+                }
+                _mm256_movemask_ps(in_reach) >> (LANES - 1) != 0
+            }
+        }
+
+        #[inline(always)]
+        fn totals(self) -> (f32, [f32; 3], [f32; 3]) {
+            let lanes = |r: __m256| -> Lane {
+                let mut out = [0f32; LANES];
+                // SAFETY: on a processor with AVX2; `out` holds LANES values.
+                unsafe { _mm256_storeu_ps(out.as_mut_ptr(), r) };
+                out
+            };
+            (total(lanes(self.weight)), self.v.map(|r| total(lanes(r))), self.a.map(|r| total(lanes(r))))
+        }
+    }
 }
 
 /// A neighbour column of the column being smoothed: its index, its squared horizontal
@@ -518,52 +774,6 @@ struct InReach {
     column: usize,
     h2: f64,
     lowest: usize,
-}
-
-/// The smoothed velocities and accelerations of column `c` from its `neighbours`.
-fn smooth_column(
-    col: &Columns,
-    c: usize,
-    neighbours: &mut [InReach],
-    sigma: f64,
-    vel: &mut [[f32; 3]],
-    acc: &mut [[f32; 3]],
-) {
-    let z = &col.z[col.range(c)];
-    let sigma2 = sigma * sigma;
-    // The bed layer stays at rest (no slip).
-    let skip = usize::from(z.len() > 1);
-    vel[..skip].fill([0.0; 3]);
-    acc[..skip].fill([0.0; 3]);
-    for ((&zm, v_out), a_out) in z.iter().zip(vel.iter_mut()).zip(acc.iter_mut()).skip(skip) {
-        let (mut weight, mut v, mut a) = (0.0, [0.0; 3], [0.0; 3]);
-        for nb in neighbours.iter_mut() {
-            let there = col.range(nb.column);
-            let (zn, fnb) = (&col.z[there.clone()], &col.factor[there]);
-            // A neighbour below reach stays below it for the higher particles.
-            while nb.lowest < zn.len() && zn[nb.lowest] < zm && nb.h2 + (zn[nb.lowest] - zm).powi(2) >= sigma2 {
-                nb.lowest += 1;
-            }
-            let mut weighted_factor = 0.0;
-            for (&q, &f) in zn[nb.lowest..].iter().zip(&fnb[nb.lowest..]) {
-                let dz = q - zm;
-                let d2 = nb.h2 + dz * dz;
-                if d2 >= sigma2 {
-                    break;
-                }
-                let wgt = kernel(d2.sqrt(), sigma);
-                weight += wgt;
-                weighted_factor += wgt * f;
-            }
-            let top = &col.tops[nb.column];
-            for k in 0..3 {
-                v[k] += top.vel[k] * weighted_factor;
-                a[k] += top.acc[k] * weighted_factor;
-            }
-        }
-        *v_out = v.map(|x| (x / weight) as f32);
-        *a_out = a.map(|x| (x / weight) as f32);
-    }
 }
 
 /// The columns whose axis lies within σ of a column's axis, with their squared horizontal
@@ -683,6 +893,95 @@ mod tests {
         // A count past the table is a clear error, not a silent layer.
         let shallow = LayerTable::new(Layering::Hydrostatic(eos), 1.5, 6.0);
         assert!(std::panic::catch_unwind(|| shallow.column_heights(6.0, 12, 30.0, &mut Vec::new())).is_err());
+    }
+
+    /// 14 × 11 columns of a rough surface 20–40 px deep with random top velocities.
+    fn rough_tops() -> (Vec<ColumnTop>, usize) {
+        let mut rng = crate::synth::Rng::new(7);
+        let nx = 14;
+        let tops = (0..nx * 11)
+            .map(|c| {
+                let mut pick = |lo, hi| rng.uniform(lo, hi);
+                let (x, y) = (1.0 + 3.0 * (c % nx) as f64, 1.0 + 3.0 * (c / nx) as f64);
+                let z = pick(20.0, 40.0);
+                ColumnTop { x, y, z, vel: [0; 3].map(|_| pick(-50.0, 50.0)), acc: [0; 3].map(|_| pick(-9.0, 9.0)) }
+            })
+            .collect();
+        (tops, nx)
+    }
+
+    #[test]
+    fn the_smoothing_is_eq8_over_every_particle_in_reach() {
+        let (tops, nx) = rough_tops();
+        let sigma = 6.0;
+        for layers in [Layering::Lattice, Layering::Hydrostatic(Compression::new(981.0, 2000.0, 7.0, 3.0, 2.0))] {
+            let smoothed = fill(&tops, nx, 0.0, 1.5, sigma, layers);
+            // Unsmoothed: each particle has its column top's values times its factor.
+            let raw = fill(&tops, nx, 0.0, 1.5, 0.0, layers);
+            let (vel, acc) = (&raw.velocity, raw.acceleration.as_ref().expect("acceleration"));
+            let pos = &raw.position;
+            for (i, p) in pos.iter().enumerate() {
+                let (mut weight, mut v, mut a) = (0.0, [0.0f64; 3], [0.0f64; 3]);
+                for (j, q) in pos.iter().enumerate() {
+                    let d = (0..3).map(|k| f64::from(p[k] - q[k]).powi(2)).sum::<f64>().sqrt();
+                    let wgt = kernel(d, sigma);
+                    weight += wgt;
+                    for k in 0..3 {
+                        v[k] += wgt * f64::from(vel[j][k]);
+                        a[k] += wgt * f64::from(acc[j][k]);
+                    }
+                }
+                // The bed layer stays at rest.
+                let on_bed = p[2] == 0.0;
+                let want = |s: [f64; 3]| s.map(|x| if on_bed { 0.0 } else { x / weight });
+                let got_acc = smoothed.acceleration.as_ref().expect("acceleration")[i];
+                for (got, want) in [(smoothed.velocity[i], want(v)), (got_acc, want(a))] {
+                    for k in 0..3 {
+                        assert!(
+                            (f64::from(got[k]) - want[k]).abs() < 1e-4 * (1.0 + want[k].abs()),
+                            "{layers:?} particle {i}: {got:?} against {want:?}"
+                        );
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_smoothing_gives_the_same_bits_on_every_instruction_set() {
+        let (tops, nx) = rough_tops();
+        let (sigma, layers) = (6.0, Layering::Even);
+        let table = LayerTable::for_tops(layers, 1.5, 0.0, tops.iter().map(|t| t.z));
+        let raw = fill(&tops, nx, 0.0, 1.5, 0.0, layers);
+        let mut start = vec![0];
+        for t in &tops {
+            start.push(start.last().copied().unwrap_or(0) + table.column_layers(t.z).0);
+        }
+        let z: Vec<f64> = raw.position.iter().map(|p| f64::from(p[2])).collect();
+        let depth: Vec<f64> = tops.iter().map(|t| t.z).collect();
+        let depth = &depth;
+        let factor: Vec<f64> =
+            (0..tops.len()).flat_map(|c| z[start[c]..start[c + 1]].iter().map(move |&zm| zm / depth[c])).collect();
+        let col = Columns { z: &z, factor: &factor, start: &start, tops: &tops };
+        let (padded, neighbours) = (Padded::new(&col), NeighbourColumns::new(&col, nx, 3.0, sigma));
+        let mut in_reach = Vec::new();
+        let mut out = |portable: bool| -> Vec<u32> {
+            let (mut vel, mut acc) = (vec![[0f32; 3]; z.len()], vec![[0f32; 3]; z.len()]);
+            for c in 0..tops.len() {
+                neighbours.of(c, &mut in_reach);
+                let at = col.range(c);
+                let (v, a) = (&mut vel[at.clone()], &mut acc[at]);
+                if portable {
+                    padded.smooth_column_with::<LaneSums>(c, &mut in_reach, sigma as f32, v, a);
+                } else {
+                    padded.smooth_column(c, &mut in_reach, sigma as f32, v, a);
+                }
+            }
+            vel.iter().chain(&acc).flatten().map(|x| x.to_bits()).collect()
+        };
+        let portable = out(true);
+        assert!(portable.iter().any(|&b| b != 0));
+        assert_eq!(portable, out(false));
     }
 
     #[test]
