@@ -1,10 +1,13 @@
 //! Verlet neighbour lists with a skin (Verlet 1967; as SPH codes keep them, e.g. Domínguez,
 //! Crespo, Gómez-Gesteira & Marongiu 2011): each particle's list holds every other particle
-//! within `h + skin` when the lists are built, and the lists serve every step until some
-//! particle has moved more than `skin / 2` since. Two particles within h of each other now were
-//! then within h + skin (each moved at most skin/2), so a list is a superset of the kernel's
-//! neighbours for as long as it is kept; the passes test r < h themselves. The skin trades
-//! candidates per pass (more pairs to reject) against rebuilds (a sort and a grid search).
+//! within `h + skin` when the lists are built, and the lists serve every step until the two
+//! largest moves since add up to more than the skin. Two particles within h of each other now
+//! were then within h + dᵢ + dⱼ ≤ h + skin (dᵢ, dⱼ their moves, at most the two largest), so a
+//! list is a superset of the kernel's neighbours for as long as it is kept; the passes test
+//! r < h themselves. The skin trades candidates per pass (more pairs to reject) against rebuilds
+//! (a sort and a grid search). The usual test, every particle within skin/2 of where it was,
+//! is the same bound for the worst pair of equal moves; the sum lets a few fast particles (the
+//! spray beside a floating solid) go twice as far before the lists are rebuilt.
 //!
 //! The lists are in compressed rows (`start`, `index`), built in fixed chunks of particles and
 //! concatenated in chunk order: the same positions give the same lists at any thread count.
@@ -150,17 +153,27 @@ impl NeighbourLists {
         self.reach
     }
 
-    /// Whether the lists no longer cover `positions`: another particle count, or some particle
-    /// more than skin/2 from where the lists were built.
+    /// Whether the lists no longer cover `positions`: another particle count, or the two
+    /// largest moves since the build add up to more than the skin.
     pub fn is_stale(&self, positions: &[[f32; 3]]) -> bool {
         if positions.len() != self.built_at.len() {
             return true;
         }
-        let limit = (0.5 * self.skin) * (0.5 * self.skin);
-        positions.par_iter().zip(&self.built_at).any(|(x, b)| {
-            let d = [x[0] - b[0], x[1] - b[1], x[2] - b[2]];
-            d[0] * d[0] + d[1] * d[1] + d[2] * d[2] > limit
-        })
+        // Squared moves, the largest first.
+        let keep = |(a, b): (f32, f32), d: f32| if d > a { (d, a) } else { (a, b.max(d)) };
+        let (first, second) = positions
+            .par_iter()
+            .zip(&self.built_at)
+            .with_min_len(CHUNK)
+            .fold(
+                || (0.0, 0.0),
+                |top, (x, b)| {
+                    let d = [x[0] - b[0], x[1] - b[1], x[2] - b[2]];
+                    keep(top, d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
+                },
+            )
+            .reduce(|| (0.0, 0.0), |a, b| keep(keep(a, b.0), b.1));
+        first.sqrt() + second.sqrt() > self.skin
     }
 
     /// Builds the lists of `positions` from `grid`, built on the same positions with cells of
@@ -234,9 +247,10 @@ mod tests {
     }
 
     /// The brute-force twin: every pair within h + skin, and after moves of less than skin/2
-    /// the lists still hold every pair within h; one more move and they are stale.
+    /// (or one of almost the skin) the lists still hold every pair within h; two moves that add
+    /// up to more and they are stale.
     #[test]
-    fn lists_hold_every_pair_within_reach_until_a_particle_moves_half_the_skin() {
+    fn lists_hold_every_pair_within_reach_until_two_moves_add_up_to_the_skin() {
         let mut rng = Rng::new(11);
         let mut pts: Vec<[f32; 3]> = (0..3000).map(|_| [0, 1, 2].map(|_| rng.uniform(0.0, 30.0) as f32)).collect();
         let (h, skin) = (3.0f32, 1.0f32);
@@ -277,5 +291,15 @@ mod tests {
         pts[7][0] += 0.51 * skin;
         assert!(lists.is_stale(&pts));
         assert!(!lists.is_stale(&moved));
+        // One particle alone may go almost the whole skin: every pair within h is still listed.
+        let mut one = lists.built_at.clone();
+        one[1234][2] += 0.97 * skin;
+        assert!(!lists.is_stale(&one));
+        for j in (0..one.len()).filter(|&j| j != 1234 && distance2(one[1234], one[j]) < h * h) {
+            assert!(lists.of(1234).contains(&(j as u32)) && lists.of(j).contains(&1234), "pair 1234, {j} is missing");
+        }
+        // Two of them: their moves add up.
+        one[99][0] -= 0.04 * skin;
+        assert!(lists.is_stale(&one));
     }
 }
