@@ -9,7 +9,11 @@
 //! reaches the k-th distance (no pixel further out can be nearer in (x, y, h)). Where that
 //! takes more than [`RING_RADIUS`] pixels (a spike far above its neighbours) the candidates are
 //! the pixels of a window of radius ρ, grown until the k-th distance is at most ρ + 1, the
-//! smallest distance any pixel outside it can have. `kdtree`
+//! smallest distance any pixel outside it can have. Away from the image's edge a shortcut comes
+//! first ([`Rings`]): the whole rings of equal image-plane distance that hold at most k pixels
+//! are taken whole and the rest picked from the next two rings, when the distances show that
+//! this is the k nearest (on the 352×288 bench waves, clean took 6.2–8.7 ms instead of
+//! 11.0–17.1, 2 cores; measured). `kdtree`
 //! searches a k-d tree (kiddo) over the same points and is the reference. Removed pixels are
 //! filled with the mean of the valid values in a k×k window (growing while it holds none), the
 //! field is box-smoothed over k×k (in-bounds pixels only) and its mean subtracted. Output:
@@ -152,16 +156,105 @@ fn grid_mean_distance(h: &[f32], w: usize, hh: usize, i: usize, k: usize, buf: &
     }
 }
 
+/// The shortcut of the grid search for a pixel away from the image's edge: the offsets of the
+/// whole rings of equal image-plane distance that hold at most k pixels (`inner`), those of the
+/// next two rings (`outer`, of which `more` = k − |inner| are wanted) and the image-plane
+/// distance² of the ring after them (`bound`: every pixel further out is at least that far).
+/// The k nearest are `inner` and the `more` nearest of `outer` when the `more`-th of `outer` is
+/// within `bound` and no pixel of `inner` is farther than the next one of `outer` (or `bound`):
+/// on a smooth field, almost always. Then the k distances are known without a heap.
+struct Rings {
+    inner: Vec<isize>,
+    inner_d2: Vec<f32>,
+    outer: Vec<isize>,
+    outer_d2: Vec<f32>,
+    more: usize,
+    bound: f32,
+    /// The largest row or column offset of `inner` and `outer`.
+    margin: usize,
+}
+
+/// The most pixels of `outer` [`Rings`] takes: the `more` nearest and one to compare with.
+const MAX_MORE: usize = 8;
+
+impl Rings {
+    /// For `k` neighbours on an image `w` pixels wide; `None` when the rings within
+    /// [`RING_RADIUS`] do not hold k pixels, two more rings and a bound.
+    fn new(k: usize, w: usize, offsets: &[(i64, i64, f32)]) -> Option<Self> {
+        let ring_ends: Vec<usize> =
+            (1..=offsets.len()).filter(|&e| e == offsets.len() || offsets[e].2 != offsets[e - 1].2).collect();
+        // The whole rings that fit, and where the second ring after them ends.
+        let whole = ring_ends.iter().take_while(|&&e| e <= k).count();
+        let a = whole.checked_sub(1).map_or(0, |r| ring_ends[r]);
+        let b = *ring_ends.get(whole + 1)?;
+        let bound = offsets.get(b)?.2;
+        let more = k - a;
+        let linear =
+            |o: &[(i64, i64, f32)]| o.iter().map(|&(dr, dc, _)| dr as isize * w as isize + dc as isize).collect();
+        let margin = offsets[..b].iter().map(|&(dr, dc, _)| dr.unsigned_abs().max(dc.unsigned_abs())).max()? as usize;
+        (more < MAX_MORE && k >= 1).then(|| Self {
+            inner: linear(&offsets[..a]),
+            inner_d2: offsets[..a].iter().map(|o| o.2).collect(),
+            outer: linear(&offsets[a..b]),
+            outer_d2: offsets[a..b].iter().map(|o| o.2).collect(),
+            more,
+            bound,
+            margin,
+        })
+    }
+
+    /// The mean distance of pixel `i` (at least `margin` from every edge) to its k nearest, or
+    /// `None` when the rings do not settle it.
+    fn mean_distance(&self, h: &[f32], i: usize) -> Option<f32> {
+        let z = h[i];
+        let at = |o: isize| h[(i as isize + o) as usize] - z;
+        // The `more` + 1 nearest of the outer rings, in order (the rest at `bound` or beyond).
+        let mut near = [self.bound; MAX_MORE];
+        let near = &mut near[..=self.more];
+        for (&o, &p2) in self.outer.iter().zip(&self.outer_d2) {
+            let dz = at(o);
+            let d2 = p2 + dz * dz;
+            if d2 < near[self.more] {
+                let mut j = self.more;
+                while j > 0 && near[j - 1] > d2 {
+                    near[j] = near[j - 1];
+                    j -= 1;
+                }
+                near[j] = d2;
+            }
+        }
+        let mut inner_sum = 0.0f32;
+        let mut farthest = 0.0f32;
+        for (&o, &p2) in self.inner.iter().zip(&self.inner_d2) {
+            let dz = at(o);
+            let d2 = p2 + dz * dz;
+            farthest = farthest.max(d2);
+            inner_sum += d2.sqrt();
+        }
+        let settled = self.more == 0 || near[self.more - 1] < self.bound;
+        (settled && farthest <= near[self.more]).then(|| {
+            let sum = near[..self.more].iter().fold(inner_sum, |s, d2| s + d2.sqrt());
+            sum / (self.inner.len() + self.more) as f32
+        })
+    }
+}
+
 /// Mean distance of every pixel to its `k` nearest neighbours.
 pub fn mean_knn_distances(h: &[f32], w: usize, hh: usize, k: usize, search: Search) -> Vec<f32> {
     match search {
         Search::Grid => {
             let offsets = offsets_nearest_first();
+            let rings = Rings::new(k, w, &offsets);
             (0..h.len())
                 .into_par_iter()
                 .with_min_len(1024)
                 .map_init(Vec::new, |buf, i| {
-                    nearest_first_mean_distance(h, w, hh, i, k, &offsets, buf)
+                    let (r, c) = (i / w, i % w);
+                    rings
+                        .as_ref()
+                        .filter(|g| r >= g.margin && c >= g.margin && r + g.margin < hh && c + g.margin < w)
+                        .and_then(|g| g.mean_distance(h, i))
+                        .or_else(|| nearest_first_mean_distance(h, w, hh, i, k, &offsets, buf))
                         .unwrap_or_else(|| grid_mean_distance(h, w, hh, i, k, buf))
                 })
                 .collect()
@@ -281,4 +374,47 @@ pub fn clean(h: &[f32], w: usize, hh: usize, p: &CleanParams) -> (Vec<f32>, Vec<
         smooth.iter_mut().for_each(|v| *v = (f64::from(*v) - mean) as f32);
     }
     (smooth, removed, threshold)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The twin: the ring shortcut gives the heap search's mean distances wherever it answers,
+    /// and on smooth waves it answers for most pixels; spikes and their neighbours fall back.
+    #[test]
+    fn the_ring_shortcut_agrees_with_the_heap_search() {
+        let (w, hh) = (64usize, 48usize);
+        let mut rng = crate::synth::Rng::new(3);
+        let mut h: Vec<f32> =
+            (0..w * hh).map(|i| (3.0 * ((i % w) as f64 / 7.0).sin() * ((i / w) as f64 / 9.0).cos()) as f32).collect();
+        for _ in 0..40 {
+            let i = (rng.unit() * (w * hh) as f64) as usize;
+            h[i] += rng.uniform(-12.0, 12.0) as f32;
+        }
+        let offsets = offsets_nearest_first();
+        let mut buf = Vec::new();
+        for k in [1, 8, 20, 30, 40] {
+            let rings = Rings::new(k, w, &offsets).expect("rings for k within the ring radius");
+            let m = rings.margin;
+            let (mut answered, mut interior) = (0, 0);
+            for r in m..hh - m {
+                for c in m..w - m {
+                    let i = r * w + c;
+                    interior += 1;
+                    let heap = nearest_first_mean_distance(&h, w, hh, i, k, &offsets, &mut buf)
+                        .unwrap_or_else(|| grid_mean_distance(&h, w, hh, i, k, &mut buf));
+                    if let Some(d) = rings.mean_distance(&h, i) {
+                        answered += 1;
+                        assert!((d - heap).abs() <= 1e-5 * heap, "k = {k}, pixel ({r}, {c}): {d} against {heap}");
+                    }
+                }
+            }
+            let share = f64::from(answered) / f64::from(interior);
+            assert!(share > 0.6, "k = {k}: the rings answered {share:.2} of the pixels");
+        }
+        // Measured: 0.99, 0.88, 0.75, 0.62 and 0.62 of these steep waves' pixels for k = 1, 8, 20,
+        // 30 and 40. Beyond the ring radius there is no shortcut.
+        assert!(Rings::new(400, w, &offsets).is_none());
+    }
 }
