@@ -223,14 +223,18 @@ impl Rings {
                 near[j] = d2;
             }
         }
-        let mut inner_sum = 0.0f32;
-        let mut farthest = 0.0f32;
-        for (&o, &p2) in self.inner.iter().zip(&self.inner_d2) {
+        // Four running sums and maxima (no chain of dependent additions; `if` rather than
+        // `f32::max`, whose NaN handling took half of this loop's time).
+        let (mut sums, mut farthest) = ([0.0f32; 4], [0.0f32; 4]);
+        for (j, (&o, &p2)) in self.inner.iter().zip(&self.inner_d2).enumerate() {
             let dz = at(o);
             let d2 = p2 + dz * dz;
-            farthest = farthest.max(d2);
-            inner_sum += d2.sqrt();
+            let l = j % 4;
+            farthest[l] = if d2 > farthest[l] { d2 } else { farthest[l] };
+            sums[l] += d2.sqrt();
         }
+        let inner_sum = (sums[0] + sums[1]) + (sums[2] + sums[3]);
+        let farthest = farthest.into_iter().fold(0.0f32, |m, d| if d > m { d } else { m });
         let settled = self.more == 0 || near[self.more - 1] < self.bound;
         (settled && farthest <= near[self.more]).then(|| {
             let sum = near[..self.more].iter().fold(inner_sum, |s, d2| s + d2.sqrt());

@@ -398,6 +398,9 @@ struct Scratch {
     ids: Vec<u32>,
     vectors: Vec<[f32; 3]>,
     scalars: Vec<f32>,
+    /// Per particle: near a wall, and then the Shepard sums of its pressure ([`pairs::Shepard`]).
+    near_wall: Vec<bool>,
+    shepard: Vec<[f32; 2]>,
 }
 
 /// The neighbour lists' skin [particle spacings]: lists of every particle within h + skin serve
@@ -518,11 +521,6 @@ fn sub(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
     [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
 }
 
-fn distance(a: [f32; 3], b: [f32; 3]) -> f32 {
-    let d = sub(a, b);
-    (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt()
-}
-
 impl Fluid {
     pub fn new(params: FluidParams, state: FluidState) -> Self {
         let contact_distance = 0.75 * params.spacing;
@@ -588,24 +586,25 @@ impl Fluid {
         let mu = p.viscosity * p.rest_density;
         let scales = ForceScales { pressure_mass: p.pressure_scale * p.mass, drag_mass: mu * p.mass };
         self.lanes.load_motion(&self.state.position, &self.state.velocity, &self.state.density, &self.state.pressure);
-        pairs::accelerations(&mut self.state.acceleration, &self.lists, &self.lanes, &p.kernels, scales);
+        let Scratch { near_wall, shepard, .. } = &mut self.scratch;
+        near_wall.clear();
+        near_wall.par_extend(self.state.position.par_iter().map(|&x| p.near_wall(x)));
+        shepard.resize(near_wall.len(), [0.0; 2]);
+        let wanted = pairs::Shepard { near: near_wall, sums: shepard };
+        pairs::accelerations(&mut self.state.acceleration, wanted, &self.lists, &self.lanes, &p.kernels, scales);
         let (pos, vel, rho, pr) =
             (&self.state.position, &self.state.velocity, &self.state.density, &self.state.pressure);
-        let (lists, lanes, samples) = (&self.lists, &self.lanes, &self.samples);
+        let (lanes, samples, near_wall, shepard) = (&self.lanes, &self.samples, &*near_wall, &*shepard);
         let w0 = p.kernels.w(0.0);
         self.state.acceleration.par_iter_mut().enumerate().for_each(|(i, acc)| {
             let (xi, vi) = (pos[i], vel[i]);
             let mut a = [0, 1, 2].map(|k| acc[k] + p.gravity[k]);
             wall_acceleration(p, xi, vi, &mut a);
-            if p.near_wall(xi) {
+            if near_wall[i] {
                 // Next to a wall, the Shepard mean of the pressure around the particle (itself
                 // included) for the wall's pressure.
-                let (mut sum_w, mut sum_wp) = (w0, w0 * pr[i]);
-                for &j in lists.of(i) {
-                    let w = p.kernels.w_at(distance(xi, pos[j as usize]));
-                    sum_w += w;
-                    sum_wp += w * pr[j as usize];
-                }
+                let [sum_w, sum_wp] = shepard[i];
+                let (sum_w, sum_wp) = (w0 + sum_w, w0 * pr[i] + sum_wp);
                 let inv_rho2 = 1.0 / (rho[i] * rho[i]);
                 let mean_pressure = sum_wp / sum_w;
                 let drag = mu * p.mass / (rho[i] * p.rest_density);

@@ -3,7 +3,9 @@
 //!
 //!   Σⱼ m·s·(pᵢ/ρᵢ² + pⱼ/ρⱼ²)·g(rᵢⱼ)·(xᵢ − xⱼ) + Σⱼ μm/(ρᵢρⱼ)·∇²W_visc(rᵢⱼ)·(vⱼ − vᵢ)
 //!
-//! with ∇W(r⃗) = −g(r)·r⃗ and s the lattice's gradient normalisation (see [`super::fluid`]).
+//! with ∇W(r⃗) = −g(r)·r⃗ and s the lattice's gradient normalisation (see [`super::fluid`]);
+//! for the particles near a wall the acceleration pass also sums Σⱼ W(rᵢⱼ) and Σⱼ W(rᵢⱼ)·pⱼ, the
+//! Shepard mean of the pressure that the wall mirrors ([`Shepard`]).
 //!
 //! A list is taken in groups of [`LANES`] neighbours: each lane keeps its own running sum, and
 //! the lanes are added in one fixed tree at the end, so the result depends only on the list,
@@ -72,7 +74,8 @@ impl Lanes {
                 .zip(density.par_iter().zip(pressure))
                 .map(|((x, v), (r, p))| Motion([x[0], x[1], x[2], p / (r * r), v[0], v[1], v[2], 1.0 / r])),
         );
-        self.motion.push(Motion([FAR, FAR, FAR, 0.0, 0.0, 0.0, 0.0, 0.0]));
+        // 1/ρ = 1, not 0: the Shepard sum reads p = (p/ρ²)/(1/ρ)², 0 here (every kernel is 0).
+        self.motion.push(Motion([FAR, FAR, FAR, 0.0, 0.0, 0.0, 0.0, 1.0]));
     }
 
     /// Particles loaded (the padding slot not counted).
@@ -106,10 +109,22 @@ pub fn kernel_sums(out: &mut [f32], lists: &NeighbourLists, lanes: &Lanes, kerne
     });
 }
 
+/// The particles that also want the Shepard sums of the pressure (those near a wall, whose
+/// mirrored pressure is the mean around them), and where those go: for particle i with
+/// `near[i]`, `sums[i]` = (Σⱼ W(rᵢⱼ), Σⱼ W(rᵢⱼ)·pⱼ) over its list, pⱼ read back from the
+/// records as (p/ρ²)ⱼ/(1/ρ)ⱼ². Summed in the acceleration pass from the records it loads anyway:
+/// as a loop of its own, one neighbour at a time, it took 2 of the 4.3 ms per step that the
+/// wall terms cost on the bench lattice (measured).
+pub struct Shepard<'a> {
+    pub near: &'a [bool],
+    pub sums: &'a mut [[f32; 2]],
+}
+
 /// `out[i]` = the pressure and viscous acceleration of particle i from its list (see the
-/// module doc).
+/// module doc), and the Shepard sums of `shepard`.
 pub fn accelerations(
     out: &mut [[f32; 3]],
+    shepard: Shepard,
     lists: &NeighbourLists,
     lanes: &Lanes,
     kernels: &Kernels,
@@ -117,13 +132,19 @@ pub fn accelerations(
 ) {
     assert_eq!(out.len(), lanes.len(), "one acceleration per loaded particle");
     assert_eq!(lanes.motion.len(), lanes.x.len(), "motion loaded for the same particles");
-    out.par_chunks_mut(CHUNK).enumerate().for_each(|(c, chunk)| {
+    assert!(
+        shepard.near.len() == out.len() && shepard.sums.len() == out.len(),
+        "one Shepard flag and sum per particle"
+    );
+    out.par_chunks_mut(CHUNK).zip(shepard.sums.par_chunks_mut(CHUNK)).enumerate().for_each(|(c, (chunk, sums))| {
+        let near = &shepard.near[c * CHUNK..c * CHUNK + chunk.len()];
+        let shepard = Shepard { near, sums };
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the processor has AVX2 (checked just above).
-            return unsafe { avx2::accelerations_chunk(c * CHUNK, chunk, lists, lanes, kernels, scales) };
+            return unsafe { avx2::accelerations_chunk(c * CHUNK, chunk, shepard, lists, lanes, kernels, scales) };
         }
-        accelerations_chunk(c * CHUNK, chunk, lists, lanes, kernels, scales);
+        accelerations_chunk(c * CHUNK, chunk, shepard, lists, lanes, kernels, scales);
     });
 }
 
@@ -173,6 +194,7 @@ fn kernel_sums_chunk(first: usize, out: &mut [f32], lists: &NeighbourLists, lane
 fn accelerations_chunk(
     first: usize,
     out: &mut [[f32; 3]],
+    shepard: Shepard,
     lists: &NeighbourLists,
     lanes: &Lanes,
     kernels: &Kernels,
@@ -181,10 +203,11 @@ fn accelerations_chunk(
     let motion = &lanes.motion[..];
     let n = motion.len();
     let pad = (n - 1) as u32;
-    for (i, acc) in (first..).zip(out.iter_mut()) {
+    for (((i, acc), &near), sums) in (first..).zip(out.iter_mut()).zip(shepard.near).zip(shepard.sums.iter_mut()) {
         let [xi, yi, zi, own, vxi, vyi, vzi, inv_rho_i] = motion[i].0;
         let drag_i = scales.drag_mass * inv_rho_i;
         let (mut ax, mut ay, mut az) = ([0.0f32; LANES], [0.0f32; LANES], [0.0f32; LANES]);
+        let (mut w_sum, mut wp_sum) = ([0.0f32; LANES], [0.0f32; LANES]);
         let row = lists.of(i);
         for start in (0..row.len()).step_by(LANES) {
             let group = group_at(row, start, pad);
@@ -201,9 +224,17 @@ fn accelerations_chunk(
                 ax[l] += fp * dx + fv * (vxj - vxi);
                 ay[l] += fp * dy + fv * (vyj - vyi);
                 az[l] += fp * dz + fv * (vzj - vzi);
+                if near {
+                    let w = kernels.w_at(r);
+                    w_sum[l] += w;
+                    wp_sum[l] += w * (pt_j / (inv_rho_j * inv_rho_j));
+                }
             }
         }
         *acc = [total(ax), total(ay), total(az)];
+        if near {
+            *sums = [total(w_sum), total(wp_sum)];
+        }
     }
 }
 
@@ -213,7 +244,7 @@ fn accelerations_chunk(
 mod avx2 {
     use std::arch::x86_64::*;
 
-    use super::{ForceScales, LANES, Lanes, NeighbourLists};
+    use super::{ForceScales, LANES, Lanes, NeighbourLists, Shepard};
     use crate::sim::kernels::Kernels;
 
     /// The kernels' constants, one per lane.
@@ -381,6 +412,7 @@ mod avx2 {
     pub(super) fn accelerations_chunk(
         first: usize,
         out: &mut [[f32; 3]],
+        shepard: Shepard,
         lists: &NeighbourLists,
         lanes: &Lanes,
         kernels: &Kernels,
@@ -392,13 +424,14 @@ mod avx2 {
         let pad = (n - 1) as u32;
         let pressure_mass = _mm256_set1_ps(scales.pressure_mass);
         assert!(first + out.len() < n);
-        for (i, acc) in (first..).zip(out.iter_mut()) {
+        for (((i, acc), &near), sums) in (first..).zip(out.iter_mut()).zip(shepard.near).zip(shepard.sums.iter_mut()) {
             let m = motion[i].0;
             let (xi, yi, zi, own) =
                 (_mm256_set1_ps(m[0]), _mm256_set1_ps(m[1]), _mm256_set1_ps(m[2]), _mm256_set1_ps(m[3]));
             let (vxi, vyi, vzi) = (_mm256_set1_ps(m[4]), _mm256_set1_ps(m[5]), _mm256_set1_ps(m[6]));
             let drag_i = _mm256_set1_ps(scales.drag_mass * m[7]);
             let (mut ax, mut ay, mut az) = (c.zero, c.zero, c.zero);
+            let (mut w_sum, mut wp_sum) = (c.zero, c.zero);
             let row = lists.of(i);
             for start in (0..row.len()).step_by(LANES) {
                 let base = motion.as_ptr();
@@ -421,8 +454,17 @@ mod avx2 {
                 ax = _mm256_add_ps(ax, term(dx, vxj, vxi));
                 ay = _mm256_add_ps(ay, term(dy, vyj, vyi));
                 az = _mm256_add_ps(az, term(dz, vzj, vzi));
+                if near {
+                    let w = c.w_at(r);
+                    let p_j = _mm256_div_ps(pt_j, _mm256_mul_ps(inv_rho_j, inv_rho_j));
+                    w_sum = _mm256_add_ps(w_sum, w);
+                    wp_sum = _mm256_add_ps(wp_sum, _mm256_mul_ps(w, p_j));
+                }
             }
             *acc = [total(ax), total(ay), total(az)];
+            if near {
+                *sums = [total(w_sum), total(wp_sum)];
+            }
         }
     }
 }
@@ -471,14 +513,17 @@ mod tests {
         let scales = ForceScales { pressure_mass: 0.8, drag_mass: 0.3 };
         let mut sums = vec![0.0; n];
         kernel_sums(&mut sums, &lists, &lanes, &k);
-        let mut acc = vec![[0.0; 3]; n];
-        accelerations(&mut acc, &lists, &lanes, &k, scales);
+        let (mut acc, mut shepard) = (vec![[0.0; 3]; n], vec![[-1.0; 2]; n]);
+        // Every third particle wants the Shepard sums.
+        let near: Vec<bool> = (0..n).map(|i| i % 3 == 0).collect();
+        accelerations(&mut acc, Shepard { near: &near, sums: &mut shepard }, &lists, &lanes, &k, scales);
         for i in 0..n {
-            let (mut w, mut a) = (0.0f64, [0.0f64; 3]);
+            let (mut w, mut wp, mut a) = (0.0f64, 0.0f64, [0.0f64; 3]);
             for j in (0..n).filter(|&j| j != i) {
                 let d = [0, 1, 2].map(|c| pos[i][c] - pos[j][c]);
                 let r = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
                 w += f64::from(k.w_at(r));
+                wp += f64::from(k.w_at(r)) * f64::from(pr[j]);
                 let terms = pr[i] / (rho[i] * rho[i]) + pr[j] / (rho[j] * rho[j]);
                 let fp = f64::from(scales.pressure_mass * terms * k.grad_over_r(r));
                 let fv = f64::from(scales.drag_mass / (rho[i] * rho[j]) * k.visc_laplacian(r));
@@ -491,6 +536,13 @@ mod tests {
                 "particle {i}: W sum {} against {w}",
                 sums[i]
             );
+            if near[i] {
+                let [sw, swp] = shepard[i].map(f64::from);
+                assert!((sw - w).abs() <= 1e-5 * w.max(1e-3), "particle {i}: Shepard W sum {sw} against {w}");
+                assert!((swp - wp).abs() <= 1e-5 * wp.max(1.0), "particle {i}: Shepard W·p sum {swp} against {wp}");
+            } else {
+                assert_eq!(shepard[i], [-1.0; 2], "particle {i} asked for no Shepard sums");
+            }
             let scale = a.iter().map(|v| v.abs()).fold(1.0, f64::max);
             for c in 0..3 {
                 assert!(
@@ -508,13 +560,16 @@ mod tests {
         let Scene { pos, lists, lanes, k, .. } = scene(2500);
         let n = pos.len();
         let scales = ForceScales { pressure_mass: 0.8, drag_mass: 0.3 };
-        let (mut sums, mut acc) = (vec![0.0; n], vec![[0.0; 3]; n]);
+        let near: Vec<bool> = (0..n).map(|i| i % 2 == 1).collect();
+        let (mut sums, mut acc, mut shepard) = (vec![0.0; n], vec![[0.0; 3]; n], vec![[0.0; 2]; n]);
         kernel_sums_chunk(0, &mut sums, &lists, &lanes, &k);
-        accelerations_chunk(0, &mut acc, &lists, &lanes, &k, scales);
-        let (mut fast_sums, mut fast_acc) = (vec![0.0; n], vec![[0.0; 3]; n]);
+        accelerations_chunk(0, &mut acc, Shepard { near: &near, sums: &mut shepard }, &lists, &lanes, &k, scales);
+        let (mut fast_sums, mut fast_acc, mut fast_shepard) = (vec![0.0; n], vec![[0.0; 3]; n], vec![[0.0; 2]; n]);
         kernel_sums(&mut fast_sums, &lists, &lanes, &k);
-        accelerations(&mut fast_acc, &lists, &lanes, &k, scales);
+        accelerations(&mut fast_acc, Shepard { near: &near, sums: &mut fast_shepard }, &lists, &lanes, &k, scales);
         assert!(sums.iter().zip(&fast_sums).all(|(a, b)| a.to_bits() == b.to_bits()));
         assert!(acc.iter().flatten().zip(fast_acc.iter().flatten()).all(|(a, b)| a.to_bits() == b.to_bits()));
+        assert!(shepard.iter().flatten().zip(fast_shepard.iter().flatten()).all(|(a, b)| a.to_bits() == b.to_bits()));
+        assert!(shepard.iter().skip(1).step_by(2).all(|s| s[0] > 0.0));
     }
 }
