@@ -398,7 +398,8 @@ struct Scratch {
     ids: Vec<u32>,
     vectors: Vec<[f32; 3]>,
     scalars: Vec<f32>,
-    /// Per particle: near a wall, and then the Shepard sums of its pressure ([`pairs::Shepard`]).
+    /// Per particle: near a wall (set by the density pass), and then the Shepard sums of its
+    /// pressure ([`pairs::Shepard`]).
     near_wall: Vec<bool>,
     shepard: Vec<[f32; 2]>,
 }
@@ -552,29 +553,34 @@ impl Fluid {
             self.lists.build(&self.grid, &self.state.position);
         }
         self.samples.gather(&self.bodies, self.params.kernels.h);
+        let (p, near_wall) = (&self.params, &mut self.scratch.near_wall);
+        near_wall.clear();
+        near_wall.par_extend(self.state.position.par_iter().map(|&x| p.near_wall(x)));
         self.lanes.load_positions(&self.state.position);
         pairs::kernel_sums(&mut self.state.density, &self.lists, &self.lanes, &self.params.kernels);
-        let (p, pos, samples) = (&self.params, &self.state.position, &self.samples);
+        let (p, pos, samples, near_wall) = (&self.params, &self.state.position, &self.samples, &self.scratch.near_wall);
         let (b, inv_rho0) = (p.stiffness(), 1.0 / p.rest_density);
         let w0 = p.kernels.w(0.0);
-        self.state.density.par_iter_mut().zip(self.state.pressure.par_iter_mut()).zip(pos).for_each(
-            |((rho, pr), &xi)| {
-                let mut sum = w0 + *rho;
+        let rho_pr = self.state.density.par_iter_mut().zip(self.state.pressure.par_iter_mut());
+        rho_pr.zip(pos.par_iter().zip(near_wall)).for_each(|((rho, pr), (&xi, &near))| {
+            let mut sum = w0 + *rho;
+            // Away from the walls (most particles) no wall term: every wall is h or more away.
+            if near {
                 match p.single_wall(xi) {
                     Some((_, z)) => sum += p.single_wall_density(z),
                     None => p.for_each_wall_point(xi, |d| sum += p.kernels.w(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])),
                 }
-                let mut solid = 0.0;
-                if samples.within_reach(xi) {
-                    samples.grid.for_each_near(xi, |b| {
-                        let d = sub(xi, samples.position[b]);
-                        solid += samples.psi[b] * p.kernels.w(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
-                    });
-                }
-                *rho = p.mass * sum + solid;
-                *pr = (b * (tait_power(*rho * inv_rho0, p.gamma) - 1.0)).max(0.0);
-            },
-        );
+            }
+            let mut solid = 0.0;
+            if samples.within_reach(xi) {
+                samples.grid.for_each_near(xi, |b| {
+                    let d = sub(xi, samples.position[b]);
+                    solid += samples.psi[b] * p.kernels.w(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+                });
+            }
+            *rho = p.mass * sum + solid;
+            *pr = (b * (tait_power(*rho * inv_rho0, p.gamma) - 1.0)).max(0.0);
+        });
         if !self.samples.position.is_empty() {
             self.samples.extrapolate_pressure(&self.params, &self.grid, &self.state);
         }
@@ -586,9 +592,8 @@ impl Fluid {
         let mu = p.viscosity * p.rest_density;
         let scales = ForceScales { pressure_mass: p.pressure_scale * p.mass, drag_mass: mu * p.mass };
         self.lanes.load_motion(&self.state.position, &self.state.velocity, &self.state.density, &self.state.pressure);
+        // `near_wall` as the density pass set it, for the same positions.
         let Scratch { near_wall, shepard, .. } = &mut self.scratch;
-        near_wall.clear();
-        near_wall.par_extend(self.state.position.par_iter().map(|&x| p.near_wall(x)));
         shepard.resize(near_wall.len(), [0.0; 2]);
         let wanted = pairs::Shepard { near: near_wall, sums: shepard };
         pairs::accelerations(&mut self.state.acceleration, wanted, &self.lists, &self.lanes, &p.kernels, scales);
