@@ -9,8 +9,8 @@
 //! is the same bound for the worst pair of equal moves; the sum lets a few fast particles (the
 //! spray beside a floating solid) go twice as far before the lists are rebuilt.
 //!
-//! The lists are in compressed rows (`start`, `index`), built in fixed chunks of particles and
-//! concatenated in chunk order: the same positions give the same lists at any thread count.
+//! The lists are in compressed rows (`start`, `index`), built and kept in fixed chunks of
+//! particles: the same positions give the same lists at any thread count.
 //! Particles sorted by cell come cell by cell, and all of one cell's particles share the 27
 //! cells around it: a build copies those cells' candidates once per cell into arrays by
 //! coordinate ([`Candidates`]) and filters them for each particle of the cell, eight at a time
@@ -25,11 +25,13 @@ use super::grid::NeighbourGrid;
 /// Particles per chunk of the parallel build.
 const CHUNK: usize = 2048;
 
-/// One chunk's part of a build: its particles' list lengths and entries, and the candidates of
-/// the cell it is in.
+/// One chunk's part of the lists: its particles' lists in compressed rows (`index[start[k]..
+/// start[k + 1]]` for its k-th particle), and the candidates of the cell a build is in. The
+/// lists stay in their chunks: concatenated, the 352×288 pipeline's 17.7 million entries were a
+/// 71 MB single-threaded copy per build.
 #[derive(Clone, Debug, Default)]
 struct Chunk {
-    counts: Vec<u32>,
+    start: Vec<u32>,
     index: Vec<u32>,
     candidates: Candidates,
 }
@@ -132,12 +134,9 @@ pub struct NeighbourLists {
     /// h + skin [px]: the search radius of a build.
     reach: f32,
     skin: f32,
-    /// `index[start[i]..start[i + 1]]` are particle i's neighbours, ascending by slot.
-    start: Vec<u32>,
-    index: Vec<u32>,
     /// The positions the lists were built from.
     built_at: Vec<[f32; 3]>,
-    /// Per-chunk scratch of a build.
+    /// The lists of particles c·CHUNK.. in chunk c, ascending by slot.
     chunks: Vec<Chunk>,
     /// Builds so far, for the report.
     pub builds: u64,
@@ -183,28 +182,17 @@ impl NeighbourLists {
         let reach2 = self.reach * self.reach;
         self.chunks.resize_with(n.div_ceil(CHUNK), Default::default);
         self.chunks.par_iter_mut().enumerate().for_each(|(c, chunk)| {
-            let Chunk { counts, index, candidates } = chunk;
-            counts.clear();
+            let Chunk { start, index, candidates } = chunk;
+            start.clear();
+            start.push(0);
             index.clear();
             candidates.cell = None;
             for i in c * CHUNK..((c + 1) * CHUNK).min(n) {
-                let before = index.len();
                 candidates.gather(grid, positions, positions[i]);
                 candidates.within(positions[i], i as u32, reach2, index);
-                counts.push((index.len() - before) as u32);
+                start.push(index.len() as u32);
             }
         });
-        self.start.clear();
-        self.start.reserve(n + 1);
-        self.start.push(0);
-        self.index.clear();
-        for Chunk { counts, index, .. } in &self.chunks {
-            for &c in counts {
-                let last = *self.start.last().expect("start holds 0");
-                self.start.push(last + c);
-            }
-            self.index.extend_from_slice(index);
-        }
         self.built_at.clear();
         self.built_at.extend_from_slice(positions);
         self.builds += 1;
@@ -213,7 +201,9 @@ impl NeighbourLists {
     /// Particle i's neighbours (within h + skin at the last build).
     #[inline]
     pub fn of(&self, i: usize) -> &[u32] {
-        &self.index[self.start[i] as usize..self.start[i + 1] as usize]
+        let Chunk { start, index, .. } = &self.chunks[i / CHUNK];
+        let k = i % CHUNK;
+        &index[start[k] as usize..start[k + 1] as usize]
     }
 }
 
