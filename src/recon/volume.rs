@@ -34,6 +34,7 @@
 use rayon::prelude::*;
 
 use crate::artifact::ParticleSet;
+use crate::sim::pairs::total;
 
 /// The equation of state that `layers = "hydrostatic"` pre-compresses the columns for.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -516,7 +517,7 @@ fn smooth(col: &Columns, columns_x: usize, column_spacing: f64, sigma: f64) -> (
 }
 
 /// Neighbour particles weighed side by side (one AVX2 register of f32).
-const LANES: usize = 8;
+const LANES: usize = crate::sim::pairs::LANES;
 
 /// One value per lane.
 type Lane = [f32; LANES];
@@ -692,19 +693,14 @@ impl WindowSums for LaneSums {
     }
 }
 
-/// The lanes' sums added in one fixed tree.
-fn total(a: Lane) -> f32 {
-    let h = [a[0] + a[4], a[1] + a[5], a[2] + a[6], a[3] + a[7]];
-    (h[0] + h[2]) + (h[1] + h[3])
-}
-
 /// [`WindowSums`] in AVX2 intrinsics: [`LaneSums`]'s operations lane for lane, without fused
 /// multiply–adds.
 #[cfg(target_arch = "x86_64")]
 mod avx2 {
     use std::arch::x86_64::*;
 
-    use super::{LANES, Lane, Reach, WindowSums, total};
+    use super::{LANES, Lane, Reach, WindowSums};
+    use crate::sim::pairs::total;
 
     pub(super) struct Sums {
         weight: __m256,

@@ -163,7 +163,7 @@ fn group_at(row: &[u32], start: usize, pad: u32) -> [u32; LANES] {
 
 /// The lanes' sums added in one fixed tree.
 #[inline(always)]
-pub(super) fn total(a: [f32; LANES]) -> f32 {
+pub(crate) fn total(a: [f32; LANES]) -> f32 {
     let h = [a[0] + a[4], a[1] + a[5], a[2] + a[6], a[3] + a[7]];
     (h[0] + h[2]) + (h[1] + h[3])
 }
