@@ -4,6 +4,8 @@
 //! its particles into slot order after each sort, so neighbour loops walk contiguous memory. Particles outside the grid's box are clamped into
 //! its border cells, so no particle is ever lost from a query.
 
+use rayon::prelude::*;
+
 /// The axis-aligned box [lo, hi] around `points` (lo > hi when there are none).
 pub fn bounds<'a>(points: impl IntoIterator<Item = &'a [f32; 3]>) -> ([f32; 3], [f32; 3]) {
     let (mut lo, mut hi) = ([f32::MAX; 3], [f32::MIN; 3]);
@@ -18,7 +20,9 @@ pub fn bounds<'a>(points: impl IntoIterator<Item = &'a [f32; 3]>) -> ([f32; 3], 
 
 /// Indices of the `points` at least `distance` from every point of `samples` (all of them for
 /// no samples): the water a solid displaces, video particles clear of kept water, unmatched
-/// particles far from the video.
+/// particles far from the video. Points outside the samples' box grown by `distance` are clear
+/// without a query (the grid would clamp them into its border cells and search those); the rest
+/// are tested in parallel, collected in order.
 pub fn clear_of(samples: &[[f32; 3]], points: &[[f32; 3]], distance: f32) -> Vec<usize> {
     if samples.is_empty() {
         return (0..points.len()).collect();
@@ -27,17 +31,19 @@ pub fn clear_of(samples: &[[f32; 3]], points: &[[f32; 3]], distance: f32) -> Vec
     let mut near = NeighbourGrid::new(distance, lo, hi);
     near.build(samples);
     let d2 = distance * distance;
-    (0..points.len())
-        .filter(|&i| {
-            let x = points[i];
-            let mut clear = true;
-            near.for_each_near(x, |k| {
-                let q = samples[near.particle(k)];
-                clear &= (0..3).map(|a| (x[a] - q[a]).powi(2)).sum::<f32>() >= d2;
-            });
-            clear
-        })
-        .collect()
+    let clear = |i: usize| {
+        let x = points[i];
+        if (0..3).any(|a| x[a] < lo[a] - distance || x[a] > hi[a] + distance) {
+            return true;
+        }
+        let mut clear = true;
+        near.for_each_near(x, |k| {
+            let q = samples[near.particle(k)];
+            clear &= (0..3).map(|a| (x[a] - q[a]).powi(2)).sum::<f32>() >= d2;
+        });
+        clear
+    };
+    (0..points.len()).into_par_iter().with_min_len(4096).filter(|&i| clear(i)).collect()
 }
 
 /// The vertical columns of a point set: square cells of edge `cell` over its horizontal extent,
@@ -182,6 +188,20 @@ impl NeighbourGrid {
 mod tests {
     use super::*;
     use crate::synth::Rng;
+
+    #[test]
+    fn clear_of_keeps_exactly_the_points_a_brute_force_scan_finds_clear() {
+        let mut rng = Rng::new(11);
+        let samples: Vec<[f32; 3]> = (0..300).map(|_| [0, 1, 2].map(|_| rng.uniform(10.0, 30.0) as f32)).collect();
+        let points: Vec<[f32; 3]> = (0..20_000).map(|_| [0, 1, 2].map(|_| rng.uniform(0.0, 40.0) as f32)).collect();
+        let d = 2.5f32;
+        let brute: Vec<usize> = (0..points.len())
+            .filter(|&i| samples.iter().all(|q| (0..3).map(|a| (points[i][a] - q[a]).powi(2)).sum::<f32>() >= d * d))
+            .collect();
+        let fast = clear_of(&samples, &points, d);
+        assert_eq!(fast, brute);
+        assert!(brute.len() > 1000 && brute.len() < points.len(), "both kinds of point occur: {}", brute.len());
+    }
 
     #[test]
     fn finds_exactly_the_brute_force_neighbours() {
