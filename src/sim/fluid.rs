@@ -547,7 +547,7 @@ impl Fluid {
     /// permuted into slot order) and rebuilds the lists; then densities and pressures from the
     /// current positions.
     pub fn update_density(&mut self) {
-        if self.lists.is_stale(&self.state.position) {
+        if self.lists.is_stale(&self.grid, &self.state.position) {
             self.grid.build(&self.state.position);
             self.state.permute(self.grid.order(), &mut self.scratch);
             self.lists.build(&self.grid, &self.state.position);

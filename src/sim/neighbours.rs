@@ -1,13 +1,19 @@
 //! Verlet neighbour lists with a skin (Verlet 1967; as SPH codes keep them, e.g. Domínguez,
 //! Crespo, Gómez-Gesteira & Marongiu 2011): each particle's list holds every other particle
-//! within `h + skin` when the lists are built, and the lists serve every step until the two
-//! largest moves since add up to more than the skin. Two particles within h of each other now
-//! were then within h + dᵢ + dⱼ ≤ h + skin (dᵢ, dⱼ their moves, at most the two largest), so a
-//! list is a superset of the kernel's neighbours for as long as it is kept; the passes test
-//! r < h themselves. The skin trades candidates per pass (more pairs to reject) against rebuilds
-//! (a sort and a grid search). The usual test, every particle within skin/2 of where it was,
-//! is the same bound for the worst pair of equal moves; the sum lets a few fast particles (the
-//! spray beside a floating solid) go twice as far before the lists are rebuilt.
+//! within `h + skin` when the lists are built, and the lists serve every step while they still
+//! hold every pair within h; the passes test r < h themselves. Two particles within h of each
+//! other now were then within h + dᵢ + dⱼ (dᵢ, dⱼ their moves since the build), so while the
+//! two largest moves add up to at most the skin every pair is listed. When they add up to more,
+//! the particles that moved more than skin/2 (the few fast ones: the spray beside a floating
+//! solid) are checked one by one: any pair without one of them is still covered (both moved at
+//! most skin/2), and a fast particle's pairs are its particles within h now, found through the
+//! build's grid while every move is within the skin (the grid's cells are h + skin wide), each
+//! looked up in its list. Only a missing pair, a move beyond the skin or more than
+//! [`MAX_CHECKED`] fast particles rebuild the lists. On the 352×288 pipeline's waves 1–6
+//! particles had moved more than skin/2 when the two largest moves reached the skin, against
+//! 22–3,340 more than skin/4 (measured): the usual test (every particle within skin/2 of
+//! where it was) rebuilt there at the first fast particle. The skin trades candidates per pass
+//! (more pairs to reject) against rebuilds (a sort and a grid search).
 //!
 //! The lists are in compressed rows (`start`, `index`), built and kept in fixed chunks of
 //! particles: the same positions give the same lists at any thread count.
@@ -24,6 +30,10 @@ use super::grid::NeighbourGrid;
 
 /// Particles per chunk of the parallel build.
 const CHUNK: usize = 2048;
+
+/// The most particles beyond skin/2 whose pairs are checked one by one before the lists are
+/// rebuilt instead (each check is a grid query, a few hundred candidates).
+pub const MAX_CHECKED: usize = 256;
 
 /// One chunk's part of the lists: its particles' lists in compressed rows (`index[start[k]..
 /// start[k + 1]]` for its k-th particle), and the candidates of the cell a build is in. The
@@ -152,27 +162,56 @@ impl NeighbourLists {
         self.reach
     }
 
-    /// Whether the lists no longer cover `positions`: another particle count, or the two
-    /// largest moves since the build add up to more than the skin.
-    pub fn is_stale(&self, positions: &[[f32; 3]]) -> bool {
+    /// Whether the lists no longer cover `positions`: another particle count, a move beyond the
+    /// skin, or the two largest moves since the build adding up to more than the skin and a
+    /// pair within h of a particle that moved more than skin/2 missing from its list (more than
+    /// [`MAX_CHECKED`] such particles count as stale unchecked). `grid` is the one the lists
+    /// were built from.
+    pub fn is_stale(&self, grid: &NeighbourGrid, positions: &[[f32; 3]]) -> bool {
         if positions.len() != self.built_at.len() {
             return true;
         }
+        let moved2 = |x: &[f32; 3], b: &[f32; 3]| {
+            let d = [x[0] - b[0], x[1] - b[1], x[2] - b[2]];
+            d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
+        };
         // Squared moves, the largest first.
         let keep = |(a, b): (f32, f32), d: f32| if d > a { (d, a) } else { (a, b.max(d)) };
         let (first, second) = positions
             .par_iter()
             .zip(&self.built_at)
             .with_min_len(CHUNK)
-            .fold(
-                || (0.0, 0.0),
-                |top, (x, b)| {
-                    let d = [x[0] - b[0], x[1] - b[1], x[2] - b[2]];
-                    keep(top, d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
-                },
-            )
+            .fold(|| (0.0, 0.0), |top, (x, b)| keep(top, moved2(x, b)))
             .reduce(|| (0.0, 0.0), |a, b| keep(keep(a, b.0), b.1));
-        first.sqrt() + second.sqrt() > self.skin
+        if first.sqrt() + second.sqrt() <= self.skin {
+            return false;
+        }
+        if first.sqrt() > self.skin {
+            return true;
+        }
+        let half2 = self.skin * self.skin / 4.0;
+        let fast: Vec<usize> = (0..positions.len())
+            .into_par_iter()
+            .with_min_len(CHUNK)
+            .filter(|&i| moved2(&positions[i], &self.built_at[i]) > half2)
+            .collect();
+        fast.len() > MAX_CHECKED || !fast.iter().all(|&f| self.holds_pairs_of(grid, positions, f))
+    }
+
+    /// Whether particle f's list holds every particle within h of it (h a little enlarged,
+    /// against rounding in the passes' own distances), every move being within the skin.
+    fn holds_pairs_of(&self, grid: &NeighbourGrid, positions: &[[f32; 3]], f: usize) -> bool {
+        let h = (self.reach - self.skin) * (1.0 + 1e-5);
+        let (x, list) = (positions[f], self.of(f));
+        let mut holds = true;
+        grid.for_each_near(x, |j| {
+            let q = positions[j];
+            let d = [x[0] - q[0], x[1] - q[1], x[2] - q[2]];
+            if j != f && d[0] * d[0] + d[1] * d[1] + d[2] * d[2] < h * h {
+                holds &= list.binary_search(&(j as u32)).is_ok();
+            }
+        });
+        holds
     }
 
     /// Builds the lists of `positions` from `grid`, built on the same positions with cells of
@@ -236,22 +275,34 @@ mod tests {
         assert!(!fast.contains(&c.slot[17]) && fast.len() > 20 && fast.len() < 150, "{} kept", fast.len());
     }
 
-    /// The brute-force twin: every pair within h + skin, and after moves of less than skin/2
-    /// (or one of almost the skin) the lists still hold every pair within h; two moves that add
-    /// up to more and they are stale.
+    /// Every pair within h of `pts` is in the lists.
+    fn holds_every_pair(lists: &NeighbourLists, pts: &[[f32; 3]], h: f32) -> bool {
+        (0..pts.len()).all(|i| {
+            (0..pts.len()).all(|j| j == i || distance2(pts[i], pts[j]) >= h * h || lists.of(i).contains(&(j as u32)))
+        })
+    }
+
+    /// `pts` sorted into the slot order of a grid for `lists`, the grid built on them and the
+    /// lists built from it.
+    fn built(lists: &mut NeighbourLists, pts: &mut Vec<[f32; 3]>, side: f32) -> NeighbourGrid {
+        let mut grid = NeighbourGrid::new(lists.reach(), [0.0; 3], [side; 3]);
+        grid.build(pts);
+        *pts = grid.order().iter().map(|&i| pts[i as usize]).collect();
+        grid.build(pts);
+        assert!(lists.is_stale(&grid, pts));
+        lists.build(&grid, pts);
+        grid
+    }
+
+    /// The brute-force twin: every pair within h + skin; after moves of less than skin/2 (or
+    /// one of almost the skin) the lists still hold every pair within h and are not stale.
     #[test]
-    fn lists_hold_every_pair_within_reach_until_two_moves_add_up_to_the_skin() {
+    fn lists_hold_every_pair_within_reach_while_moves_stay_within_half_the_skin() {
         let mut rng = Rng::new(11);
         let mut pts: Vec<[f32; 3]> = (0..3000).map(|_| [0, 1, 2].map(|_| rng.uniform(0.0, 30.0) as f32)).collect();
         let (h, skin) = (3.0f32, 1.0f32);
         let mut lists = NeighbourLists::new(h, skin);
-        let mut grid = NeighbourGrid::new(lists.reach(), [0.0; 3], [30.0; 3]);
-        grid.build(&pts);
-        let order = grid.order().to_vec();
-        pts = order.iter().map(|&i| pts[i as usize]).collect();
-        grid.build(&pts);
-        assert!(lists.is_stale(&pts));
-        lists.build(&grid, &pts);
+        let grid = built(&mut lists, &mut pts, 30.0);
         let reach2 = lists.reach() * lists.reach();
         for i in 0..pts.len() {
             let brute: Vec<u32> =
@@ -268,28 +319,58 @@ mod tests {
                 p[k] += 0.499 * skin * d[k] / norm;
             }
         }
-        assert!(!lists.is_stale(&pts));
-        let moved = pts.clone();
-        for i in 0..pts.len() {
-            for j in 0..pts.len() {
-                if j != i && distance2(pts[i], pts[j]) < h * h {
-                    assert!(lists.of(i).contains(&(j as u32)), "pair {i}, {j} within h is missing");
-                }
-            }
-        }
-        pts[7] = lists.built_at[7];
-        pts[7][0] += 0.51 * skin;
-        assert!(lists.is_stale(&pts));
-        assert!(!lists.is_stale(&moved));
-        // One particle alone may go almost the whole skin: every pair within h is still listed.
+        assert!(!lists.is_stale(&grid, &pts));
+        assert!(holds_every_pair(&lists, &pts, h));
+        // One particle alone may go almost the whole skin, and with another's small move the
+        // two add up to more than the skin: the fast one's pairs are checked, and all listed.
         let mut one = lists.built_at.clone();
         one[1234][2] += 0.97 * skin;
-        assert!(!lists.is_stale(&one));
-        for j in (0..one.len()).filter(|&j| j != 1234 && distance2(one[1234], one[j]) < h * h) {
-            assert!(lists.of(1234).contains(&(j as u32)) && lists.of(j).contains(&1234), "pair 1234, {j} is missing");
-        }
-        // Two of them: their moves add up.
+        assert!(!lists.is_stale(&grid, &one));
         one[99][0] -= 0.04 * skin;
-        assert!(lists.is_stale(&one));
+        assert!(!lists.is_stale(&grid, &one));
+        assert!(holds_every_pair(&lists, &one, h));
+        // Beyond the skin the grid no longer finds every pair: stale unchecked.
+        one[1234][2] += 0.04 * skin;
+        assert!(lists.is_stale(&grid, &one));
+    }
+
+    /// With a few particles beyond skin/2 the lists are stale exactly when a pair within h is
+    /// missing (random moves, the brute-force twin deciding), and with more than
+    /// [`MAX_CHECKED`] of them stale.
+    #[test]
+    fn fast_particles_make_the_lists_stale_exactly_when_a_pair_is_missing() {
+        let mut rng = Rng::new(23);
+        let mut pts: Vec<[f32; 3]> = (0..1500).map(|_| [0, 1, 2].map(|_| rng.uniform(0.0, 20.0) as f32)).collect();
+        let (h, skin) = (3.0f32, 1.0f32);
+        let mut lists = NeighbourLists::new(h, skin);
+        let grid = built(&mut lists, &mut pts, 20.0);
+        let mut push = |p: &mut [f32; 3], length: f32| {
+            let d = [0, 1, 2].map(|_| rng.uniform(-1.0, 1.0) as f32);
+            let norm = distance2(d, [0.0; 3]).sqrt().max(1e-6);
+            for k in 0..3 {
+                p[k] += length * d[k] / norm;
+            }
+        };
+        let (mut stale, mut kept) = (0, 0);
+        for trial in 0..200 {
+            let mut moved = lists.built_at.clone();
+            for p in &mut moved {
+                push(p, 0.45 * skin);
+            }
+            for k in 0..1 + trial % 5 {
+                let i = (trial * 37 + k * 101) % moved.len();
+                moved[i] = lists.built_at[i];
+                push(&mut moved[i], 0.99 * skin);
+            }
+            let complete = holds_every_pair(&lists, &moved, h);
+            assert_eq!(lists.is_stale(&grid, &moved), !complete, "trial {trial}");
+            if complete { kept += 1 } else { stale += 1 }
+        }
+        assert!(stale > 10 && kept > 10, "both outcomes occur: {stale} stale, {kept} kept");
+        let mut many = lists.built_at.clone();
+        for p in many.iter_mut().take(MAX_CHECKED + 1) {
+            p[0] += 0.6 * skin;
+        }
+        assert!(lists.is_stale(&grid, &many));
     }
 }
