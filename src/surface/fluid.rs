@@ -12,6 +12,7 @@
 //! not on how the reconstruction's subdomains were scheduled on threads.
 
 use nalgebra::Vector3;
+use rayon::prelude::*;
 
 use crate::artifact::TriMesh;
 use crate::sim::grid::Columns;
@@ -116,12 +117,15 @@ pub fn fluid_mesh(positions: &[[f32; 3]], p: &SurfaceParams) -> Result<TriMesh, 
 }
 
 /// Vertices sorted by (x, y, z) and renumbered, triangles rotated to start at their smallest
-/// index and sorted; duplicate vertices (equal coordinates) merged.
+/// index and sorted; duplicate vertices (equal coordinates) merged. The sorts run on rayon's
+/// threads (38–56 ms serial for the 352×288 pipeline's 213–234 thousand vertices, measured);
+/// their orders are total, so the result is the same at any thread count.
 fn canonical(vertices: &[Vector3<f32>], triangles: &[[usize; 3]]) -> (Vec<[f32; 3]>, Vec<[u32; 3]>) {
     let cmp =
         |a: &Vector3<f32>, b: &Vector3<f32>| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)).then(a.z.total_cmp(&b.z));
     let mut order: Vec<usize> = (0..vertices.len()).collect();
-    order.sort_by(|&i, &j| cmp(&vertices[i], &vertices[j]).then(i.cmp(&j)));
+    // A total order (ties by index), so the parallel sort gives the serial one's result.
+    order.par_sort_unstable_by(|&i, &j| cmp(&vertices[i], &vertices[j]).then(i.cmp(&j)));
     let mut new_index = vec![0u32; vertices.len()];
     let mut out: Vec<[f32; 3]> = Vec::with_capacity(vertices.len());
     let mut last: Option<&Vector3<f32>> = None;
@@ -142,6 +146,6 @@ fn canonical(vertices: &[Vector3<f32>], triangles: &[[usize; 3]]) -> (Vec<[f32; 
             [t[m], t[(m + 1) % 3], t[(m + 2) % 3]]
         })
         .collect();
-    tris.sort_unstable();
+    tris.par_sort_unstable();
     (out, tris)
 }
