@@ -109,23 +109,36 @@ pub enum SfsMethod {
     Global,
 }
 
-/// Light direction: gradients (P_s, Q_s) or slant and tilt in degrees.
+/// Light direction: gradients (P_s, Q_s), slant and tilt in degrees, or `"estimate"`: found from
+/// the clip's frames by `vsph record` ([`crate::recon::light`]), which records the scene with the
+/// estimate in its place.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(untagged, deny_unknown_fields)]
 pub enum Light {
     Gradient { ps: f64, qs: f64 },
     Angles { slant_deg: f64, tilt_deg: f64 },
+    Named(LightName),
+}
+
+/// A light given by name.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum LightName {
+    /// Estimated from the frames before the run.
+    Estimate,
 }
 
 impl Light {
-    /// (P_s, Q_s) = (cos τ tan σ, sin τ tan σ) for slant σ and tilt τ (paper eq. 1).
-    pub fn gradient(&self) -> (f64, f64) {
+    /// (P_s, Q_s) = (cos τ tan σ, sin τ tan σ) for slant σ and tilt τ (paper eq. 1); `None` for a
+    /// light still to be estimated.
+    pub fn gradient(&self) -> Option<(f64, f64)> {
         match *self {
-            Light::Gradient { ps, qs } => (ps, qs),
+            Light::Gradient { ps, qs } => Some((ps, qs)),
             Light::Angles { slant_deg, tilt_deg } => {
                 let (s, t) = (slant_deg.to_radians(), tilt_deg.to_radians());
-                (t.cos() * s.tan(), t.sin() * s.tan())
+                Some((t.cos() * s.tan(), t.sin() * s.tan()))
             }
+            Light::Named(LightName::Estimate) => None,
         }
     }
 }
@@ -407,6 +420,8 @@ fn merge(base: &mut toml::Table, user: toml::Table, prefix: &str) -> Result<()> 
                 merge(b, u, &path)?
             }
             (slot @ toml::Value::Float(_), toml::Value::Integer(i)) => *slot = toml::Value::Float(i as f64),
+            // A table replaced whole may also be given by name (`sfs.light = "estimate"`).
+            (slot, value @ toml::Value::String(_)) if REPLACED_WHOLE.contains(&path.as_str()) => *slot = value,
             (slot, value) if slot.same_type(&value) => *slot = value,
             (slot, value) => {
                 return Err(SceneError::WrongType { key: path, value: value.to_string(), expected: slot.type_str() });
@@ -464,9 +479,10 @@ impl Scene {
         c.positive("video.metres_per_pixel", v.metres_per_pixel);
         c.at_least("video.stride", v.stride.into(), 1.0);
         let s = &self.sfs;
-        let (ps, qs) = s.light.gradient();
-        c.finite("sfs.light (P_s)", ps);
-        c.finite("sfs.light (Q_s)", qs);
+        if let Some((ps, qs)) = s.light.gradient() {
+            c.finite("sfs.light (P_s)", ps);
+            c.finite("sfs.light (Q_s)", qs);
+        }
         if let Light::Angles { slant_deg, .. } = s.light {
             c.range("sfs.light.slant_deg", slant_deg, 0.0, 89.999);
         }
@@ -662,7 +678,7 @@ mod tests {
     fn default_scene_is_complete_and_valid() {
         let s = Scene::default();
         assert_eq!(s.sph.dt, 0.001);
-        assert_eq!(s.sfs.light.gradient(), (0.01, 0.01));
+        assert_eq!(s.sfs.light.gradient(), Some((0.01, 0.01)));
         assert_eq!(s.clean.k, 30);
         // The printed complete scene reads back to the same scene.
         assert_eq!(Scene::from_toml_str(&s.to_toml()).unwrap(), s);
@@ -673,8 +689,12 @@ mod tests {
         let s = Scene::from_toml_str("[sph]\ndt = 1\n[video]\nfps = 0.5\n").unwrap();
         assert_eq!(s.sph.dt, 1.0);
         let s = Scene::from_toml_str("[sfs]\nlight = { slant_deg = 45.0, tilt_deg = 0.0 }\n").unwrap();
-        let (ps, qs) = s.sfs.light.gradient();
+        let (ps, qs) = s.sfs.light.gradient().unwrap();
         assert!((ps - 1.0).abs() < 1e-12 && qs.abs() < 1e-12);
+        let s = Scene::from_toml_str("[sfs]\nlight = \"estimate\"\n").unwrap();
+        assert_eq!((s.sfs.light, s.sfs.light.gradient()), (Light::Named(LightName::Estimate), None));
+        assert_eq!(Scene::from_toml_str(&s.to_toml()).unwrap(), s);
+        assert!(Scene::from_toml_str("[sfs]\nlight = \"guess\"\n").is_err());
     }
 
     #[test]

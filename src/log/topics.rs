@@ -24,6 +24,7 @@ pub const MESH_SOLID_PREFIX: &str = "/mesh/solid/";
 pub const RENDER_FRAME: &str = "/render/frame";
 pub const RUN_INFO: &str = "/run/info";
 pub const RUN_TIMING: &str = "/run/timing";
+pub const RECON_LIGHT: &str = "/recon/light/stats";
 
 /// The solid's name in a per-solid topic `<prefix><name>` (not its `/stats` channel).
 pub fn solid_name<'a>(topic: &'a str, prefix: &str) -> Option<&'a str> {
@@ -200,10 +201,12 @@ pub const PIPELINE: [StageChannels; 10] = [
     },
 ];
 
-/// The runner's own channels: the run's description and the stages' timings.
-pub const RUNNER: [Channel; 2] = [
+/// The runner's own channels: the run's description, the stages' timings and the light it
+/// estimated before the run (`sfs.light = "estimate"`, [`crate::recon::light`]).
+pub const RUNNER: [Channel; 3] = [
     Channel { topic: Topic::Exact(RUN_INFO), kind: ChannelKind::Json(RUN_INFO_SCHEMA), cadence: Cadence::Once },
     Channel { topic: Topic::Exact(RUN_TIMING), kind: ChannelKind::Json(TIMING_SCHEMA), cadence: Cadence::PerStage },
+    Channel { topic: Topic::Exact(RECON_LIGHT), kind: ChannelKind::Json(FRAME_STATS_SCHEMA), cadence: Cadence::Once },
 ];
 
 /// The channels of the stage `name` ([`PIPELINE`]).

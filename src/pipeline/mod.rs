@@ -23,9 +23,10 @@ use crate::log::mirror::{Mirror, MirrorTarget};
 use crate::log::reader::{LogReader, RunInfo};
 use crate::log::recorder::{Recorder, partial_path};
 use crate::log::topics::StageChannels;
-use crate::log::topics::{self, RUN_INFO, VIDEO_FRAME};
+use crate::log::topics::{self, RECON_LIGHT, RUN_INFO, VIDEO_FRAME};
 use crate::progress::Progress;
-use crate::scene::Scene;
+use crate::recon::light::{self, LightEstimate};
+use crate::scene::{Light, Scene};
 use crate::stages::{self as stage, Outbox, STAGES, Stage};
 use crate::synth::{Preset, SynthSpec};
 use crate::video::{self, FrameSource, Selected, SynthSource};
@@ -296,6 +297,21 @@ fn open_source(input: &Input, scene: &Scene) -> Result<(Selected, String)> {
     Ok((Selected::new(src, v.first_frame, v.frame_count, v.stride), label))
 }
 
+/// Frames read for `sfs.light = "estimate"`: the first of the clip (after its selection).
+pub const LIGHT_FRAMES: usize = 8;
+
+/// The light of the first [`LIGHT_FRAMES`] frames of `source`.
+fn estimate_light(mut source: Selected) -> Result<LightEstimate> {
+    let mut frames = Vec::new();
+    let mut size = (0, 0);
+    while frames.len() < LIGHT_FRAMES {
+        let Some(frame) = source.next_frame()? else { break };
+        size = (frame.image.width as usize, frame.image.height as usize);
+        frames.push(frame.image.luma());
+    }
+    light::estimate(&frames, size.0, size.1).context("sfs.light = \"estimate\"")
+}
+
 /// `vsph record`: frames from `input` through the stages up to `until`, into `out`.
 pub fn record(input: &Input, scene: &Scene, until: Option<&str>, out: &Output) -> Result<RunSummary> {
     if let Input::Path { path, .. } = input {
@@ -306,6 +322,23 @@ pub fn record(input: &Input, scene: &Scene, until: Option<&str>, out: &Output) -
     let mut scene = scene.clone();
     scene.video.fps = source.fps().unwrap_or(scene.video.fps);
     scene.validate()?;
+    // `sfs.light = "estimate"`: found from the first frames, then recorded in the scene's place.
+    let light = match scene.sfs.light.gradient() {
+        Some(_) => None,
+        None => {
+            let estimate = estimate_light(open_source(input, &scene)?.0)?;
+            log::info!(
+                "light estimated from {} frames: slant {:.1}° ± {:.1}, tilt {:.1}° ± {:.1}",
+                estimate.frames,
+                estimate.slant_deg,
+                estimate.slant_sd_deg,
+                estimate.tilt_deg,
+                estimate.tilt_sd_deg
+            );
+            scene.sfs.light = Light::Angles { slant_deg: estimate.slant_deg, tilt_deg: estimate.tilt_deg };
+            Some(estimate)
+        }
+    };
     let fps = scene.video.fps;
     let names = stages_until(until, &scene)?;
     let stages = build_stages(&names, &scene)?;
@@ -333,6 +366,9 @@ pub fn record(input: &Input, scene: &Scene, until: Option<&str>, out: &Output) -
                 info.width = frame.image.width;
                 info.height = frame.image.height;
                 r.publish(None, RUN_INFO, 0, &Artifact::Json(serde_json::to_value(&info)?))?;
+                if let Some(estimate) = &light {
+                    r.publish(None, RECON_LIGHT, 0, &stage::stats_record(0, &estimate.values()))?;
+                }
             }
             r.time("frames", start);
             for (topic, artifact) in &frame.truth {
@@ -398,6 +434,10 @@ pub fn replay(log: &std::path::Path, mode: ReplayMode, scene: Option<&Scene>, ou
     let recorded_scene =
         Scene::from_toml_str(&info.scene_toml).with_context(|| format!("the scene recorded in {}", log.display()))?;
     let mut scene = scene.cloned().unwrap_or_else(|| recorded_scene.clone());
+    if scene.sfs.light.gradient().is_none() {
+        // The light `record` estimated, as its scene recorded it.
+        scene.sfs.light = recorded_scene.sfs.light;
+    }
     let recorded: Vec<&str> = info.stages.iter().map(String::as_str).collect();
     let (name, only) = match mode {
         ReplayMode::From(n) => (n, false),

@@ -5,6 +5,7 @@
 
 pub mod cg;
 pub mod clean;
+pub mod light;
 pub mod remap;
 pub mod sfs;
 pub mod stencil;

@@ -405,7 +405,7 @@ struct Scratch {
 }
 
 /// The neighbour lists' skin [particle spacings]: lists of every particle within h + skin serve
-/// until a particle has moved skin/2 (see [`super::neighbours`]). Fewer candidates per pass
+/// while they hold every pair within h (see [`super::neighbours`]). Fewer candidates per pass
 /// outweigh more rebuilds: on the default scene's 352×288 waves (238,632 particles) the SPH took
 /// 3.3–3.4 s per video frame at 0.15, 3.6–4.1 at 0.1, 3.9 at 0.05, 4.3–5.0 at 0.25 and
 /// 5.6–5.8 at 0.5 (two runs each, 2 cores; measured).

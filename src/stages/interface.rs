@@ -24,6 +24,12 @@ pub enum StageError {
     /// A setting that would need more memory than a run may take.
     #[error("{key} = {detail}")]
     TooLarge { key: &'static str, detail: String },
+    /// `sfs.light = "estimate"` reached a stage unresolved (only `vsph record` estimates it).
+    #[error(
+        "sfs.light = \"estimate\" is found from the clip's frames by `vsph record`; give a light \
+         (`{{ slant_deg = .., tilt_deg = .. }}`) or record again"
+    )]
+    UnresolvedLight,
     #[error("nothing to correct: {fluid} fluid particles simulated, {video} video particles away from the solids")]
     NothingToCorrect { fluid: usize, video: usize },
     #[error(

@@ -54,7 +54,7 @@ pub fn enabled(name: &str, scene: &Scene) -> bool {
 pub fn build(name: &str, scene: &Scene) -> Result<Box<dyn Stage>, StageError> {
     use recon::{CleanStage, RemapStage, SfsStage, VelocityStage, VolumeStage};
     Ok(match name {
-        "sfs" => Box::new(SfsStage::new(scene)),
+        "sfs" => Box::new(SfsStage::new(scene)?),
         "clean" => Box::new(CleanStage::new(scene)),
         "remap" => Box::new(RemapStage::default()),
         "velocity" => Box::new(VelocityStage::new(scene)),

@@ -64,15 +64,16 @@ fn single_plane(w: u32, h: u32, name: &str, data: Vec<f32>) -> Field {
 pub struct SfsStage(sfs::SfsParams);
 
 impl SfsStage {
-    pub fn new(scene: &Scene) -> Self {
-        Self(sfs_params(&scene.sfs))
+    pub fn new(scene: &Scene) -> Result<Self> {
+        Ok(Self(sfs_params(&scene.sfs).ok_or(StageError::UnresolvedLight)?))
     }
 }
 
-/// The scene's `[sfs]` as the solve's parameters.
-pub fn sfs_params(s: &crate::scene::Sfs) -> sfs::SfsParams {
-    let (ps, qs) = s.light.gradient();
-    sfs::SfsParams {
+/// The scene's `[sfs]` as the solve's parameters; `None` while its light is still to be
+/// estimated (`vsph record` resolves it first).
+pub fn sfs_params(s: &crate::scene::Sfs) -> Option<sfs::SfsParams> {
+    let (ps, qs) = s.light.gradient()?;
+    Some(sfs::SfsParams {
         method: match s.method {
             crate::scene::SfsMethod::TsaiShah => sfs::Method::TsaiShah,
             crate::scene::SfsMethod::Global => sfs::Method::Global,
@@ -85,7 +86,7 @@ pub fn sfs_params(s: &crate::scene::Sfs) -> sfs::SfsParams {
         remove_drift: s.remove_drift,
         lambda: s.global_lambda,
         gauss_newton: s.global_gauss_newton,
-    }
+    })
 }
 
 impl Stage for SfsStage {

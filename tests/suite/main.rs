@@ -6,6 +6,7 @@ mod common;
 mod correct_loop;
 mod fuzz;
 mod icp;
+mod recon_light;
 mod recon_sfs;
 mod recon_stages;
 mod recording;

@@ -10,7 +10,7 @@ use vsph::synth::waves::{WaveField, WaveMix};
 use vsph::synth::{DEFAULT_GRAVITY_PX, Preset, SynthSpec};
 
 fn params(method: Method, light: LightGradient) -> SfsParams {
-    let mut p = vsph::stages::recon::sfs_params(&Scene::default().sfs);
+    let mut p = vsph::stages::recon::sfs_params(&Scene::default().sfs).expect("the default light is given");
     p.method = method;
     p.light = light;
     p

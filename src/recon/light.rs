@@ -1,0 +1,308 @@
+//! The light from the frames (`sfs.light = "estimate"`): the illuminant's slant σ and tilt τ of
+//! paper eq. 1 estimated from the clip itself, by image moments in the manner of Lee &
+//! Rosenfeld (1985) and Zheng & Chellappa (1991), with their assumed distribution of surface
+//! normals (a sphere's, uniform over the visible hemisphere) replaced by water's: small slopes,
+//! of zero mean and no preferred direction.
+//!
+//! For such slopes eq. 1 expands to second order as
+//!
+//!   E = cos σ · (1 + l·∇z) / √(1 + |∇z|²) ≈ cos σ · (1 + l·∇z − |∇z|²/2),   l = tan σ (cos τ, sin τ),
+//!
+//! (albedo 1, as the SFS itself assumes), so over a frame
+//!
+//! - **slant**: the mean μ = cos σ (1 − ⟨|∇z|²⟩/2) and the variance V = sin²σ ⟨(∂_l̂ z)²⟩ =
+//!   sin²σ ⟨|∇z|²⟩/2 (isotropy), hence μ = cos σ (1 − V/sin²σ), solved for σ. The right side
+//!   rises from −∞ at σ = 0 to a maximum and falls to 0 at 90°: two roots, the steep-slope
+//!   reading under a frontal light and the gentle-slope one under an oblique light; the gentle
+//!   one is taken (water's slopes are small), and where μ lies above the maximum (the two
+//!   readings merge: a nearly frontal light) the maximum's σ;
+//! - **tilt**: ∇E = cos σ · H l (H the height's Hessian), whose covariance over isotropic waves
+//!   has its principal axis along l (eigenvalues 3:1, the moments of k⁴cos⁴θ and k⁴cos²θsin²θ);
+//!   so τ is the principal axis of the image-gradient structure tensor, up to a half turn.
+//!
+//! The half turn is the convex–concave ambiguity: light τ + π on heights −z gives exactly the
+//! same image (eq. 1 is unchanged under (l, z) → (−l, −z)), and the SFS's heights under it are
+//! −z. It is broken by a prior: crests sharper than troughs (Stokes waves; the heights of real
+//! seas are positively skewed, Longuet-Higgins 1963), so the tilt whose Tsai–Shah heights have
+//! the positive skewness is taken. On linear (Airy) waves, symmetric by construction, the
+//! choice is a guess, and the estimate's `height_skewness` says how strong the evidence was.
+//!
+//! Each statistic is taken over the four quadrants of every frame, and the estimate's
+//! uncertainty is the spread of the per-quadrant estimates over √(their count): the tilt's as
+//! the circular spread of the doubled angle. `anisotropy` is the structure tensor's eigenvalue
+//! ratio: 3 for isotropic waves, near 1 where the image has no preferred direction and the tilt
+//! is unknown; waves all running one way make the axis theirs, not the light's (the image of a
+//! single wave train is the same pattern under any tilt but the perpendicular one). Measured on
+//! 32 synthetic clips (tests/suite/recon_light.rs: slants 10–70°, tilts every 45°, 48 waves in
+//! all directions, 112×96, 4 frames): slant error mean 0.37°, worst 1.35°; tilt axis error mean
+//! 11.8°, worst 32.4°, the waves' own anisotropy (a finite set of random waves is never
+//! isotropic); the half turn right in 16 of 32, as it must be on symmetric waves; the global
+//! SFS's heights correlate with the truth at |r| 0.658 under the estimate against 0.717 under
+//! the true light.
+
+use rayon::prelude::*;
+
+use super::sfs::{self, Method, SfsParams};
+use crate::shading::LightGradient;
+
+/// What was estimated, with its uncertainty (one standard error).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LightEstimate {
+    pub slant_deg: f64,
+    pub tilt_deg: f64,
+    pub slant_sd_deg: f64,
+    pub tilt_sd_deg: f64,
+    /// λ₁/λ₂ of the clip's image-gradient structure tensor.
+    pub anisotropy: f64,
+    /// Mean and variance of the grey value E over the frames.
+    pub mean: f64,
+    pub variance: f64,
+    /// Whether μ lay above the slant equation's maximum (the slant is that maximum's σ).
+    pub at_fold: bool,
+    /// Mean skewness of the frames' Tsai–Shah heights under the chosen tilt (≥ 0 by the prior).
+    pub height_skewness: f64,
+    pub frames: usize,
+}
+
+impl LightEstimate {
+    /// The light as eq. 1's gradients (P_s, Q_s).
+    pub fn gradient(&self) -> LightGradient {
+        LightGradient::from_angles(self.slant_deg.to_radians(), self.tilt_deg.to_radians())
+    }
+
+    /// The estimate as named statistics (for `/recon/light`).
+    pub fn values(&self) -> Vec<(&'static str, f64)> {
+        vec![
+            ("slant_deg", self.slant_deg),
+            ("tilt_deg", self.tilt_deg),
+            ("slant_sd_deg", self.slant_sd_deg),
+            ("tilt_sd_deg", self.tilt_sd_deg),
+            ("anisotropy", self.anisotropy),
+            ("mean_grey", self.mean),
+            ("grey_variance", self.variance),
+            ("at_fold", f64::from(u8::from(self.at_fold))),
+            ("height_skewness", self.height_skewness),
+            ("frames", self.frames as f64),
+        ]
+    }
+}
+
+/// Why no light could be estimated.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum LightError {
+    #[error("no frames to estimate the light from")]
+    NoFrames,
+    #[error("frame {frame} has {got} grey values, not {width}×{height}")]
+    WrongSize { frame: usize, got: usize, width: usize, height: usize },
+    #[error("the frames are {width}×{height}: the light's estimate needs at least 8×8 pixels")]
+    TooSmall { width: usize, height: usize },
+    #[error("the frames have no shading to estimate a light from (grey variance {variance:.2e}, mean {mean:.3})")]
+    NoShading { mean: f64, variance: f64 },
+}
+
+/// Grey-value moments of one region: mean, variance and the structure tensor
+/// (⟨E_x²⟩, ⟨E_x E_y⟩, ⟨E_y²⟩) of central differences.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+struct Moments {
+    mean: f64,
+    variance: f64,
+    tensor: [f64; 3],
+}
+
+/// The moments of rows `rows` and columns `cols` of `e` (row-major, `w` wide), the
+/// differences taken at interior pixels only.
+fn moments(e: &[f32], w: usize, h: usize, rows: std::ops::Range<usize>, cols: std::ops::Range<usize>) -> Moments {
+    let (mut s, mut s2, mut t, mut n, mut m) = (0.0f64, 0.0f64, [0.0f64; 3], 0.0f64, 0.0f64);
+    for r in rows {
+        for c in cols.clone() {
+            let v = f64::from(e[r * w + c]);
+            s += v;
+            s2 += v * v;
+            n += 1.0;
+            if r > 0 && c > 0 && r + 1 < h && c + 1 < w {
+                let ex = 0.5 * f64::from(e[r * w + c + 1] - e[r * w + c - 1]);
+                let ey = 0.5 * f64::from(e[(r + 1) * w + c] - e[(r - 1) * w + c]);
+                t[0] += ex * ex;
+                t[1] += ex * ey;
+                t[2] += ey * ey;
+                m += 1.0;
+            }
+        }
+    }
+    let mean = s / n;
+    Moments { mean, variance: (s2 / n - mean * mean).max(0.0), tensor: t.map(|v| v / m.max(1.0)) }
+}
+
+/// The gentle-slope root σ of cos σ (1 − V/sin²σ) = μ [rad], and whether μ lay above the
+/// left side's maximum (then the maximum's σ).
+fn slant_of(mean: f64, variance: f64) -> (f64, bool) {
+    let f = |s: f64| s.cos() * (1.0 - variance / (s.sin() * s.sin()));
+    let (lo, hi) = (1e-3, 89.9f64.to_radians());
+    // The maximum, by golden-section search (f is unimodal on (0, π/2)).
+    let (mut a, mut b) = (lo, hi);
+    let g = 0.5 * (5f64.sqrt() - 1.0);
+    for _ in 0..200 {
+        let (c, d) = (b - g * (b - a), a + g * (b - a));
+        if f(c) > f(d) {
+            b = d;
+        } else {
+            a = c;
+        }
+    }
+    let peak = 0.5 * (a + b);
+    if mean >= f(peak) {
+        return (peak, true);
+    }
+    // f falls from f(peak) to f(hi) on [peak, hi]: bisection for f = μ.
+    let (mut a, mut b) = (peak, hi);
+    if mean <= f(hi) {
+        return (hi, false);
+    }
+    for _ in 0..200 {
+        let m = 0.5 * (a + b);
+        if f(m) > mean {
+            a = m;
+        } else {
+            b = m;
+        }
+    }
+    (0.5 * (a + b), false)
+}
+
+/// The principal axis of a structure tensor (angle in (−π/2, π/2] from the column axis toward
+/// the row axis) and its eigenvalue ratio.
+fn axis_of(t: [f64; 3]) -> (f64, f64) {
+    let angle = 0.5 * (2.0 * t[1]).atan2(t[0] - t[2]);
+    let (half_trace, root) = (0.5 * (t[0] + t[2]), (0.25 * (t[0] - t[2]).powi(2) + t[1] * t[1]).sqrt());
+    let (l1, l2) = (half_trace + root, half_trace - root);
+    (angle, if l2 > 0.0 { l1 / l2 } else { f64::INFINITY })
+}
+
+/// Skewness of `z` (0 for a constant field).
+fn skewness(z: &[f32]) -> f64 {
+    let n = z.len() as f64;
+    let mean = z.iter().map(|&v| f64::from(v)).sum::<f64>() / n;
+    let (m2, m3) = z.iter().fold((0.0, 0.0), |(a, b), &v| {
+        let d = f64::from(v) - mean;
+        (a + d * d, b + d * d * d)
+    });
+    let (m2, m3) = (m2 / n, m3 / n);
+    if m2 > 0.0 { m3 / m2.powf(1.5) } else { 0.0 }
+}
+
+/// Frames whose Tsai–Shah heights decide the half turn (each a full SFS solve).
+const SIGN_FRAMES: usize = 4;
+
+/// The SFS settings of the sign's solves: the scene's Tsai–Shah defaults under (slant, tilt) [rad].
+fn params(slant: f64, tilt: f64) -> SfsParams {
+    SfsParams {
+        method: Method::TsaiShah,
+        light: LightGradient::from_angles(slant, tilt),
+        iterations: 2,
+        s0: 0.01,
+        wn: 1e-8,
+        z0: 0.0,
+        remove_drift: true,
+        lambda: 0.05,
+        gauss_newton: 0,
+    }
+}
+
+/// The light of grey frames `frames` (values in [0, 1], row-major `w`×`h`, as the SFS reads
+/// them).
+pub fn estimate(frames: &[Vec<f32>], w: usize, h: usize) -> Result<LightEstimate, LightError> {
+    if frames.is_empty() {
+        return Err(LightError::NoFrames);
+    }
+    if w < 8 || h < 8 {
+        return Err(LightError::TooSmall { width: w, height: h });
+    }
+    if let Some((frame, e)) = frames.iter().enumerate().find(|(_, e)| e.len() != w * h) {
+        return Err(LightError::WrongSize { frame, got: e.len(), width: w, height: h });
+    }
+    let (hw, hh) = (w / 2, h / 2);
+    let quadrants = [(0..hh, 0..hw), (0..hh, hw..w), (hh..h, 0..hw), (hh..h, hw..w)];
+    let parts: Vec<Moments> = frames
+        .par_iter()
+        .flat_map_iter(|e| quadrants.iter().map(move |(r, c)| moments(e, w, h, r.clone(), c.clone())))
+        .collect();
+    let n = parts.len() as f64;
+    let mean = parts.iter().map(|m| m.mean).sum::<f64>() / n;
+    // The clip's variance about its own mean: the quadrants' variances and their means' spread.
+    let variance = parts.iter().map(|m| m.variance + (m.mean - mean).powi(2)).sum::<f64>() / n;
+    let tensor = [0, 1, 2].map(|k| parts.iter().map(|m| m.tensor[k]).sum::<f64>() / n);
+    if variance < 1e-8 || tensor[0] + tensor[2] <= 0.0 {
+        return Err(LightError::NoShading { mean, variance });
+    }
+    let (slant, at_fold) = slant_of(mean, variance);
+    let (axis, anisotropy) = axis_of(tensor);
+    // Standard errors from the quadrants' own estimates.
+    let slants: Vec<f64> = parts.iter().map(|m| slant_of(m.mean, m.variance).0).collect();
+    let slant_mean = slants.iter().sum::<f64>() / n;
+    let slant_sd =
+        (slants.iter().map(|s| (s - slant_mean).powi(2)).sum::<f64>() / (n - 1.0).max(1.0)).sqrt() / n.sqrt();
+    let (c, s) =
+        parts.iter().map(|m| 2.0 * axis_of(m.tensor).0).fold((0.0, 0.0), |(c, s), a| (c + a.cos(), s + a.sin()));
+    let resultant = ((c * c + s * s).sqrt() / n).clamp(1e-12, 1.0);
+    let tilt_sd = 0.5 * (-2.0 * resultant.ln()).sqrt() / n.sqrt();
+    // The half turn: the tilt whose heights have crests sharper than troughs.
+    let sample = &frames[..frames.len().min(SIGN_FRAMES)];
+    let params = params(slant, axis);
+    let skew =
+        sample.iter().map(|e| skewness(&sfs::height_field(e, w, h, &params).0)).sum::<f64>() / sample.len() as f64;
+    let (tilt, height_skewness) = if skew >= 0.0 { (axis, skew) } else { (axis + std::f64::consts::PI, -skew) };
+    let tilt_deg = tilt.to_degrees().rem_euclid(360.0);
+    Ok(LightEstimate {
+        slant_deg: slant.to_degrees(),
+        tilt_deg,
+        slant_sd_deg: slant_sd.to_degrees(),
+        tilt_sd_deg: tilt_sd.to_degrees(),
+        anisotropy,
+        mean,
+        variance,
+        at_fold,
+        height_skewness,
+        frames: frames.len(),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The slant equation's gentle root returns the σ it was made from, and the steep one is
+    /// not taken.
+    #[test]
+    fn the_slant_equation_gives_back_its_slant() {
+        for deg in [20.0f64, 35.0, 50.0, 70.0] {
+            let s = deg.to_radians();
+            // Slopes of mean square 0.02: V = sin²σ·0.01, μ = cos σ·0.99.
+            let (v, mu) = (s.sin().powi(2) * 0.01, s.cos() * 0.99);
+            let (got, fold) = slant_of(mu, v);
+            assert!(!fold && (got.to_degrees() - deg).abs() < 1e-6, "{deg}: {}", got.to_degrees());
+        }
+        // Above the maximum: the fold.
+        let (s, fold) = slant_of(0.999, 1e-3);
+        assert!(fold && s > 0.0 && s < 30f64.to_radians());
+    }
+
+    #[test]
+    fn the_axis_of_a_tensor_is_its_principal_direction() {
+        for deg in [-80.0f64, -30.0, 0.0, 25.0, 60.0, 89.0] {
+            let a = deg.to_radians();
+            let (c, s) = (a.cos(), a.sin());
+            // 3 along (c, s), 1 across.
+            let t = [3.0 * c * c + s * s, 2.0 * c * s, 3.0 * s * s + c * c];
+            let (got, ratio) = axis_of(t);
+            assert!((got.to_degrees() - deg).abs() < 1e-9 && (ratio - 3.0).abs() < 1e-9, "{deg}");
+        }
+    }
+
+    #[test]
+    fn flat_and_misshapen_input_is_refused_by_name() {
+        assert_eq!(estimate(&[], 16, 16), Err(LightError::NoFrames));
+        assert!(matches!(estimate(&[vec![0.5; 256]], 16, 16), Err(LightError::NoShading { .. })));
+        assert!(matches!(estimate(&[vec![0.5; 255]], 16, 16), Err(LightError::WrongSize { frame: 0, got: 255, .. })));
+        assert!(matches!(estimate(&[vec![0.5; 16]], 4, 4), Err(LightError::TooSmall { .. })));
+    }
+}
