@@ -357,6 +357,17 @@ pub struct Render {
     pub target: [f64; 3],
     pub fov_deg: f64,
     pub mp4: bool,
+    pub water: RenderWater,
+}
+
+/// How `[render]` colours the water.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum RenderWater {
+    /// The video frame projected straight down onto it (`render::raster::Projection`).
+    Video,
+    /// One water blue.
+    Flat,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]

@@ -386,7 +386,7 @@ pub fn surface(dir: &std::path::Path, repeats: u32) -> anyhow::Result<SurfaceBen
     let mut render_ms = f64::INFINITY;
     for _ in 0..repeats.max(1) {
         let start = Instant::now();
-        render_scene(&[(&mesh, WATER)], stage.view(), video, size)?;
+        render_scene(&[(&mesh, WATER)], None, stage.view(), video, size)?;
         render_ms = render_ms.min(start.elapsed().as_secs_f64() * 1e3);
     }
     Ok(SurfaceBench { particles: points.len(), meshes, render_ms, render_size: size })

@@ -196,7 +196,7 @@ pub const PIPELINE: [StageChannels; 10] = [
     },
     StageChannels {
         stage: "render",
-        inputs: &[Topic::Exact(RUN_INFO), Topic::Exact(MESH_FLUID), MESH_SOLID],
+        inputs: &[Topic::Exact(RUN_INFO), Topic::Exact(VIDEO_FRAME), Topic::Exact(MESH_FLUID), MESH_SOLID],
         outputs: &[per_frame(RENDER_FRAME, ChannelKind::Image)],
     },
 ];

@@ -1,7 +1,9 @@
 //! A pinhole camera looking from `eye` at `target` with +z up and a vertical field of view;
 //! the scene's eye and target are given for a 352×288 video and scaled to the video's size
 //! (x by width/352, y by height/288, z by their mean), as the paper's eye (176, −50, 50)
-//! looking at (176, 144, 0) is.
+//! looking at (176, 144, 0) is. And the video's own viewpoint ([`Camera::video_view`]):
+//! straight down, orthographic, pixel (row r, column c) of the image at world (c, H − 1 − r)
+//! as the volume lays its particles.
 
 use nalgebra::Vector3;
 
@@ -25,8 +27,10 @@ pub struct Camera {
     right: Vector3<f64>,
     up: Vector3<f64>,
     forward: Vector3<f64>,
-    /// Focal length in pixels of the image it projects to.
+    /// Focal length in pixels of the image it projects to; for an orthographic camera, image
+    /// pixels per world pixel.
     focal: f64,
+    orthographic: bool,
     width: f64,
     height: f64,
 }
@@ -42,7 +46,27 @@ impl Camera {
         let right = forward.cross(&world_up).normalize();
         let up = right.cross(&forward);
         let focal = f64::from(height) / 2.0 / (fov_deg.to_radians() / 2.0).tan();
-        Self { eye, focus_distance, right, up, forward, focal, width: f64::from(width), height: f64::from(height) }
+        let (width, height) = (f64::from(width), f64::from(height));
+        Self { eye, focus_distance, right, up, forward, focal, orthographic: false, width, height }
+    }
+
+    /// The video's own view of a `video`-sized frame, straight down and orthographic, into an
+    /// image of `scale` × its size: image pixel (r, c) of the video's size sees world
+    /// (c, H − 1 − r) at its centre.
+    pub fn video_view(video: (u32, u32), scale: u32) -> Self {
+        let (w, h) = (f64::from(video.0), f64::from(video.1));
+        let eye = Vector3::new((w - 1.0) / 2.0, (h - 1.0) / 2.0, 1e5);
+        Self {
+            eye,
+            focus_distance: 1e5,
+            right: Vector3::x(),
+            up: Vector3::y(),
+            forward: -Vector3::z(),
+            focal: f64::from(scale),
+            orthographic: true,
+            width: w * f64::from(scale),
+            height: h * f64::from(scale),
+        }
     }
 
     /// The camera of `view` for a video of `video` size, rendering at `image` size.
@@ -61,12 +85,13 @@ impl Camera {
             return None;
         }
         let (x, y) = (d.dot(&self.right), d.dot(&self.up));
-        Some([self.width / 2.0 + self.focal * x / z, self.height / 2.0 - self.focal * y / z, z])
+        let scale = if self.orthographic { self.focal } else { self.focal / z };
+        Some([self.width / 2.0 + scale * x, self.height / 2.0 - scale * y, z])
     }
 
-    /// Unit vector from `p` to the eye.
+    /// Unit vector from `p` to the eye (against the view direction, orthographic).
     pub fn to_eye(&self, p: &Vector3<f64>) -> Vector3<f64> {
-        (self.eye - p).normalize()
+        if self.orthographic { -self.forward } else { (self.eye - p).normalize() }
     }
 }
 

@@ -7,6 +7,14 @@
 //! (fog, the depth cue). The samples are averaged 2×2 and gamma-encoded to rgb8. Rows are
 //! processed in bands on rayon threads; every pixel depends only on the triangles, so the
 //! image is the same at any thread count.
+//!
+//! The water can wear the video (`render.water = "video"`, a [`Projection`]): the frame is
+//! projected straight down onto it, each sample taking the frame's colour (bilinear, in linear
+//! light) at its world x, y, so that the water keeps the clip's own look; the renderer's light
+//! then only adds what the simulation changed: the colour is scaled by the facet's Lambert
+//! shading over flat water's (1 on water as flat as the video's mean surface, brighter or
+//! darker where the simulation tilts it: the splash and the waves a solid makes), plus the
+//! highlight. Solids keep their colour.
 
 use nalgebra::Vector3;
 use rayon::prelude::*;
@@ -33,10 +41,53 @@ pub struct Material {
     pub shininess: f32,
     /// Interpolated vertex normals (smooth) or the face's own (flat, for the solids' edges).
     pub smooth: bool,
+    /// Coloured by the [`Projection`] of the video instead of the mesh's colour.
+    pub projected: bool,
 }
 
-pub const WATER: Material = Material { specular: 0.6, shininess: 60.0, smooth: true };
-pub const MATTE: Material = Material { specular: 0.08, shininess: 8.0, smooth: false };
+pub const WATER: Material = Material { specular: 0.6, shininess: 60.0, smooth: true, projected: false };
+/// Water wearing the video: its colour from the [`Projection`], a fainter highlight (the video
+/// has its own).
+pub const VIDEO_WATER: Material = Material { specular: 0.1, shininess: 60.0, smooth: true, projected: true };
+pub const MATTE: Material = Material { specular: 0.08, shininess: 8.0, smooth: false, projected: false };
+
+/// How much of the renderer's own shading a projected surface takes over its flat water's: the
+/// video carries its waves' shading already, this shows what the simulation tilts, and the
+/// meshed particles' bumps with it. From the video's viewpoint on 96×64 synthetic waves (tests/
+/// suite/render_look.rs, 4 frames) the render keeps 31.6 dB and SSIM 0.938 of the frames at 0,
+/// 28.7 dB and 0.698 at 0.3, 20.5 dB and 0.260 at 1 (the flat blue: 10.8 dB, 0.182; measured).
+const RELIEF: f32 = 0.3;
+
+/// A video frame to project straight down onto the water, in linear light (the inverse of the
+/// output's 1/2.2 gamma).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Projection {
+    width: usize,
+    height: usize,
+    linear: Vec<[f32; 3]>,
+}
+
+impl Projection {
+    pub fn new(frame: &RgbImage) -> Self {
+        let linear =
+            frame.data.chunks_exact(3).map(|p| [0, 1, 2].map(|k| (f32::from(p[k]) / 255.0).powf(2.2))).collect();
+        Self { width: frame.width as usize, height: frame.height as usize, linear }
+    }
+
+    /// The frame's colour at world (x, y), pixel (r, c) being at (c, H − 1 − r): bilinear,
+    /// clamped at the border.
+    fn at(&self, x: f32, y: f32) -> [f32; 3] {
+        let (w, h) = (self.width, self.height);
+        let col = x.clamp(0.0, (w - 1) as f32);
+        let row = ((h - 1) as f32 - y).clamp(0.0, (h - 1) as f32);
+        let (c0, r0) = (col.floor() as usize, row.floor() as usize);
+        let (c1, r1) = ((c0 + 1).min(w - 1), (r0 + 1).min(h - 1));
+        let (fc, fr) = (col - c0 as f32, row - r0 as f32);
+        let px = |r: usize, c: usize| self.linear[r * w + c];
+        let (a, b, c, d) = (px(r0, c0), px(r0, c1), px(r1, c0), px(r1, c1));
+        [0, 1, 2].map(|k| (a[k] * (1.0 - fc) + b[k] * fc) * (1.0 - fr) + (c[k] * (1.0 - fc) + d[k] * fc) * fr)
+    }
+}
 
 /// One projected triangle.
 struct Projected {
@@ -67,22 +118,37 @@ pub struct RenderError {
 }
 
 /// Renders `objects` seen from `view` (scaled to a video of `video` size) into an image of
-/// `size`, fog at half strength twice as far as the camera's target.
+/// `size`, fog at half strength twice as far as the camera's target; `projection` colours the
+/// projected materials.
 pub fn render_scene(
     objects: &[(&TriMesh, Material)],
+    projection: Option<&Projection>,
     view: &View,
     video: (u32, u32),
     size: (u32, u32),
 ) -> Result<RgbImage, RenderError> {
     let camera = Camera::for_video(view, video, (size.0 * SUPERSAMPLING, size.1 * SUPERSAMPLING));
-    render(objects, &camera, size.0, size.1, 2.0 * camera.focus_distance as f32)
+    render(objects, projection, &camera, size.0, size.1, 2.0 * camera.focus_distance as f32)
+}
+
+/// Renders `objects` from the video's own viewpoint (straight down, orthographic, the video's
+/// size, no fog: [`Camera::video_view`]).
+pub fn render_video_view(
+    objects: &[(&TriMesh, Material)],
+    projection: Option<&Projection>,
+    video: (u32, u32),
+) -> Result<RgbImage, RenderError> {
+    let camera = Camera::video_view(video, SUPERSAMPLING);
+    render(objects, projection, &camera, video.0, video.1, f32::INFINITY)
 }
 
 /// Renders `objects` (mesh, material) seen by `camera` (made for the supersampled size,
 /// `width`·SUPERSAMPLING × `height`·SUPERSAMPLING) into a `width`×`height` image. Fog reaches
-/// half strength at `fog_distance` [px].
+/// half strength at `fog_distance` [px]. Projected materials without a `projection` take their
+/// mesh's colour.
 pub fn render(
     objects: &[(&TriMesh, Material)],
+    projection: Option<&Projection>,
     camera: &Camera,
     width: u32,
     height: u32,
@@ -111,7 +177,9 @@ pub fn render(
         }
         for (k, (px, hit)) in rows.iter_mut().zip(&hits).enumerate() {
             *px = match hit {
-                Some(hit) => shade(&triangles[hit.triangle as usize], hit, objects, camera, light, fog_distance),
+                Some(hit) => {
+                    shade(&triangles[hit.triangle as usize], hit, objects, projection, camera, light, fog_distance)
+                }
                 None => sky((y0 + k / w) as f32 / h as f32),
             };
         }
@@ -197,6 +265,7 @@ fn shade(
     t: &Projected,
     hit: &Hit,
     objects: &[(&TriMesh, Material)],
+    projection: Option<&Projection>,
     camera: &Camera,
     light: Vector3<f32>,
     fog_distance: f32,
@@ -217,12 +286,20 @@ fn shade(
     let diffuse = n.dot(&light).max(0.0);
     let half = (light + to_eye).try_normalize(1e-12).unwrap_or(n);
     let highlight = material.specular * n.dot(&half).max(0.0).powf(material.shininess);
-    let base = [mesh.color[0], mesh.color[1], mesh.color[2]];
+    let lambert = AMBIENT + (1.0 - AMBIENT) * diffuse;
+    let (base, shading) = match projection.filter(|_| material.projected) {
+        // The video's colour, shaded by the facet over flat water.
+        Some(video) => {
+            let relative = lambert / (AMBIENT + (1.0 - AMBIENT) * light.z.max(0.0));
+            (video.at(p.x, p.y), 1.0 + RELIEF * (relative - 1.0))
+        }
+        None => ([mesh.color[0], mesh.color[1], mesh.color[2]], lambert),
+    };
     let distance = (p.cast::<f64>() - camera.eye).norm() as f32;
     let fog = 1.0 - (-(distance / fog_distance) * std::f32::consts::LN_2).exp();
     let mut out = [0.0f32; 3];
     for k in 0..3 {
-        let lit = base[k] * (AMBIENT + (1.0 - AMBIENT) * diffuse) + highlight;
+        let lit = base[k] * shading + highlight;
         out[k] = lit + (FOG[k] - lit) * 0.4 * fog;
     }
     out

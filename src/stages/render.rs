@@ -1,16 +1,18 @@
 //! The `render` pipeline stage: once a frame's fluid mesh and every solid's mesh have arrived,
 //! the frame is rendered at `render.scale` × the video size from the scene's camera (scaled to
-//! the video, see `camera`), water shiny and solids matte, and logged as `/render/frame`.
+//! the video, see `camera`), water shiny and solids matte, and logged as `/render/frame`. With
+//! `render.water = "video"` (the default) the water wears that frame's `/video/frame`
+//! projected straight down ([`Projection`]).
 
 use std::collections::BTreeMap;
 
 use super::interface::{Outbox, Result, Stage, StageError};
 use crate::artifact::{Artifact, TriMesh};
 use crate::log::reader::RunInfo;
-use crate::log::topics::{MESH_FLUID, RENDER_FRAME, RUN_INFO};
+use crate::log::topics::{MESH_FLUID, RENDER_FRAME, RUN_INFO, VIDEO_FRAME};
 use crate::render::camera::View;
-use crate::render::raster::{MATTE, WATER, render_scene};
-use crate::scene::Scene;
+use crate::render::raster::{MATTE, Projection, VIDEO_WATER, WATER, render_scene};
+use crate::scene::{RenderWater, Scene};
 
 pub struct RenderStage {
     view: View,
@@ -18,8 +20,18 @@ pub struct RenderStage {
     scale: f64,
     solids: usize,
     video: Option<(u32, u32)>,
-    /// Per frame: the fluid mesh and the solids' meshes that have arrived.
-    pending: BTreeMap<u32, (Option<TriMesh>, Vec<TriMesh>)>,
+    /// Whether the water wears the video.
+    projected: bool,
+    /// Per frame: the video frame (when projected) and the meshes that have arrived.
+    pending: BTreeMap<u32, Pending>,
+}
+
+/// What has arrived of one frame.
+#[derive(Default)]
+struct Pending {
+    frame: Option<Projection>,
+    fluid: Option<TriMesh>,
+    solids: Vec<TriMesh>,
 }
 
 impl RenderStage {
@@ -30,6 +42,7 @@ impl RenderStage {
             scale: r.scale,
             solids: scene.solids.len(),
             video: None,
+            projected: r.water == RenderWater::Video,
             pending: BTreeMap::new(),
         }
     }
@@ -45,13 +58,14 @@ impl RenderStage {
         &self.view
     }
 
-    fn draw(&self, frame: u32, fluid: &TriMesh, solids: &[TriMesh]) -> Result<crate::artifact::RgbImage> {
+    fn draw(&self, frame: u32, p: &Pending) -> Result<crate::artifact::RgbImage> {
         let Some(video) = self.video else {
             return Err(StageError::input(RUN_INFO, frame, "did not come before the first mesh"));
         };
-        let mut objects = vec![(fluid, WATER)];
-        objects.extend(solids.iter().map(|s| (s, MATTE)));
-        Ok(render_scene(&objects, &self.view, video, Self::image_size(self.scale, video))?)
+        let fluid = p.fluid.as_ref().expect("drawn once the fluid mesh is in");
+        let mut objects = vec![(fluid, if self.projected { VIDEO_WATER } else { WATER })];
+        objects.extend(p.solids.iter().map(|s| (s, MATTE)));
+        Ok(render_scene(&objects, p.frame.as_ref(), &self.view, video, Self::image_size(self.scale, video))?)
     }
 }
 
@@ -64,19 +78,29 @@ impl Stage for RenderStage {
             self.video = Some((info.width, info.height));
             return Ok(());
         }
+        if topic == VIDEO_FRAME {
+            let Artifact::Image(image) = artifact else { return Err(StageError::wrong_kind(topic, "an image")) };
+            if self.projected {
+                self.pending.entry(frame).or_default().frame = Some(Projection::new(image));
+            }
+            return Ok(());
+        }
         let Artifact::Mesh(m) = artifact else { return Err(StageError::wrong_kind(topic, "a mesh")) };
         let entry = self.pending.entry(frame).or_default();
         if topic == MESH_FLUID {
-            entry.0 = Some(m.clone());
+            entry.fluid = Some(m.clone());
         } else {
-            entry.1.push(m.clone());
+            entry.solids.push(m.clone());
         }
-        if entry.0.is_some() && entry.1.len() == self.solids {
-            let (fluid, mut solids) = self.pending.remove(&frame).expect("present");
-            solids.sort_by(|a, b| a.name.cmp(&b.name));
-            let image = self.draw(frame, &fluid.expect("present"), &solids)?;
+        let complete = entry.fluid.is_some() && entry.solids.len() == self.solids;
+        if complete && (entry.frame.is_some() || !self.projected) {
+            let mut p = self.pending.remove(&frame).expect("present");
+            p.solids.sort_by(|a, b| a.name.cmp(&b.name));
+            let image = self.draw(frame, &p)?;
             out.push(RENDER_FRAME, frame, Artifact::Image(image));
         }
+        // Frames the simulation skipped (its first, with correction) are not waited for.
+        self.pending.retain(|&k, p| k >= frame || p.fluid.is_some());
         Ok(())
     }
 }

@@ -11,6 +11,7 @@ mod recon_sfs;
 mod recon_stages;
 mod recording;
 mod render_frame;
+mod render_look;
 mod robustness;
 mod sph_dam_break;
 mod sph_extremes;

@@ -58,7 +58,7 @@ fn hull_area(mut p: Vec<[f64; 2]>) -> f64 {
 fn a_water_plane_and_a_box_render_with_their_silhouettes() {
     let r = RenderStage::new(&Scene::default()).view().to_owned();
     let (water, solid) = (plane(), boxed([176.0, 144.0, 20.0], [60.0, 40.0, 20.0]));
-    let img = render_scene(&[(&water, WATER), (&solid, MATTE)], &r, (W, H), (W, H)).unwrap();
+    let img = render_scene(&[(&water, WATER), (&solid, MATTE)], None, &r, (W, H), (W, H)).unwrap();
     assert_eq!((img.width, img.height), (W, H));
     let px = |x: u32, y: u32| {
         let i = 3 * (y * W + x) as usize;
@@ -105,7 +105,7 @@ fn a_water_plane_and_a_box_render_with_their_silhouettes() {
 fn rendering_is_the_same_at_any_thread_count() {
     let r = RenderStage::new(&Scene::default()).view().to_owned();
     let (water, solid) = (plane(), boxed([100.0, 200.0, 15.0], [30.0, 30.0, 12.0]));
-    let draw = || render_scene(&[(&water, WATER), (&solid, MATTE)], &r, (W, H), (W, H)).unwrap();
+    let draw = || render_scene(&[(&water, WATER), (&solid, MATTE)], None, &r, (W, H), (W, H)).unwrap();
     let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap().install(draw);
     let two = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap().install(draw);
     assert!(one == two);
