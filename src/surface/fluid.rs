@@ -7,6 +7,11 @@
 //! are meshed: most of the water is a height field under the video's surface, and its
 //! interior only costs time.
 //!
+//! Thin spray is drawn as droplets: a splash particle with fewer than [`DROPLET_NEIGHBOURS`]
+//! other water particles within the kernel support would become a faceted blob the size of
+//! the kernel, so it is left out of the field and drawn as a small sphere of its own volume,
+//! (2R)³, instead (a 48-triangle sphere scaled to that volume exactly).
+//!
 //! The result is put in a canonical order — vertices sorted by their coordinates, triangles
 //! by their sorted vertex indices — so that the logged mesh depends only on the particles and
 //! not on how the reconstruction's subdomains were scheduled on threads.
@@ -15,7 +20,14 @@ use nalgebra::Vector3;
 use rayon::prelude::*;
 
 use crate::artifact::TriMesh;
-use crate::sim::grid::Columns;
+use crate::sim::grid::{Columns, NeighbourGrid, bounds};
+
+/// A splash particle with fewer other water particles than this within the kernel support is
+/// a droplet.
+pub const DROPLET_NEIGHBOURS: usize = 4;
+
+/// Rings of latitude of a droplet's sphere (and half its meridians): 48 triangles.
+const DROPLET_RINGS: usize = 4;
 
 /// Marching-cubes settings (from the scene's `[mesh]` and the particle radius:
 /// `stages::mesh::surface_params`).
@@ -78,26 +90,98 @@ pub enum SurfaceError {
     Reconstruction(String),
 }
 
-/// The water's surface: of the surface band of `positions` (`splash` marks the splash
-/// particles) when `p.band`, else of all of them.
+/// The water's surface: the droplets of the thin spray ([`isolated_spray`]) and the field's
+/// surface of the rest, of their surface band when `p.band` (`splash` marks the splash
+/// particles).
 pub fn water_mesh(positions: &[[f32; 3]], splash: &[bool], p: &SurfaceParams) -> Result<TriMesh, SurfaceError> {
-    if !p.band {
-        return fluid_mesh(positions, p);
+    check_finite(positions)?;
+    let isolated = isolated_spray(positions, splash, p.support());
+    let body: Vec<usize> = (0..positions.len()).filter(|&i| !isolated[i]).collect();
+    let keep = if p.band {
+        let (points, flags): (Vec<[f32; 3]>, Vec<bool>) = body.iter().map(|&i| (positions[i], splash[i])).unzip();
+        let spacing = 2.0 * p.particle_radius;
+        let border = (p.support() / spacing).ceil() as usize + 1;
+        surface_band(&points, &flags, spacing, p.band_depth(), border).into_iter().map(|k| body[k]).collect()
+    } else {
+        body
+    };
+    let (mut vertices, mut triangles) = field_surface(&keep.iter().map(|&i| positions[i]).collect::<Vec<_>>(), p)?;
+    let drops: Vec<[f32; 3]> = (0..positions.len()).filter(|&i| isolated[i]).map(|i| positions[i]).collect();
+    let (sphere, faces) = droplet(p.particle_radius);
+    for c in drops {
+        let base = vertices.len();
+        vertices.extend(sphere.iter().map(|v| Vector3::new(c[0] + v[0], c[1] + v[1], c[2] + v[2])));
+        triangles.extend(faces.iter().map(|t| t.map(|k| base + k as usize)));
     }
-    let spacing = 2.0 * p.particle_radius;
-    let border = (p.support() / spacing).ceil() as usize + 1;
-    let keep = surface_band(positions, splash, spacing, p.band_depth(), border);
-    fluid_mesh(&keep.into_iter().map(|i| positions[i]).collect::<Vec<_>>(), p)
+    Ok(named_mesh(&vertices, &triangles))
+}
+
+/// Per particle, whether it is thin spray: a splash particle with fewer than
+/// [`DROPLET_NEIGHBOURS`] others within `support`.
+pub fn isolated_spray(positions: &[[f32; 3]], splash: &[bool], support: f32) -> Vec<bool> {
+    let mut out = vec![false; positions.len()];
+    if !splash.iter().any(|&s| s) {
+        return out;
+    }
+    let (lo, hi) = bounds(positions);
+    let mut grid = NeighbourGrid::new(support, lo, hi);
+    grid.build(positions);
+    for (i, o) in out.iter_mut().enumerate().filter(|(i, _)| splash[*i]) {
+        let x = positions[i];
+        let mut near = 0;
+        grid.for_each_near(x, |slot| {
+            let j = grid.particle(slot);
+            let q = positions[j];
+            if j != i && (0..3).map(|a| (x[a] - q[a]).powi(2)).sum::<f32>() < support * support {
+                near += 1;
+            }
+        });
+        *o = near < DROPLET_NEIGHBOURS;
+    }
+    out
+}
+
+/// A droplet's sphere about the origin whose enclosed volume is a particle's, (2R)³.
+fn droplet(radius: f32) -> (Vec<[f32; 3]>, Vec<[u32; 3]>) {
+    let (unit, faces) = crate::surface::solid::sphere_mesh(1.0, DROPLET_RINGS);
+    let volume: f64 = faces
+        .iter()
+        .map(|t| {
+            let [a, b, c] = t.map(|k| Vector3::from(unit[k as usize].map(f64::from)));
+            a.dot(&b.cross(&c)) / 6.0
+        })
+        .sum();
+    let scale = ((2.0 * f64::from(radius)).powi(3) / volume).cbrt() as f32;
+    (unit.iter().map(|v| v.map(|c| c * scale)).collect(), faces)
+}
+
+fn check_finite(positions: &[[f32; 3]]) -> Result<(), SurfaceError> {
+    match positions.iter().find(|x| x.iter().any(|v| !v.is_finite())) {
+        Some(x) => Err(SurfaceError::NotFinite(*x)),
+        None => Ok(()),
+    }
 }
 
 /// The closed surface around `positions` (empty for no particles).
 pub fn fluid_mesh(positions: &[[f32; 3]], p: &SurfaceParams) -> Result<TriMesh, SurfaceError> {
-    let mut mesh = TriMesh { name: "fluid".into(), vertices: Vec::new(), triangles: Vec::new(), color: WATER };
+    check_finite(positions)?;
+    let (vertices, triangles) = field_surface(positions, p)?;
+    Ok(named_mesh(&vertices, &triangles))
+}
+
+/// The fluid mesh of `vertices` and `triangles`, in the canonical order.
+fn named_mesh(vertices: &[Vector3<f32>], triangles: &[[usize; 3]]) -> TriMesh {
+    let (vertices, triangles) = canonical(vertices, triangles);
+    TriMesh { name: "fluid".into(), vertices, triangles, color: WATER }
+}
+
+/// A mesh as splashsurf returns it: vertices and triangles by vertex index.
+type RawMesh = (Vec<Vector3<f32>>, Vec<[usize; 3]>);
+
+/// splashsurf's surface of the colour field of `positions` (finite), as it returns it.
+fn field_surface(positions: &[[f32; 3]], p: &SurfaceParams) -> Result<RawMesh, SurfaceError> {
     if positions.is_empty() {
-        return Ok(mesh);
-    }
-    if let Some(x) = positions.iter().find(|x| x.iter().any(|v| !v.is_finite())) {
-        return Err(SurfaceError::NotFinite(*x));
+        return Ok((Vec::new(), Vec::new()));
     }
     let points: Vec<Vector3<f32>> = positions.iter().map(|&x| Vector3::from(x)).collect();
     let mut params =
@@ -110,10 +194,7 @@ pub fn fluid_mesh(positions: &[[f32; 3]], p: &SurfaceParams) -> Result<TriMesh, 
     let surface = splashsurf_lib::reconstruct_surface::<i64, f32>(&points, &params)
         .map_err(|e| SurfaceError::Reconstruction(format!("{e:#}")))?;
     let tri = surface.mesh;
-    let (vertices, triangles) = canonical(&tri.vertices, &tri.triangles);
-    mesh.vertices = vertices;
-    mesh.triangles = triangles;
-    Ok(mesh)
+    Ok((tri.vertices, tri.triangles))
 }
 
 /// Vertices sorted by (x, y, z) and renumbered, triangles rotated to start at their smallest

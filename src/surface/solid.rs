@@ -17,7 +17,7 @@ const SPHERE_RINGS: usize = 24;
 pub fn body_mesh(solid: &SolidSpec) -> TriMesh {
     let (vertices, triangles) = match &solid.shape {
         &Shape::Box { size } => box_mesh(size),
-        &Shape::Sphere { radius } => sphere_mesh(radius),
+        &Shape::Sphere { radius } => sphere_mesh(radius, SPHERE_RINGS),
         Shape::Mesh(obj) => {
             let (lo, hi) = obj.bounds();
             let centre = (lo + hi) / 2.0;
@@ -49,8 +49,10 @@ fn box_mesh(size: [f64; 3]) -> (Vec<[f32; 3]>, Vec<[u32; 3]>) {
     (vertices, triangles)
 }
 
-fn sphere_mesh(r: f64) -> (Vec<[f32; 3]>, Vec<[u32; 3]>) {
-    let (rings, segments) = (SPHERE_RINGS, 2 * SPHERE_RINGS);
+/// A sphere of radius `r` about the origin: `rings` rings of latitude, twice as many meridians,
+/// outward-facing triangles.
+pub(crate) fn sphere_mesh(r: f64, rings: usize) -> (Vec<[f32; 3]>, Vec<[u32; 3]>) {
+    let segments = 2 * rings;
     let mut vertices = vec![[0.0, 0.0, -r as f32]];
     for i in 1..rings {
         let theta = std::f64::consts::PI * i as f64 / rings as f64;

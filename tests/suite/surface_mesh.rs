@@ -231,3 +231,40 @@ fn the_mesh_is_the_same_at_any_thread_count() {
         assert!(pool(2).install(mesh) == one, "a mesh made on 2 threads differs from the one made on 1");
     }
 }
+
+/// Thin spray is drawn as droplets of a particle's volume, not as kernel-sized blobs; a splash
+/// particle among others stays in the field.
+#[test]
+fn isolated_spray_becomes_droplets_of_a_particles_volume() {
+    use vsph::surface::fluid::water_mesh;
+    let p = params();
+    let (r, s) = (p.particle_radius, 2.0 * p.particle_radius);
+    let water = block([8, 8, 4], s, [0.0; 3]);
+    let alone = [[10.0, 10.0, 40.0], [4.0, 15.0, 55.0], [18.0, 6.0, 70.0]];
+    // A splash particle just above the water's top layer, among its neighbours.
+    let touching = [6.0, 6.0, 3.0 * s + s];
+    let mut points = water.clone();
+    points.extend(alone);
+    points.push(touching);
+    let mut splash = vec![false; water.len()];
+    splash.extend([true; 4]);
+    let with_spray = water_mesh(&points, &splash, &p).unwrap();
+    let mut with_touching = water.clone();
+    with_touching.push(touching);
+    let mut flags = vec![false; water.len()];
+    flags.push(true);
+    let body = water_mesh(&with_touching, &flags, &p).unwrap();
+    let (v_spray, _) = volume_and_area(&with_spray);
+    let (v_body, _) = volume_and_area(&body);
+    let droplet = f64::from(s).powi(3);
+    // Three droplets of (2R)³ each on top of the body's volume (which keeps the touching one).
+    assert!(((v_spray - v_body) / (3.0 * droplet) - 1.0).abs() < 1e-3, "{v_spray} − {v_body} against 3 × {droplet}");
+    // Every vertex high above the water lies within 1.5 R of a droplet's centre (a blob of the
+    // field would reach out to the kernel's support, 2·smoothing_length·R).
+    for v in with_spray.vertices.iter().filter(|v| v[2] > 30.0) {
+        let near =
+            alone.iter().map(|c| (0..3).map(|k| (v[k] - c[k]).powi(2)).sum::<f32>().sqrt()).fold(f32::MAX, f32::min);
+        assert!(near < 1.5 * r, "vertex {v:?} is {near} from the nearest droplet");
+    }
+    assert!(is_closed(&with_spray));
+}
