@@ -11,6 +11,7 @@ pub mod pipeline;
 pub mod progress;
 pub mod recon;
 pub mod render;
+pub mod report;
 pub mod scene;
 pub mod shading;
 pub mod sim;

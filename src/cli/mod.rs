@@ -20,6 +20,7 @@ mod inspect;
 mod record;
 mod recover;
 mod replay;
+mod report;
 mod scene;
 mod synth;
 
@@ -58,6 +59,10 @@ enum Command {
     /// Write the recorded meshes (one PLY or OBJ file per frame and object) or the rendered
     /// frames (PNG, and an MP4 with ffmpeg on PATH).
     Export(export::ExportArgs),
+    /// A folder to look at from a recording: per-frame charts (stage times, errors, particles,
+    /// each solid's height and forces), a contact sheet of input beside rendered frames, and
+    /// an index page.
+    Report(report::ReportArgs),
     /// Benchmarks: reconstruction ms per frame on synthetic waves (the default), or `sph`,
     /// `sor`, `icp`, `surface`.
     Bench(bench::BenchArgs),
@@ -74,6 +79,7 @@ pub fn run(cli: Cli) -> Result<ExitCode> {
         Command::Synth(a) => synth::run(a),
         Command::Scene(a) => scene::run(a),
         Command::Export(a) => export::run(a),
+        Command::Report(a) => report::run(a),
         Command::Bench(a) => bench::run(a),
     }
 }

@@ -139,19 +139,14 @@ pub fn stats_table(path: &Path, prefix: &str) -> Result<String> {
     let mut columns: Vec<String> = Vec::new();
     let mut rows: BTreeMap<u32, BTreeMap<String, f64>> = BTreeMap::new();
     for topic in &topics {
-        // Read as vsph.FrameStats whatever the table declares: a channel of another schema is
-        // refused by name (a file from another tool or version), not a panic.
-        let kind = crate::log::codec::ChannelKind::Json(topics::FRAME_STATS_SCHEMA);
-        for (frame, a) in log.read(topic, &kind)? {
-            let Artifact::Json(v) = a else { continue };
-            let Some(stats) = v["stats"].as_object() else { continue };
-            let short = topic.strip_suffix("/stats").unwrap_or(topic).rsplit('/').next().unwrap_or(topic);
+        let short = topic.strip_suffix("/stats").unwrap_or(topic).rsplit('/').next().unwrap_or(topic);
+        for (frame, stats) in frame_stats(&log, topic)? {
             for (name, value) in stats {
-                let column = if topics.len() > 1 { format!("{short}.{name}") } else { name.clone() };
+                let column = if topics.len() > 1 { format!("{short}.{name}") } else { name };
                 if !columns.contains(&column) {
                     columns.push(column.clone());
                 }
-                rows.entry(frame).or_default().insert(column, value.as_f64().unwrap_or(f64::NAN));
+                rows.entry(frame).or_default().insert(column, value);
             }
         }
     }
@@ -170,6 +165,22 @@ pub fn stats_table(path: &Path, prefix: &str) -> Result<String> {
             }
         }
         out.push('\n');
+    }
+    Ok(out)
+}
+
+/// The named values of a `/…/stats` channel, per frame (in the record's order; a value that is
+/// not a number reads as NaN). Read as vsph.FrameStats whatever the file's table declares: a
+/// channel of another schema is refused by name (a file from another tool or version), not a
+/// panic.
+pub fn frame_stats(log: &LogReader, topic: &str) -> Result<BTreeMap<u32, Vec<(String, f64)>>> {
+    let kind = crate::log::codec::ChannelKind::Json(topics::FRAME_STATS_SCHEMA);
+    let mut out = BTreeMap::new();
+    for (frame, a) in log.read(topic, &kind)? {
+        let Artifact::Json(v) = a else { continue };
+        let Some(stats) = v["stats"].as_object() else { continue };
+        let values = stats.iter().map(|(name, value)| (name.clone(), value.as_f64().unwrap_or(f64::NAN))).collect();
+        out.insert(frame, values);
     }
     Ok(out)
 }

@@ -12,6 +12,7 @@ mod recon_stages;
 mod recording;
 mod render_frame;
 mod render_look;
+mod report;
 mod robustness;
 mod sph_dam_break;
 mod sph_extremes;
