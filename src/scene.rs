@@ -431,8 +431,9 @@ fn merge(base: &mut toml::Table, user: toml::Table, prefix: &str) -> Result<()> 
                 merge(b, u, &path)?
             }
             (slot @ toml::Value::Float(_), toml::Value::Integer(i)) => *slot = toml::Value::Float(i as f64),
-            // A table replaced whole may also be given by name (`sfs.light = "estimate"`).
-            (slot, value @ toml::Value::String(_)) if REPLACED_WHOLE.contains(&path.as_str()) => *slot = value,
+            // A value replaced whole may be a table or a name (`sfs.light = "estimate"`): the
+            // scene's own types check it.
+            (slot, value) if REPLACED_WHOLE.contains(&path.as_str()) => *slot = value,
             (slot, value) if slot.same_type(&value) => *slot = value,
             (slot, value) => {
                 return Err(SceneError::WrongType { key: path, value: value.to_string(), expected: slot.type_str() });

@@ -300,16 +300,53 @@ fn open_source(input: &Input, scene: &Scene) -> Result<(Selected, String)> {
 /// Frames read for `sfs.light = "estimate"`: the first of the clip (after its selection).
 pub const LIGHT_FRAMES: usize = 8;
 
-/// The light of the first [`LIGHT_FRAMES`] frames of `source`.
-fn estimate_light(mut source: Selected) -> Result<LightEstimate> {
-    let mut frames = Vec::new();
-    let mut size = (0, 0);
-    while frames.len() < LIGHT_FRAMES {
-        let Some(frame) = source.next_frame()? else { break };
-        size = (frame.image.width as usize, frame.image.height as usize);
-        frames.push(frame.image.luma());
+/// Frames read before the run for the light's estimate, handed to the run first; reading stops
+/// at the first that cannot be read (its error comes in its place, after the frames before it
+/// are recorded).
+#[derive(Default)]
+struct ReadAhead {
+    frames: std::collections::VecDeque<crate::video::SourceFrame>,
+    error: Option<crate::video::VideoError>,
+}
+
+impl ReadAhead {
+    fn read(source: &mut Selected, n: usize) -> Self {
+        let mut ahead = Self::default();
+        while ahead.frames.len() < n {
+            match source.next_frame() {
+                Ok(Some(f)) => ahead.frames.push_back(f),
+                Ok(None) => break,
+                Err(e) => {
+                    ahead.error = Some(e);
+                    break;
+                }
+            }
+        }
+        ahead
     }
-    light::estimate(&frames, size.0, size.1).context("sfs.light = \"estimate\"")
+
+    /// The light of the frames read (those of the first one's size).
+    fn estimate(&self) -> Result<LightEstimate, light::LightError> {
+        let size = self.frames.front().map_or((0, 0), |f| (f.image.width as usize, f.image.height as usize));
+        let lumas: Vec<Vec<f32>> = self
+            .frames
+            .iter()
+            .take_while(|f| (f.image.width as usize, f.image.height as usize) == size)
+            .map(|f| f.image.luma())
+            .collect();
+        light::estimate(&lumas, size.0, size.1)
+    }
+
+    /// The next frame: those read ahead, their error, then `source`'s.
+    fn next(&mut self, source: &mut Selected) -> Result<Option<crate::video::SourceFrame>, crate::video::VideoError> {
+        if let Some(f) = self.frames.pop_front() {
+            return Ok(Some(f));
+        }
+        match self.error.take() {
+            Some(e) => Err(e),
+            None => source.next_frame(),
+        }
+    }
 }
 
 /// `vsph record`: frames from `input` through the stages up to `until`, into `out`.
@@ -322,21 +359,33 @@ pub fn record(input: &Input, scene: &Scene, until: Option<&str>, out: &Output) -
     let mut scene = scene.clone();
     scene.video.fps = source.fps().unwrap_or(scene.video.fps);
     scene.validate()?;
-    // `sfs.light = "estimate"`: found from the first frames, then recorded in the scene's place.
+    // `sfs.light = "estimate"`: found from the first frames (read ahead from the run's own
+    // source, which may be a stream), then recorded in the scene's place.
+    let mut ahead = ReadAhead::default();
     let light = match scene.sfs.light.gradient() {
         Some(_) => None,
         None => {
-            let estimate = estimate_light(open_source(input, &scene)?.0)?;
-            log::info!(
-                "light estimated from {} frames: slant {:.1}° ± {:.1}, tilt {:.1}° ± {:.1}",
-                estimate.frames,
-                estimate.slant_deg,
-                estimate.slant_sd_deg,
-                estimate.tilt_deg,
-                estimate.tilt_sd_deg
-            );
-            scene.sfs.light = Light::Angles { slant_deg: estimate.slant_deg, tilt_deg: estimate.tilt_deg };
-            Some(estimate)
+            ahead = ReadAhead::read(&mut source, LIGHT_FRAMES);
+            match ahead.estimate() {
+                Ok(estimate) => {
+                    log::info!(
+                        "light estimated from {} frames: slant {:.1}° ± {:.1}, tilt {:.1}° ± {:.1}",
+                        estimate.frames,
+                        estimate.slant_deg,
+                        estimate.slant_sd_deg,
+                        estimate.tilt_deg,
+                        estimate.tilt_sd_deg
+                    );
+                    scene.sfs.light = Light::Angles { slant_deg: estimate.slant_deg, tilt_deg: estimate.tilt_deg };
+                    Some(estimate)
+                }
+                Err(e) => {
+                    // Frames too few, too small or without shading: any light reads them alike.
+                    log::info!("sfs.light = \"estimate\": {e}; using the paper's frontal light (0.01, 0.01)");
+                    scene.sfs.light = Light::Gradient { ps: 0.01, qs: 0.01 };
+                    None
+                }
+            }
         }
     };
     let fps = scene.video.fps;
@@ -358,7 +407,7 @@ pub fn record(input: &Input, scene: &Scene, until: Option<&str>, out: &Output) -
     loop {
         let result = runner.round(|r| {
             let start = Instant::now();
-            let Some(frame) = source.next_frame()? else {
+            let Some(frame) = ahead.next(&mut source)? else {
                 return Ok(false);
             };
             let k = r.frame;

@@ -151,3 +151,38 @@ fn a_recording_estimates_the_light_once_and_records_it_in_the_scene() {
     };
     assert_eq!(height(&out.path), height(&again.path));
 }
+
+/// The estimate reads its frames ahead from the run's own source, so a stream read once (a FIFO)
+/// loses none: every frame is recorded, the first eight after the estimate, and a frame that
+/// cannot be read stops the run after the frames before it, as without the estimate.
+#[test]
+fn the_estimate_reads_a_stream_once_and_records_every_frame() {
+    use std::io::Write;
+    let dir = crate::common::scratch("light-stream");
+    std::fs::write(dir.join("estimate.toml"), "[sfs]\nlight = \"estimate\"\n").unwrap();
+    let fifo = dir.join("live.y4m");
+    assert!(std::process::Command::new("mkfifo").arg(&fifo).status().unwrap().success());
+    let child = std::process::Command::new(env!("CARGO_BIN_EXE_vsph"))
+        .args(["record", "--input", "live.y4m", "--scene", "estimate.toml", "--until", "sfs", "--out", "live.mcap"])
+        .current_dir(&dir)
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let (w, h) = (16usize, 16usize);
+    // Shaded frames: a ramp along x whose slope changes from frame to frame.
+    let frame = |k: usize| {
+        let y: Vec<u8> = (0..w * h).map(|i| (100 + (i % w) * (2 + k % 3) + (i / w) % 5) as u8).collect();
+        [b"FRAME\n".to_vec(), y, vec![128; 2 * w * h]].concat()
+    };
+    let mut pipe = std::fs::OpenOptions::new().write(true).open(&fifo).unwrap();
+    pipe.write_all(format!("YUV4MPEG2 W{w} H{h} F25:1 C444\n").as_bytes()).unwrap();
+    for k in 0..11 {
+        pipe.write_all(&frame(k)).unwrap();
+    }
+    drop(pipe);
+    let out = child.wait_with_output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let log = vsph::log::reader::LogReader::open(&dir.join("live.mcap")).unwrap();
+    assert_eq!(log.raw_messages(Some(&[vsph::log::topics::VIDEO_FRAME])).unwrap().len(), 11);
+    assert!(log.has_topic(vsph::log::topics::RECON_LIGHT));
+}
