@@ -159,3 +159,96 @@ fn extreme_inputs_and_lights_give_finite_heights() {
         assert!(hf.iter().all(|v| v.is_finite()));
     }
 }
+
+/// A 2-D DFT of `v` (`w`×`h`, row-major) as separable 1-D DFTs, `sign` −1 forward, +1 inverse
+/// (unnormalised).
+fn dft2(v: &[(f64, f64)], w: usize, h: usize, sign: f64) -> Vec<(f64, f64)> {
+    let line = |input: &[(f64, f64)], n: usize| -> Vec<(f64, f64)> {
+        (0..n)
+            .map(|k| {
+                input.iter().enumerate().fold((0.0, 0.0), |(re, im), (j, &(a, b))| {
+                    let t = sign * std::f64::consts::TAU * (k * j) as f64 / n as f64;
+                    let (s, c) = t.sin_cos();
+                    (re + a * c - b * s, im + a * s + b * c)
+                })
+            })
+            .collect()
+    };
+    let rows: Vec<(f64, f64)> = (0..h).flat_map(|r| line(&v[r * w..(r + 1) * w], w)).collect();
+    let mut out = vec![(0.0, 0.0); w * h];
+    for c in 0..w {
+        let col: Vec<(f64, f64)> = (0..h).map(|r| rows[r * w + c]).collect();
+        for (r, x) in line(&col, h).into_iter().enumerate() {
+            out[r * w + c] = x;
+        }
+    }
+    out
+}
+
+/// The yardstick of the global method on waves in all directions: on a periodic frame (waves of
+/// whole cycles per frame) the linearised eq. 1 is diagonal in frequency, E − E₀ = H(k)·ẑ(k)
+/// with H = i(P_s sin k_x + Q_s sin k_y)/N for the central differences, so its least-squares
+/// solution with the method's own λ|∇z|² (Tikhonov, H*/(|H|² + λ|G|²), |G|² the Laplacian's
+/// symbol) is computed exactly. Measured: the global method r = 0.823 against that optimum's
+/// 0.973 (slant 45°, 8 waves of slope 0.15, 96×80). The gap is open: not the CG tolerance (1e-9
+/// and 20,000 iterations gave 0.822), nor the border strip alone (0.819–0.845 over the interior
+/// 8–24 px in); what remains is how the zero-flux borders hold the slow modes across the light
+/// (those only λ|∇z|² decides) over the whole frame, and the coarse-to-fine linearisation.
+/// Run with `--nocapture`.
+#[test]
+fn the_global_method_against_its_own_least_squares_optimum_on_waves_in_all_directions() {
+    let (w, h) = (96usize, 80usize);
+    let mut rng = vsph::synth::Rng::new(17);
+    let waves: Vec<vsph::synth::waves::Wave> = (0..8)
+        .map(|_| {
+            let (m, n) = (rng.uniform(-5.0, 5.0).round(), rng.uniform(-4.0, 4.0).round());
+            let (m, n) = if m == 0.0 && n == 0.0 { (1.0, 1.0) } else { (m, n) };
+            let (kx, ky) = (std::f64::consts::TAU * m / w as f64, std::f64::consts::TAU * n / h as f64);
+            let k = (kx * kx + ky * ky).sqrt();
+            vsph::synth::waves::Wave {
+                amplitude: 0.15 / k,
+                wavelength: std::f64::consts::TAU / k,
+                direction: ky.atan2(kx),
+                phase: rng.uniform(0.0, std::f64::consts::TAU),
+            }
+        })
+        .collect();
+    let mut spec = SynthSpec::preset(Preset::Waves);
+    (spec.width, spec.height) = (w as u32, h as u32);
+    spec.waves = WaveField { waves, depth: 60.0, gravity: DEFAULT_GRAVITY_PX };
+    spec.light = LightGradient::from_angles(45f64.to_radians(), 20f64.to_radians());
+    let frame = spec.render(0);
+    let e = frame.image.luma();
+    let truth: Vec<f64> = frame.height.planes[0].iter().map(|&v| f64::from(v)).collect();
+    let p = params(Method::Global, spec.light);
+    let (z, _) = height_field(&e, w, h, &p);
+    let r_global = pearson(&z.iter().map(|&v| f64::from(v)).collect::<Vec<_>>(), &truth);
+    // The frequency-domain solutions.
+    let mean = e.iter().map(|&v| f64::from(v)).sum::<f64>() / (w * h) as f64;
+    let e_hat = dft2(&e.iter().map(|&v| (f64::from(v) - mean, 0.0)).collect::<Vec<_>>(), w, h, -1.0);
+    let norm = spec.light.norm();
+    let solve = |gain: &dyn Fn(f64, f64) -> f64| -> f64 {
+        let z_hat: Vec<(f64, f64)> = (0..w * h)
+            .map(|i| {
+                let (kx, ky) = (
+                    std::f64::consts::TAU * (i % w) as f64 / w as f64,
+                    std::f64::consts::TAU * (i / w) as f64 / h as f64,
+                );
+                let hk = (spec.light.ps * kx.sin() + spec.light.qs * ky.sin()) / norm; // H = i·hk
+                let g = gain(hk, 4.0 * ((kx / 2.0).sin().powi(2) + (ky / 2.0).sin().powi(2)));
+                // ẑ = conj(H)·g·Ê = −i·hk·g·Ê
+                let (a, b) = e_hat[i];
+                (hk * g * b, -hk * g * a)
+            })
+            .collect();
+        let z: Vec<f64> = dft2(&z_hat, w, h, 1.0).into_iter().map(|c| c.0).collect();
+        pearson(&z, &truth)
+    };
+    let r_tikhonov = solve(&|hk, g2| 1.0 / (hk * hk + p.lambda * g2).max(1e-300));
+    eprintln!(
+        "waves in all directions, slant 45: global r = {r_global:.3}, its least-squares optimum (λ = {}) r = {r_tikhonov:.3}",
+        p.lambda
+    );
+    assert!(r_tikhonov > 0.95, "the optimum recovers the waves: {r_tikhonov}");
+    assert!(r_global > 0.78 && r_global < r_tikhonov, "the global method {r_global} against its optimum {r_tikhonov}");
+}
