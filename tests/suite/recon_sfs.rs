@@ -190,11 +190,13 @@ fn dft2(v: &[(f64, f64)], w: usize, h: usize, sign: f64) -> Vec<(f64, f64)> {
 /// with H = i(P_s sin k_x + Q_s sin k_y)/N for the central differences, so its least-squares
 /// solution with the method's own λ|∇z|² (Tikhonov, H*/(|H|² + λ|G|²), |G|² the Laplacian's
 /// symbol) is computed exactly. Measured: the global method r = 0.823 against that optimum's
-/// 0.973 (slant 45°, 8 waves of slope 0.15, 96×80). The gap is open: not the CG tolerance (1e-9
-/// and 20,000 iterations gave 0.822), nor the border strip alone (0.819–0.845 over the interior
-/// 8–24 px in); what remains is how the zero-flux borders hold the slow modes across the light
-/// (those only λ|∇z|² decides) over the whole frame, and the coarse-to-fine linearisation.
-/// Run with `--nocapture`.
+/// 0.973 (slant 45°, 8 waves of slope 0.15, 96×80). The gap is the frame's borders, not the
+/// solver: the same linearised problem solved on the frame alone to convergence (no pyramid,
+/// zero-flux borders, CG to 1e-8) gave 0.793, below the method's 0.822 (its Gauss–Newton steps
+/// on the full eq. 1 gain), and the CG tolerance does not matter (1e-9 and 20,000 iterations:
+/// 0.822); the periodic solution knows the wrap-around, which no frame of real water has, and
+/// the slow modes across the light (those only λ|∇z|² decides) are held by the borders over
+/// the whole frame (0.819–0.845 over the interior 8–24 px in; measured). Run with `--nocapture`.
 #[test]
 fn the_global_method_against_its_own_least_squares_optimum_on_waves_in_all_directions() {
     let (w, h) = (96usize, 80usize);
