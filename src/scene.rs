@@ -690,7 +690,7 @@ mod tests {
     fn default_scene_is_complete_and_valid() {
         let s = Scene::default();
         assert_eq!(s.sph.dt, 0.001);
-        assert_eq!(s.sfs.light.gradient(), Some((0.01, 0.01)));
+        assert_eq!(s.sfs.light, Light::Named(LightName::Estimate));
         assert_eq!(s.clean.k, 30);
         // The printed complete scene reads back to the same scene.
         assert_eq!(Scene::from_toml_str(&s.to_toml()).unwrap(), s);

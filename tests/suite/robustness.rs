@@ -228,8 +228,10 @@ fn interrupted_recording_keeps_its_frames(signal: &str) {
     let dir = scratch(&format!("interrupt_{signal}"));
     let fifo = dir.join("live.y4m");
     assert!(std::process::Command::new("mkfifo").arg(&fifo).status().unwrap().success());
+    // A given light: the default's estimate reads 8 frames before it records the first.
+    std::fs::write(dir.join("lit.toml"), "[sfs]\nlight = { ps = 0.01, qs = 0.01 }\n").unwrap();
     let child = std::process::Command::new(env!("CARGO_BIN_EXE_vsph"))
-        .args(["record", "--input", "live.y4m", "--out", "live.mcap"])
+        .args(["record", "--input", "live.y4m", "--scene", "lit.toml", "--out", "live.mcap"])
         .current_dir(&dir)
         .stderr(std::process::Stdio::piped())
         .spawn()
