@@ -90,3 +90,10 @@ pub fn centred_rms_difference(a: &[f32], b: &[f32]) -> f64 {
     let (ma, mb) = (mean(a), mean(b));
     rms(a.iter().zip(b).map(|(&x, &y)| f64::from(x) - ma - f64::from(y) + mb))
 }
+
+/// The default scene's `[sfs]` under the paper's light (the default's is estimated by `record`).
+pub fn lit_default_sfs() -> vsph::scene::Sfs {
+    let mut s = vsph::scene::Scene::default().sfs;
+    s.light = vsph::scene::Light::Gradient { ps: 0.01, qs: 0.01 };
+    s
+}

@@ -39,7 +39,8 @@ fn wrapped(a: f64, b: f64) -> f64 {
 
 /// The global SFS's Pearson r with the truth on frame 0 under `light`.
 fn height_r(spec: &SynthSpec, light: LightGradient) -> f64 {
-    let mut p: SfsParams = vsph::stages::recon::sfs_params(&lit_default_sfs()).expect("a light is given");
+    let mut p: SfsParams =
+        vsph::stages::recon::sfs_params(&crate::common::lit_default_sfs()).expect("a light is given");
     (p.method, p.light) = (Method::Global, light);
     let f = spec.render(0);
     let (h, _) = height_field(&f.image.luma(), SIZE.0 as usize, SIZE.1 as usize, &p);
@@ -185,11 +186,4 @@ fn the_estimate_reads_a_stream_once_and_records_every_frame() {
     let log = vsph::log::reader::LogReader::open(&dir.join("live.mcap")).unwrap();
     assert_eq!(log.raw_messages(Some(&[vsph::log::topics::VIDEO_FRAME])).unwrap().len(), 11);
     assert!(log.has_topic(vsph::log::topics::RECON_LIGHT));
-}
-
-/// The default scene's `[sfs]` under the paper's light (the default's is estimated by `record`).
-fn lit_default_sfs() -> vsph::scene::Sfs {
-    let mut s = Scene::default().sfs;
-    s.light = vsph::scene::Light::Gradient { ps: 0.01, qs: 0.01 };
-    s
 }

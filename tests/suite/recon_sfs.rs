@@ -4,13 +4,12 @@
 
 use vsph::recon::remap::pearson;
 use vsph::recon::sfs::{Method, SfsParams, height_field, photometric_error, tsai_shah};
-use vsph::scene::Scene;
 use vsph::shading::{LightGradient, reflectance};
 use vsph::synth::waves::{WaveField, WaveMix};
 use vsph::synth::{DEFAULT_GRAVITY_PX, Preset, SynthSpec};
 
 fn params(method: Method, light: LightGradient) -> SfsParams {
-    let mut p = vsph::stages::recon::sfs_params(&lit_default_sfs()).expect("a light is given");
+    let mut p = vsph::stages::recon::sfs_params(&crate::common::lit_default_sfs()).expect("a light is given");
     p.method = method;
     p.light = light;
     p
@@ -253,11 +252,4 @@ fn the_global_method_against_its_own_least_squares_optimum_on_waves_in_all_direc
     );
     assert!(r_tikhonov > 0.95, "the optimum recovers the waves: {r_tikhonov}");
     assert!(r_global > 0.78 && r_global < r_tikhonov, "the global method {r_global} against its optimum {r_tikhonov}");
-}
-
-/// The default scene's `[sfs]` under the paper's light (the default's is estimated by `record`).
-fn lit_default_sfs() -> vsph::scene::Sfs {
-    let mut s = Scene::default().sfs;
-    s.light = vsph::scene::Light::Gradient { ps: 0.01, qs: 0.01 };
-    s
 }
