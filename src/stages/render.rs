@@ -80,18 +80,24 @@ impl Stage for RenderStage {
         }
         if topic == VIDEO_FRAME {
             let Artifact::Image(image) = artifact else { return Err(StageError::wrong_kind(topic, "an image")) };
-            if self.projected {
-                self.pending.entry(frame).or_default().frame = Some(Projection::new(image));
+            if !self.projected {
+                return Ok(());
             }
-            return Ok(());
-        }
-        let Artifact::Mesh(m) = artifact else { return Err(StageError::wrong_kind(topic, "a mesh")) };
-        let entry = self.pending.entry(frame).or_default();
-        if topic == MESH_FLUID {
-            entry.fluid = Some(m.clone());
+            self.pending.entry(frame).or_default().frame = Some(Projection::new(image));
         } else {
-            entry.solids.push(m.clone());
+            let Artifact::Mesh(m) = artifact else { return Err(StageError::wrong_kind(topic, "a mesh")) };
+            let entry = self.pending.entry(frame).or_default();
+            if topic == MESH_FLUID {
+                entry.fluid = Some(m.clone());
+            } else {
+                entry.solids.push(m.clone());
+            }
+            // Frames before this mesh's that never got theirs (the simulation's skipped first
+            // frame, with correction) are not waited for.
+            self.pending.retain(|&k, p| k >= frame || p.fluid.is_some());
         }
+        // Drawn once all of it is in, whichever piece came last.
+        let entry = &self.pending[&frame];
         let complete = entry.fluid.is_some() && entry.solids.len() == self.solids;
         if complete && (entry.frame.is_some() || !self.projected) {
             let mut p = self.pending.remove(&frame).expect("present");
@@ -99,8 +105,49 @@ impl Stage for RenderStage {
             let image = self.draw(frame, &p)?;
             out.push(RENDER_FRAME, frame, Artifact::Image(image));
         }
-        // Frames the simulation skipped (its first, with correction) are not waited for.
-        self.pending.retain(|&k, p| k >= frame || p.fluid.is_some());
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn run_info() -> Artifact {
+        let info = RunInfo {
+            vsph_version: "test".into(),
+            input: "test".into(),
+            fps: 25.0,
+            width: 16,
+            height: 12,
+            stages: Vec::new(),
+            scene_toml: String::new(),
+        };
+        Artifact::Json(serde_json::to_value(info).unwrap())
+    }
+
+    fn plane() -> TriMesh {
+        let vertices = vec![[0.0, 0.0, 5.0], [15.0, 0.0, 5.0], [15.0, 11.0, 5.0], [0.0, 11.0, 5.0]];
+        TriMesh { name: "fluid".into(), vertices, triangles: vec![[0, 1, 2], [0, 2, 3]], color: [0.1, 0.3, 0.6, 1.0] }
+    }
+
+    /// A frame is drawn once its mesh and its video frame are both in, whichever came last,
+    /// and only then.
+    #[test]
+    fn a_frame_is_drawn_when_its_last_piece_arrives() {
+        let frame = Artifact::Image(crate::artifact::RgbImage::from_grey(16, 12, &[90; 192]));
+        for video_first in [true, false] {
+            let mut stage = RenderStage::new(&Scene::default());
+            let mut out = Outbox::default();
+            stage.on_message(RUN_INFO, 0, &run_info(), &mut out).unwrap();
+            let pieces = [(VIDEO_FRAME, frame.clone()), (MESH_FLUID, Artifact::Mesh(plane()))];
+            let order: Vec<_> = if video_first { pieces.to_vec() } else { pieces.iter().rev().cloned().collect() };
+            stage.on_message(order[0].0, 3, &order[0].1, &mut out).unwrap();
+            assert!(out.messages.is_empty(), "nothing before both pieces are in");
+            stage.on_message(order[1].0, 3, &order[1].1, &mut out).unwrap();
+            assert_eq!(out.messages.len(), 1);
+            assert_eq!((out.messages[0].0.as_str(), out.messages[0].1), (RENDER_FRAME, 3));
+            assert!(stage.pending.is_empty());
+        }
     }
 }
