@@ -517,10 +517,10 @@ impl Scene {
         let vo = &self.volume;
         c.positive("volume.radius", vo.radius);
         c.positive("volume.bed_depth", vo.bed_depth);
-        c.at_least("volume.smoothing_radius", vo.smoothing_radius, 0.0);
+        c.range("volume.smoothing_radius", vo.smoothing_radius, 0.0, 1e4);
         let p = &self.sph;
         c.positive("sph.rest_density", p.rest_density);
-        c.positive("sph.support_factor", p.support_factor);
+        c.range("sph.support_factor", p.support_factor, 1e-3, 8.0);
         c.positive("sph.dt", p.dt);
         c.positive("sph.speed_of_sound", p.speed_of_sound);
         c.at_least("sph.gamma", p.gamma, 1.0);
@@ -533,6 +533,7 @@ impl Scene {
         c.positive("sph.max_speed", p.max_speed);
         c.range("sph.contact_beta", p.contact_beta, 0.0, 1.0);
         c.range("sph.contact_distance", p.contact_distance, 0.0, 2.0);
+        self.check_substeps(&mut c);
         if self.video.fps.is_finite() && p.dt.is_finite() && p.dt > 1.0 / self.video.fps {
             c.fail(SceneError::out_of_range(
                 "sph.dt",
@@ -554,7 +555,7 @@ impl Scene {
         c.at_least("correct.velocity_relaxation", co.velocity_relaxation, 1.0);
         c.at_least("correct.taper", co.taper, 0.0);
         let m = &self.mesh;
-        c.positive("mesh.cell_size", m.cell_size);
+        c.range("mesh.cell_size", m.cell_size, 1e-3, 1e4);
         c.range("mesh.iso", m.iso, 1e-6, 1e6);
         c.positive("mesh.smoothing_length", m.smoothing_length);
         let r = &self.render;
@@ -633,6 +634,40 @@ impl Scene {
             }
         }
         c.finish()
+    }
+}
+
+/// The most SPH substeps a video frame may take: more is a run that would not end (at
+/// `sph.speed_of_sound = 1e9` the acoustic bound asks 16.7 million a frame).
+pub const MAX_SUBSTEPS: f64 = 20_000.0;
+
+impl Scene {
+    /// Refuses settings whose time-step bounds at rest ask more than [`MAX_SUBSTEPS`] substeps a
+    /// frame, naming the key that sets the tightest bound: the acoustic 0.4·h/c_s, the viscous
+    /// 0.125·h²/ν and the force 0.25·√(h/|g|) (references.md), h the kernel support.
+    fn check_substeps(&self, c: &mut Checks) {
+        let p = &self.sph;
+        let h = p.support_factor * 2.0 * self.volume.radius;
+        let g = p.gravity.iter().map(|g| g * g).sum::<f64>().sqrt() / self.video.metres_per_pixel;
+        let bounds = [
+            ("sph.dt", p.dt),
+            ("sph.speed_of_sound", 0.4 * h / p.speed_of_sound),
+            ("sph.viscosity", if p.viscosity > 0.0 { 0.125 * h * h / p.viscosity } else { f64::INFINITY }),
+            ("sph.gravity", if g > 0.0 { 0.25 * (h / g).sqrt() } else { f64::INFINITY }),
+        ];
+        let Some(&(key, step)) = bounds.iter().filter(|b| b.1.is_finite()).min_by(|a, b| a.1.total_cmp(&b.1)) else {
+            return;
+        };
+        let substeps = 1.0 / (self.video.fps * step);
+        if substeps.is_finite() && substeps > MAX_SUBSTEPS && step > 0.0 {
+            c.inconsistent(
+                key,
+                format!(
+                    "asks {substeps:.0} substeps a frame (a time step of {step:.3e} s at {} fps); at most {MAX_SUBSTEPS}",
+                    self.video.fps
+                ),
+            );
+        }
     }
 }
 
@@ -729,6 +764,30 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("unknown field `colour`"), "{e}");
+    }
+
+    /// Time-step bounds that would ask more substeps a frame than a run can take are refused
+    /// naming the key (at 1e9 each of these ran for effectively ever: found by a probe of every
+    /// key at 0, −1, 1e9 and NaN), and the defaults' 40 substeps pass.
+    #[test]
+    fn settings_asking_endless_substeps_are_refused_by_name() {
+        for (toml, key) in [
+            ("[sph]\nspeed_of_sound = 1e9\n", "sph.speed_of_sound"),
+            ("[sph]\nviscosity = 1e9\n", "sph.viscosity"),
+            ("[sph]\ngravity = [1e9, 1e9, 1e9]\n", "sph.gravity"),
+            ("[sph]\ndt = 1e-9\n", "sph.dt"),
+        ] {
+            let e = Scene::from_toml_str(toml).unwrap_err().to_string();
+            assert!(e.starts_with(key) && e.contains("substeps a frame"), "{toml}: {e}");
+        }
+        for (toml, key) in [
+            ("[sph]\nsupport_factor = 1e9\n", "sph.support_factor"),
+            ("[volume]\nsmoothing_radius = 1e9\n", "volume.smoothing_radius"),
+            ("[mesh]\ncell_size = 1e9\n", "mesh.cell_size"),
+        ] {
+            assert!(Scene::from_toml_str(toml).unwrap_err().to_string().starts_with(key), "{toml}");
+        }
+        assert!(Scene::from_toml_str("[sph]\nspeed_of_sound = 20000.0\n").is_ok(), "400 substeps a frame are fine");
     }
 
     /// Scenes a hostile run got past validation: a NaN eye, an eye on the target (every frame

@@ -14,6 +14,7 @@ mod render_frame;
 mod render_look;
 mod report;
 mod robustness;
+mod scene_extremes;
 mod sph_dam_break;
 mod sph_extremes;
 mod sph_fluid;
