@@ -325,8 +325,9 @@ impl ReadAhead {
         ahead
     }
 
-    /// The light of the frames read (those of the first one's size).
-    fn estimate(&self) -> Result<LightEstimate, light::LightError> {
+    /// The light of the frames read (those of the first one's size), the half turn solved with
+    /// the scene's own `[sfs]` settings.
+    fn estimate(&self, scene: &Scene) -> Result<LightEstimate, light::LightError> {
         let size = self.frames.front().map_or((0, 0), |f| (f.image.width as usize, f.image.height as usize));
         let lumas: Vec<Vec<f32>> = self
             .frames
@@ -334,7 +335,10 @@ impl ReadAhead {
             .take_while(|f| (f.image.width as usize, f.image.height as usize) == size)
             .map(|f| f.image.luma())
             .collect();
-        light::estimate(&lumas, size.0, size.1)
+        let mut lit = scene.sfs.clone();
+        lit.light = Light::Gradient { ps: 0.01, qs: 0.01 }; // replaced by the estimate's own
+        let sfs = stage::recon::sfs_params(&lit).expect("a light is given");
+        light::estimate(&lumas, size.0, size.1, &sfs)
     }
 
     /// The next frame: those read ahead, their error, then `source`'s.
@@ -366,7 +370,7 @@ pub fn record(input: &Input, scene: &Scene, until: Option<&str>, out: &Output) -
         Some(_) => None,
         None => {
             ahead = ReadAhead::read(&mut source, LIGHT_FRAMES);
-            match ahead.estimate() {
+            match ahead.estimate(&scene) {
                 Ok(estimate) => {
                     log::info!(
                         "light estimated from {} frames: slant {:.1}° ± {:.1}, tilt {:.1}° ± {:.1}",

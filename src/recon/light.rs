@@ -193,24 +193,10 @@ fn skewness(z: &[f32]) -> f64 {
 /// Frames whose Tsai–Shah heights decide the half turn (each a full SFS solve).
 const SIGN_FRAMES: usize = 4;
 
-/// The SFS settings of the sign's solves: the scene's Tsai–Shah defaults under (slant, tilt) [rad].
-fn params(slant: f64, tilt: f64) -> SfsParams {
-    SfsParams {
-        method: Method::TsaiShah,
-        light: LightGradient::from_angles(slant, tilt),
-        iterations: 2,
-        s0: 0.01,
-        wn: 1e-8,
-        z0: 0.0,
-        remove_drift: true,
-        lambda: 0.05,
-        gauss_newton: 0,
-    }
-}
-
 /// The light of grey frames `frames` (values in [0, 1], row-major `w`×`h`, as the SFS reads
-/// them).
-pub fn estimate(frames: &[Vec<f32>], w: usize, h: usize) -> Result<LightEstimate, LightError> {
+/// them); `sfs` holds the run's Tsai–Shah settings, with which the half turn's heights are
+/// solved (its method and light are replaced).
+pub fn estimate(frames: &[Vec<f32>], w: usize, h: usize, sfs: &SfsParams) -> Result<LightEstimate, LightError> {
     if frames.is_empty() {
         return Err(LightError::NoFrames);
     }
@@ -247,7 +233,7 @@ pub fn estimate(frames: &[Vec<f32>], w: usize, h: usize) -> Result<LightEstimate
     let tilt_sd = 0.5 * (-2.0 * resultant.ln()).sqrt() / n.sqrt();
     // The half turn: the tilt whose heights have crests sharper than troughs.
     let sample = &frames[..frames.len().min(SIGN_FRAMES)];
-    let params = params(slant, axis);
+    let params = SfsParams { method: Method::TsaiShah, light: LightGradient::from_angles(slant, axis), ..*sfs };
     let skew =
         sample.iter().map(|e| skewness(&sfs::height_field(e, w, h, &params).0)).sum::<f64>() / sample.len() as f64;
     let (tilt, height_skewness) = if skew >= 0.0 { (axis, skew) } else { (axis + std::f64::consts::PI, -skew) };
@@ -300,6 +286,18 @@ mod tests {
 
     #[test]
     fn flat_and_misshapen_input_is_refused_by_name() {
+        let sfs = SfsParams {
+            method: Method::TsaiShah,
+            light: LightGradient { ps: 0.01, qs: 0.01 },
+            iterations: 2,
+            s0: 0.01,
+            wn: 1e-8,
+            z0: 0.0,
+            remove_drift: true,
+            lambda: 0.05,
+            gauss_newton: 0,
+        };
+        let estimate = |f: &[Vec<f32>], w, h| estimate(f, w, h, &sfs);
         assert_eq!(estimate(&[], 16, 16), Err(LightError::NoFrames));
         assert!(matches!(estimate(&[vec![0.5; 256]], 16, 16), Err(LightError::NoShading { .. })));
         assert!(matches!(estimate(&[vec![0.5; 255]], 16, 16), Err(LightError::WrongSize { frame: 0, got: 255, .. })));

@@ -31,6 +31,11 @@ fn clip(seed: u64, slant: f64, tilt: f64) -> SynthSpec {
     spec
 }
 
+/// The default scene's SFS settings (the estimate replaces their light).
+fn sfs_settings() -> SfsParams {
+    vsph::stages::recon::sfs_params(&crate::common::lit_default_sfs()).expect("a light is given")
+}
+
 /// Angle a − b wrapped into (−180, 180].
 fn wrapped(a: f64, b: f64) -> f64 {
     let d = (a - b).rem_euclid(360.0);
@@ -58,7 +63,7 @@ fn the_light_of_synthetic_waves_is_found_within_a_few_degrees_up_to_a_half_turn(
         for (j, tilt) in (0..8).map(|j| 45.0 * f64::from(j)).enumerate() {
             let spec = clip(1 + (8 * k + j) as u64, slant, tilt);
             let frames: Vec<Vec<f32>> = (0..FRAMES).map(|f| spec.render(f).image.luma()).collect();
-            let e = estimate(&frames, SIZE.0 as usize, SIZE.1 as usize).expect("shaded frames");
+            let e = estimate(&frames, SIZE.0 as usize, SIZE.1 as usize, &sfs_settings()).expect("shaded frames");
             let d_slant = e.slant_deg - slant;
             let d_tilt = wrapped(e.tilt_deg, tilt);
             // The axis error: the tilt up to the half turn eq. 1 cannot tell.
@@ -112,7 +117,7 @@ fn one_wave_train_shows_in_the_anisotropy() {
         DEFAULT_GRAVITY_PX,
     );
     let frames: Vec<Vec<f32>> = (0..FRAMES).map(|f| spec.render(f).image.luma()).collect();
-    let e = estimate(&frames, SIZE.0 as usize, SIZE.1 as usize).unwrap();
+    let e = estimate(&frames, SIZE.0 as usize, SIZE.1 as usize, &sfs_settings()).unwrap();
     assert!(e.anisotropy > 20.0, "{e:?}");
     // The axis is the waves' (0°), not the light's (60°).
     assert!(wrapped(e.tilt_deg, 0.0).abs().min(wrapped(e.tilt_deg, 180.0).abs()) < 5.0, "{e:?}");
