@@ -95,6 +95,9 @@ pub enum ParticleKind {
     Fluid = 0,
     Solid = 1,
     Splash = 2,
+    /// Water that follows the video's volume instead of the simulation (`sph.region = "solids"`
+    /// beyond the simulated region).
+    Video = 3,
 }
 
 impl ParticleKind {
@@ -103,6 +106,7 @@ impl ParticleKind {
             0 => Some(Self::Fluid),
             1 => Some(Self::Solid),
             2 => Some(Self::Splash),
+            3 => Some(Self::Video),
             _ => None,
         }
     }

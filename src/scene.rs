@@ -267,6 +267,18 @@ pub struct Sph {
     pub contact_distance: f64,
     pub on_cfl_violation: OnCflViolation,
     pub max_speed: f64,
+    /// Which water SPH simulates: all of it, or only the water near the solids.
+    pub region: SphRegion,
+    /// `region = "solids"`: columns within this of a solid's footprint are simulated [h].
+    pub region_margin: f64,
+}
+
+/// `sph.region`: the water the SPH simulates ([`crate::sim::region`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SphRegion {
+    All,
+    Solids,
 }
 
 /// `[correct]`: paper §5.3.
@@ -443,6 +455,20 @@ fn merge(base: &mut toml::Table, user: toml::Table, prefix: &str) -> Result<()> 
     Ok(())
 }
 
+/// The scene of the TOML `text` laid over `base`, validated.
+fn laid_over(mut base: toml::Table, text: &str) -> Result<Scene> {
+    let user: toml::Table = text.parse().map_err(|e: toml::de::Error| {
+        SceneError::Syntax(e.to_string().lines().next().unwrap_or("invalid TOML").trim().to_string())
+    })?;
+    merge(&mut base, user, "")?;
+    let scene: Scene = serde_path_to_error::deserialize(toml::Value::Table(base)).map_err(|e| {
+        let key = e.path().to_string();
+        SceneError::Unreadable { key, message: e.into_inner().message().to_string() }
+    })?;
+    scene.validate()?;
+    Ok(scene)
+}
+
 impl Default for Scene {
     fn default() -> Self {
         Scene::from_toml_str("").expect("the default scene is valid")
@@ -457,18 +483,13 @@ impl Scene {
 
     /// Parses a scene from TOML laid over the defaults, and validates it.
     pub fn from_toml_str(text: &str) -> Result<Self> {
-        let mut base: toml::Table = DEFAULT_SCENE_TOML.parse().expect("default scene parses");
-        let user: toml::Table = text.parse().map_err(|e: toml::de::Error| {
-            SceneError::Syntax(e.to_string().lines().next().unwrap_or("invalid TOML").trim().to_string())
-        })?;
-        merge(&mut base, user, "")?;
-        let de = toml::Value::Table(base);
-        let scene: Scene = serde_path_to_error::deserialize(de).map_err(|e| {
-            let key = e.path().to_string();
-            SceneError::Unreadable { key, message: e.into_inner().message().to_string() }
-        })?;
-        scene.validate()?;
-        Ok(scene)
+        laid_over(DEFAULT_SCENE_TOML.parse().expect("default scene parses"), text)
+    }
+
+    /// This scene with the TOML `text` laid over it key by key (as a file is laid over the
+    /// defaults), validated.
+    pub fn overlaid(&self, text: &str) -> Result<Self> {
+        laid_over(self.to_toml().parse().expect("a scene's TOML parses"), text)
     }
 
     /// Reads and validates a scene file.
@@ -533,6 +554,13 @@ impl Scene {
         c.positive("sph.max_speed", p.max_speed);
         c.range("sph.contact_beta", p.contact_beta, 0.0, 1.0);
         c.range("sph.contact_distance", p.contact_distance, 0.0, 2.0);
+        c.range("sph.region_margin", p.region_margin, 1.0, 1e3);
+        if p.region == SphRegion::Solids && self.correct.enabled && self.correct.mode == CorrectMode::Replace {
+            c.inconsistent(
+                "sph.region",
+                "\"solids\" runs with correct.mode = \"nudge\" or correction off (\"replace\" replaces the whole state)",
+            );
+        }
         self.check_substeps(&mut c);
         if self.video.fps.is_finite() && p.dt.is_finite() && p.dt > 1.0 / self.video.fps {
             c.fail(SceneError::out_of_range(

@@ -54,20 +54,29 @@ pub fn pipeline(
     warmup: u32,
     work: &Path,
 ) -> Result<PipelineReport> {
+    let out = PathBuf::from(work).join("bench-pipeline.mcap");
+    record_timed(clip, scene, size, frames + warmup, &out)?;
+    let report = read_report(&out, warmup..warmup + frames);
+    let _ = std::fs::remove_file(&out);
+    report
+}
+
+/// Records `frames` frames of `clip` (synthetic waves of `size`, lit by their own light, if
+/// `None`) with `scene`, a floating box added when it has none, and timings, to `out`.
+pub fn record_timed(clip: Option<&Path>, scene: &Scene, size: (u32, u32), frames: u32, out: &Path) -> Result<()> {
     let mut scene = scene.clone();
     scene.video.first_frame = 0;
-    scene.video.frame_count = frames + warmup;
+    scene.video.frame_count = frames;
     let input = match clip {
         Some(path) => Input::Path { path: path.to_path_buf(), topic: None },
         None => {
             let mut spec = SynthSpec::preset(Preset::Waves);
-            (spec.width, spec.height, spec.frames) = (size.0, size.1, frames + warmup);
+            (spec.width, spec.height, spec.frames) = (size.0, size.1, frames);
             scene.sfs.light = crate::synth::scene_light(&spec);
             Input::Synth(spec)
         }
     };
-    let out = PathBuf::from(work).join("bench-pipeline.mcap");
-    let output = Output { path: out.clone(), mirror: None, timing: true, progress: true };
+    let output = Output { path: out.to_path_buf(), timing: true, progress: true, ..Output::default() };
     if scene.solids.is_empty() {
         // The frame size is known once the clip is open; a synthetic one has it already.
         let (w, h) = match &input {
@@ -81,9 +90,7 @@ pub fn pipeline(
         scene.solids.push(pipeline::floating_box((w, h), [side, side, 0.6 * side]));
     }
     pipeline::record(&input, &scene, None, &output).context("the benchmarked run")?;
-    let report = read_report(&out, warmup..warmup + frames);
-    let _ = std::fs::remove_file(&out);
-    report
+    Ok(())
 }
 
 /// One `/run/timing` record: frame, milliseconds, calls.
@@ -91,7 +98,7 @@ type FrameTime = (u32, f64, f64);
 
 /// Per-stage medians of `/run/timing` over the rounds `timed` (the end-of-input round, where
 /// the lagging stages flush, is not one), stages in pipeline order.
-fn read_report(path: &Path, timed: std::ops::Range<u32>) -> Result<PipelineReport> {
+pub fn read_report(path: &Path, timed: std::ops::Range<u32>) -> Result<PipelineReport> {
     let log = LogReader::open(path)?;
     let info = log.run_info()?;
     let kind = topics::kind_of(RUN_TIMING).expect("a declared channel");

@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 use anyhow::Result;
 use clap::Args;
 
+use vsph::log::keep::Keep;
 use vsph::log::mirror::MirrorTarget;
 use vsph::pipeline::Output;
 use vsph::scene::Scene;
@@ -25,9 +26,16 @@ pub fn write_stdout(args: std::fmt::Arguments) {
     }
 }
 
-/// The Rerun mirror and timing options of `record` and `replay`.
+/// The Rerun mirror, timing and keep options of `record` and `replay`.
 #[derive(Args)]
 pub struct MirrorArgs {
+    /// Leave these channels out of the file (comma-separated topics; `/sph/solid/` or
+    /// `/mesh/solid/` for every solid's); `vsph replay --from STAGE` regenerates them exactly.
+    #[arg(long, value_name = "TOPIC,...", value_delimiter = ',')]
+    drop: Vec<String>,
+    /// Keep the heavy channels (point clouds and meshes) only at every N-th frame.
+    #[arg(long, value_name = "N", default_value_t = 1)]
+    heavy_every: u32,
     /// Mirror everything to a Rerun .rrd file.
     #[arg(long, value_name = "FILE.rrd")]
     rerun: Option<PathBuf>,
@@ -53,7 +61,8 @@ impl MirrorArgs {
         let mut chosen = targets.into_iter().flatten();
         let mirror = chosen.next();
         anyhow::ensure!(chosen.next().is_none(), "choose one of --rerun, --rerun-connect, --rerun-spawn");
-        Ok(Output { path, mirror, timing: self.timing, progress: true })
+        let keep = Keep::new(&self.drop, self.heavy_every)?;
+        Ok(Output { path, mirror, timing: self.timing, progress: true, keep })
     }
 }
 

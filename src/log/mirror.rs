@@ -89,6 +89,7 @@ mod imp {
             ParticleKind::Fluid => rerun::Color::from_rgb(40, 120, 230),
             ParticleKind::Solid => rerun::Color::from_rgb(240, 140, 40),
             ParticleKind::Splash => rerun::Color::from_rgb(235, 240, 250),
+            ParticleKind::Video => rerun::Color::from_rgb(110, 150, 190),
         }
     }
 

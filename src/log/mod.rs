@@ -5,6 +5,7 @@ pub mod codec;
 pub mod diff;
 pub mod error;
 pub mod inspect;
+pub mod keep;
 pub mod mirror;
 pub mod reader;
 pub mod recorder;

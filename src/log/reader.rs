@@ -279,6 +279,14 @@ impl LogReader {
         }
     }
 
+    /// The channels the recording left out at some frames ([`super::keep::Keep`]), from its
+    /// status record (`partial`, comma-separated); none for a recording that holds everything.
+    pub fn partial_channels(&self) -> Result<Vec<String>> {
+        let status = self.status()?.unwrap_or_default();
+        let listed = status.get("partial").map_or("", String::as_str);
+        Ok(listed.split(',').filter(|t| !t.is_empty()).map(str::to_string).collect())
+    }
+
     /// The run's `/run/info` record.
     pub fn run_info(&self) -> Result<RunInfo> {
         let kind = super::topics::kind_of(RUN_INFO).expect("known topic");

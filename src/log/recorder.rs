@@ -54,6 +54,8 @@ pub struct Recorder {
     partial: PathBuf,
     fps: f64,
     channels: BTreeMap<String, (u16, Option<ChannelKind>)>,
+    /// Topics with a message left out of the file (see [`Recorder::leave_out`]).
+    left_out: std::collections::BTreeSet<String>,
     pending: Vec<Pending>,
     mirror: Option<Mirror>,
     record_timing: bool,
@@ -85,6 +87,7 @@ impl Recorder {
             partial,
             fps,
             channels: BTreeMap::new(),
+            left_out: Default::default(),
             pending: Vec::new(),
             mirror,
             record_timing: false,
@@ -243,15 +246,25 @@ impl Recorder {
         Ok(Some(self.partial.clone()))
     }
 
+    /// Notes that a message on `topic` was left out of the file (listed in the status record as
+    /// `partial`, for replay: [`super::keep::Keep`]).
+    pub fn leave_out(&mut self, topic: &str) {
+        if !self.left_out.contains(topic) {
+            self.left_out.insert(topic.to_string());
+        }
+    }
+
     /// Drops what was not committed, writes the status record, the summary and the footer.
     fn close(&mut self, status: &[(&str, &str)]) -> Result<()> {
         self.pending.clear();
         let err = write_error(&self.partial);
         if let Some(mut w) = self.writer.take() {
-            let metadata = mcap::records::Metadata {
-                name: STATUS_METADATA.into(),
-                metadata: status.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect(),
-            };
+            let mut metadata: BTreeMap<String, String> =
+                status.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect();
+            if !self.left_out.is_empty() {
+                metadata.insert("partial".into(), self.left_out.iter().cloned().collect::<Vec<_>>().join(","));
+            }
+            let metadata = mcap::records::Metadata { name: STATUS_METADATA.into(), metadata };
             w.write_metadata(&metadata).map_err(&err)?;
             w.finish().map_err(&err)?;
             w.into_inner().flush().map_err(|e| err(e.into()))?;

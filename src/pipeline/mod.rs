@@ -19,6 +19,7 @@ use anyhow::{Context, Result, anyhow, bail};
 use crate::artifact::Artifact;
 use crate::log::codec::ChannelKind;
 use crate::log::error::LogError;
+use crate::log::keep::Keep;
 use crate::log::mirror::{Mirror, MirrorTarget};
 use crate::log::reader::{LogReader, RunInfo};
 use crate::log::recorder::{Recorder, partial_path};
@@ -51,6 +52,8 @@ pub struct Output {
     pub timing: bool,
     /// Show a progress bar (only drawn on a terminal).
     pub progress: bool,
+    /// The channels and frames written ([`Keep`]; default: all).
+    pub keep: Keep,
 }
 
 /// What a run wrote.
@@ -124,6 +127,7 @@ fn open_recorder(out: &Output, fps: f64) -> Result<Recorder> {
 /// `next_round` yields and records everything.
 struct Runner {
     rec: Recorder,
+    keep: Keep,
     stages: Vec<(&'static StageChannels, Box<dyn Stage>)>,
     frame: u32,
     /// Each stage's wall-clock time this round [ms] and the messages it handled.
@@ -134,7 +138,11 @@ impl Runner {
     /// Logs one message of stage `producer` (`None`: the runner's source) and delivers it to
     /// every other stage that consumes it.
     fn publish(&mut self, producer: Option<usize>, topic: &str, frame: u32, artifact: &Artifact) -> Result<()> {
-        self.rec.log(topic, frame, artifact)?;
+        if self.keep.keeps(topic, frame) {
+            self.rec.log(topic, frame, artifact)?;
+        } else {
+            self.rec.leave_out(topic);
+        }
         self.deliver(producer, topic, frame, artifact)
     }
 
@@ -397,7 +405,7 @@ pub fn record(input: &Input, scene: &Scene, until: Option<&str>, out: &Output) -
     let stages = build_stages(&names, &scene)?;
     let rec = open_recorder(out, fps)?;
     log::info!("recording {label} at {fps} fps through {} into {}", names.join(", "), out.path.display());
-    let mut runner = Runner { rec, stages, frame: 0, round_times: Vec::new() };
+    let mut runner = Runner { rec, keep: out.keep.clone(), stages, frame: 0, round_times: Vec::new() };
     let progress = Progress::new(out.progress, None, "recording");
     let mut info = RunInfo {
         vsph_version: env!("CARGO_PKG_VERSION").into(),
@@ -513,7 +521,10 @@ pub fn replay(log: &std::path::Path, mode: ReplayMode, scene: Option<&Scene>, ou
     check_replay_scene(&recorded_scene, &scene, &rerun)?;
     let stages = build_stages(&rerun, &scene)?;
     info.scene_toml = scene.to_toml();
-    let mut runner = Runner { rec: open_recorder(out, info.fps)?, stages, frame: 0, round_times: Vec::new() };
+    let partial = reader.partial_channels()?;
+    check_inputs_whole(&partial, &rerun, &stages, log)?;
+    let rec = open_recorder(out, info.fps)?;
+    let mut runner = Runner { rec, keep: out.keep.clone(), stages, frame: 0, round_times: Vec::new() };
     let frames_rerun = rerun.contains(&"frames");
     // The frame count from the (CRC-checked) statistics; the rounds are read one at a time.
     let frames = reader.channels().iter().find(|c| c.topic == VIDEO_FRAME).map_or(0, |c| c.message_count) as u32;
@@ -548,7 +559,15 @@ pub fn replay(log: &std::path::Path, mode: ReplayMode, scene: Option<&Scene>, ou
                 }
                 _ => {
                     let (schema, encoding) = &schemas[&m.topic];
-                    r.rec.log_encoded(&m.topic, schema, encoding, m.frame, m.log_time, &m.data)?;
+                    if r.keep.keeps(&m.topic, m.frame) {
+                        r.rec.log_encoded(&m.topic, schema, encoding, m.frame, m.log_time, &m.data)?;
+                    } else {
+                        r.rec.leave_out(&m.topic);
+                    }
+                    // A copy of what the recording left out lacks it in the new file too.
+                    if partial.contains(&m.topic) {
+                        r.rec.leave_out(&m.topic);
+                    }
                     if let (Some(kind), true) = (kind, consumed) {
                         r.deliver(None, &m.topic, m.frame, &decode(&kind)?)?;
                     }
@@ -578,6 +597,30 @@ pub fn replay(log: &std::path::Path, mode: ReplayMode, scene: Option<&Scene>, ou
     Ok(RunSummary { path: out.path.clone(), frames, stages: rerun.iter().map(|s| s.to_string()).collect() })
 }
 
+/// Refuses a replay whose re-run stages would read a channel the recording left out (wholly or
+/// at some frames, [`Keep`]), naming the stage to replay from instead.
+fn check_inputs_whole(
+    partial: &[String],
+    rerun: &[&str],
+    stages: &[(&'static StageChannels, Box<dyn Stage>)],
+    log: &std::path::Path,
+) -> Result<()> {
+    for (declared, _) in stages {
+        for t in partial {
+            let Some(producer) = topics::producer(t).filter(|p| !rerun.contains(p)) else { continue };
+            if declared.consumes(t) {
+                bail!(
+                    "{} does not hold {t} at every frame (the recording left it out), and stage {} reads it; \
+                     `vsph replay --from {producer}` regenerates it",
+                    log.display(),
+                    declared.stage
+                );
+            }
+        }
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -605,7 +648,8 @@ mod tests {
         std::fs::create_dir_all(&dir).unwrap();
         let rec = Recorder::create(&dir.join("run.mcap"), 25.0, None).unwrap();
         let sfs = topics::stage_channels("sfs").unwrap();
-        let mut runner = Runner { rec, stages: vec![(sfs, Box::new(Stray))], frame: 0, round_times: Vec::new() };
+        let stages: Vec<(_, Box<dyn Stage>)> = vec![(sfs, Box::new(Stray))];
+        let mut runner = Runner { rec, keep: Keep::default(), stages, frame: 0, round_times: Vec::new() };
         let image = Artifact::Image(RgbImage { width: 1, height: 1, data: vec![0; 3] });
         let err = runner.round(|r| r.publish(None, VIDEO_FRAME, 0, &image).map(|()| true)).unwrap_err();
         let message = format!("{err:#}");

@@ -53,6 +53,7 @@ use super::grid::NeighbourGrid;
 use super::kernels::Kernels;
 use super::neighbours::NeighbourLists;
 use super::pairs::{self, ForceScales, LANES, Lanes};
+use super::prescribed::{PRESCRIBED_BASE, Prescribed};
 use super::solid::RigidBody;
 
 /// Constants of one fluid simulation, in pixels and seconds; densities are the scene's ρ₀ in
@@ -424,6 +425,9 @@ pub struct Fluid {
     pub contact_distance: f32,
     /// Accelerations and drifts by column added to every particle's (the coupling's nudge).
     pub forcing: Option<ColumnForcing>,
+    /// The particles with ids from [`PRESCRIBED_BASE`] on this path instead of their forces
+    /// (the region of interest's band, `sim::region`).
+    pub prescribed: Option<Prescribed>,
     /// The particles by cell as the lists were last built (cells h + skin wide).
     grid: NeighbourGrid,
     lists: NeighbourLists,
@@ -535,6 +539,7 @@ impl Fluid {
             contact_beta: 0.5,
             contact_distance,
             forcing: None,
+            prescribed: None,
             grid,
             lists,
             lanes: Lanes::default(),
@@ -745,7 +750,8 @@ impl Fluid {
     }
 
     /// One symplectic Euler step of `dt` seconds: forces (and the column forcing, if any),
-    /// solids, fluid velocities, contacts, positions (with the column forcing's drift).
+    /// solids, fluid velocities, contacts, positions (with the column forcing's drift); then the
+    /// prescribed particles, if any, to their path.
     pub fn step(&mut self, dt: f32) {
         self.update_density();
         self.update_acceleration();
@@ -768,6 +774,15 @@ impl Fluid {
                 x[k] += (v[k] + d[k]) * dt;
             }
         });
+        if let Some(path) = &mut self.prescribed {
+            path.progress = (path.progress + dt * path.rate).min(1.0);
+            let path = &*path;
+            let moving = s.position.par_iter_mut().zip(s.velocity.par_iter_mut());
+            moving.zip(&s.id).filter(|(_, id)| **id >= PRESCRIBED_BASE).for_each(|((x, v), id)| {
+                let k = (id - PRESCRIBED_BASE) as usize;
+                (*x, *v) = (path.position(k), path.velocity[k]);
+            });
+        }
     }
 
     /// Neighbour-list builds so far (one per step would mean the skin buys nothing).

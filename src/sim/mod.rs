@@ -2,7 +2,8 @@
 //! search (`grid`), the Verlet lists kept across steps (`neighbours`), the pair sums over them eight lanes at a
 //! time (`pairs`), the weakly compressible fluid with its walls (`fluid`), rigid solids coupled
 //! to it two ways (`solid`, with OBJ meshes from `obj`), the first water placed around them (`placement`), the column
-//! forcing of the coupling (`forcing`) and the surface gauges (`gauge`); the `sph` stage that
+//! forcing of the coupling (`forcing`), the surface gauges (`gauge`) and the region of interest that
+//! simulates only the water near the solids (`region`); the `sph` stage that
 //! runs them is `crate::stages::sph`.
 
 pub mod fluid;
@@ -14,4 +15,6 @@ pub mod neighbours;
 pub mod obj;
 pub mod pairs;
 pub mod placement;
+pub mod prescribed;
+pub mod region;
 pub mod solid;

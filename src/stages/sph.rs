@@ -9,6 +9,13 @@
 //! forcing of the next frame's substeps ([`ColumnForcing`], on the column lattice of the first
 //! volume).
 //!
+//! With `sph.region = "solids"` only the water within `sph.region_margin` kernel supports of a
+//! solid's footprint is simulated ([`RegionRun`]: a band 2h wide around it moves on the video's
+//! path, the rest of `/sph/state` is the frame's volume with kind `Video`, and the simulated
+//! surface is blended into the video's over 2h inside the region's edge); `/sph/state/stats`
+//! then logs `region_simulated`, `region_band`, `region_spray`, `region_added` and
+//! `region_dropped`.
+//!
 //! The solids displace the first volume's water, and what their clearance takes beyond that is
 //! laid back beside them ([`super::placement`]); the first frame's `/sph/state/stats` logs
 //! `solids_displaced`, `solids_cleared` and `clearance_restored`.
@@ -18,7 +25,8 @@
 //! without solids, else the first of its quarter points clear of them by 4h; d below the
 //! column's surface by [`SurfaceGauge`]); in `/sph/solid/<name>/stats` `water_level_px` (the
 //! water around the solid by volume, [`SurfaceGauge::ring_volume_level`], over a ring from h to
-//! 3h beyond the solid's reach), `draft_px` (that level minus the solid's lowest point),
+//! 3h beyond the solid's reach), `video_level_px` (the same of the frame's volume particles:
+//! the video's water there), `draft_px` (that level minus the solid's lowest point),
 //! `submerged_fraction`, `fluid_fz_over_weight` (the vertical force of the fluid, averaged over
 //! the frame's substeps, over the solid's weight) and `water_nearby` (fluid particles within 4h of a sample).
 //!
@@ -32,12 +40,14 @@
 use super::interface::{Outbox, Result, Stage, StageError, stats_record};
 use crate::artifact::{Artifact, ParticleKind, ParticleSet, RigidTransform};
 use crate::log::topics::{CORRECT_NUDGE, CORRECT_STATE, RECON_VOLUME, SPH_SOLID_PREFIX, SPH_STATE};
-use crate::scene::{Boundary, OnCflViolation, Scene};
+use crate::scene::{Boundary, OnCflViolation, Scene, SphRegion};
 use crate::sim::fluid::{Fluid, FluidParams, FluidState, Water};
 use crate::sim::forcing::{ColumnForcing, ColumnLattice};
 use crate::sim::gauge::{SurfaceGauge, horizontal_reach, submerged_fraction};
 use crate::sim::grid::{bounds, clear_of};
 use crate::sim::placement::{Placement, place};
+use crate::sim::prescribed::PRESCRIBED_BASE;
+use crate::sim::region::{Region, RegionRun};
 use crate::sim::solid::RigidBody;
 
 pub struct SphStage {
@@ -50,11 +60,81 @@ pub struct SphStage {
     last_frame: u32,
     /// The first frame and what its solids took from the water (logged with that frame).
     start: Option<(u32, Placement)>,
+    /// `sph.region = "solids"`: the simulated region and the video's water around it.
+    region: Option<RegionRun>,
+    /// The last volume's particles: the video's water, for the level around each solid.
+    video: Vec<[f32; 3]>,
 }
 
 impl SphStage {
     pub fn new(scene: &Scene) -> Self {
-        Self { scene: scene.clone(), fluid: None, lattice: None, mean_force: Vec::new(), last_frame: 0, start: None }
+        Self {
+            scene: scene.clone(),
+            fluid: None,
+            lattice: None,
+            mean_force: Vec::new(),
+            last_frame: 0,
+            start: None,
+            region: None,
+            video: Vec::new(),
+        }
+    }
+
+    /// The region of interest's extent for the fluid's kernel support h: the scene's margin
+    /// [h], a band of 2h and a blend of 2h (at most half the margin).
+    fn region(&self, h: f32) -> Region {
+        let margin = self.scene.sph.region_margin as f32 * h;
+        Region { margin, band: 2.0 * h, blend: (2.0 * h).min(margin / 2.0) }
+    }
+
+    /// The water to log: the fluid's particles, or with a region of interest its simulated
+    /// particles (blended at its edge) and the video's beyond it (kind `Video`).
+    fn water(&self, fluid: &Fluid) -> ParticleSet {
+        let st = &fluid.state;
+        let Some(region) = &self.region else {
+            return ParticleSet {
+                id: st.id.clone(),
+                position: st.position.clone(),
+                velocity: st.velocity.clone(),
+                acceleration: Some(st.acceleration.clone()),
+                density: Some(st.density.clone()),
+                pressure: Some(st.pressure.clone()),
+                kind: Some(vec![ParticleKind::Fluid; st.len()]),
+            };
+        };
+        let (simulated, shifts, beyond) = region.logged(st);
+        let video = region.video();
+        let n = simulated.len() + beyond.len();
+        let mut set = ParticleSet {
+            id: Vec::with_capacity(n),
+            position: Vec::with_capacity(n),
+            velocity: Vec::with_capacity(n),
+            acceleration: Some(Vec::with_capacity(n)),
+            density: Some(Vec::with_capacity(n)),
+            pressure: Some(Vec::with_capacity(n)),
+            kind: Some(Vec::with_capacity(n)),
+        };
+        let video_acc = |j: usize| video.acceleration.as_ref().map_or([0.0; 3], |a| a[j]);
+        let rho0 = fluid.params.rest_density;
+        let rows = simulated.iter().zip(&shifts).map(|(&i, &dz)| {
+            let x = st.position[i];
+            let row = (st.velocity[i], st.acceleration[i], st.density[i], st.pressure[i], ParticleKind::Fluid);
+            (st.id[i], [x[0], x[1], x[2] + dz], row)
+        });
+        let rows = rows.chain(beyond.iter().map(|&j| {
+            let row = (video.velocity[j], video_acc(j), rho0, 0.0, ParticleKind::Video);
+            (PRESCRIBED_BASE + j as u32, video.position[j], row)
+        }));
+        for (id, x, (v, a, rho, p, kind)) in rows {
+            set.id.push(id);
+            set.position.push(x);
+            set.velocity.push(v);
+            set.acceleration.as_mut().expect("set").push(a);
+            set.density.as_mut().expect("set").push(rho);
+            set.pressure.as_mut().expect("set").push(p);
+            set.kind.as_mut().expect("set").push(kind);
+        }
+        set
     }
 
     fn start(&self, p: &ParticleSet, frame: u32) -> Result<(Fluid, Placement)> {
@@ -132,15 +212,7 @@ impl SphStage {
         }
         let vmax = fluid.max_speed();
         let cfl = f64::from(vmax + fluid.params.speed_of_sound) * self.scene.sph.dt / f64::from(fluid.params.kernels.h);
-        let mut set = ParticleSet {
-            id: st.id.clone(),
-            position: st.position.clone(),
-            velocity: st.velocity.clone(),
-            acceleration: Some(st.acceleration.clone()),
-            density: Some(st.density.clone()),
-            pressure: Some(st.pressure.clone()),
-            kind: Some(vec![ParticleKind::Fluid; st.len()]),
-        };
+        let mut set = self.water(fluid);
         // The solids' samples follow, with ids 2³¹ + 2²⁰·body + sample.
         for (bi, body) in fluid.bodies.iter().enumerate() {
             let n = body.offsets.len();
@@ -154,6 +226,7 @@ impl SphStage {
         }
         out.push(SPH_STATE, frame, Artifact::Particles(set));
         let gauge = SurfaceGauge::new(&st.position, fluid.params.spacing);
+        let video_gauge = SurfaceGauge::new(&self.video, fluid.params.spacing);
         let mut values = vec![
             ("particles", st.len() as f64),
             ("max_speed", f64::from(vmax)),
@@ -164,6 +237,16 @@ impl SphStage {
             ("probe_pressure_ratio", probe_pressure_ratio(fluid, &gauge)),
             ("neighbour_list_builds", fluid.list_builds() as f64),
         ];
+        if let Some(r) = &self.region {
+            let c = r.counts;
+            values.extend([
+                ("region_simulated", c.simulated as f64),
+                ("region_band", c.band as f64),
+                ("region_spray", c.spray as f64),
+                ("region_added", c.added as f64),
+                ("region_dropped", c.dropped as f64),
+            ]);
+        }
         if let Some((first, placed)) = &self.start
             && *first == frame
             && !fluid.bodies.is_empty()
@@ -194,12 +277,13 @@ impl SphStage {
             let (v, w, f, t) =
                 (body.velocity, body.angular_velocity, body.force * mpp.powi(4), body.torque * mpp.powi(5));
             let force = self.mean_force.get(bi).copied().unwrap_or(body.force);
-            let solid = solid_diagnostics(fluid, body, force, &gauge);
+            let solid = solid_diagnostics(fluid, body, force, [&gauge, &video_gauge]);
             let values = [
                 ("x_px", body.position.x),
                 ("y_px", body.position.y),
                 ("z_px", body.position.z),
                 ("water_level_px", solid.level),
+                ("video_level_px", solid.video_level),
                 ("draft_px", solid.draft),
                 ("submerged_fraction", solid.submerged),
                 ("fluid_fz_over_weight", solid.force_ratio),
@@ -229,6 +313,10 @@ impl SphStage {
         let max_speed = self.scene.sph.max_speed as f32;
         let fluid = self.fluid.as_mut().expect("started");
         self.mean_force = vec![nalgebra::Vector3::zeros(); fluid.bodies.len()];
+        if fluid.state.is_empty() {
+            // A region of interest with no solids: the water is the video's, nothing to step.
+            return Ok(());
+        }
         for _ in 0..n {
             fluid.step(dt);
             for (sum, b) in self.mean_force.iter_mut().zip(&fluid.bodies) {
@@ -341,12 +429,22 @@ impl Stage for SphStage {
             fluid.update_density();
             return Ok(());
         }
+        let frame_time = (1.0 / self.scene.video.fps) as f32;
+        self.video.clone_from(&p.position);
         if self.fluid.is_none() {
-            let (fluid, placed) = self.start(p, frame)?;
+            let (mut fluid, placed) = self.start(p, frame)?;
+            self.lattice = ColumnLattice::of(&p.position, 2.0 * self.scene.volume.radius as f32);
+            if let (SphRegion::Solids, Some(lattice)) = (self.scene.sph.region, self.lattice) {
+                let region = self.region(fluid.params.kernels.h);
+                self.region = Some(RegionRun::start(region, lattice, &mut fluid, (p, placed.displaced), frame_time));
+                fluid.update_density();
+            }
             self.fluid = Some(fluid);
             self.start = Some((frame, placed));
-            self.lattice = ColumnLattice::of(&p.position, 2.0 * self.scene.volume.radius as f32);
         } else {
+            if let (Some(region), Some(fluid)) = (self.region.as_mut(), self.fluid.as_mut()) {
+                region.next_frame(fluid, p, frame.saturating_sub(self.last_frame).max(1) as f32 * frame_time);
+            }
             for _ in self.last_frame..frame {
                 self.advance(frame)?;
             }
@@ -359,6 +457,8 @@ impl Stage for SphStage {
 /// A solid's coupling figures (see the module doc).
 struct SolidDiagnostics {
     level: f64,
+    /// The video's level over the same ring, from the frame's volume particles.
+    video_level: f64,
     draft: f64,
     submerged: f64,
     force_ratio: f64,
@@ -369,19 +469,21 @@ fn solid_diagnostics(
     fluid: &Fluid,
     body: &RigidBody,
     force: nalgebra::Vector3<f64>,
-    gauge: &SurfaceGauge,
+    [gauge, video]: [&SurfaceGauge; 2],
 ) -> SolidDiagnostics {
     let (s, h) = (fluid.params.spacing, fluid.params.kernels.h);
     let points = body.points();
     let centre = [body.position.x as f32, body.position.y as f32];
     let reach = horizontal_reach(&points, centre, s);
-    let level = gauge.ring_volume_level(centre, reach + h, reach + 3.0 * h, 2.0 * h);
+    let ring = |g: &SurfaceGauge| g.ring_volume_level(centre, reach + h, reach + 3.0 * h, 2.0 * h);
+    let (level, video_level) = (ring(gauge), ring(video));
     let bottom = points.iter().map(|p| p[2]).fold(f32::MAX, f32::min) - s / 2.0;
     let weight = body.mass * -f64::from(fluid.params.gravity[2]);
     let fluid_fz = force.z + weight;
     let nearby = fluid.state.len() - clear_of(&points, &fluid.state.position, 4.0 * h).len();
     SolidDiagnostics {
         level: level.map_or(f64::NAN, f64::from),
+        video_level: video_level.map_or(f64::NAN, f64::from),
         draft: level.map_or(f64::NAN, |l| f64::from(l - bottom)),
         submerged: level.map_or(0.0, |l| f64::from(submerged_fraction(&points, l, s))),
         force_ratio: if weight > 0.0 { fluid_fz / weight } else { 0.0 },

@@ -18,6 +18,7 @@ mod scene_extremes;
 mod sph_dam_break;
 mod sph_extremes;
 mod sph_fluid;
+mod sph_region;
 mod sph_solids;
 mod surface_mesh;
 mod video_sources;

@@ -189,6 +189,40 @@ fn replay_reproduces_every_stage_byte_for_byte() {
     assert_clean_error(&vsph(&dir, &["export", "frames.mcap", "--meshes", "m2"]), "holds no meshes");
 }
 
+/// `--drop` and `--heavy-every`: the file holds less, says so in `/run/info`, refuses a replay
+/// that would read what it left out, and `replay --from` the stage that writes it regenerates
+/// every channel byte for byte.
+#[test]
+fn a_thinned_recording_is_smaller_and_replay_regenerates_what_it_left_out() {
+    let dir = scratch("keep");
+    let full = record_demo_all(&dir, "a.mcap", &[]);
+    let thin =
+        ["record", "--count", "3", "--drop", "/mesh/fluid,/mesh/solid/", "--heavy-every", "2", "--out", "thin.mcap"];
+    let thin = run_record(&dir, "thin.mcap", &thin, &[]);
+    let size = |p: &Path| std::fs::metadata(p).unwrap().len() as f64;
+    eprintln!("full {:.0} bytes, thinned {:.0} ({:.1} %)", size(&full), size(&thin), 100.0 * size(&thin) / size(&full));
+    assert!(size(&thin) < 0.7 * size(&full));
+    let log = LogReader::open(&thin).unwrap();
+    let count = |t: &str| log.channels().into_iter().find(|c| c.topic == t).map_or(0, |c| c.message_count);
+    assert_eq!(
+        (count("/sph/state"), count("/recon/volume"), count("/mesh/fluid"), count("/mesh/solid/box")),
+        (2, 2, 0, 0)
+    );
+    assert_eq!((count("/sph/state/stats"), count("/recon/height"), count("/render/frame")), (3, 3, 3));
+    let partial = log.partial_channels().unwrap();
+    assert_eq!(partial, ["/mesh/fluid", "/mesh/solid/box", "/recon/volume", "/sph/state"], "the channels left out");
+    assert_clean_error(
+        &vsph(&dir, &["replay", "thin.mcap", "--from", "mesh"]),
+        "`vsph replay --from sph` regenerates it",
+    );
+    let o = vsph(&dir, &["replay", "thin.mcap", "--from", "volume", "--out", "back.mcap"]);
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    assert_same_channels(&full, &dir.join("back.mcap"));
+    assert_clean_error(&vsph(&dir, &["record", "--drop", "/video/frame"]), "replay starts from this channel");
+    assert_clean_error(&vsph(&dir, &["record", "--drop", "/sph/stat"]), "no such channel");
+    assert_clean_error(&vsph(&dir, &["record", "--heavy-every", "0"]), "must be at least 1");
+}
+
 #[test]
 fn timing_is_opt_in_and_ignored_by_diff() {
     let dir = scratch("timing");

@@ -1,0 +1,176 @@
+//! The region of interest (`sph.region = "solids"`, src/sim/region.rs): only the water near
+//! the solids is simulated. Against the full simulation of the same clip, the box keeps its
+//! path and the water around it follows the video's level as closely; the water beyond the
+//! region is the video's volume to the bit; the steps of the surface across the region's edge
+//! are no larger than the water's own; with no solids nothing is simulated.
+
+use crate::common::scratch;
+
+use std::collections::BTreeMap;
+
+use vsph::artifact::{Artifact, ParticleKind, ParticleSet};
+use vsph::log::codec::ChannelKind;
+use vsph::log::reader::LogReader;
+use vsph::pipeline::{self, Input, Output};
+use vsph::scene::{Scene, SphRegion};
+
+fn record(name: &str, scene: &Scene, w: u32, h: u32, frames: u32) -> LogReader {
+    let dir = scratch(name);
+    let mut spec = pipeline::demo_spec();
+    (spec.width, spec.height, spec.frames) = (w, h, frames);
+    let out = Output { path: dir.join("run.mcap"), ..Default::default() };
+    pipeline::record(&Input::Synth(spec), scene, Some("correct"), &out).unwrap();
+    LogReader::open(&out.path).unwrap()
+}
+
+fn particles(log: &LogReader, topic: &str) -> BTreeMap<u32, ParticleSet> {
+    let messages = log.read(topic, &ChannelKind::Particles).unwrap();
+    messages
+        .into_iter()
+        .map(|(k, a)| match a {
+            Artifact::Particles(p) => (k, p),
+            _ => panic!("{topic}: particles expected"),
+        })
+        .collect()
+}
+
+fn stat(log: &LogReader, topic: &str, name: &str) -> BTreeMap<u32, f64> {
+    let kind = vsph::log::topics::kind_of(topic).unwrap();
+    let messages = log.read(topic, &kind).unwrap();
+    messages
+        .into_iter()
+        .map(|(k, a)| match a {
+            Artifact::Json(j) => (k, j["stats"][name].as_f64().unwrap_or(f64::NAN)),
+            _ => panic!("{topic}: json expected"),
+        })
+        .collect()
+}
+
+/// The demo's scene with a 15×15×9 px box of half the water's density on a 160×112 cut (the
+/// default margin, 6h = 36 px, then leaves a third of the columns to the video).
+fn box_scene(region: SphRegion) -> Scene {
+    let mut scene = pipeline::demo_scene();
+    let solid = &mut scene.solids[0];
+    solid.size = Some([15.0, 15.0, 9.0]);
+    solid.position = [80.0, 56.0, 0.0];
+    scene.sph.region = region;
+    scene
+}
+
+#[test]
+fn the_box_keeps_its_path_and_its_water_with_only_the_region_simulated() {
+    let frames = 12;
+    let full = record("region_full", &box_scene(SphRegion::All), 160, 112, frames);
+    let roi = record("region_solids", &box_scene(SphRegion::Solids), 160, 112, frames);
+    let (solid, state) = ("/sph/solid/box/stats", "/sph/state/stats");
+    let axes = ["x_px", "y_px", "z_px"].map(|k| (stat(&full, solid, k), stat(&roi, solid, k)));
+    let (level_full, level) = (stat(&full, solid, "water_level_px"), stat(&roi, solid, "water_level_px"));
+    let video = stat(&roi, solid, "video_level_px");
+    let (simulated, total) = (stat(&roi, state, "region_simulated"), stat(&full, state, "particles"));
+    let (mut worst, mut worst_level, mut off_video, mut off_video_full) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+    eprintln!("frame  |Δx| |Δy| |Δz| px  level full/region/video px  simulated/all");
+    for k in 1..frames {
+        let d = axes.each_ref().map(|(a, b)| (a[&k] - b[&k]).abs());
+        let dl = (level_full[&k] - level[&k]).abs();
+        eprintln!(
+            "{k:>5} {:>5.2} {:>5.2} {:>5.2} {:>9.2}/{:>6.2}/{:>6.2} {:>8.0}/{:.0}",
+            d[0], d[1], d[2], level_full[&k], level[&k], video[&k], simulated[&k], total[&k]
+        );
+        worst = worst.max(d.iter().copied().fold(0.0, f64::max));
+        worst_level = worst_level.max(dl);
+        off_video += (level[&k] - video[&k]).abs() / f64::from(frames - 1);
+        off_video_full += (level_full[&k] - video[&k]).abs() / f64::from(frames - 1);
+    }
+    eprintln!(
+        "worst deviation of the box {worst:.3} px, of the level around it {worst_level:.3} px; \
+         mean |level − video's level|: region {off_video:.3} px, full {off_video_full:.3} px"
+    );
+    // A tenth of the box's side; the level around it follows the video's as closely as the full
+    // simulation's does (a region that keeps its water, with no exchange at its edge, stayed
+    // 2 px over the video's as a trough passed).
+    assert!(worst <= 1.5, "the box left the full simulation's path by {worst} px");
+    assert!(off_video <= off_video_full + 0.1, "the region's water is {off_video} px off the video's level");
+    let share = simulated[&(frames - 1)] / total[&(frames - 1)];
+    assert!(share < 0.6, "the region simulates {share} of the water");
+}
+
+#[test]
+fn beyond_the_region_the_water_is_the_videos_volume_and_meets_it_without_a_step() {
+    let frames = 6;
+    let log = record("region_video", &box_scene(SphRegion::Solids), 160, 112, frames);
+    let (states, volumes) = (particles(&log, "/sph/state"), particles(&log, "/recon/volume"));
+    let spacing = 2.0 * pipeline::demo_scene().volume.radius as f32;
+    for k in 0..frames {
+        let (s, v) = (&states[&k], &volumes[&k]);
+        let kind = s.kind.as_ref().unwrap();
+        let video: Vec<[f32; 3]> =
+            (0..s.len()).filter(|&i| kind[i] == ParticleKind::Video).map(|i| s.position[i]).collect();
+        let fluid = (0..s.len()).filter(|&i| kind[i] == ParticleKind::Fluid).count();
+        assert!(!video.is_empty() && fluid > 0, "frame {k}: {} video and {fluid} simulated particles", video.len());
+        // Every video particle is one of the frame's volume particles, to the bit.
+        let volume: std::collections::HashSet<[u32; 3]> = v.position.iter().map(|x| x.map(f32::to_bits)).collect();
+        assert!(
+            video.iter().all(|x| volume.contains(&x.map(f32::to_bits))),
+            "frame {k}: a video particle is not the volume's"
+        );
+        // The surface over each column (highest water particle): the steps between neighbouring
+        // columns where simulated water meets the video's are no larger than the video's own.
+        let top = |set: &ParticleSet, water: &dyn Fn(usize) -> bool| {
+            let mut t: BTreeMap<(i32, i32), (f32, bool)> = BTreeMap::new();
+            for i in (0..set.len()).filter(|&i| water(i)) {
+                let x = set.position[i];
+                let c = ((x[0] / spacing).floor() as i32, (x[1] / spacing).floor() as i32);
+                let sim = set.kind.as_ref().is_some_and(|kd| kd[i] == ParticleKind::Fluid);
+                let e = t.entry(c).or_insert((f32::MIN, sim));
+                if x[2] > e.0 {
+                    *e = (x[2], sim);
+                }
+            }
+            t
+        };
+        let logged = top(s, &|i| kind[i] != ParticleKind::Solid);
+        // Steps between neighbouring columns: across the edge (simulated beside video), within
+        // the simulated water, within the video's. A seam is an edge whose steps stand out.
+        let (mut edge, mut within_sim, mut within_video) = (Vec::new(), Vec::new(), Vec::new());
+        for (&(i, j), &(z, sim)) in &logged {
+            for n in [(i + 1, j), (i, j + 1)] {
+                let Some(&(zn, simn)) = logged.get(&n) else { continue };
+                let step = (z - zn).abs();
+                match (sim, simn) {
+                    (true, true) => within_sim.push(step),
+                    (false, false) => within_video.push(step),
+                    _ => edge.push(step),
+                }
+            }
+        }
+        let p95 = |v: &mut Vec<f32>| {
+            v.sort_by(f32::total_cmp);
+            v[(v.len() * 95 / 100).min(v.len() - 1)]
+        };
+        let (e, si, vi) = (p95(&mut edge), p95(&mut within_sim), p95(&mut within_video));
+        eprintln!(
+            "frame {k}: 95th percentile of the steps between columns: across the edge {e:.3} px ({} pairs), \
+             within the simulation {si:.3}, within the video {vi:.3}",
+            edge.len()
+        );
+        assert!(e <= si.max(vi) + 0.25 * spacing, "frame {k}: the edge's steps ({e} px) stand out of the water's own");
+    }
+}
+
+#[test]
+fn with_no_solids_the_region_is_empty_and_the_state_is_the_video() {
+    let mut scene = box_scene(SphRegion::Solids);
+    scene.solids.clear();
+    let log = record("region_empty", &scene, 48, 32, 3);
+    let (states, volumes) = (particles(&log, "/sph/state"), particles(&log, "/recon/volume"));
+    for (k, s) in &states {
+        assert!(s.kind.as_ref().unwrap().iter().all(|kd| *kd == ParticleKind::Video), "frame {k}");
+        let sorted = |x: &[[f32; 3]]| {
+            let mut b: Vec<[u32; 3]> = x.iter().map(|p| p.map(f32::to_bits)).collect();
+            b.sort_unstable();
+            b
+        };
+        assert_eq!(sorted(&s.position), sorted(&volumes[k].position), "frame {k}");
+    }
+    assert_eq!(stat(&log, "/sph/state/stats", "region_simulated")[&2], 0.0);
+}
