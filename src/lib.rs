@@ -8,6 +8,7 @@ pub mod bench;
 pub mod correct;
 pub mod log;
 pub mod pipeline;
+pub mod presets;
 pub mod progress;
 pub mod recon;
 pub mod render;

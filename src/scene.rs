@@ -69,6 +69,8 @@ pub const DEFAULT_SCENE_TOML: &str = include_str!("scene_default.toml");
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Scene {
+    /// The preset laid over the defaults before the file's keys ([`crate::presets`]).
+    pub preset: PresetName,
     pub video: Video,
     pub sfs: Sfs,
     pub clean: Clean,
@@ -273,6 +275,16 @@ pub struct Sph {
     pub region_margin: f64,
 }
 
+/// `preset`: a point on the measured speed–accuracy front ([`crate::presets`]), or none.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum PresetName {
+    None,
+    Preview,
+    Balanced,
+    Film,
+}
+
 /// `sph.region`: the water the SPH simulates ([`crate::sim::region`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -455,11 +467,22 @@ fn merge(base: &mut toml::Table, user: toml::Table, prefix: &str) -> Result<()> 
     Ok(())
 }
 
-/// The scene of the TOML `text` laid over `base`, validated.
+/// The scene of the TOML `text` laid over `base`, validated; a `preset` in `text` is laid over
+/// `base` first.
 fn laid_over(mut base: toml::Table, text: &str) -> Result<Scene> {
     let user: toml::Table = text.parse().map_err(|e: toml::de::Error| {
         SceneError::Syntax(e.to_string().lines().next().unwrap_or("invalid TOML").trim().to_string())
     })?;
+    if let Some(name) = user.get("preset").and_then(toml::Value::as_str).filter(|n| *n != "none") {
+        let overlay = crate::presets::overlay(name).ok_or_else(|| {
+            SceneError::out_of_range(
+                "preset",
+                name,
+                format!("must be one of none, {}", crate::presets::NAMES.join(", ")),
+            )
+        })?;
+        merge(&mut base, overlay, "")?;
+    }
     merge(&mut base, user, "")?;
     let scene: Scene = serde_path_to_error::deserialize(toml::Value::Table(base)).map_err(|e| {
         let key = e.path().to_string();
@@ -490,6 +513,16 @@ impl Scene {
     /// defaults), validated.
     pub fn overlaid(&self, text: &str) -> Result<Self> {
         laid_over(self.to_toml().parse().expect("a scene's TOML parses"), text)
+    }
+
+    /// As [`Self::from_toml_str`], with `preset` (if any) laid over the scene: its keys win over
+    /// the text's (`vsph record --preset`).
+    pub fn from_toml_str_with_preset(text: &str, preset: Option<&str>) -> Result<Self> {
+        let scene = Self::from_toml_str(text)?;
+        match preset {
+            Some(name) => scene.overlaid(&format!("preset = \"{name}\"")),
+            None => Ok(scene),
+        }
     }
 
     /// Reads and validates a scene file.

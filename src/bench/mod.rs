@@ -13,6 +13,7 @@ use crate::synth::{Preset, SynthSpec};
 
 pub mod npy;
 pub mod pipeline;
+pub mod sweep;
 
 /// The values of the `.npy` file at `path`, flattened.
 fn read_npy(path: &std::path::Path) -> Result<Vec<f64>, npy::NpyError> {

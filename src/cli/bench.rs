@@ -52,6 +52,32 @@ enum Target {
         #[arg(long)]
         input: Option<PathBuf>,
     },
+    /// Speed against accuracy: every knob that costs time moved alone from the scene, each
+    /// point recorded with timings; writes sweep.csv and the Pareto charts (SVG) to --out.
+    Sweep {
+        /// Frame size WxH of the synthetic clip.
+        #[arg(long, value_parser = parse_size, default_value = "176x144")]
+        size: (u32, u32),
+        /// Frames timed per point, after the warm-up frames.
+        #[arg(long, default_value_t = 6)]
+        frames: u32,
+        /// Frames run first at each point and not timed (at least 2: the velocity stage emits
+        /// with a lag of two frames, so the simulation's frames start two rounds late).
+        #[arg(long, default_value_t = 2)]
+        warmup: u32,
+        /// Base scene (default: the built-in defaults, plus a floating box when it has no solid).
+        #[arg(long, short)]
+        scene: Option<PathBuf>,
+        /// A clip to run instead of synthetic waves (no truth: its height and flow errors are blank).
+        #[arg(long)]
+        input: Option<PathBuf>,
+        /// Only the points of these knobs (comma-separated, e.g. `sph.region,mesh.cell_size`).
+        #[arg(long, value_delimiter = ',')]
+        knobs: Vec<String>,
+        /// Folder for sweep.csv and the charts.
+        #[arg(long, short, default_value = "vsph-sweep")]
+        out: PathBuf,
+    },
     /// Outlier removal on the peers' data (a directory with sor_cloud.npy and sor_spikes.npy
     /// from ../shared/peers/pointcloud/gen_data.py).
     Sor {
@@ -98,6 +124,9 @@ pub fn run(a: BenchArgs) -> Result<ExitCode> {
             let _ = std::fs::remove_dir_all(&work);
             out!("{}", report?);
         }
+        Some(Target::Sweep { size, frames, warmup, scene, input, knobs, out }) => {
+            sweep(&load_scene(scene.as_deref())?, input.as_deref(), size, (frames.max(1), warmup.max(2)), &knobs, &out)?
+        }
         Some(Target::Sor { dir, runs }) => out!("{}", vsph::bench::outlier_removal(&dir, runs.max(3))?),
         Some(Target::Icp { dir }) => out!("{}", vsph::bench::icp(&dir)?),
         Some(Target::Surface { dir, runs }) => out!("{}", vsph::bench::surface(&dir, runs.clamp(1, 3))?),
@@ -110,6 +139,52 @@ fn tempfile_dir() -> Result<PathBuf> {
     let dir = std::env::temp_dir().join(format!("vsph-bench-{}", std::process::id()));
     std::fs::create_dir_all(&dir).map_err(|e| anyhow::anyhow!("cannot create {}: {e}", dir.display()))?;
     Ok(dir)
+}
+
+fn sweep(
+    scene: &Scene,
+    input: Option<&std::path::Path>,
+    size: (u32, u32),
+    frames: (u32, u32),
+    knobs: &[String],
+    out: &std::path::Path,
+) -> Result<()> {
+    use vsph::bench::sweep::{self, POINTS};
+    let points: Vec<_> =
+        POINTS.iter().copied().filter(|p| knobs.is_empty() || knobs.iter().any(|k| k == p.knob)).collect();
+    if points.is_empty() {
+        let known: std::collections::BTreeSet<&str> = POINTS.iter().map(|p| p.knob).collect();
+        anyhow::bail!(
+            "--knobs {}: no such knob (known: {})",
+            knobs.join(","),
+            known.into_iter().collect::<Vec<_>>().join(", ")
+        );
+    }
+    std::fs::create_dir_all(out).map_err(|e| anyhow::anyhow!("cannot create {}: {e}", out.display()))?;
+    let work = tempfile_dir()?;
+    eprintln!(
+        "sweeping {} points (each with its uncorrected reference) on {} cores",
+        points.len(),
+        rayon::current_num_threads()
+    );
+    let rows = sweep::sweep(scene, input, size, frames, &points, &work, |r| {
+        eprintln!("  {} = {}: {:.0} ms/frame", r.point.knob, r.point.value, r.total_ms);
+    });
+    let _ = std::fs::remove_dir_all(&work);
+    let rows = rows?;
+    let write = |name: &str, text: &str| {
+        let path = out.join(name);
+        std::fs::write(&path, text).map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))
+    };
+    let table = sweep::csv(&rows);
+    write("sweep.csv", &table)?;
+    let charts = sweep::charts(&rows);
+    for (name, svg) in &charts {
+        write(name, svg)?;
+    }
+    out!("{table}");
+    eprintln!("wrote sweep.csv and {} charts to {}", charts.len(), out.display());
+    Ok(())
 }
 
 fn reconstruction(a: &ReconArgs) -> Result<()> {

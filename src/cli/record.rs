@@ -7,8 +7,9 @@ use std::process::ExitCode;
 use anyhow::Result;
 use clap::Args;
 
-use super::common::{MirrorArgs, load_scene, report_animation};
+use super::common::{MirrorArgs, parse_finite, report_animation};
 use vsph::pipeline::{self, Input};
+use vsph::scene::Scene;
 
 #[derive(Args)]
 pub struct RecordArgs {
@@ -36,14 +37,38 @@ pub struct RecordArgs {
     /// Use every N-th frame (overrides video.stride).
     #[arg(long)]
     stride: Option<u32>,
+    /// Lay a preset's keys over the scene (README, "Speed against accuracy").
+    #[arg(long, value_parser = vsph::presets::NAMES, conflicts_with = "budget_ms")]
+    preset: Option<String>,
+    /// Take the most accurate preset whose predicted time per frame fits this many milliseconds.
+    #[arg(long, value_name = "MS", value_parser = parse_finite)]
+    budget_ms: Option<f64>,
+    /// With --budget-ms: predict from this `vsph bench sweep` CSV (this machine's) instead of
+    /// the figures the presets were chosen by.
+    #[arg(long, value_name = "sweep.csv", requires = "budget_ms")]
+    front: Option<PathBuf>,
     #[command(flatten)]
     mirror: MirrorArgs,
 }
 
 pub fn run(a: RecordArgs) -> Result<ExitCode> {
+    let preset = match a.budget_ms {
+        Some(budget) => Some(budget_preset(budget, &a)?),
+        None => a.preset.clone(),
+    };
+    let preset_line = preset.as_ref().map(|p| format!("preset = \"{p}\""));
     let mut scene = match (&a.input, &a.scene) {
-        (None, None) => pipeline::demo_scene(),
-        _ => load_scene(a.scene.as_deref())?,
+        (None, None) => match &preset_line {
+            Some(line) => pipeline::demo_scene().overlaid(line)?,
+            None => pipeline::demo_scene(),
+        },
+        (_, Some(path)) => {
+            let text = std::fs::read_to_string(path)
+                .map_err(|e| anyhow::anyhow!("cannot read scene {}: {e}", path.display()))?;
+            Scene::from_toml_str_with_preset(&text, preset.as_deref())
+                .map_err(|e| anyhow::anyhow!("scene {}: {e}", path.display()))?
+        }
+        (Some(_), None) => Scene::from_toml_str(preset_line.as_deref().unwrap_or(""))?,
     };
     a.first.inspect(|v| scene.video.first_frame = *v);
     a.count.inspect(|v| scene.video.frame_count = *v);
@@ -71,6 +96,40 @@ pub fn run(a: RecordArgs) -> Result<ExitCode> {
         report_animation(&animation, &frames_dir);
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// The preset `--budget-ms` picks for this clip's frame size, said on stderr.
+fn budget_preset(budget: f64, a: &RecordArgs) -> Result<String> {
+    let size = match &a.input {
+        None => {
+            let spec = pipeline::demo_spec();
+            (spec.width, spec.height)
+        }
+        Some(path) => {
+            let frame = vsph::video::open(path, a.topic.as_deref())?.next_frame()?;
+            frame
+                .map(|f| (f.image.width, f.image.height))
+                .ok_or_else(|| anyhow::anyhow!("{} holds no frame", path.display()))?
+        }
+    };
+    let measured = match &a.front {
+        Some(csv) => vsph::presets::from_front(csv)?,
+        None => vsph::presets::built_in(),
+    };
+    let pick = vsph::presets::pick(budget, size, &measured);
+    let (w, h) = size;
+    if pick.fits {
+        eprintln!(
+            "--budget-ms {budget}: preset {}, predicted {:.0} ms per frame at {w}x{h} (from the figures {})",
+            pick.name, pick.predicted_ms, pick.source
+        );
+    } else {
+        eprintln!(
+            "vsph: warning: --budget-ms {budget}: no preset fits at {w}x{h}; taking the fastest, {}, predicted {:.0} ms per frame (from the figures {})",
+            pick.name, pick.predicted_ms, pick.source
+        );
+    }
+    Ok(pick.name.to_string())
 }
 
 fn default_out(input: &Option<PathBuf>) -> PathBuf {

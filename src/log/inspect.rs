@@ -21,6 +21,8 @@ pub struct ChannelRow {
     pub info: ChannelInfo,
     pub first_frame: Option<u32>,
     pub last_frame: Option<u32>,
+    /// The payloads' bytes, before the file's compression.
+    pub bytes: u64,
 }
 
 /// The result of inspecting a file.
@@ -55,9 +57,10 @@ pub fn inspect(path: &Path) -> Result<Inspection> {
             log.check_channel(&info.topic, kind)?;
         }
         // One message at a time: the file is never held whole.
-        let (mut first_frame, mut last_frame) = (None::<u32>, None::<u32>);
+        let (mut first_frame, mut last_frame, mut bytes) = (None::<u32>, None::<u32>, 0u64);
         for m in log.stream(Some(&[info.topic.as_str()]), ReadOrder::LogTime)? {
             let m = m?;
+            bytes += m.data.len() as u64;
             first_frame = Some(first_frame.map_or(m.frame, |f| f.min(m.frame)));
             last_frame = Some(last_frame.map_or(m.frame, |f| f.max(m.frame)));
             if let Some(kind) = &kind {
@@ -77,7 +80,7 @@ pub fn inspect(path: &Path) -> Result<Inspection> {
                 }
             }
         }
-        channels.push(ChannelRow { first_frame, last_frame, info });
+        channels.push(ChannelRow { first_frame, last_frame, info, bytes });
     }
     for (stage, t) in &mut timings {
         t.0 = t.1 / frames_timed[stage].len() as f64;
@@ -100,18 +103,34 @@ impl fmt::Display for Inspection {
         if let Some(last) = frames {
             writeln!(f, "frames: 0..={last}")?;
         }
-        writeln!(f, "\n{:<24} {:<26} {:<10} {:>8}  frames", "channel", "schema", "encoding", "messages")?;
+        let frame_count = frames.map_or(1, |last| u64::from(last) + 1);
+        writeln!(
+            f,
+            "\n{:<24} {:<26} {:<10} {:>8} {:>12}  frames",
+            "channel", "schema", "encoding", "messages", "kB/frame"
+        )?;
         for c in &self.channels {
             let range = match (c.first_frame, c.last_frame) {
                 (Some(a), Some(b)) => format!("{a}..={b}"),
                 _ => "-".into(),
             };
+            let per_frame = c.bytes as f64 / frame_count as f64 / 1e3;
             writeln!(
                 f,
-                "{:<24} {:<26} {:<10} {:>8}  {range}",
+                "{:<24} {:<26} {:<10} {:>8} {per_frame:>12.1}  {range}",
                 c.info.topic, c.info.schema_name, c.info.message_encoding, c.info.message_count
             )?;
         }
+        let total: u64 = self.channels.iter().map(|c| c.bytes).sum();
+        writeln!(
+            f,
+            "{:<24} {:<26} {:<10} {:>8} {:>12.1}  (before compression; the file holds it compressed)",
+            "all",
+            "",
+            "",
+            "",
+            total as f64 / frame_count as f64 / 1e3
+        )?;
         writeln!(f, "\nall {} messages of known channels decode", self.decoded)?;
         if !self.timings.is_empty() {
             writeln!(f, "\n{:<10} {:>12} {:>12}", "stage", "ms/frame", "total ms")?;

@@ -465,6 +465,8 @@ fn check_replay_scene(recorded: &Scene, scene: &Scene, rerun: &[&str]) -> Result
         let reader = match key.as_str() {
             "video" => "frames",
             "solid" => "sph",
+            // A preset is only the keys it sets, which are compared one by one.
+            "preset" => continue,
             other => other,
         };
         if !rerun.contains(&reader) {

@@ -46,62 +46,94 @@ fn escaped(s: &str) -> String {
     s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
 }
 
+/// A chart's frame over the finite `points`: the SVG opened with title, grid, ticks and axis
+/// labels, and the mapping from values to the plot's pixels.
+struct Frame {
+    svg: String,
+    x: (f64, f64),
+    y: (f64, f64),
+}
+
+impl Frame {
+    fn new<'a>(title: &str, x_label: &str, y_label: &str, points: impl Iterator<Item = &'a (f64, f64)>) -> Self {
+        let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+        for &(x, y) in points.filter(|(x, y)| x.is_finite() && y.is_finite()) {
+            (x0, x1, y0, y1) = (x0.min(x), x1.max(x), y0.min(y), y1.max(y));
+        }
+        if x0 > x1 {
+            (x0, x1, y0, y1) = (0.0, 1.0, 0.0, 1.0);
+        }
+        if x1 == x0 {
+            (x0, x1) = (x0 - 0.5, x1 + 0.5);
+        }
+        if y1 == y0 {
+            let pad = 0.5 * y0.abs().max(1.0);
+            (y0, y1) = (y0 - pad, y1 + pad);
+        }
+        let mut frame = Self { svg: String::new(), x: (x0, x1), y: (y0, y1) };
+        let (pw, ph) = (WIDTH - LEFT - RIGHT, HEIGHT - TOP - BOTTOM);
+        let svg = &mut frame.svg;
+        let _ = write!(
+            svg,
+            r#"<svg xmlns="http://www.w3.org/2000/svg" width="{WIDTH}" height="{HEIGHT}" viewBox="0 0 {WIDTH} {HEIGHT}" font-family="sans-serif" font-size="11">"#
+        );
+        let _ = write!(svg, r#"<rect width="{WIDTH}" height="{HEIGHT}" fill="white"/>"#);
+        let _ = write!(
+            svg,
+            r#"<text x="{}" y="18" font-size="14" text-anchor="middle">{}</text>"#,
+            WIDTH / 2.0,
+            escaped(title)
+        );
+        let (sx, sy) = (|x: f64| LEFT + (x - x0) / (x1 - x0) * pw, |y: f64| TOP + ph - (y - y0) / (y1 - y0) * ph);
+        for t in ticks(x0, x1, 8) {
+            let x = sx(t);
+            let _ = write!(svg, r##"<line x1="{x:.1}" y1="{TOP}" x2="{x:.1}" y2="{:.1}" stroke="#eee"/>"##, TOP + ph);
+            let _ =
+                write!(svg, r#"<text x="{x:.1}" y="{:.1}" text-anchor="middle">{}</text>"#, TOP + ph + 14.0, label(t));
+        }
+        for t in ticks(y0, y1, 5) {
+            let y = sy(t);
+            let _ = write!(svg, r##"<line x1="{LEFT}" y1="{y:.1}" x2="{:.1}" y2="{y:.1}" stroke="#eee"/>"##, LEFT + pw);
+            let _ =
+                write!(svg, r#"<text x="{:.1}" y="{:.1}" text-anchor="end">{}</text>"#, LEFT - 6.0, y + 4.0, label(t));
+        }
+        let _ = write!(svg, r##"<rect x="{LEFT}" y="{TOP}" width="{pw}" height="{ph}" fill="none" stroke="#444"/>"##);
+        let _ = write!(
+            svg,
+            r#"<text x="{:.1}" y="{:.1}" text-anchor="middle">{}</text>"#,
+            LEFT + pw / 2.0,
+            HEIGHT - 8.0,
+            escaped(x_label)
+        );
+        let _ = write!(
+            svg,
+            r#"<text transform="translate(14 {:.1}) rotate(-90)" text-anchor="middle">{}</text>"#,
+            TOP + ph / 2.0,
+            escaped(y_label)
+        );
+        frame
+    }
+
+    fn sx(&self, x: f64) -> f64 {
+        LEFT + (x - self.x.0) / (self.x.1 - self.x.0) * (WIDTH - LEFT - RIGHT)
+    }
+
+    fn sy(&self, y: f64) -> f64 {
+        let ph = HEIGHT - TOP - BOTTOM;
+        TOP + ph - (y - self.y.0) / (self.y.1 - self.y.0) * ph
+    }
+
+    fn close(mut self) -> String {
+        self.svg.push_str("</svg>\n");
+        self.svg
+    }
+}
+
 /// The chart of `series` as an SVG document.
 pub fn line_chart(title: &str, x_label: &str, y_label: &str, series: &[Series]) -> String {
-    let finite = series.iter().flat_map(|s| &s.points).filter(|(x, y)| x.is_finite() && y.is_finite());
-    let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
-    for &(x, y) in finite {
-        (x0, x1, y0, y1) = (x0.min(x), x1.max(x), y0.min(y), y1.max(y));
-    }
-    if x0 > x1 {
-        (x0, x1, y0, y1) = (0.0, 1.0, 0.0, 1.0);
-    }
-    if x1 == x0 {
-        (x0, x1) = (x0 - 0.5, x1 + 0.5);
-    }
-    if y1 == y0 {
-        let pad = 0.5 * y0.abs().max(1.0);
-        (y0, y1) = (y0 - pad, y1 + pad);
-    }
-    let (pw, ph) = (WIDTH - LEFT - RIGHT, HEIGHT - TOP - BOTTOM);
-    let sx = |x: f64| LEFT + (x - x0) / (x1 - x0) * pw;
-    let sy = |y: f64| TOP + ph - (y - y0) / (y1 - y0) * ph;
+    let mut frame = Frame::new(title, x_label, y_label, series.iter().flat_map(|s| &s.points));
+    let (sx, sy) = (|x: f64| frame.sx(x), |y: f64| frame.sy(y));
     let mut svg = String::new();
-    let _ = write!(
-        svg,
-        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{WIDTH}" height="{HEIGHT}" viewBox="0 0 {WIDTH} {HEIGHT}" font-family="sans-serif" font-size="11">"#
-    );
-    let _ = write!(svg, r#"<rect width="{WIDTH}" height="{HEIGHT}" fill="white"/>"#);
-    let _ = write!(
-        svg,
-        r#"<text x="{}" y="18" font-size="14" text-anchor="middle">{}</text>"#,
-        WIDTH / 2.0,
-        escaped(title)
-    );
-    for t in ticks(x0, x1, 8) {
-        let x = sx(t);
-        let _ = write!(svg, r##"<line x1="{x:.1}" y1="{TOP}" x2="{x:.1}" y2="{:.1}" stroke="#eee"/>"##, TOP + ph);
-        let _ = write!(svg, r#"<text x="{x:.1}" y="{:.1}" text-anchor="middle">{}</text>"#, TOP + ph + 14.0, label(t));
-    }
-    for t in ticks(y0, y1, 5) {
-        let y = sy(t);
-        let _ = write!(svg, r##"<line x1="{LEFT}" y1="{y:.1}" x2="{:.1}" y2="{y:.1}" stroke="#eee"/>"##, LEFT + pw);
-        let _ = write!(svg, r#"<text x="{:.1}" y="{:.1}" text-anchor="end">{}</text>"#, LEFT - 6.0, y + 4.0, label(t));
-    }
-    let _ = write!(svg, r##"<rect x="{LEFT}" y="{TOP}" width="{pw}" height="{ph}" fill="none" stroke="#444"/>"##);
-    let _ = write!(
-        svg,
-        r#"<text x="{:.1}" y="{:.1}" text-anchor="middle">{}</text>"#,
-        LEFT + pw / 2.0,
-        HEIGHT - 8.0,
-        escaped(x_label)
-    );
-    let _ = write!(
-        svg,
-        r#"<text transform="translate(14 {:.1}) rotate(-90)" text-anchor="middle">{}</text>"#,
-        TOP + ph / 2.0,
-        escaped(y_label)
-    );
     for (k, s) in series.iter().enumerate() {
         let colour = COLOURS[k % COLOURS.len()];
         // One polyline per run of finite points.
@@ -124,8 +156,63 @@ pub fn line_chart(title: &str, x_label: &str, y_label: &str, series: &[Series]) 
         let ly = TOP + 14.0 + 14.0 * k as f64;
         let _ = write!(svg, r#"<text x="{:.1}" y="{ly:.1}" fill="{colour}">{}</text>"#, LEFT + 8.0, escaped(&s.name));
     }
-    svg.push_str("</svg>\n");
-    svg
+    frame.svg.push_str(&svg);
+    frame.close()
+}
+
+/// The points (x, y) that no other point beats in both (smaller is better in each), by
+/// increasing x: the Pareto front; indices into `points`.
+pub fn pareto_front(points: &[(f64, f64)]) -> Vec<usize> {
+    let mut order: Vec<usize> =
+        (0..points.len()).filter(|&i| points[i].0.is_finite() && points[i].1.is_finite()).collect();
+    order.sort_by(|&a, &b| points[a].0.total_cmp(&points[b].0).then(points[a].1.total_cmp(&points[b].1)));
+    let mut front = Vec::new();
+    let mut best = f64::INFINITY;
+    for i in order {
+        if points[i].1 < best {
+            best = points[i].1;
+            front.push(i);
+        }
+    }
+    front
+}
+
+/// A scatter of labelled points (cost on x, error on y) with their Pareto front drawn as a
+/// staircase and its points labelled.
+pub fn pareto_chart(title: &str, x_label: &str, y_label: &str, points: &[(String, f64, f64)]) -> String {
+    let xy: Vec<(f64, f64)> = points.iter().map(|p| (p.1, p.2)).collect();
+    let mut frame = Frame::new(title, x_label, y_label, xy.iter());
+    let front = pareto_front(&xy);
+    let mut svg = String::new();
+    for &(x, y) in &xy {
+        if x.is_finite() && y.is_finite() {
+            let _ = write!(svg, r##"<circle cx="{:.1}" cy="{:.1}" r="3" fill="#aaa"/>"##, frame.sx(x), frame.sy(y));
+        }
+    }
+    let mut stairs = Vec::new();
+    for (k, &i) in front.iter().enumerate() {
+        let (x, y) = xy[i];
+        if k > 0 {
+            stairs.push(format!("{:.1},{:.1}", frame.sx(x), frame.sy(xy[front[k - 1]].1)));
+        }
+        stairs.push(format!("{:.1},{:.1}", frame.sx(x), frame.sy(y)));
+    }
+    let colour = COLOURS[0];
+    let _ =
+        write!(svg, r#"<polyline fill="none" stroke="{colour}" stroke-width="1.5" points="{}"/>"#, stairs.join(" "));
+    for &i in &front {
+        let (x, y) = (frame.sx(xy[i].0), frame.sy(xy[i].1));
+        let _ = write!(svg, r#"<circle cx="{x:.1}" cy="{y:.1}" r="3.5" fill="{colour}"/>"#);
+        let _ = write!(
+            svg,
+            r#"<text x="{:.1}" y="{:.1}" fill="{colour}">{}</text>"#,
+            x + 5.0,
+            y - 5.0,
+            escaped(&points[i].0)
+        );
+    }
+    frame.svg.push_str(&svg);
+    frame.close()
 }
 
 #[cfg(test)]
@@ -137,6 +224,23 @@ mod tests {
         assert_eq!(ticks(0.0, 10.0, 5), vec![0.0, 2.0, 4.0, 6.0, 8.0, 10.0]);
         assert_eq!(ticks(0.13, 0.58, 5), vec![0.2, 0.3, 0.4, 0.5]);
         assert_eq!(ticks(-3.0, 1e6, 5), vec![0.0, 5e5, 1e6]);
+    }
+
+    #[test]
+    fn the_front_keeps_the_points_no_other_beats_in_both() {
+        let p = [(1.0, 5.0), (2.0, 3.0), (3.0, 4.0), (4.0, 1.0), (2.5, 3.0), (f64::NAN, 0.0)];
+        assert_eq!(pareto_front(&p), vec![0, 1, 3]);
+        // Brute force: a front point is beaten by none; every other point by some.
+        let beats = |a: (f64, f64), b: (f64, f64)| a.0 <= b.0 && a.1 <= b.1 && a != b;
+        for (i, &q) in p.iter().enumerate().filter(|(_, q)| q.0.is_finite()) {
+            let beaten = p.iter().any(|&o| o.0.is_finite() && beats(o, q));
+            assert_eq!(!beaten, pareto_front(&p).contains(&i), "point {i}");
+        }
+        let labelled: Vec<(String, f64, f64)> =
+            p.iter().enumerate().map(|(i, q)| (format!("p{i}"), q.0, q.1)).collect();
+        let svg = pareto_chart("t", "ms", "px", &labelled);
+        assert_eq!(svg.matches("<circle").count(), 5 + 3);
+        assert!(svg.contains(">p3<") && !svg.contains(">p2<"));
     }
 
     #[test]

@@ -21,4 +21,5 @@ mod sph_fluid;
 mod sph_region;
 mod sph_solids;
 mod surface_mesh;
+mod trade;
 mod video_sources;
