@@ -19,7 +19,8 @@
 //!   its place in the frame's volume to its place in the next, linearly over the frame, with the
 //!   volume's horizontal velocity and the vertical velocity of that path. They take part in
 //!   every pair sum like the simulated ones but no force moves them.
-//! - Beyond the band the water is the video's volume itself, logged with kind `Video`.
+//! - Beyond the band the water is the video's volume itself, logged with kind `Video`, each
+//!   column stretched to its neighbours' mean top ([`smoothed_columns`]).
 //!
 //! So that no seam shows between the simulated surface and the video's, the logged positions of
 //! the simulated particles within `blend` of the region's edge are shifted vertically by
@@ -224,6 +225,9 @@ pub struct RegionRun {
     footprints: Footprints,
     video: ParticleSet,
     columns: ByColumn,
+    /// The video's particles as logged: each column stretched to its neighbours' mean top
+    /// ([`smoothed_columns`]).
+    logged_video: Vec<[f32; 3]>,
     /// Ids below [`PRESCRIBED_BASE`]: a run adding more than 2³⁰ particles in all would reuse
     /// them (about 10⁶ frames of a solid crossing fresh water at the demo's size).
     next_id: u32,
@@ -261,6 +265,7 @@ impl RegionRun {
             lattice,
             zones,
             footprints,
+            logged_video: smoothed_columns(&lattice, &columns, &volume.position),
             video: volume.clone(),
             columns,
             next_id,
@@ -333,6 +338,7 @@ impl RegionRun {
             (&columns, &volume.position, &volume.velocity),
             duration,
         );
+        self.logged_video = smoothed_columns(&self.lattice, &columns, &volume.position);
         (self.video, self.columns, self.counts) = (volume.clone(), columns, counts);
         self.install(fluid, dynamic, band);
     }
@@ -426,7 +432,7 @@ impl RegionRun {
             .flat_map(|c| self.columns.column(c).iter().map(|&i| i as usize))
             .collect();
         let sim_pos: Vec<[f32; 3]> = simulated.iter().map(|&i| state.position[i]).collect();
-        let shifts = blend_shifts(&self.region, &self.footprints, &self.lattice, &sim_pos, &self.video.position);
+        let shifts = blend_shifts(&self.region, &self.footprints, &self.lattice, &sim_pos, &self.logged_video);
         (simulated, shifts, video)
     }
 
@@ -434,6 +440,47 @@ impl RegionRun {
     pub fn video(&self) -> &ParticleSet {
         &self.video
     }
+
+    /// The video's particles as logged, by the volume's indices.
+    pub fn logged_video(&self) -> &[[f32; 3]] {
+        &self.logged_video
+    }
+}
+
+/// The volume's particles `position` (by `columns`) with each column stretched from its lowest
+/// particle so that its top stands at the mean top of the column and its eight neighbours. A
+/// hydrostatic volume holds a whole number of gaps per column, so its tops step by up to a gap
+/// between neighbours (the rounding, `recon::volume::diffuse`); the simulation relaxes those
+/// steps in its first steps, the logged video water would keep them, and its mesh showed them
+/// as terraces beside the simulated water's smooth surface (seen on the demo's frames).
+pub fn smoothed_columns(lattice: &ColumnLattice, columns: &ByColumn, position: &[[f32; 3]]) -> Vec<[f32; 3]> {
+    let tops = columns.tops(position);
+    let [nx, ny] = lattice.dims;
+    let mut out = position.to_vec();
+    for c in 0..lattice.len() {
+        let members = columns.column(c);
+        let (Some(&first), Some(&last)) = (members.first(), members.last()) else { continue };
+        let (bottom, top) = (position[first as usize][2], position[last as usize][2]);
+        let (i, j) = ((c % nx) as isize, (c / nx) as isize);
+        let (mut sum, mut n) = (0.0f32, 0u32);
+        for (di, dj) in (-1..=1).flat_map(|a| (-1..=1).map(move |b| (a, b))) {
+            let (a, b) = (i + di, j + dj);
+            if a >= 0 && b >= 0 && a < nx as isize && b < ny as isize && tops[b as usize * nx + a as usize].is_finite()
+            {
+                sum += tops[b as usize * nx + a as usize];
+                n += 1;
+            }
+        }
+        if top <= bottom || n == 0 {
+            continue;
+        }
+        let stretch = (sum / n as f32 - bottom) / (top - bottom);
+        for &k in members {
+            let z = &mut out[k as usize][2];
+            *z = bottom + (*z - bottom) * stretch;
+        }
+    }
+    out
 }
 
 /// Vertical shifts of the logged simulated particles (see the module doc): per particle, the
@@ -532,6 +579,30 @@ mod tests {
         assert_eq!(region.blend_weight(3.0), 0.0);
         assert_eq!(region.blend_weight(5.0), 0.5);
         assert_eq!(region.blend_weight(6.0), 1.0);
+    }
+
+    #[test]
+    fn smoothed_columns_take_the_mean_top_of_their_neighbours() {
+        let l = ColumnLattice { origin: [0.0, 0.0], spacing: 2.0, dims: [3, 1], smoothing: 1.0 };
+        // Tops 6, 9, 6 over a bed at 0 (three, four and three layers).
+        let p = vec![
+            [0.0, 0.0, 0.0],
+            [0.0, 0.0, 3.0],
+            [0.0, 0.0, 6.0],
+            [2.0, 0.0, 0.0],
+            [2.0, 0.0, 3.0],
+            [2.0, 0.0, 6.0],
+            [2.0, 0.0, 9.0],
+            [4.0, 0.0, 0.0],
+            [4.0, 0.0, 3.0],
+            [4.0, 0.0, 6.0],
+        ];
+        let s = smoothed_columns(&l, &ByColumn::of(&l, &p), &p);
+        let z: Vec<f32> = s.iter().map(|x| x[2]).collect();
+        // Means: (6 + 9) / 2 = 7.5 at the ends, 7 in the middle; the bed layers stay.
+        let want = [0.0, 3.75, 7.5, 0.0, 7.0 / 3.0, 14.0 / 3.0, 7.0, 0.0, 3.75, 7.5];
+        assert!(z.iter().zip(want).all(|(a, b)| (a - b).abs() < 1e-5), "{z:?}");
+        assert!(s.iter().zip(&p).all(|(a, b)| a[0] == b[0] && a[1] == b[1]));
     }
 
     #[test]

@@ -123,7 +123,7 @@ impl SphStage {
         });
         let rows = rows.chain(beyond.iter().map(|&j| {
             let row = (video.velocity[j], video_acc(j), rho0, 0.0, ParticleKind::Video);
-            (PRESCRIBED_BASE + j as u32, video.position[j], row)
+            (PRESCRIBED_BASE + j as u32, region.logged_video()[j], row)
         }));
         for (id, x, (v, a, rho, p, kind)) in rows {
             set.id.push(id);

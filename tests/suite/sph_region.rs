@@ -1,7 +1,7 @@
 //! The region of interest (`sph.region = "solids"`, src/sim/region.rs): only the water near
 //! the solids is simulated. Against the full simulation of the same clip, the box keeps its
 //! path and the water around it follows the video's level as closely; the water beyond the
-//! region is the video's volume to the bit; the steps of the surface across the region's edge
+//! region is the video's volume (its columns smoothed to their neighbours' tops); the steps of the surface across the region's edge
 //! are no larger than the water's own; with no solids nothing is simulated.
 
 use crate::common::scratch;
@@ -107,12 +107,17 @@ fn beyond_the_region_the_water_is_the_videos_volume_and_meets_it_without_a_step(
             (0..s.len()).filter(|&i| kind[i] == ParticleKind::Video).map(|i| s.position[i]).collect();
         let fluid = (0..s.len()).filter(|&i| kind[i] == ParticleKind::Fluid).count();
         assert!(!video.is_empty() && fluid > 0, "frame {k}: {} video and {fluid} simulated particles", video.len());
-        // Every video particle is one of the frame's volume particles, to the bit.
-        let volume: std::collections::HashSet<[u32; 3]> = v.position.iter().map(|x| x.map(f32::to_bits)).collect();
-        assert!(
-            video.iter().all(|x| volume.contains(&x.map(f32::to_bits))),
-            "frame {k}: a video particle is not the volume's"
-        );
+        // Every video particle stands on a column of the frame's volume (its place to the bit
+        // horizontally), within a spacing of one of its particles (the column stretched to its
+        // neighbours' mean top).
+        let mut volume: BTreeMap<[u32; 2], Vec<f32>> = BTreeMap::new();
+        for x in &v.position {
+            volume.entry([x[0].to_bits(), x[1].to_bits()]).or_default().push(x[2]);
+        }
+        for x in &video {
+            let column = volume.get(&[x[0].to_bits(), x[1].to_bits()]).expect("on a column of the volume");
+            assert!(column.iter().any(|z| (z - x[2]).abs() <= spacing), "frame {k}: {x:?} off its column {column:?}");
+        }
         // The surface over each column (highest water particle): the steps between neighbouring
         // columns where simulated water meets the video's are no larger than the video's own.
         let top = |set: &ParticleSet, water: &dyn Fn(usize) -> bool| {
@@ -170,7 +175,12 @@ fn with_no_solids_the_region_is_empty_and_the_state_is_the_video() {
             b.sort_unstable();
             b
         };
-        assert_eq!(sorted(&s.position), sorted(&volumes[k].position), "frame {k}");
+        let horizontal = |x: &[[f32; 3]]| {
+            let mut b: Vec<[u32; 2]> = sorted(x).iter().map(|p| [p[0], p[1]]).collect();
+            b.sort_unstable();
+            b
+        };
+        assert_eq!(horizontal(&s.position), horizontal(&volumes[k].position), "frame {k}");
     }
     assert_eq!(stat(&log, "/sph/state/stats", "region_simulated")[&2], 0.0);
 }
