@@ -281,14 +281,17 @@ fn build_stages(names: &[&str], scene: &Scene) -> Result<Vec<(&'static StageChan
         .collect()
 }
 
-/// Stages `record` runs: all available ones up to `until` (inclusive).
+/// Stages `record` runs: all available ones up to `until` (inclusive). The meshes are for the
+/// render: with `render.enabled = false` they are built only when asked for by name
+/// (`--until mesh`).
 fn stages_until(until: Option<&str>, scene: &Scene) -> Result<Vec<&'static str>> {
     let last = match until {
         Some(u) => stage::index_of(u)?,
         None => STAGES.len() - 1,
     };
     let avail = stage::available(scene);
-    Ok(STAGES[..=last].iter().copied().filter(|s| avail.contains(s)).collect())
+    let wanted = |s: &&str| *s != "mesh" || scene.render.enabled || until == Some("mesh");
+    Ok(STAGES[..=last].iter().copied().filter(|s| avail.contains(s) && wanted(s)).collect())
 }
 
 fn open_source(input: &Input, scene: &Scene) -> Result<(Selected, String)> {

@@ -1,6 +1,7 @@
 //! Speed against accuracy: `vsph bench sweep` writes the table and the Pareto charts with the
 //! errors each knob moves; the presets are scenes laid under a file's keys; `--budget-ms`
-//! picks the most accurate preset that fits and says so.
+//! picks the most accurate preset that fits and says so; a run builds only what its scene asks
+//! for.
 
 use crate::common::{self, assert_clean_error, scratch, stderr, vsph};
 
@@ -64,6 +65,28 @@ fn the_sweep_writes_its_table_and_charts_with_each_points_errors() {
         assert!(svg.starts_with("<svg") && svg.contains("<polyline") && svg.matches("<circle").count() >= 5, "{chart}");
     }
     assert_clean_error(&vsph(&dir, &["bench", "sweep", "--knobs", "warp"]), "no such knob");
+}
+
+/// Only what the scene requires: with the render off no meshes are built, unless asked for.
+#[test]
+fn with_the_render_off_the_meshes_are_built_only_when_asked_for() {
+    let dir = scratch("render_off");
+    std::fs::write(dir.join("s.toml"), "[render]\nenabled = false\n").unwrap();
+    let run = |out: &str, extra: &[&str]| {
+        let mut args = vec!["record", "--scene", "s.toml", "--count", "2", "--out", out];
+        args.extend_from_slice(extra);
+        let o = vsph(&dir, &args);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let log = LogReader::open(&dir.join(out)).unwrap();
+        let topics: Vec<String> = log.channels().into_iter().map(|c| c.topic).collect();
+        (log.run_info().unwrap().stages, topics)
+    };
+    let (stages, topics) = run("a.mcap", &[]);
+    assert_eq!(stages.last().map(String::as_str), Some("correct"), "{stages:?}");
+    assert!(!topics.iter().any(|t| t.starts_with("/mesh/") || t.starts_with("/render/")), "{topics:?}");
+    let (stages, topics) = run("b.mcap", &["--until", "mesh"]);
+    assert_eq!(stages.last().map(String::as_str), Some("mesh"));
+    assert!(topics.iter().any(|t| t == "/mesh/fluid"), "{topics:?}");
 }
 
 #[test]
