@@ -518,10 +518,14 @@ impl Scene {
     /// As [`Self::from_toml_str`], with `preset` (if any) laid over the scene: its keys win over
     /// the text's (`vsph record --preset`).
     pub fn from_toml_str_with_preset(text: &str, preset: Option<&str>) -> Result<Self> {
-        let scene = Self::from_toml_str(text)?;
+        Self::from_toml_str(text)?.with_preset(preset)
+    }
+
+    /// This scene with `preset`'s keys (if any) laid over it.
+    pub fn with_preset(self, preset: Option<&str>) -> Result<Self> {
         match preset {
-            Some(name) => scene.overlaid(&format!("preset = \"{name}\"")),
-            None => Ok(scene),
+            Some(name) => self.overlaid(&format!("preset = \"{name}\"")),
+            None => Ok(self),
         }
     }
 

@@ -56,20 +56,12 @@ pub fn run(a: RecordArgs) -> Result<ExitCode> {
         Some(budget) => Some(budget_preset(budget, &a)?),
         None => a.preset.clone(),
     };
-    let preset_line = preset.as_ref().map(|p| format!("preset = \"{p}\""));
-    let mut scene = match (&a.input, &a.scene) {
-        (None, None) => match &preset_line {
-            Some(line) => pipeline::demo_scene().overlaid(line)?,
-            None => pipeline::demo_scene(),
-        },
-        (_, Some(path)) => {
-            let text = std::fs::read_to_string(path)
-                .map_err(|e| anyhow::anyhow!("cannot read scene {}: {e}", path.display()))?;
-            Scene::from_toml_str_with_preset(&text, preset.as_deref())
-                .map_err(|e| anyhow::anyhow!("scene {}: {e}", path.display()))?
-        }
-        (Some(_), None) => Scene::from_toml_str(preset_line.as_deref().unwrap_or(""))?,
+    let scene = match (&a.input, &a.scene) {
+        (None, None) => pipeline::demo_scene(),
+        (_, Some(path)) => Scene::from_file(path)?,
+        (Some(_), None) => Scene::default(),
     };
+    let mut scene = scene.with_preset(preset.as_deref())?;
     a.first.inspect(|v| scene.video.first_frame = *v);
     a.count.inspect(|v| scene.video.frame_count = *v);
     a.stride.inspect(|v| scene.video.stride = *v);

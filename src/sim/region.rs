@@ -447,6 +447,25 @@ impl RegionRun {
     }
 }
 
+/// The mean of `value` over column `c` and its neighbours in the lattice, where it is finite
+/// (`None` where it is nowhere).
+fn neighbour_mean(lattice: &ColumnLattice, c: usize, value: impl Fn(usize) -> f32) -> Option<f32> {
+    let [nx, ny] = lattice.dims.map(|d| d as isize);
+    let (i, j) = ((c as isize) % nx, (c as isize) / nx);
+    let (mut sum, mut n) = (0.0f32, 0u32);
+    for (a, b) in (i - 1..=i + 1).flat_map(|a| (j - 1..=j + 1).map(move |b| (a, b))) {
+        if a < 0 || b < 0 || a >= nx || b >= ny {
+            continue;
+        }
+        let v = value((b * nx + a) as usize);
+        if v.is_finite() {
+            sum += v;
+            n += 1;
+        }
+    }
+    (n > 0).then(|| sum / n as f32)
+}
+
 /// The volume's particles `position` (by `columns`) with each column stretched from its lowest
 /// particle so that its top stands at the mean top of the column and its eight neighbours. A
 /// hydrostatic volume holds a whole number of gaps per column, so its tops step by up to a gap
@@ -455,26 +474,16 @@ impl RegionRun {
 /// as terraces beside the simulated water's smooth surface (seen on the demo's frames).
 pub fn smoothed_columns(lattice: &ColumnLattice, columns: &ByColumn, position: &[[f32; 3]]) -> Vec<[f32; 3]> {
     let tops = columns.tops(position);
-    let [nx, ny] = lattice.dims;
     let mut out = position.to_vec();
     for c in 0..lattice.len() {
         let members = columns.column(c);
         let (Some(&first), Some(&last)) = (members.first(), members.last()) else { continue };
         let (bottom, top) = (position[first as usize][2], position[last as usize][2]);
-        let (i, j) = ((c % nx) as isize, (c / nx) as isize);
-        let (mut sum, mut n) = (0.0f32, 0u32);
-        for (di, dj) in (-1..=1).flat_map(|a| (-1..=1).map(move |b| (a, b))) {
-            let (a, b) = (i + di, j + dj);
-            if a >= 0 && b >= 0 && a < nx as isize && b < ny as isize && tops[b as usize * nx + a as usize].is_finite()
-            {
-                sum += tops[b as usize * nx + a as usize];
-                n += 1;
-            }
-        }
-        if top <= bottom || n == 0 {
+        let Some(mean) = neighbour_mean(lattice, c, |k| tops[k]) else { continue };
+        if top <= bottom {
             continue;
         }
-        let stretch = (sum / n as f32 - bottom) / (top - bottom);
+        let stretch = (mean - bottom) / (top - bottom);
         for &k in members {
             let z = &mut out[k as usize][2];
             *z = bottom + (*z - bottom) * stretch;
@@ -504,30 +513,15 @@ pub fn blend_shifts(
         top
     };
     let (sim, vid) = (tops(simulated), tops(video));
-    let [nx, ny] = lattice.dims;
-    let difference = |c: usize| {
-        let (i, j) = ((c % nx) as isize, (c / nx) as isize);
-        let (mut sum, mut n) = (0.0f32, 0u32);
-        for (di, dj) in (-1..=1).flat_map(|a| (-1..=1).map(move |b| (a, b))) {
-            let (a, b) = (i + di, j + dj);
-            if a < 0 || b < 0 || a >= nx as isize || b >= ny as isize {
-                continue;
-            }
-            let k = b as usize * nx + a as usize;
-            if sim[k].is_finite() && vid[k].is_finite() {
-                sum += vid[k] - sim[k];
-                n += 1;
-            }
-        }
-        if n == 0 { 0.0 } else { sum / n as f32 }
-    };
+    let difference: Vec<f32> =
+        (0..lattice.len()).map(|c| neighbour_mean(lattice, c, |k| vid[k] - sim[k]).unwrap_or(0.0)).collect();
     let limit = 2.0 * lattice.spacing;
     simulated
         .iter()
         .map(|x| {
             let d = footprints.distance(x[0], x[1]);
             let w = if d <= region.margin + region.hold() { region.blend_weight(d) } else { 0.0 };
-            if w <= 0.0 { 0.0 } else { w * difference(lattice.column(x[0], x[1])).clamp(-limit, limit) }
+            if w <= 0.0 { 0.0 } else { w * difference[lattice.column(x[0], x[1])].clamp(-limit, limit) }
         })
         .collect()
 }

@@ -62,7 +62,8 @@ pub struct SphStage {
     start: Option<(u32, Placement)>,
     /// `sph.region = "solids"`: the simulated region and the video's water around it.
     region: Option<RegionRun>,
-    /// The last volume's particles: the video's water, for the level around each solid.
+    /// The last volume's particles: the video's water, for the level around each solid (kept
+    /// only when the scene has solids).
     video: Vec<[f32; 3]>,
 }
 
@@ -226,6 +227,7 @@ impl SphStage {
         }
         out.push(SPH_STATE, frame, Artifact::Particles(set));
         let gauge = SurfaceGauge::new(&st.position, fluid.params.spacing);
+        // The video's water, for the level around each solid (none without solids).
         let video_gauge = SurfaceGauge::new(&self.video, fluid.params.spacing);
         let mut values = vec![
             ("particles", st.len() as f64),
@@ -430,7 +432,9 @@ impl Stage for SphStage {
             return Ok(());
         }
         let frame_time = (1.0 / self.scene.video.fps) as f32;
-        self.video.clone_from(&p.position);
+        if !self.scene.solids.is_empty() {
+            self.video.clone_from(&p.position);
+        }
         if self.fluid.is_none() {
             let (mut fluid, placed) = self.start(p, frame)?;
             self.lattice = ColumnLattice::of(&p.position, 2.0 * self.scene.volume.radius as f32);
