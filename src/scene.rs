@@ -165,6 +165,14 @@ pub struct Sfs {
     pub global_lambda: f64,
     /// Gauss–Newton refinements of the global method.
     pub global_gauss_newton: u32,
+    /// Leave pixels shading cannot explain out of the solve (`recon::unexplained`).
+    pub mask: bool,
+    /// A channel at or above this value is clipped.
+    pub mask_saturated: u32,
+    /// Robust standard deviations from the frame's median grey beyond which a pixel is left out.
+    pub mask_spread: f64,
+    /// Pixels the mask is grown by.
+    pub mask_grow: u32,
 }
 
 /// Neighbour search of `[clean]`.
@@ -561,6 +569,9 @@ impl Scene {
         c.at_least("sfs.wn", s.wn, 0.0);
         c.finite("sfs.z0", s.z0);
         c.positive("sfs.global_lambda", s.global_lambda);
+        c.range("sfs.mask_saturated", s.mask_saturated.into(), 1.0, 255.0);
+        c.positive("sfs.mask_spread", s.mask_spread);
+        c.range("sfs.mask_grow", s.mask_grow.into(), 0.0, 8.0);
         let cl = &self.clean;
         c.at_least("clean.k", cl.k.into(), 1.0);
         c.positive("clean.eps_d", cl.eps_d);

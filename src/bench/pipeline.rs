@@ -55,15 +55,23 @@ pub fn pipeline(
     work: &Path,
 ) -> Result<PipelineReport> {
     let out = PathBuf::from(work).join("bench-pipeline.mcap");
-    record_timed(clip, scene, size, frames + warmup, &out)?;
+    record_timed(clip, false, scene, size, frames + warmup, &out)?;
     let report = read_report(&out, warmup..warmup + frames);
     let _ = std::fs::remove_file(&out);
     report
 }
 
-/// Records `frames` frames of `clip` (synthetic waves of `size`, lit by their own light, if
-/// `None`) with `scene`, a floating box added when it has none, and timings, to `out`.
-pub fn record_timed(clip: Option<&Path>, scene: &Scene, size: (u32, u32), frames: u32, out: &Path) -> Result<()> {
+/// Records `frames` frames of `clip` (if `None`, synthetic waves of `size`: lit by their own
+/// light, or with `water` a sea filmed as water is, [`crate::synth::suite::bench_water`]) with
+/// `scene`, a floating box added when it has none, and timings, to `out`.
+pub fn record_timed(
+    clip: Option<&Path>,
+    water: bool,
+    scene: &Scene,
+    size: (u32, u32),
+    frames: u32,
+    out: &Path,
+) -> Result<()> {
     let mut scene = scene.clone();
     scene.video.first_frame = 0;
     scene.video.frame_count = frames;
@@ -72,6 +80,9 @@ pub fn record_timed(clip: Option<&Path>, scene: &Scene, size: (u32, u32), frames
         None => {
             let mut spec = SynthSpec::preset(Preset::Waves);
             (spec.width, spec.height, spec.frames) = (size.0, size.1, frames);
+            if water {
+                spec = crate::synth::suite::bench_water(spec);
+            }
             scene.sfs.light = crate::synth::scene_light(&spec);
             Input::Synth(spec)
         }

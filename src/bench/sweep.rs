@@ -135,12 +135,13 @@ struct Measured {
     tops: BTreeMap<u32, BTreeMap<(i32, i32), f32>>,
 }
 
-/// Sweeps `points` over `clip` (synthetic waves of `size` if `None`) with the base scene
+/// Sweeps `points` over `clip` (synthetic waves of `size` if `None`, filmed as water with
+/// `water`) with the base scene
 /// `base`, `frames` timed frames after `warmup`, recording into `work`; calls `done` after
 /// each point. Each point's uncorrected reference is run after it.
 pub fn sweep(
     base: &Scene,
-    clip: Option<&Path>,
+    (clip, water): (Option<&Path>, bool),
     size: (u32, u32),
     (frames, warmup): (u32, u32),
     points: &[Point],
@@ -152,7 +153,7 @@ pub fn sweep(
         |p: &Point| base.overlaid(p.overlay).map_err(|e| anyhow::anyhow!("sweep point {} = {}: {e}", p.knob, p.value));
     let run = |scene: &Scene, p: &Point| -> Result<Measured> {
         let out = work.join("sweep-point.mcap");
-        record_timed(clip, scene, p.size.unwrap_or(size), frames + warmup, &out)?;
+        record_timed(clip, water, scene, p.size.unwrap_or(size), frames + warmup, &out)?;
         let mut measured = measure(&out, *p, timed.clone())?;
         if scene.mesh.enabled {
             let fine = work.join("sweep-fine-mesh.mcap");

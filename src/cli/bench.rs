@@ -71,6 +71,10 @@ enum Target {
         /// A clip to run instead of synthetic waves (no truth: its height and flow errors are blank).
         #[arg(long)]
         input: Option<PathBuf>,
+        /// The synthetic waves filmed as water is (`water`: Fresnel sky, glitter, foam, an
+        /// oblique view; the light estimated) instead of shaded by eq. 1 (`eq1`).
+        #[arg(long, value_enum, default_value_t = SweepShading::Eq1, conflicts_with = "input")]
+        shading: SweepShading,
         /// Only the points of these knobs (comma-separated, e.g. `sph.region,mesh.cell_size`).
         #[arg(long, value_delimiter = ',')]
         knobs: Vec<String>,
@@ -124,8 +128,9 @@ pub fn run(a: BenchArgs) -> Result<ExitCode> {
             let _ = std::fs::remove_dir_all(&work);
             out!("{}", report?);
         }
-        Some(Target::Sweep { size, frames, warmup, scene, input, knobs, out }) => {
-            sweep(&load_scene(scene.as_deref())?, input.as_deref(), size, (frames.max(1), warmup.max(2)), &knobs, &out)?
+        Some(Target::Sweep { size, frames, warmup, scene, input, shading, knobs, out }) => {
+            let clip = (input.as_deref(), shading == SweepShading::Water);
+            sweep(&load_scene(scene.as_deref())?, clip, size, (frames.max(1), warmup.max(2)), &knobs, &out)?
         }
         Some(Target::Sor { dir, runs }) => out!("{}", vsph::bench::outlier_removal(&dir, runs.max(3))?),
         Some(Target::Icp { dir }) => out!("{}", vsph::bench::icp(&dir)?),
@@ -141,9 +146,16 @@ fn tempfile_dir() -> Result<PathBuf> {
     Ok(dir)
 }
 
+/// `vsph bench sweep --shading`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum SweepShading {
+    Eq1,
+    Water,
+}
+
 fn sweep(
     scene: &Scene,
-    input: Option<&std::path::Path>,
+    input: (Option<&std::path::Path>, bool),
     size: (u32, u32),
     frames: (u32, u32),
     knobs: &[String],

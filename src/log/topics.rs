@@ -9,6 +9,7 @@ pub const VIDEO_FRAME: &str = "/video/frame";
 pub const TRUTH_HEIGHT: &str = "/truth/height";
 pub const TRUTH_VELOCITY: &str = "/truth/velocity";
 pub const RECON_HEIGHT_RAW: &str = "/recon/height_raw";
+pub const RECON_MASK: &str = "/recon/mask";
 pub const RECON_HEIGHT: &str = "/recon/height";
 pub const RECON_REMAP: &str = "/recon/remap";
 pub const RECON_VELOCITY: &str = "/recon/velocity";
@@ -140,7 +141,11 @@ pub const PIPELINE: [StageChannels; 10] = [
     StageChannels {
         stage: "sfs",
         inputs: &[Topic::Exact(VIDEO_FRAME)],
-        outputs: &[per_frame(RECON_HEIGHT_RAW, ChannelKind::Field), stats("/recon/height_raw/stats")],
+        outputs: &[
+            per_frame(RECON_MASK, ChannelKind::Field),
+            per_frame(RECON_HEIGHT_RAW, ChannelKind::Field),
+            stats("/recon/height_raw/stats"),
+        ],
     },
     StageChannels {
         stage: "clean",

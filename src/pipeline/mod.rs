@@ -340,16 +340,15 @@ impl ReadAhead {
     /// the scene's own `[sfs]` settings.
     fn estimate(&self, scene: &Scene) -> Result<LightEstimate, light::LightError> {
         let size = self.frames.front().map_or((0, 0), |f| (f.image.width as usize, f.image.height as usize));
-        let lumas: Vec<Vec<f32>> = self
-            .frames
-            .iter()
-            .take_while(|f| (f.image.width as usize, f.image.height as usize) == size)
-            .map(|f| f.image.luma())
-            .collect();
+        let same_size = || self.frames.iter().take_while(|f| (f.image.width as usize, f.image.height as usize) == size);
+        let lumas: Vec<Vec<f32>> = same_size().map(|f| f.image.luma()).collect();
+        let mask = stage::recon::mask_params(&scene.sfs);
+        let masks: Vec<Vec<bool>> =
+            same_size().zip(&lumas).map(|(f, l)| crate::recon::unexplained::mask(&f.image, l, &mask)).collect();
         let mut lit = scene.sfs.clone();
         lit.light = Light::Gradient { ps: 0.01, qs: 0.01 }; // replaced by the estimate's own
         let sfs = stage::recon::sfs_params(&lit).expect("a light is given");
-        light::estimate(&lumas, size.0, size.1, &sfs)
+        light::estimate(&lumas, &masks, size.0, size.1, &sfs)
     }
 
     /// The next frame: those read ahead, their error, then `source`'s.

@@ -19,13 +19,20 @@
 //! - **tilt**: ∇E = cos σ · H l (H the height's Hessian), whose covariance over isotropic waves
 //!   has its principal axis along l (eigenvalues 3:1, the moments of k⁴cos⁴θ and k⁴cos²θsin²θ);
 //!   so τ is the principal axis of the image-gradient structure tensor, up to a half turn.
+//!   With the global method that axis and its seven turns by π/8 are each solved on the first
+//!   frame and the one of least objective is kept ([`least_objective_axis`]): on filmed water
+//!   the shading follows the slope along the camera's view, which the gradients' axis misses
+//!   where the waves run across it.
 //!
 //! The half turn is the convex–concave ambiguity: light τ + π on heights −z gives exactly the
 //! same image (eq. 1 is unchanged under (l, z) → (−l, −z)), and the SFS's heights under it are
-//! −z. It is broken by a prior: crests sharper than troughs (Stokes waves; the heights of real
-//! seas are positively skewed, Longuet-Higgins 1963), so the tilt whose Tsai–Shah heights have
-//! the positive skewness is taken. On linear (Airy) waves, symmetric by construction, the
-//! choice is a guess, and the estimate's `height_skewness` says how strong the evidence was.
+//! −z. It is broken by a prior: crests sharper than troughs (Stokes and Gerstner waves; the
+//! heights of real seas are positively skewed, Longuet-Higgins 1963), read as the skewness of
+//! the curvature −∇²z of the heights the run's own method solves (with its mask): positive
+//! where the crests are sharp. The heights' own skewness, which decided before, is drawn at
+//! random on a frame of a few waves (±0.3 on the synthetic seas); the curvature's reads every
+//! wave. On linear (Airy) waves, symmetric by construction, the choice is a guess, and the
+//! estimate's `height_skewness` (the curvature's) says how strong the evidence was.
 //!
 //! Each statistic is taken over the four quadrants of every frame, and the estimate's
 //! uncertainty is the spread of the per-quadrant estimates over √(their count): the tilt's as
@@ -54,12 +61,16 @@ pub struct LightEstimate {
     pub tilt_sd_deg: f64,
     /// λ₁/λ₂ of the clip's image-gradient structure tensor.
     pub anisotropy: f64,
+    /// The structure tensor's axis [deg] (the tilt is this, a turn of it by the least
+    /// objective, and the half turn).
+    pub tensor_axis_deg: f64,
     /// Mean and variance of the grey value E over the frames.
     pub mean: f64,
     pub variance: f64,
     /// Whether μ lay above the slant equation's maximum (the slant is that maximum's σ).
     pub at_fold: bool,
-    /// Mean skewness of the frames' Tsai–Shah heights under the chosen tilt (≥ 0 by the prior).
+    /// Mean skewness of the frames' height curvature −∇²z under the chosen tilt (≥ 0: crests
+    /// sharper than troughs).
     pub height_skewness: f64,
     pub frames: usize,
 }
@@ -78,6 +89,7 @@ impl LightEstimate {
             ("slant_sd_deg", self.slant_sd_deg),
             ("tilt_sd_deg", self.tilt_sd_deg),
             ("anisotropy", self.anisotropy),
+            ("tensor_axis_deg", self.tensor_axis_deg),
             ("mean_grey", self.mean),
             ("grey_variance", self.variance),
             ("at_fold", f64::from(u8::from(self.at_fold))),
@@ -109,19 +121,32 @@ struct Moments {
     tensor: [f64; 3],
 }
 
-/// The moments of rows `rows` and columns `cols` of `e` (row-major, `w` wide), the
-/// differences taken at interior pixels only.
-fn moments(e: &[f32], w: usize, h: usize, rows: std::ops::Range<usize>, cols: std::ops::Range<usize>) -> Moments {
+/// The moments of rows `rows` and columns `cols` of `e` (row-major, `w` wide) over the pixels
+/// not in `mask` (empty: none), the differences taken at interior pixels whose four
+/// neighbours are kept.
+fn moments(
+    e: &[f32],
+    mask: &[bool],
+    w: usize,
+    h: usize,
+    rows: std::ops::Range<usize>,
+    cols: std::ops::Range<usize>,
+) -> Moments {
+    let kept = |i: usize| mask.get(i).is_none_or(|m| !m);
     let (mut s, mut s2, mut t, mut n, mut m) = (0.0f64, 0.0f64, [0.0f64; 3], 0.0f64, 0.0f64);
     for r in rows {
         for c in cols.clone() {
-            let v = f64::from(e[r * w + c]);
+            let i = r * w + c;
+            if !kept(i) {
+                continue;
+            }
+            let v = f64::from(e[i]);
             s += v;
             s2 += v * v;
             n += 1.0;
-            if r > 0 && c > 0 && r + 1 < h && c + 1 < w {
-                let ex = 0.5 * f64::from(e[r * w + c + 1] - e[r * w + c - 1]);
-                let ey = 0.5 * f64::from(e[(r + 1) * w + c] - e[(r - 1) * w + c]);
+            if r > 0 && c > 0 && r + 1 < h && c + 1 < w && [i - 1, i + 1, i - w, i + w].into_iter().all(kept) {
+                let ex = 0.5 * f64::from(e[i + 1] - e[i - 1]);
+                let ey = 0.5 * f64::from(e[i + w] - e[i - w]);
                 t[0] += ex * ex;
                 t[1] += ex * ey;
                 t[2] += ey * ey;
@@ -129,8 +154,8 @@ fn moments(e: &[f32], w: usize, h: usize, rows: std::ops::Range<usize>, cols: st
             }
         }
     }
-    let mean = s / n;
-    Moments { mean, variance: (s2 / n - mean * mean).max(0.0), tensor: t.map(|v| v / m.max(1.0)) }
+    let mean = s / n.max(1.0);
+    Moments { mean, variance: (s2 / n.max(1.0) - mean * mean).max(0.0), tensor: t.map(|v| v / m.max(1.0)) }
 }
 
 /// The gentle-slope root σ of cos σ (1 − V/sin²σ) = μ [rad], and whether μ lay above the
@@ -179,24 +204,83 @@ fn axis_of(t: [f64; 3]) -> (f64, f64) {
 }
 
 /// Skewness of `z` (0 for a constant field).
-fn skewness(z: &[f32]) -> f64 {
-    let n = z.len() as f64;
-    let mean = z.iter().map(|&v| f64::from(v)).sum::<f64>() / n;
-    let (m2, m3) = z.iter().fold((0.0, 0.0), |(a, b), &v| {
-        let d = f64::from(v) - mean;
+fn skewness(z: impl Iterator<Item = f64> + Clone) -> f64 {
+    let (s, n) = z.clone().fold((0.0, 0.0), |(s, n), v| (s + v, n + 1.0));
+    let mean = s / n;
+    let (m2, m3) = z.fold((0.0, 0.0), |(a, b), v| {
+        let d = v - mean;
         (a + d * d, b + d * d * d)
     });
     let (m2, m3) = (m2 / n, m3 / n);
     if m2 > 0.0 { m3 / m2.powf(1.5) } else { 0.0 }
 }
 
-/// Frames whose Tsai–Shah heights decide the half turn (each a full SFS solve).
+/// Skewness of the curvature −∇²z of heights `z` over the interior pixels whose four
+/// neighbours are not masked: positive where crests are sharper than troughs. A crest's
+/// sharpness shows in every wave, so this reads far more samples than the heights'
+/// own skewness, which a frame of a few waves draws at random (±0.3 on the synthetic seas).
+fn crest_sharpness(z: &[f32], mask: &[bool], w: usize, h: usize) -> f64 {
+    let kept = |i: usize| mask.get(i).is_none_or(|m| !m);
+    let curvature = (1..h.saturating_sub(1)).flat_map(move |r| {
+        (1..w.saturating_sub(1)).filter_map(move |c| {
+            let i = r * w + c;
+            [i, i - 1, i + 1, i - w, i + w]
+                .into_iter()
+                .all(kept)
+                .then(|| -f64::from(z[i - 1] + z[i + 1] + z[i - w] + z[i + w] - 4.0 * z[i]))
+        })
+    });
+    skewness(curvature)
+}
+
+/// Axes tried by [`least_objective_axis`]: the structure tensor's and its turns by π/8.
+const AXES: u32 = 8;
+
+/// Of the structure tensor's axis and its turns by π/8, the one whose global height field of
+/// frame `e` has the least objective (data misfit plus λ|∇z|²). The tensor's axis is the
+/// image gradients' own; under eq. 1 that is the light's, but on filmed water the shading
+/// follows the slope along the camera's view, and where the waves run across that view their
+/// own direction dominates the gradients. On the realistic suite (96×72) the least objective
+/// took the mean |r| from 0.348 to 0.377 (an oracle's best axis: 0.479); on the eq. 1 clips of
+/// tests/suite/recon_light.rs the global heights' mean |r| went from 0.658 to 0.649 (one clip of
+/// 32 turned 80° off its light). A turn required to lower the objective by a tenth did worse on
+/// both (0.431 and 0.271 overcast and moderate against 0.451 and 0.306; 0.648).
+fn least_objective_axis(
+    e: &[f32],
+    mask: Option<&[bool]>,
+    w: usize,
+    h: usize,
+    slant: f64,
+    tensor_axis: f64,
+    sfs: &SfsParams,
+) -> f64 {
+    let weight = mask.map_or_else(|| vec![1.0; e.len()], super::unexplained::weights);
+    let objective = |axis: f64| {
+        let p = SfsParams { light: LightGradient::from_angles(slant, axis), ..*sfs };
+        sfs::objective(e, &weight, &sfs::global(e, &weight, w, h, &p), w, h, &p)
+    };
+    let axes: Vec<f64> =
+        (0..AXES).map(|j| tensor_axis + std::f64::consts::PI * f64::from(j) / f64::from(AXES)).collect();
+    let scores: Vec<f64> = axes.iter().map(|&a| objective(a)).collect();
+    // The first of equal scores (the tensor's), so that ties do not depend on rounding order.
+    let best = (1..axes.len()).fold(0, |b, i| if scores[i] < scores[b] { i } else { b });
+    axes[best]
+}
+
+/// Frames whose heights decide the half turn (each a full SFS solve).
 const SIGN_FRAMES: usize = 4;
 
 /// The light of grey frames `frames` (values in [0, 1], row-major `w`×`h`, as the SFS reads
-/// them); `sfs` holds the run's Tsai–Shah settings, with which the half turn's heights are
-/// solved (its method and light are replaced).
-pub fn estimate(frames: &[Vec<f32>], w: usize, h: usize, sfs: &SfsParams) -> Result<LightEstimate, LightError> {
+/// them) over the pixels not in each frame's mask (`masks` empty: every pixel;
+/// [`super::unexplained`]); `sfs` holds the run's settings, with whose method the half turn's
+/// heights are solved (its light is replaced).
+pub fn estimate(
+    frames: &[Vec<f32>],
+    masks: &[Vec<bool>],
+    w: usize,
+    h: usize,
+    sfs: &SfsParams,
+) -> Result<LightEstimate, LightError> {
     if frames.is_empty() {
         return Err(LightError::NoFrames);
     }
@@ -208,9 +292,12 @@ pub fn estimate(frames: &[Vec<f32>], w: usize, h: usize, sfs: &SfsParams) -> Res
     }
     let (hw, hh) = (w / 2, h / 2);
     let quadrants = [(0..hh, 0..hw), (0..hh, hw..w), (hh..h, 0..hw), (hh..h, hw..w)];
+    let none = Vec::new();
+    let mask_of = |k: usize| masks.get(k).unwrap_or(&none);
     let parts: Vec<Moments> = frames
         .par_iter()
-        .flat_map_iter(|e| quadrants.iter().map(move |(r, c)| moments(e, w, h, r.clone(), c.clone())))
+        .enumerate()
+        .flat_map_iter(|(k, e)| quadrants.iter().map(move |(r, c)| moments(e, mask_of(k), w, h, r.clone(), c.clone())))
         .collect();
     let n = parts.len() as f64;
     let mean = parts.iter().map(|m| m.mean).sum::<f64>() / n;
@@ -221,7 +308,13 @@ pub fn estimate(frames: &[Vec<f32>], w: usize, h: usize, sfs: &SfsParams) -> Res
         return Err(LightError::NoShading { mean, variance });
     }
     let (slant, at_fold) = slant_of(mean, variance);
-    let (axis, anisotropy) = axis_of(tensor);
+    let (tensor_axis, anisotropy) = axis_of(tensor);
+    let axis = match sfs.method {
+        Method::Global => {
+            least_objective_axis(&frames[0], masks.first().map(Vec::as_slice), w, h, slant, tensor_axis, sfs)
+        }
+        Method::TsaiShah => tensor_axis,
+    };
     // Standard errors from the quadrants' own estimates.
     let slants: Vec<f64> = parts.iter().map(|m| slant_of(m.mean, m.variance).0).collect();
     let slant_mean = slants.iter().sum::<f64>() / n;
@@ -231,11 +324,19 @@ pub fn estimate(frames: &[Vec<f32>], w: usize, h: usize, sfs: &SfsParams) -> Res
         parts.iter().map(|m| 2.0 * axis_of(m.tensor).0).fold((0.0, 0.0), |(c, s), a| (c + a.cos(), s + a.sin()));
     let resultant = ((c * c + s * s).sqrt() / n).clamp(1e-12, 1.0);
     let tilt_sd = 0.5 * (-2.0 * resultant.ln()).sqrt() / n.sqrt();
-    // The half turn: the tilt whose heights have crests sharper than troughs.
+    // The half turn: the tilt whose heights have crests sharper than troughs (the solve is odd
+    // in the light to first order, so the other tilt's curvature skewness is this one's negative).
     let sample = &frames[..frames.len().min(SIGN_FRAMES)];
-    let params = SfsParams { method: Method::TsaiShah, light: LightGradient::from_angles(slant, axis), ..*sfs };
-    let skew =
-        sample.iter().map(|e| skewness(&sfs::height_field(e, w, h, &params).0)).sum::<f64>() / sample.len() as f64;
+    let params = SfsParams { light: LightGradient::from_angles(slant, axis), ..*sfs };
+    let skew = sample
+        .iter()
+        .enumerate()
+        .map(|(k, e)| {
+            let mask = masks.get(k).map(Vec::as_slice);
+            crest_sharpness(&sfs::height_field(e, mask, w, h, &params).0, mask.unwrap_or(&[]), w, h)
+        })
+        .sum::<f64>()
+        / sample.len() as f64;
     let (tilt, height_skewness) = if skew >= 0.0 { (axis, skew) } else { (axis + std::f64::consts::PI, -skew) };
     let tilt_deg = tilt.to_degrees().rem_euclid(360.0);
     Ok(LightEstimate {
@@ -244,6 +345,7 @@ pub fn estimate(frames: &[Vec<f32>], w: usize, h: usize, sfs: &SfsParams) -> Res
         slant_sd_deg: slant_sd.to_degrees(),
         tilt_sd_deg: tilt_sd.to_degrees(),
         anisotropy,
+        tensor_axis_deg: tensor_axis.to_degrees(),
         mean,
         variance,
         at_fold,
@@ -297,7 +399,7 @@ mod tests {
             lambda: 0.05,
             gauss_newton: 0,
         };
-        let estimate = |f: &[Vec<f32>], w, h| estimate(f, w, h, &sfs);
+        let estimate = |f: &[Vec<f32>], w, h| estimate(f, &[], w, h, &sfs);
         assert_eq!(estimate(&[], 16, 16), Err(LightError::NoFrames));
         assert!(matches!(estimate(&[vec![0.5; 256]], 16, 16), Err(LightError::NoShading { .. })));
         assert!(matches!(estimate(&[vec![0.5; 255]], 16, 16), Err(LightError::WrongSize { frame: 0, got: 255, .. })));

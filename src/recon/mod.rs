@@ -9,5 +9,6 @@ pub mod light;
 pub mod remap;
 pub mod sfs;
 pub mod stencil;
+pub mod unexplained;
 pub mod velocity;
 pub mod volume;

@@ -78,7 +78,8 @@ fn tsai_shah_pixel(z: f64, s: f64, e: f64, p: f64, q: f64, light: LightGradient,
     (z_next, (1.0 - k * df) * s)
 }
 
-/// Tsai–Shah depth of the grey image `e` (values in [0, 1], row-major `w`×`h`).
+/// Tsai–Shah depth of the grey image `e` (values in [0, 1], row-major `w`×`h`); masked pixels
+/// are to be given a neutral grey by the caller ([`height_field`]).
 pub fn tsai_shah(e: &[f32], w: usize, h: usize, p: &SfsParams) -> Vec<f64> {
     let mut z = vec![p.z0; w * h];
     let mut s = vec![p.s0; w * h];
@@ -101,30 +102,49 @@ const GLOBAL_TOLERANCE: f64 = 1e-3;
 /// CG iteration cap of each Gauss–Newton step.
 const GLOBAL_MAX_ITERATIONS: u32 = 300;
 
-/// The global least-squares height field (see the module doc).
+/// One grid of the global method's pyramid: its grey values and their data weights.
+struct Level {
+    grid: Grid2,
+    e: Vec<f64>,
+    weight: Vec<f64>,
+}
+
+impl Level {
+    /// The next coarser level: weights by block means, grey values by weighted block means.
+    fn coarsen(&self) -> Self {
+        let we: Vec<f64> = self.e.iter().zip(&self.weight).map(|(e, w)| e * w).collect();
+        let (cwe, grid) = coarsen(&we, self.grid);
+        let (weight, _) = coarsen(&self.weight, self.grid);
+        let (plain, _) = coarsen(&self.e, self.grid);
+        let e = cwe.iter().zip(&weight).zip(&plain).map(|((s, w), p)| if *w > 0.0 { s / w } else { *p }).collect();
+        Self { grid, e, weight }
+    }
+}
+
+/// The global least-squares height field (see the module doc), each pixel's data term
+/// weighted by `weight` (0 leaves a pixel to the smoothness, [`super::unexplained`]).
 /// Solved coarse to fine: on a pyramid of 2× coarser grids (block means of E), each grid's
 /// height field, interpolated, starts the next finer grid's Gauss–Newton steps.
-pub fn global(e: &[f32], w: usize, h: usize, p: &SfsParams) -> Vec<f64> {
-    let g = Grid2::new(w, h);
-    let mut levels = vec![(g, e.iter().map(|&v| f64::from(v)).collect::<Vec<f64>>())];
-    for _ in 1..pyramid_sizes(g) {
-        let (lg, le) = levels.last().expect("one level");
-        let (ce, cg) = coarsen(le, *lg);
-        levels.push((cg, ce));
+pub fn global(e: &[f32], weight: &[f64], w: usize, h: usize, p: &SfsParams) -> Vec<f64> {
+    let grid = Grid2::new(w, h);
+    let mut levels = vec![Level { grid, e: e.iter().map(|&v| f64::from(v)).collect(), weight: weight.to_vec() }];
+    for _ in 1..pyramid_sizes(grid) {
+        let next = levels.last().expect("one level").coarsen();
+        levels.push(next);
     }
-    let mut z = vec![0.0; levels.last().expect("one level").0.len()];
+    let mut z = vec![0.0; levels.last().expect("one level").grid.len()];
     for li in (0..levels.len()).rev() {
-        let (lg, le) = &levels[li];
-        gauss_newton(le, *lg, p, &mut z);
+        let level = &levels[li];
+        gauss_newton(&level.e, &level.weight, level.grid, p, &mut z);
         if li > 0 {
-            z = refine(&z, *lg, levels[li - 1].0);
+            z = refine(&z, level.grid, levels[li - 1].grid);
         }
     }
     z
 }
 
 /// A linearised solve and `p.gauss_newton` refinements of the global objective from `z`.
-fn gauss_newton(e: &[f64], g: Grid2, p: &SfsParams, z: &mut [f64]) {
+fn gauss_newton(e: &[f64], weight: &[f64], g: Grid2, p: &SfsParams, z: &mut [f64]) {
     let n = g.len();
     let light = p.light;
     let (mut pz, mut qz) = (vec![0.0; n], vec![0.0; n]);
@@ -137,9 +157,10 @@ fn gauss_newton(e: &[f64], g: Grid2, p: &SfsParams, z: &mut [f64]) {
             let (pp, qq) = (pz[i], qz[i]);
             let eps = 1e-6;
             let r0 = reflectance(pp, qq, light);
-            res[i] = e[i] - r0;
-            a[i] = (reflectance(pp + eps, qq, light) - reflectance(pp - eps, qq, light)) / (2.0 * eps);
-            b[i] = (reflectance(pp, qq + eps, light) - reflectance(pp, qq - eps, light)) / (2.0 * eps);
+            let sw = weight[i].sqrt();
+            res[i] = sw * (e[i] - r0);
+            a[i] = sw * (reflectance(pp + eps, qq, light) - reflectance(pp - eps, qq, light)) / (2.0 * eps);
+            b[i] = sw * (reflectance(pp, qq + eps, light) - reflectance(pp, qq - eps, light)) / (2.0 * eps);
         }
         // (LᵀL + λ GᵀG + ε) δ = Lᵀ res − λ GᵀG z, with L δ = a·Dx δ + b·Dy δ.
         let ridge = 1e-9;
@@ -195,6 +216,21 @@ fn gauss_newton(e: &[f64], g: Grid2, p: &SfsParams, z: &mut [f64]) {
     }
 }
 
+/// The global method's objective at `z`: Σ wᵢ (Eᵢ − R(p, q))² with central differences, plus
+/// λ Σ |∇z|² with forward differences, per pixel.
+pub fn objective(e: &[f32], weight: &[f64], z: &[f64], w: usize, h: usize, p: &SfsParams) -> f64 {
+    let g = Grid2::new(w, h);
+    let (mut pz, mut qz, mut lap) = (vec![0.0; z.len()], vec![0.0; z.len()], vec![0.0; z.len()]);
+    g.dx(z, &mut pz);
+    g.dy(z, &mut qz);
+    g.neumann_laplacian(z, &mut lap);
+    let data: f64 =
+        (0..z.len()).map(|i| weight[i] * (f64::from(e[i]) - reflectance(pz[i], qz[i], p.light)).powi(2)).sum();
+    // zᵀ GᵀG z = Σ over the forward differences of their squares.
+    let smooth: f64 = z.iter().zip(&lap).map(|(a, b)| a * b).sum();
+    (data + p.lambda * smooth) / z.len().max(1) as f64
+}
+
 /// Mean |R(p, q) − E| with backward differences of `z`.
 pub fn photometric_error(z: &[f64], e: &[f32], w: usize, h: usize, light: LightGradient) -> f64 {
     if z.is_empty() {
@@ -217,11 +253,24 @@ pub fn photometric_error(z: &[f64], e: &[f32], w: usize, h: usize, light: LightG
 }
 
 /// The height field h of grey image `e`: depth by the chosen method, z − z_b, and the drift
-/// removal. Returns h and the photometric error of the depth.
-pub fn height_field(e: &[f32], w: usize, h: usize, p: &SfsParams) -> (Vec<f32>, f64) {
+/// removal, with the pixels of `mask` (if any) left out of the solve
+/// ([`super::unexplained`]). Returns h and the photometric error of the depth.
+pub fn height_field(e: &[f32], mask: Option<&[bool]>, w: usize, h: usize, p: &SfsParams) -> (Vec<f32>, f64) {
+    let weight: Vec<f64> = match mask {
+        Some(m) => super::unexplained::weights(m),
+        None => vec![1.0; e.len()],
+    };
     let z = match p.method {
-        Method::TsaiShah => tsai_shah(e, w, h, p),
-        Method::Global => global(e, w, h, p),
+        Method::TsaiShah => match mask {
+            Some(m) if m.iter().any(|&x| x) => {
+                let mut kept: Vec<f32> = e.iter().zip(m).filter(|(_, m)| !**m).map(|(v, _)| *v).collect();
+                let neutral = super::unexplained::median(&mut kept);
+                let filled: Vec<f32> = e.iter().zip(m).map(|(&v, &m)| if m { neutral } else { v }).collect();
+                tsai_shah(&filled, w, h, p)
+            }
+            _ => tsai_shah(e, w, h, p),
+        },
+        Method::Global => global(e, &weight, w, h, p),
     };
     let err = photometric_error(&z, e, w, h, p.light);
     let offset = if p.remove_drift {

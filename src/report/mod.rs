@@ -1,8 +1,9 @@
 //! `vsph report RUN.mcap`: a folder a person looks at, made from a recording alone: per-frame
 //! charts (SVG, [`svg`]) of the stage times (`/run/timing`, when recorded with `--timing`), the
 //! SFS's photometric error, the simulated frame's prediction error against the video and its
-//! spray, the particle count, and each solid's height and forces; a contact sheet (PNG) of input
-//! frames beside rendered frames; and `index.html` showing them with the run's description and
+//! spray, the particle count, and each solid's height and forces; a height sheet (PNG) of input
+//! frames beside their height fields and masks of unexplained pixels; a contact sheet (PNG) of
+//! input frames beside rendered frames; and `index.html` showing them with the run's description and
 //! the light estimate when there is one. A chart whose channel the recording lacks is left out
 //! and the page says which.
 
@@ -17,7 +18,9 @@ use image::imageops::FilterType;
 use crate::artifact::{Artifact, RgbImage};
 use crate::log::inspect::frame_stats;
 use crate::log::reader::LogReader;
-use crate::log::topics::{self, RECON_LIGHT, RENDER_FRAME, RUN_TIMING, SPH_SOLID_PREFIX, VIDEO_FRAME};
+use crate::log::topics::{
+    self, RECON_HEIGHT, RECON_LIGHT, RECON_MASK, RENDER_FRAME, RUN_TIMING, SPH_SOLID_PREFIX, VIDEO_FRAME,
+};
 use svg::{Series, line_chart};
 
 /// Rows of the contact sheet at most (frames evenly spread over the recording).
@@ -122,6 +125,75 @@ fn contact_sheet(
         image::imageops::replace(&mut sheet, v, 0, i64::from(y));
         image::imageops::replace(&mut sheet, r, i64::from(v.width() + gap), i64::from(y));
         y += r.height() + gap;
+    }
+    Ok(sheet)
+}
+
+/// One field plane with its width and height.
+type Plane = (u32, u32, Vec<f32>);
+
+/// The planes `name` of the fields of `topic` by frame, with their size.
+fn planes(log: &LogReader, topic: &str, name: &str) -> Result<BTreeMap<u32, Plane>> {
+    let kind = topics::kind_of(topic).expect("declared");
+    Ok(log
+        .read(topic, &kind)?
+        .into_iter()
+        .filter_map(|(k, a)| match a {
+            Artifact::Field(f) => f.plane(name).map(|p| (k, (f.width, f.height, p.to_vec()))),
+            _ => None,
+        })
+        .collect())
+}
+
+/// The height sheet: per frame, the input frame, its cleaned height field as grey (black the
+/// lowest, white the highest over all the sheet's frames, so that frames compare), and the
+/// frame with its unexplained pixels in red.
+fn height_sheet(
+    video: &BTreeMap<u32, RgbImage>,
+    heights: &BTreeMap<u32, Plane>,
+    masks: &BTreeMap<u32, Plane>,
+    frames: &[u32],
+) -> Result<image::RgbImage> {
+    let (lo, hi) = frames
+        .iter()
+        .flat_map(|k| heights[k].2.iter())
+        .fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
+    let span = (hi - lo).max(1e-6);
+    let gap = 4;
+    let rows: Vec<[image::RgbImage; 3]> = frames
+        .iter()
+        .map(|k| {
+            let v = to_image(&video[k])?;
+            let (w, h, z) = &heights[k];
+            let grey = |i: usize| ((z[i] - lo) / span * 255.0).round().clamp(0.0, 255.0) as u8;
+            let map = image::RgbImage::from_fn(*w, *h, |x, y| {
+                let g = grey((y * w + x) as usize);
+                image::Rgb([g, g, g])
+            });
+            let mut masked = v.clone();
+            if let Some((mw, mh, m)) = masks.get(k).filter(|(mw, mh, _)| (*mw, *mh) == (v.width(), v.height())) {
+                for y in 0..*mh {
+                    for x in 0..*mw {
+                        if m[(y * mw + x) as usize] > 0.5 {
+                            masked.put_pixel(x, y, image::Rgb([230, 30, 30]));
+                        }
+                    }
+                }
+            }
+            Ok([v, map, masked])
+        })
+        .collect::<Result<_>>()?;
+    let width = rows.iter().map(|r| r.iter().map(|i| i.width() + gap).sum::<u32>()).max().unwrap_or(1);
+    let height = rows.iter().map(|r| r[0].height() + gap).sum::<u32>().max(1);
+    let mut sheet = image::RgbImage::from_pixel(width, height, image::Rgb([255, 255, 255]));
+    let mut y = 0;
+    for row in &rows {
+        let mut x = 0;
+        for img in row {
+            image::imageops::replace(&mut sheet, img, i64::from(x), i64::from(y));
+            x += img.width() + gap;
+        }
+        y += row[0].height() + gap;
     }
     Ok(sheet)
 }
@@ -231,6 +303,23 @@ pub fn write(log_path: &Path, out: &Path) -> Result<Report> {
             list.join(", ")
         );
     }
+    let heights = if has(RECON_HEIGHT) { planes(&log, RECON_HEIGHT, "h")? } else { BTreeMap::new() };
+    let masks = if has(RECON_MASK) { planes(&log, RECON_MASK, "unexplained")? } else { BTreeMap::new() };
+    let with_height: Vec<u32> = heights.keys().copied().filter(|k| video.contains_key(k)).collect();
+    let height_frames = spread(&with_height, SHEET_ROWS);
+    let mut height_html = String::from("<p>No height fields in this recording.</p>");
+    if !height_frames.is_empty() {
+        let path = out.join("height_sheet.png");
+        height_sheet(&video, &heights, &masks, &height_frames)?
+            .save(&path)
+            .with_context(|| format!("cannot write {}", path.display()))?;
+        let list: Vec<String> = height_frames.iter().map(u32::to_string).collect();
+        height_html = format!(
+            "<p>Input frames, their heights (/recon/height, black low, white high, one scale for all) and the \
+             pixels shading cannot explain (/recon/mask, red): frames {}.</p><img src=\"height_sheet.png\" alt=\"height sheet\">",
+            list.join(", ")
+        );
+    }
     let mut light = String::new();
     if has(RECON_LIGHT) {
         for (_, values) in frame_stats(&log, RECON_LIGHT)? {
@@ -248,7 +337,7 @@ pub fn write(log_path: &Path, out: &Path) -> Result<Report> {
         "<!doctype html>\n<html><head><meta charset=\"utf-8\"><title>vsph report: {file}</title>\
          <style>body{{font-family:sans-serif;margin:2em}}img{{margin:4px;border:1px solid #ccc}}td{{padding:0 1em 0 0}}</style>\
          </head><body>\n<h1>vsph report: {file}</h1>\n<p>Input {input}, {w}×{h} at {fps} fps; stages {stages}; vsph {version}.</p>\n\
-         {light}\n<h2>Per frame</h2>\n{body}{missing_html}\n<h2>Contact sheet</h2>\n{sheet_html}\n</body></html>\n",
+         {light}\n<h2>Per frame</h2>\n{body}{missing_html}\n<h2>Heights</h2>\n{height_html}\n<h2>Contact sheet</h2>\n{sheet_html}\n</body></html>\n",
         file = html(&log_path.display().to_string()),
         input = html(&info.input),
         w = info.width,

@@ -7,9 +7,11 @@ use rayon::prelude::*;
 
 use super::interface::{Outbox, Result, Stage, StageError, stats_record as stats};
 use crate::artifact::{Artifact, Field, RgbImage};
-use crate::log::topics::{RECON_HEIGHT, RECON_HEIGHT_RAW, RECON_REMAP, RECON_VELOCITY, RECON_VOLUME, VIDEO_FRAME};
+use crate::log::topics::{
+    RECON_HEIGHT, RECON_HEIGHT_RAW, RECON_MASK, RECON_REMAP, RECON_VELOCITY, RECON_VOLUME, VIDEO_FRAME,
+};
 use crate::recon::stencil::Grid2;
-use crate::recon::{clean, remap, sfs, velocity, volume};
+use crate::recon::{clean, remap, sfs, unexplained, velocity, volume};
 use crate::scene::Scene;
 
 fn stats_topic(topic: &str) -> String {
@@ -60,12 +62,23 @@ fn single_plane(w: u32, h: u32, name: &str, data: Vec<f32>) -> Field {
     Field { width: w, height: h, names: vec![name.into()], planes: vec![data] }
 }
 
-/// `sfs`: `/video/frame` → `/recon/height_raw`.
-pub struct SfsStage(sfs::SfsParams);
+/// `sfs`: `/video/frame` → `/recon/mask`, `/recon/height_raw`.
+pub struct SfsStage(sfs::SfsParams, unexplained::MaskParams);
 
 impl SfsStage {
     pub fn new(scene: &Scene) -> Result<Self> {
-        Ok(Self(sfs_params(&scene.sfs).ok_or(StageError::UnresolvedLight)?))
+        Ok(Self(sfs_params(&scene.sfs).ok_or(StageError::UnresolvedLight)?, mask_params(&scene.sfs)))
+    }
+}
+
+/// The scene's `[sfs]` mask settings.
+pub fn mask_params(s: &crate::scene::Sfs) -> unexplained::MaskParams {
+    unexplained::MaskParams {
+        enabled: s.mask,
+        saturated: s.mask_saturated.clamp(1, 255) as u8,
+        bright: s.mask_spread,
+        dark: s.mask_spread,
+        grow: s.mask_grow as usize,
     }
 }
 
@@ -93,25 +106,51 @@ impl Stage for SfsStage {
     fn on_message(&mut self, topic: &str, frame: u32, artifact: &Artifact, out: &mut Outbox) -> Result<()> {
         let img = as_image(artifact, topic)?;
         let (w, h) = (img.width as usize, img.height as usize);
-        let (z, err) = sfs::height_field(&img.luma(), w, h, &self.0);
+        let luma = img.luma();
+        let mask = unexplained::mask(img, &luma, &self.1);
+        let (z, err) = sfs::height_field(&luma, Some(&mask), w, h, &self.0);
         let (lo, hi) = z.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
+        let masked = mask.iter().filter(|&&m| m).count() as f64 / mask.len().max(1) as f64;
+        let plane = mask.iter().map(|&m| f32::from(u8::from(m))).collect();
+        out.push(RECON_MASK, frame, Artifact::Field(single_plane(img.width, img.height, "unexplained", plane)));
         out.push(RECON_HEIGHT_RAW, frame, Artifact::Field(single_plane(img.width, img.height, "h", z)));
         out.push(
             stats_topic(RECON_HEIGHT_RAW),
             frame,
-            stats(frame, &[("photometric_error", err), ("h_min", lo.into()), ("h_max", hi.into())]),
+            stats(
+                frame,
+                &[("photometric_error", err), ("h_min", lo.into()), ("h_max", hi.into()), ("masked_fraction", masked)],
+            ),
         );
         Ok(())
     }
 }
 
 /// `clean`: `/recon/height_raw` → `/recon/height` (fields `h`, `removed`).
-pub struct CleanStage(clean::CleanParams);
+/// Its statistics give the cleaned heights' spread (`h_std`, `h_range`) and their RMS change
+/// from the previous frame's (`h_change_rms`, 0 on the first): what a solid riding them feels.
+pub struct CleanStage(clean::CleanParams, Option<Vec<f32>>);
 
 impl CleanStage {
     pub fn new(scene: &Scene) -> Self {
-        Self(clean_params(&scene.clean))
+        Self(clean_params(&scene.clean), None)
     }
+}
+
+/// Standard deviation and range of `h`, and the RMS of its difference from `previous` (0 when
+/// there is none or its size differs).
+fn height_spread(h: &[f32], previous: Option<&[f32]>) -> (f64, f64, f64) {
+    let n = h.len().max(1) as f64;
+    let mean = h.iter().map(|&v| f64::from(v)).sum::<f64>() / n;
+    let sd = (h.iter().map(|&v| (f64::from(v) - mean).powi(2)).sum::<f64>() / n).sqrt();
+    let (lo, hi) = h.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
+    let change = match previous {
+        Some(p) if p.len() == h.len() => {
+            (h.iter().zip(p).map(|(&a, &b)| f64::from(a - b).powi(2)).sum::<f64>() / n).sqrt()
+        }
+        _ => 0.0,
+    };
+    (sd, if h.is_empty() { 0.0 } else { f64::from(hi - lo) }, change)
 }
 
 /// The scene's `[clean]` as the cleaning's settings.
@@ -136,6 +175,8 @@ impl Stage for CleanStage {
         let raw = plane(f, "h", topic, frame)?;
         let (h, removed, threshold) = clean::clean(raw, f.width as usize, f.height as usize, &self.0);
         let count = removed.iter().filter(|&&r| r).count();
+        let (sd, range, change) = height_spread(&h, self.1.as_deref());
+        self.1 = Some(h.clone());
         let field = Field {
             width: f.width,
             height: f.height,
@@ -146,7 +187,16 @@ impl Stage for CleanStage {
         out.push(
             stats_topic(RECON_HEIGHT),
             frame,
-            stats(frame, &[("removed", count as f64), ("outlier_threshold", threshold)]),
+            stats(
+                frame,
+                &[
+                    ("removed", count as f64),
+                    ("outlier_threshold", threshold),
+                    ("h_std", sd),
+                    ("h_range", range),
+                    ("h_change_rms", change),
+                ],
+            ),
         );
         Ok(())
     }

@@ -1,18 +1,25 @@
 //! Synthetic water video with ground truth (`vsph synth`, the built-in demo input and the
 //! accuracy reference of every later stage).
 //!
-//! A height field (travelling waves, or the survey's sphere, vase or a tilted plane) is shaded
-//! with the paper's Lambertian reflectance (eq. 1, [`crate::shading`]) under a chosen light, with
-//! optional Gaussian sensor noise and a global luminance drift, then quantised to 8-bit grey.
-//! Heights are z in pixels; truth fields are in image axes (x along columns, y along rows).
+//! A height field (travelling waves, a wind sea with Stokes crests ([`sea`]), or the survey's
+//! sphere, vase or a tilted plane) is shaded either with the paper's Lambertian reflectance
+//! (eq. 1, [`crate::shading`]) under a chosen light and quantised to 8-bit grey, or as water is
+//! filmed ([`water`]: Fresnel reflection of a sky, sun glitter, the water's colour, foam, a
+//! sensor's clipping and gamma), in RGB; with optional Gaussian sensor noise and a global
+//! luminance drift. Heights are z in pixels; truth fields are in image axes (x along columns, y
+//! along rows).
 
+pub mod sea;
+pub mod suite;
 pub mod surfaces;
+pub mod water;
 pub mod waves;
 
 use serde::{Deserialize, Serialize};
 
 use crate::artifact::{Field, RgbImage};
 use crate::shading::{LightGradient, reflectance};
+use water::{Pixel, WaterLook};
 use waves::{WaveField, WaveMix};
 
 /// A small deterministic generator (SplitMix64), so synthetic data never depends on a crate's
@@ -75,6 +82,8 @@ pub struct SynthSpec {
     pub seed: u64,
     /// The waves (for [`Preset::Waves`]).
     pub waves: WaveField,
+    /// Filmed water's look, or `None` for eq. 1's Lambertian grey.
+    pub look: Option<WaterLook>,
 }
 
 /// Gravity in px/s² at the default 0.01 m per pixel.
@@ -106,7 +115,15 @@ impl SynthSpec {
             drift: 0.0,
             seed: 1,
             waves: Self::default_waves(1),
+            look: None,
         }
+    }
+
+    /// Waves of a wind sea (`sea`, drawn with `seed`) filmed as `look`.
+    pub fn water(mut self, look: WaterLook, sea: &sea::SeaSpec) -> Self {
+        self.waves = sea.waves(self.seed);
+        self.look = Some(look);
+        self
     }
 
     /// Gentle waves of 1–3 px over 40–200 px, travelling within ±30° of the light's tilt, on
@@ -122,7 +139,7 @@ impl SynthSpec {
         WaveField::seeded(seed, &mix, 60.0, DEFAULT_GRAVITY_PX)
     }
 
-    /// Same spec with waves drawn from `seed`.
+    /// Same spec with waves drawn from `seed` (the default waves; call before [`Self::water`]).
     pub fn with_seed(mut self, seed: u64) -> Self {
         self.seed = seed;
         self.waves = Self::default_waves(seed);
@@ -131,18 +148,16 @@ impl SynthSpec {
 
     /// A one-line description for the run info.
     pub fn describe(&self) -> String {
+        let shading = match &self.look {
+            None => format!("ps={:.4} qs={:.4}", self.light.ps, self.light.qs),
+            Some(l) => format!(
+                "water view_tilt={} view_azimuth={} sky={:?} foam={}",
+                l.view_tilt_deg, l.view_azimuth_deg, l.sky, l.foam
+            ),
+        };
         format!(
-            "synth:{:?} {}x{} frames={} fps={} ps={:.4} qs={:.4} noise={} drift={} seed={}",
-            self.preset,
-            self.width,
-            self.height,
-            self.frames,
-            self.fps,
-            self.light.ps,
-            self.light.qs,
-            self.noise,
-            self.drift,
-            self.seed
+            "synth:{:?} {}x{} frames={} fps={} {shading} noise={} drift={} seed={}",
+            self.preset, self.width, self.height, self.frames, self.fps, self.noise, self.drift, self.seed
         )
         .to_lowercase()
     }
@@ -179,37 +194,52 @@ impl SynthSpec {
         let mut radiance = Vec::with_capacity((w * h) as usize);
         let mut rng = Rng::new(self.seed ^ (u64::from(k) << 32) ^ 0x5EED);
         let gain = 1.0 + self.drift * (std::f64::consts::TAU * t / 2.0).sin();
-        let mut grey = Vec::with_capacity((w * h) as usize);
+        let mut rgb = Vec::with_capacity(3 * (w * h) as usize);
+        let slope_rms = self.waves.slope_rms();
         for row in 0..h {
             for col in 0..w {
                 let i = (row * w + col) as usize;
-                let (z, p, q, wave) = self.surface(f64::from(col), f64::from(row), t);
+                let (x, y) = (f64::from(col), f64::from(row));
+                let (z, p, q, wave) = self.surface(x, y, t);
                 height.planes[0][i] = z as f32;
                 if let (Some(v), Some(s)) = (velocity.as_mut(), wave) {
                     for (plane, value) in v.planes.iter_mut().zip([s.u_surface, s.v_surface, s.u_mean, s.v_mean, s.w]) {
                         plane[i] = value as f32;
                     }
                 }
+                if let Some(look) = &self.look {
+                    let c = look.shade(&Pixel { x, y, p, q, slope_rms }, gain, self.noise, self.seed, &mut rng);
+                    radiance.push(crate::artifact::luma_of(c[0], c[1], c[2]));
+                    rgb.extend_from_slice(&c);
+                    continue;
+                }
                 let e = reflectance(p, q, self.light);
                 radiance.push(e as f32);
                 let noisy = gain * e * 255.0 + if self.noise > 0.0 { self.noise * rng.normal() } else { 0.0 };
-                grey.push(noisy.round().clamp(0.0, 255.0) as u8);
+                let g = noisy.round().clamp(0.0, 255.0) as u8;
+                rgb.extend_from_slice(&[g, g, g]);
             }
         }
-        SynthFrame { image: RgbImage::from_grey(w, h, &grey), radiance, height, velocity }
+        let image = RgbImage::new(w, h, rgb).expect("three bytes a pixel");
+        SynthFrame { image, radiance, height, velocity }
     }
 }
 
-/// The scene light that matches `spec`'s light.
+/// The scene light that matches `spec`'s light; filmed water has no eq. 1 light, so its scene
+/// estimates one.
 pub fn scene_light(spec: &SynthSpec) -> crate::scene::Light {
-    crate::scene::Light::Gradient { ps: spec.light.ps, qs: spec.light.qs }
+    match spec.look {
+        None => crate::scene::Light::Gradient { ps: spec.light.ps, qs: spec.light.qs },
+        Some(_) => crate::scene::Light::Named(crate::scene::LightName::Estimate),
+    }
 }
 
 /// One rendered frame with its truth.
 pub struct SynthFrame {
     /// The 8-bit frame as a camera would record it.
     pub image: RgbImage,
-    /// E = R(p, q) of eq. 1 before drift, noise and quantisation.
+    /// E = R(p, q) of eq. 1 before drift, noise and quantisation; for filmed water, the
+    /// recorded pixel's luma.
     pub radiance: Vec<f32>,
     /// True depth z [px] (`h`).
     pub height: Field,

@@ -9,6 +9,7 @@ mod icp;
 mod recon_light;
 mod recon_sfs;
 mod recon_stages;
+mod recon_water;
 mod recording;
 mod render_frame;
 mod render_look;

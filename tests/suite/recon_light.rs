@@ -48,7 +48,7 @@ fn height_r(spec: &SynthSpec, light: LightGradient) -> f64 {
         vsph::stages::recon::sfs_params(&crate::common::lit_default_sfs()).expect("a light is given");
     (p.method, p.light) = (Method::Global, light);
     let f = spec.render(0);
-    let (h, _) = height_field(&f.image.luma(), SIZE.0 as usize, SIZE.1 as usize, &p);
+    let (h, _) = height_field(&f.image.luma(), None, SIZE.0 as usize, SIZE.1 as usize, &p);
     let h: Vec<f64> = h.iter().map(|&v| f64::from(v)).collect();
     let truth: Vec<f64> = f.height.planes[0].iter().map(|&v| f64::from(v)).collect();
     pearson(&h, &truth)
@@ -63,11 +63,14 @@ fn the_light_of_synthetic_waves_is_found_within_a_few_degrees_up_to_a_half_turn(
         for (j, tilt) in (0..8).map(|j| 45.0 * f64::from(j)).enumerate() {
             let spec = clip(1 + (8 * k + j) as u64, slant, tilt);
             let frames: Vec<Vec<f32>> = (0..FRAMES).map(|f| spec.render(f).image.luma()).collect();
-            let e = estimate(&frames, SIZE.0 as usize, SIZE.1 as usize, &sfs_settings()).expect("shaded frames");
+            let e = estimate(&frames, &[], SIZE.0 as usize, SIZE.1 as usize, &sfs_settings()).expect("shaded frames");
             let d_slant = e.slant_deg - slant;
             let d_tilt = wrapped(e.tilt_deg, tilt);
-            // The axis error: the tilt up to the half turn eq. 1 cannot tell.
-            let d_axis = if d_tilt.abs() > 90.0 { wrapped(d_tilt, 180.0) } else { d_tilt };
+            // The axis error: the structure tensor's axis up to the half turn eq. 1 cannot tell
+            // (the tilt itself may be a turn of it, by the global method's least objective,
+            // which the heights' correlation judges).
+            let d_tensor = wrapped(e.tensor_axis_deg, tilt);
+            let d_axis = if d_tensor.abs() > 90.0 { wrapped(d_tensor, 180.0) } else { d_tensor };
             signs += usize::from(d_tilt.abs() <= 90.0);
             let (rt, re) = (height_r(&spec, spec.light), height_r(&spec, e.gradient()));
             eprintln!(
@@ -96,8 +99,8 @@ fn the_light_of_synthetic_waves_is_found_within_a_few_degrees_up_to_a_half_turn(
     );
     // Measured: slant error mean 0.37°, worst 1.35°; axis error mean 11.8°, worst 32.4° (the 48
     // waves' own anisotropy, which the tensor cannot tell from the light's); the half turn right
-    // in 16 of 32 (Airy waves are symmetric); r 0.717 under the true light, |r| 0.658 under
-    // the estimate.
+    // in 16 of 32 (Airy waves are symmetric); r 0.717 under the true light, |r| 0.649 under
+    // the estimate (0.658 with the tensor's axis alone).
     assert!(mean(&slant_errors) < 1.0 && worst(&slant_errors) < 3.0, "slant errors {slant_errors:?}");
     assert!(mean(&axis_errors) < 15.0 && worst(&axis_errors) < 40.0, "tilt axis errors {axis_errors:?}");
     // Up to the sign the half turn leaves, the estimate recovers the heights nearly as the true light does.
@@ -117,7 +120,7 @@ fn one_wave_train_shows_in_the_anisotropy() {
         DEFAULT_GRAVITY_PX,
     );
     let frames: Vec<Vec<f32>> = (0..FRAMES).map(|f| spec.render(f).image.luma()).collect();
-    let e = estimate(&frames, SIZE.0 as usize, SIZE.1 as usize, &sfs_settings()).unwrap();
+    let e = estimate(&frames, &[], SIZE.0 as usize, SIZE.1 as usize, &sfs_settings()).unwrap();
     assert!(e.anisotropy > 20.0, "{e:?}");
     // The axis is the waves' (0°), not the light's (60°).
     assert!(wrapped(e.tilt_deg, 0.0).abs().min(wrapped(e.tilt_deg, 180.0).abs()) < 5.0, "{e:?}");

@@ -90,7 +90,7 @@ fn correlation(waves: WaveField, slant: f64, tilt: f64, method: Method) -> f64 {
     spec.light = LightGradient::from_angles(slant.to_radians(), tilt.to_radians());
     spec.waves = waves;
     let f = spec.render(7);
-    let (h, _) = height_field(&f.image.luma(), 176, 144, &params(method, spec.light));
+    let (h, _) = height_field(&f.image.luma(), None, 176, 144, &params(method, spec.light));
     let h: Vec<f64> = h.iter().map(|&v| f64::from(v)).collect();
     let truth: Vec<f64> = f.height.planes[0].iter().map(|&v| f64::from(v)).collect();
     pearson(&h, &truth)
@@ -141,7 +141,7 @@ fn extreme_inputs_and_lights_give_finite_heights() {
             let e = vec![fill; w * h];
             for light in lights {
                 for method in [Method::TsaiShah, Method::Global] {
-                    let (hf, err) = height_field(&e, w, h, &params(method, light));
+                    let (hf, err) = height_field(&e, None, w, h, &params(method, light));
                     assert!(
                         hf.iter().all(|v| v.is_finite()) && err.is_finite(),
                         "{w}x{h} E={fill} {light:?} {method:?}"
@@ -154,7 +154,7 @@ fn extreme_inputs_and_lights_give_finite_heights() {
     let spec = SynthSpec::preset(Preset::Vase);
     let e = spec.render(0).image.luma();
     for method in [Method::TsaiShah, Method::Global] {
-        let (hf, _) = height_field(&e, 128, 128, &params(method, LightGradient { ps: -1e9, qs: 0.0 }));
+        let (hf, _) = height_field(&e, None, 128, 128, &params(method, LightGradient { ps: -1e9, qs: 0.0 }));
         assert!(hf.iter().all(|v| v.is_finite()));
     }
 }
@@ -216,13 +216,13 @@ fn the_global_method_against_its_own_least_squares_optimum_on_waves_in_all_direc
         .collect();
     let mut spec = SynthSpec::preset(Preset::Waves);
     (spec.width, spec.height) = (w as u32, h as u32);
-    spec.waves = WaveField { waves, depth: 60.0, gravity: DEFAULT_GRAVITY_PX };
+    spec.waves = WaveField { waves, depth: 60.0, gravity: DEFAULT_GRAVITY_PX, gerstner: false };
     spec.light = LightGradient::from_angles(45f64.to_radians(), 20f64.to_radians());
     let frame = spec.render(0);
     let e = frame.image.luma();
     let truth: Vec<f64> = frame.height.planes[0].iter().map(|&v| f64::from(v)).collect();
     let p = params(Method::Global, spec.light);
-    let (z, _) = height_field(&e, w, h, &p);
+    let (z, _) = height_field(&e, None, w, h, &p);
     let r_global = pearson(&z.iter().map(|&v| f64::from(v)).collect::<Vec<_>>(), &truth);
     // The frequency-domain solutions.
     let mean = e.iter().map(|&v| f64::from(v)).sum::<f64>() / (w * h) as f64;

@@ -44,6 +44,7 @@ fn inspect_lists_the_demo_channels_and_every_message_decodes() {
             ("/recon/height/stats", "vsph.FrameStats", 6),
             ("/recon/height_raw", "foxglove.Grid", 6),
             ("/recon/height_raw/stats", "vsph.FrameStats", 6),
+            ("/recon/mask", "foxglove.Grid", 6),
             ("/recon/remap", "foxglove.RawImage", 6),
             ("/recon/remap/stats", "vsph.FrameStats", 6),
             ("/recon/velocity", "foxglove.Grid", 6),
@@ -56,7 +57,7 @@ fn inspect_lists_the_demo_channels_and_every_message_decodes() {
             ("/video/frame", "foxglove.RawImage", 6),
         ]
     );
-    assert_eq!(i.decoded, 6 * 13 + 1);
+    assert_eq!(i.decoded, 6 * 14 + 1);
     for c in &i.channels {
         let json = c.info.schema_name.starts_with("vsph.");
         assert_eq!(c.info.message_encoding, if json { "json" } else { "protobuf" }, "{}", c.info.topic);
@@ -297,7 +298,7 @@ fn the_pipeline_matches_the_golden_recording() {
     assert!(o.status.success(), "{}", common::stderr(&o));
     let o = vsph(&dir, &["diff", golden, "now.mcap"]);
     assert!(o.status.success(), "regenerate with tools/regen-golden.sh only on purpose:\n{}", stdout(&o));
-    assert!(stdout(&o).contains("equal within 0 on 23 channels"), "{}", stdout(&o));
+    assert!(stdout(&o).contains("equal within 0 on 24 channels"), "{}", stdout(&o));
     for stage in ["sfs", "clean", "remap", "velocity", "volume", "sph", "correct", "mesh", "render"] {
         let out = format!("from-{stage}.mcap");
         let o = vsph(&dir, &["replay", golden, "--from", stage, "--out", &out]);
