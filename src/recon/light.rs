@@ -34,17 +34,18 @@
 //! wave. On linear (Airy) waves, symmetric by construction, the choice is a guess, and the
 //! estimate's `height_skewness` (the curvature's) says how strong the evidence was.
 //!
-//! Each statistic is taken over the four quadrants of every frame, and the estimate's
+//! Each statistic is taken over the four quadrants of every frame (weighted by the pixels its
+//! mask keeps; a quadrant masked whole is left out), and the estimate's
 //! uncertainty is the spread of the per-quadrant estimates over √(their count): the tilt's as
 //! the circular spread of the doubled angle. `anisotropy` is the structure tensor's eigenvalue
 //! ratio: 3 for isotropic waves, near 1 where the image has no preferred direction and the tilt
 //! is unknown; waves all running one way make the axis theirs, not the light's (the image of a
 //! single wave train is the same pattern under any tilt but the perpendicular one). Measured on
 //! 32 synthetic clips (tests/suite/recon_light.rs: slants 10–70°, tilts every 45°, 48 waves in
-//! all directions, 112×96, 4 frames): slant error mean 0.37°, worst 1.35°; tilt axis error mean
-//! 11.8°, worst 32.4°, the waves' own anisotropy (a finite set of random waves is never
-//! isotropic); the half turn right in 16 of 32, as it must be on symmetric waves; the global
-//! SFS's heights correlate with the truth at |r| 0.658 under the estimate against 0.717 under
+//! all directions, 112×96, 4 frames): slant error mean 0.37°, worst 1.35°; the structure tensor's
+//! axis error mean 11.8°, worst 32.4°, the waves' own anisotropy (a finite set of random waves is never
+//! isotropic); the half turn right in 17 of 32, as it must be on symmetric waves; the global
+//! SFS's heights correlate with the truth at |r| 0.649 under the estimate against 0.717 under
 //! the true light.
 
 use rayon::prelude::*;
@@ -119,6 +120,9 @@ struct Moments {
     mean: f64,
     variance: f64,
     tensor: [f64; 3],
+    /// Pixels kept, and differences taken.
+    count: f64,
+    pairs: f64,
 }
 
 /// The moments of rows `rows` and columns `cols` of `e` (row-major, `w` wide) over the pixels
@@ -155,7 +159,13 @@ fn moments(
         }
     }
     let mean = s / n.max(1.0);
-    Moments { mean, variance: (s2 / n.max(1.0) - mean * mean).max(0.0), tensor: t.map(|v| v / m.max(1.0)) }
+    Moments {
+        mean,
+        variance: (s2 / n.max(1.0) - mean * mean).max(0.0),
+        tensor: t.map(|v| v / m.max(1.0)),
+        count: n,
+        pairs: m,
+    }
 }
 
 /// The gentle-slope root σ of cos σ (1 − V/sin²σ) = μ [rad], and whether μ lay above the
@@ -299,12 +309,15 @@ pub fn estimate(
         .enumerate()
         .flat_map_iter(|(k, e)| quadrants.iter().map(move |(r, c)| moments(e, mask_of(k), w, h, r.clone(), c.clone())))
         .collect();
+    // Quadrants the mask covers whole say nothing; the others weigh by the pixels they keep.
+    let parts: Vec<Moments> = parts.into_iter().filter(|m| m.count > 0.0).collect();
     let n = parts.len() as f64;
-    let mean = parts.iter().map(|m| m.mean).sum::<f64>() / n;
+    let (kept, pairs) = parts.iter().fold((0.0, 0.0), |(a, b), m| (a + m.count, b + m.pairs));
+    let mean = parts.iter().map(|m| m.count * m.mean).sum::<f64>() / kept.max(1.0);
     // The clip's variance about its own mean: the quadrants' variances and their means' spread.
-    let variance = parts.iter().map(|m| m.variance + (m.mean - mean).powi(2)).sum::<f64>() / n;
-    let tensor = [0, 1, 2].map(|k| parts.iter().map(|m| m.tensor[k]).sum::<f64>() / n);
-    if variance < 1e-8 || tensor[0] + tensor[2] <= 0.0 {
+    let variance = parts.iter().map(|m| m.count * (m.variance + (m.mean - mean).powi(2))).sum::<f64>() / kept.max(1.0);
+    let tensor = [0, 1, 2].map(|k| parts.iter().map(|m| m.pairs * m.tensor[k]).sum::<f64>() / pairs.max(1.0));
+    if parts.is_empty() || variance < 1e-8 || tensor[0] + tensor[2] <= 0.0 {
         return Err(LightError::NoShading { mean, variance });
     }
     let (slant, at_fold) = slant_of(mean, variance);
@@ -324,8 +337,9 @@ pub fn estimate(
         parts.iter().map(|m| 2.0 * axis_of(m.tensor).0).fold((0.0, 0.0), |(c, s), a| (c + a.cos(), s + a.sin()));
     let resultant = ((c * c + s * s).sqrt() / n).clamp(1e-12, 1.0);
     let tilt_sd = 0.5 * (-2.0 * resultant.ln()).sqrt() / n.sqrt();
-    // The half turn: the tilt whose heights have crests sharper than troughs (the solve is odd
-    // in the light to first order, so the other tilt's curvature skewness is this one's negative).
+    // The half turn: the tilt whose heights have crests sharper than troughs (with z0 = 0 the
+    // linearised solve is odd in the light, so the other tilt's curvature skewness is this
+    // one's negative).
     let sample = &frames[..frames.len().min(SIGN_FRAMES)];
     let params = SfsParams { light: LightGradient::from_angles(slant, axis), ..*sfs };
     let skew = sample
@@ -386,9 +400,9 @@ mod tests {
         }
     }
 
-    #[test]
-    fn flat_and_misshapen_input_is_refused_by_name() {
-        let sfs = SfsParams {
+    /// The default Tsai–Shah settings under the paper's light.
+    fn tsai_shah() -> SfsParams {
+        SfsParams {
             method: Method::TsaiShah,
             light: LightGradient { ps: 0.01, qs: 0.01 },
             iterations: 2,
@@ -398,7 +412,36 @@ mod tests {
             remove_drift: true,
             lambda: 0.05,
             gauss_newton: 0,
-        };
+        }
+    }
+
+    /// Foam over a quadrant (grey 1.0) moves the slant read from the grey values' moments; masked,
+    /// it is left out and the estimate is the clean frames' own within the quadrants' spread.
+    #[test]
+    fn masked_pixels_are_left_out_of_the_moments() {
+        let mut spec = crate::synth::SynthSpec::preset(crate::synth::Preset::Waves);
+        (spec.width, spec.height) = (64, 48);
+        let (w, h) = (64usize, 48usize);
+        let clean: Vec<Vec<f32>> = (0..3).map(|k| spec.render(k).image.luma()).collect();
+        let foam = |r: usize, c: usize| r < h / 2 && c < w / 2;
+        let mask: Vec<bool> = (0..w * h).map(|i| foam(i / w, i % w)).collect();
+        let foamed: Vec<Vec<f32>> =
+            clean.iter().map(|e| e.iter().zip(&mask).map(|(&v, &m)| if m { 1.0 } else { v }).collect()).collect();
+        let p = tsai_shah();
+        let truth = estimate(&clean, &[], w, h, &p).unwrap();
+        let unmasked = estimate(&foamed, &[], w, h, &p).unwrap();
+        let masks = vec![mask.clone(); 3];
+        let masked = estimate(&foamed, &masks, w, h, &p).unwrap();
+        // The clean frames restricted to the same three quadrants.
+        let restricted = estimate(&clean, &masks, w, h, &p).unwrap();
+        assert_eq!(masked, LightEstimate { height_skewness: masked.height_skewness, ..restricted });
+        assert!((masked.slant_deg - truth.slant_deg).abs() < 3.0, "{} against {}", masked.slant_deg, truth.slant_deg);
+        assert!((unmasked.slant_deg - truth.slant_deg).abs() > 10.0, "foam moves the slant: {}", unmasked.slant_deg);
+    }
+
+    #[test]
+    fn flat_and_misshapen_input_is_refused_by_name() {
+        let sfs = tsai_shah();
         let estimate = |f: &[Vec<f32>], w, h| estimate(f, &[], w, h, &sfs);
         assert_eq!(estimate(&[], 16, 16), Err(LightError::NoFrames));
         assert!(matches!(estimate(&[vec![0.5; 256]], 16, 16), Err(LightError::NoShading { .. })));

@@ -256,6 +256,12 @@ pub fn photometric_error(z: &[f64], e: &[f32], w: usize, h: usize, light: LightG
 /// removal, with the pixels of `mask` (if any) left out of the solve
 /// ([`super::unexplained`]). Returns h and the photometric error of the depth.
 pub fn height_field(e: &[f32], mask: Option<&[bool]>, w: usize, h: usize, p: &SfsParams) -> (Vec<f32>, f64) {
+    assert!(
+        mask.is_none_or(|m| m.len() == e.len()),
+        "a mask of {} pixels for a frame of {}",
+        mask.map_or(0, <[bool]>::len),
+        e.len()
+    );
     let weight: Vec<f64> = match mask {
         Some(m) => super::unexplained::weights(m),
         None => vec![1.0; e.len()],

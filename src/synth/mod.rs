@@ -1,7 +1,7 @@
 //! Synthetic water video with ground truth (`vsph synth`, the built-in demo input and the
 //! accuracy reference of every later stage).
 //!
-//! A height field (travelling waves, a wind sea with Stokes crests ([`sea`]), or the survey's
+//! A height field (travelling waves, a wind sea with Gerstner crests ([`sea`]), or the survey's
 //! sphere, vase or a tilted plane) is shaded either with the paper's Lambertian reflectance
 //! (eq. 1, [`crate::shading`]) under a chosen light and quantised to 8-bit grey, or as water is
 //! filmed ([`water`]: Fresnel reflection of a sky, sun glitter, the water's colour, foam, a

@@ -1,7 +1,7 @@
 //! The realistic suite: small clips of a wind sea filmed as water is ([`super::water`]), over
 //! the views, skies and seas a user's clip may have, each with its truth. The reconstruction's
-//! accuracy on filmed water is measured on it (tests/suite/recon_water.rs, `vsph bench
-//! water`, the sweep's realistic axis).
+//! accuracy on filmed water is measured on it (tests/suite/recon_water.rs, docs/water.md); the
+//! sweep's filmed water is [`bench_water`].
 //!
 //! Per sky (overcast, moderate glitter, strong glitter) twelve clips: view tilts 35°, 55° and
 //! 75° from the vertical, each at view azimuths 0°, 90°, 180° and 270° from the wind; narrow

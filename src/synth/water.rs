@@ -69,7 +69,8 @@ pub enum Glitter {
 impl WaterLook {
     /// A look with tilt and azimuth [deg] under an overcast sky (`Glitter::None`) or a clear
     /// sky whose sun lies 30° above and 25° beside (moderate) or 20° above (strong) the flat
-    /// water's mirror direction; sub-pixel slopes of a 0.5 m/s wind (the pixel's own waves
+    /// water's mirror direction (its elevation held at 85° at most, so that at tilts under 35°
+    /// or 25° it lies nearer); sub-pixel slopes of a 0.5 m/s wind (the pixel's own waves
     /// carry the rest of Cox–Munk's slope).
     pub fn new(view_tilt_deg: f64, view_azimuth_deg: f64, glitter: Glitter, foam: bool) -> Self {
         let sun = |offset: f64, side: f64| Sky::Clear {

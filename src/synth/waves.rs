@@ -66,6 +66,16 @@ pub struct WaveField {
     pub gerstner: bool,
 }
 
+/// One component's phase at a point ([`WaveField::phase`]).
+struct Phase {
+    k: f64,
+    dx: f64,
+    dy: f64,
+    omega: f64,
+    sin: f64,
+    cos: f64,
+}
+
 /// The Gerstner displacement of one point with its derivatives.
 #[derive(Default)]
 struct Displacement {
@@ -107,7 +117,9 @@ impl WaveField {
             return self.linear(x, y, t);
         }
         // The undisplaced position x₀ with x₀ + D(x₀) = (x, y), by Newton's method on the
-        // Jacobian J = I + ∇D (invertible below breaking).
+        // Jacobian J = I + ∇D, invertible below breaking; where a crest folds (det J ≤ 0, the
+        // sea steeper than Gerstner's waves can be) det J is held at 10⁻⁶, so the truth stays
+        // finite there.
         let (mut x0, mut y0) = (x, y);
         let mut d = self.displacement(x0, y0, t);
         for _ in 0..12 {
@@ -116,18 +128,28 @@ impl WaveField {
                 break;
             }
             let (a, b, c) = (1.0 + d.grad[0], d.grad[1], 1.0 + d.grad[2]);
-            let det = a * c - b * b;
+            let det = (a * c - b * b).max(1e-6);
             (x0, y0) = (x0 - (c * rx - b * ry) / det, y0 - (a * ry - b * rx) / det);
             d = self.displacement(x0, y0, t);
         }
         let s = self.linear(x0, y0, t);
         // J = I + ∇D (symmetric): ∇ₓη = J⁻¹ ∇₀η, and ∂x₀/∂t at fixed x is −J⁻¹ ∂D/∂t.
         let (a, b, c) = (1.0 + d.grad[0], d.grad[1], 1.0 + d.grad[2]);
-        let det = a * c - b * b;
+        let det = (a * c - b * b).max(1e-6);
         let solve = |u: f64, v: f64| ((c * u - b * v) / det, (a * v - b * u) / det);
         let (p, q) = solve(s.p, s.q);
         let (xt, yt) = solve(-d.dt[0], -d.dt[1]);
         WaveSample { p, q, w: s.w + s.p * xt + s.q * yt, ..s }
+    }
+
+    /// Component `w`'s wavenumber, direction, frequency and the sine and cosine of its phase
+    /// θ = k·x − ω t + φ at (x, y) and t.
+    fn phase(&self, w: &Wave, x: f64, y: f64, t: f64) -> Phase {
+        let k = TAU / w.wavelength;
+        let (dx, dy) = (w.direction.cos(), w.direction.sin());
+        let omega = self.omega(w);
+        let (sin, cos) = (k * (dx * x + dy * y) - omega * t + w.phase).sin_cos();
+        Phase { k, dx, dy, omega, sin, cos }
     }
 
     /// The Gerstner displacement at undisplaced (x, y): D = Σ k̂ a coth(k D_w) cos θ, its
@@ -135,11 +157,7 @@ impl WaveField {
     fn displacement(&self, x: f64, y: f64, t: f64) -> Displacement {
         let mut out = Displacement::default();
         for w in &self.waves {
-            let k = TAU / w.wavelength;
-            let (dx, dy) = (w.direction.cos(), w.direction.sin());
-            let omega = self.omega(w);
-            let theta = k * (dx * x + dy * y) - omega * t + w.phase;
-            let (sin, cos) = theta.sin_cos();
+            let Phase { k, dx, dy, omega, sin, cos } = self.phase(w, x, y, t);
             let a = w.amplitude / (k * self.depth).tanh();
             out.d[0] += a * dx * cos;
             out.d[1] += a * dy * cos;
@@ -156,11 +174,7 @@ impl WaveField {
     fn linear(&self, x: f64, y: f64, t: f64) -> WaveSample {
         let mut s = WaveSample::default();
         for w in &self.waves {
-            let k = TAU / w.wavelength;
-            let (dx, dy) = (w.direction.cos(), w.direction.sin());
-            let omega = self.omega(w);
-            let theta = k * (dx * x + dy * y) - omega * t + w.phase;
-            let (sin, cos) = theta.sin_cos();
+            let Phase { k, dx, dy, omega, sin, cos } = self.phase(w, x, y, t);
             s.height += w.amplitude * sin;
             s.p += w.amplitude * k * dx * cos;
             s.q += w.amplitude * k * dy * cos;

@@ -1,7 +1,7 @@
 //! The reconstruction on filmed water (src/synth/suite.rs: Fresnel reflection of a sky, sun
 //! glitter, foam, oblique views of a wind sea with Gerstner crests): the default scene's
-//! heights against the truth, signed (crests up), per sky, beside the paper's Tsai–Shah. Run
-//! with `--nocapture` for the table.
+//! heights against the truth, signed (crests up), per sky, beside the paper's Tsai–Shah with
+//! the light it estimates (the tensor's axis, no mask). Run with `--nocapture` for the table.
 
 use vsph::recon::light::estimate;
 use vsph::recon::remap::pearson;
@@ -32,10 +32,10 @@ fn measure(clip: &SuiteClip, p: &SfsParams, mask: &MaskParams) -> f64 {
 }
 
 /// The default (the global method, the mask, the half turn by crest sharpness) recovers the
-/// filmed waves with the crests up where the view sees them, and the paper's Tsai–Shah under
-/// the same estimated light recovers nothing. Measured on this suite (96×72, 2026-12-20), mean
-/// signed r default / Tsai–Shah: overcast 0.45 / 0.06, moderate glitter 0.31 / −0.01, strong
-/// glitter −0.05 / −0.00; the half turn right on 13 of the 14 clips recovered to |r| ≥ 0.5.
+/// filmed waves with the crests up where the view sees them, and the paper's Tsai–Shah (with
+/// the light estimated for it, without the mask: the previous default) recovers nothing. Measured on this suite (96×72, 2026-12-20), mean
+/// signed r default / Tsai–Shah: overcast 0.449 / 0.056, moderate glitter 0.305 / −0.009, strong
+/// glitter −0.056 / −0.003; the half turn right on 13 of the 14 clips recovered to |r| ≥ 0.5.
 /// Views across a narrow sea (azimuth 90° or 270° from the wind) see little of its slope and
 /// give r near 0 whatever the light's axis the estimate takes; strong glitter is not recovered.
 #[test]
