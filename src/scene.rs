@@ -173,6 +173,10 @@ pub struct Sfs {
     pub mask_spread: f64,
     /// Pixels the mask is grown by.
     pub mask_grow: u32,
+    /// The direction the camera looks [deg, image axes], where it is known: the estimated
+    /// light's axis is then the view's (`recon::light::estimate_viewed`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub view_azimuth_deg: Option<f64>,
 }
 
 /// Neighbour search of `[clean]`.
@@ -572,6 +576,9 @@ impl Scene {
         c.range("sfs.mask_saturated", s.mask_saturated.into(), 1.0, 255.0);
         c.positive("sfs.mask_spread", s.mask_spread);
         c.range("sfs.mask_grow", s.mask_grow.into(), 0.0, 8.0);
+        if let Some(v) = s.view_azimuth_deg {
+            c.finite("sfs.view_azimuth_deg", v);
+        }
         let cl = &self.clean;
         c.at_least("clean.k", cl.k.into(), 1.0);
         c.positive("clean.eps_d", cl.eps_d);

@@ -1,6 +1,7 @@
 //! `vsph synth --out`: a synthetic clip as a PNG directory (frames, `truth.mcap` with the truth
-//! channels and `scene.toml` with the light the frames were shaded with) or as one MCAP
-//! recording of the `frames` stage (its recorded scene has that light).
+//! channels and `scene.toml` with the light the frames were shaded with and, for filmed water,
+//! the camera's view) or as one MCAP recording of the `frames` stage (its recorded scene has
+//! them).
 
 use std::path::Path;
 
@@ -11,7 +12,7 @@ use crate::artifact::Artifact;
 use crate::log::recorder::Recorder;
 use crate::log::topics::{TRUTH_HEIGHT, TRUTH_VELOCITY};
 use crate::scene::Scene;
-use crate::synth::{SynthSpec, scene_light};
+use crate::synth::{SynthSpec, camera_view, scene_light};
 
 /// Writes `spec` to `out` and returns the number of frames.
 pub fn write(spec: &SynthSpec, out: &Path) -> Result<u32> {
@@ -19,6 +20,7 @@ pub fn write(spec: &SynthSpec, out: &Path) -> Result<u32> {
         let mut scene = Scene::default();
         scene.video.fps = spec.fps;
         scene.sfs.light = scene_light(spec);
+        scene.sfs.view_azimuth_deg = camera_view(spec);
         let output = Output { path: out.to_path_buf(), progress: true, ..Output::default() };
         return Ok(super::record(&Input::Synth(spec.clone()), &scene, Some("frames"), &output)?.frames);
     }
@@ -26,6 +28,7 @@ pub fn write(spec: &SynthSpec, out: &Path) -> Result<u32> {
     // A scene beside the frames with the light they were shaded with.
     let mut scene = Scene::default();
     scene.sfs.light = scene_light(spec);
+    scene.sfs.view_azimuth_deg = camera_view(spec);
     scene.video.fps = spec.fps;
     let scene_path = out.join("scene.toml");
     std::fs::write(&scene_path, scene.to_toml()).with_context(|| format!("cannot write {}", scene_path.display()))?;

@@ -348,7 +348,7 @@ impl ReadAhead {
         let mut lit = scene.sfs.clone();
         lit.light = Light::Gradient { ps: 0.01, qs: 0.01 }; // replaced by the estimate's own
         let sfs = stage::recon::sfs_params(&lit).expect("a light is given");
-        light::estimate(&lumas, &masks, size.0, size.1, &sfs)
+        light::estimate_viewed(&lumas, &masks, size.0, size.1, &sfs, scene.sfs.view_azimuth_deg)
     }
 
     /// The next frame: those read ahead, their error, then `source`'s.

@@ -22,14 +22,16 @@
 //!   With the global method that axis and its seven turns by π/8 are each solved on the first
 //!   frame and the one of least objective is kept ([`least_objective_axis`]): on filmed water
 //!   the shading follows the slope along the camera's view, which the gradients' axis misses
-//!   where the waves run across it.
+//!   where the waves run across it. Where the camera's view is known (`sfs.view_azimuth_deg`,
+//!   [`estimate_viewed`]) the axis is the view's, with the light behind the camera.
 //!
 //! The half turn is the convex–concave ambiguity: light τ + π on heights −z gives exactly the
 //! same image (eq. 1 is unchanged under (l, z) → (−l, −z)), and the SFS's heights under it are
 //! −z. It is broken by a prior: crests sharper than troughs (Stokes and Gerstner waves; the
 //! heights of real seas are positively skewed, Longuet-Higgins 1963), read as the skewness of
-//! the curvature −∇²z of the heights the run's own method solves (with its mask): positive
-//! where the crests are sharp. The heights' own skewness, which decided before, is drawn at
+//! the curvature −∇²z of the heights the run's own method solves (with its mask), taken over a
+//! step of 0.15 of the heights' own wavelength ([`curvature_step`]): positive where the crests
+//! are sharp. The heights' own skewness, which decided before, is drawn at
 //! random on a frame of a few waves (±0.3 on the synthetic seas); the curvature's reads every
 //! wave. On linear (Airy) waves, symmetric by construction, the choice is a guess, and the
 //! estimate's `height_skewness` (the curvature's) says how strong the evidence was.
@@ -44,7 +46,7 @@
 //! 32 synthetic clips (tests/suite/recon_light.rs: slants 10–70°, tilts every 45°, 48 waves in
 //! all directions, 112×96, 4 frames): slant error mean 0.37°, worst 1.35°; the structure tensor's
 //! axis error mean 11.8°, worst 32.4°, the waves' own anisotropy (a finite set of random waves is never
-//! isotropic); the half turn right in 17 of 32, as it must be on symmetric waves; the global
+//! isotropic); the half turn right in 18 of 32, as it must be on symmetric waves; the global
 //! SFS's heights correlate with the truth at |r| 0.649 under the estimate against 0.717 under
 //! the true light.
 
@@ -231,16 +233,45 @@ fn skewness(z: impl Iterator<Item = f64> + Clone) -> f64 {
 /// own skewness, which a frame of a few waves draws at random (±0.3 on the synthetic seas).
 fn crest_sharpness(z: &[f32], mask: &[bool], w: usize, h: usize) -> f64 {
     let kept = |i: usize| mask.get(i).is_none_or(|m| !m);
-    let curvature = (1..h.saturating_sub(1)).flat_map(move |r| {
-        (1..w.saturating_sub(1)).filter_map(move |c| {
+    let s = curvature_step(z, w, h);
+    let curvature = (s..h.saturating_sub(s)).flat_map(move |r| {
+        (s..w.saturating_sub(s)).filter_map(move |c| {
             let i = r * w + c;
-            [i, i - 1, i + 1, i - w, i + w]
+            [i, i - s, i + s, i - s * w, i + s * w]
                 .into_iter()
                 .all(kept)
-                .then(|| -f64::from(z[i - 1] + z[i + 1] + z[i - w] + z[i + w] - 4.0 * z[i]))
+                .then(|| -f64::from(z[i - s] + z[i + s] + z[i - s * w] + z[i + s * w] - 4.0 * z[i]))
         })
     });
     skewness(curvature)
+}
+
+/// Fraction of the heights' own wavelength over which [`crest_sharpness`] takes its differences.
+const CURVATURE_STEP_PER_WAVELENGTH: f64 = 0.15;
+
+/// The step [px] of [`crest_sharpness`]'s differences: 0.15 of the heights' own wavelength
+/// L = 2π·rms(z)/rms(∇z) (exact for one sinusoid; the solve's residual noise makes it short, about
+/// 14–21 px on the realistic suite's 32 px seas), at least 1 px and at most a quarter of the
+/// frame. At 1 px the curvature of heights solved from a noisy frame is mostly the noise's: on the
+/// realistic suite (96×72) the 1 px step read no sign (skewness −0.07 to 0.03) on the overcast
+/// 35° views, and 0.15 took the default's mean signed r from 0.449 to 0.580 overcast and 0.325
+/// to 0.373 under moderate glitter (0.15 and 0.2 alike; 0.3: 0.580 and 0.373 but fewer
+/// half turns right with the camera's view given).
+fn curvature_step(z: &[f32], w: usize, h: usize) -> usize {
+    let n = z.len().max(1) as f64;
+    let mean = z.iter().map(|&v| f64::from(v)).sum::<f64>() / n;
+    let var = z.iter().map(|&v| (f64::from(v) - mean).powi(2)).sum::<f64>() / n;
+    let (mut g2, mut m) = (0.0f64, 0.0f64);
+    for r in 0..h.saturating_sub(1) {
+        for c in 0..w.saturating_sub(1) {
+            let i = r * w + c;
+            g2 += f64::from(z[i + 1] - z[i]).powi(2) + f64::from(z[i + w] - z[i]).powi(2);
+            m += 1.0;
+        }
+    }
+    let wavelength = std::f64::consts::TAU * (var / (g2 / m.max(1.0)).max(1e-30)).sqrt();
+    let limit = (w.min(h) / 4).max(1);
+    ((CURVATURE_STEP_PER_WAVELENGTH * wavelength).round() as usize).clamp(1, limit)
 }
 
 /// Axes tried by [`least_objective_axis`]: the structure tensor's and its turns by π/8.
@@ -291,6 +322,21 @@ pub fn estimate(
     h: usize,
     sfs: &SfsParams,
 ) -> Result<LightEstimate, LightError> {
+    estimate_viewed(frames, masks, w, h, sfs, None)
+}
+
+/// [`estimate`], with the light's axis the camera's view where `view_deg` (the direction the
+/// camera looks, image axes, degrees) is known: on filmed water the shading follows the slope
+/// along the view ([`crate::synth::water`]), and no moment of the frames finds that
+/// axis where the waves run across it. The slant and the half turn are estimated as without it.
+pub fn estimate_viewed(
+    frames: &[Vec<f32>],
+    masks: &[Vec<bool>],
+    w: usize,
+    h: usize,
+    sfs: &SfsParams,
+    view_deg: Option<f64>,
+) -> Result<LightEstimate, LightError> {
     if frames.is_empty() {
         return Err(LightError::NoFrames);
     }
@@ -322,11 +368,13 @@ pub fn estimate(
     }
     let (slant, at_fold) = slant_of(mean, variance);
     let (tensor_axis, anisotropy) = axis_of(tensor);
-    let axis = match sfs.method {
-        Method::Global => {
+    let axis = match (view_deg, sfs.method) {
+        // Facets facing the camera reflect less (Fresnel): the light lies behind it.
+        (Some(view), _) => view.to_radians() + std::f64::consts::PI,
+        (None, Method::Global) => {
             least_objective_axis(&frames[0], masks.first().map(Vec::as_slice), w, h, slant, tensor_axis, sfs)
         }
-        Method::TsaiShah => tensor_axis,
+        (None, Method::TsaiShah) => tensor_axis,
     };
     // Standard errors from the quadrants' own estimates.
     let slants: Vec<f64> = parts.iter().map(|m| slant_of(m.mean, m.variance).0).collect();

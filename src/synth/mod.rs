@@ -196,6 +196,7 @@ impl SynthSpec {
         let gain = 1.0 + self.drift * (std::f64::consts::TAU * t / 2.0).sin();
         let mut rgb = Vec::with_capacity(3 * (w * h) as usize);
         let slope_rms = self.waves.slope_rms();
+        let exposure = self.look.map_or(1.0, |look| gain * look.exposure(slope_rms));
         for row in 0..h {
             for col in 0..w {
                 let i = (row * w + col) as usize;
@@ -208,7 +209,7 @@ impl SynthSpec {
                     }
                 }
                 if let Some(look) = &self.look {
-                    let c = look.shade(&Pixel { x, y, p, q, slope_rms }, gain, self.noise, self.seed, &mut rng);
+                    let c = look.shade(&Pixel { x, y, p, q, slope_rms }, exposure, self.noise, self.seed, &mut rng);
                     radiance.push(crate::artifact::luma_of(c[0], c[1], c[2]));
                     rgb.extend_from_slice(&c);
                     continue;
@@ -223,6 +224,12 @@ impl SynthSpec {
         let image = RgbImage::new(w, h, rgb).expect("three bytes a pixel");
         SynthFrame { image, radiance, height, velocity }
     }
+}
+
+/// The direction `spec`'s camera looks [deg, image axes] (`sfs.view_azimuth_deg`), for
+/// filmed water.
+pub fn camera_view(spec: &SynthSpec) -> Option<f64> {
+    spec.look.map(|l| l.view_azimuth_deg)
 }
 
 /// The scene light that matches `spec`'s light; filmed water has no eq. 1 light, so its scene

@@ -21,9 +21,10 @@
 //! - Foam (whitecaps): where the resolved slope passes 1.8–2.6 times its RMS, a textured white
 //!   of albedo 0.6 under the sky's light.
 //!
-//! The sensor: an exposure that puts flat water (glitter aside) at 0.3 of full scale, clipping at full scale
-//! (glints saturate as they do on a sensor), the sRGB transfer curve, Gaussian noise in grey
-//! levels, 8 bits per channel.
+//! The sensor: an exposure metered on the water as a camera's averaging meter reads it, the mean
+//! luma over the sea's slopes (an isotropic Gaussian of its RMS slope, glints included) at 0.3
+//! of full scale; clipping at full scale (the brightest glints saturate as they do on a sensor),
+//! the sRGB transfer curve, Gaussian noise in grey levels, 8 bits per channel.
 
 use std::f64::consts::PI;
 
@@ -178,10 +179,22 @@ impl WaterLook {
         0.6 * (1.6 + sun)
     }
 
-    /// The exposure that puts flat water's luma, glitter aside, at 0.3 of full scale (as a
-    /// camera meters the water, not its glints).
-    fn exposure(&self) -> f64 {
-        0.3 / luma(self.diffuse(0.0, 0.0)).max(1e-6)
+    /// The exposure that puts the water's mean luma at 0.3 of full scale: the facets' luma
+    /// averaged over an isotropic Gaussian of slopes of RMS `slope_rms` (each component of
+    /// standard deviation slope_rms/√2), on a grid of ±4 standard deviations.
+    pub fn exposure(&self, slope_rms: f64) -> f64 {
+        const STEPS: i32 = 40;
+        let sd = slope_rms / std::f64::consts::SQRT_2;
+        let (mut sum, mut weight) = (0.0, 0.0);
+        for i in -STEPS..=STEPS {
+            for j in -STEPS..=STEPS {
+                let (a, b) = (4.0 * f64::from(i) / f64::from(STEPS), 4.0 * f64::from(j) / f64::from(STEPS));
+                let g = (-0.5 * (a * a + b * b)).exp();
+                sum += g * luma(self.facet(a * sd, b * sd));
+                weight += g;
+            }
+        }
+        0.3 / (sum / weight).max(1e-6)
     }
 }
 
@@ -232,9 +245,9 @@ pub struct Pixel {
 }
 
 impl WaterLook {
-    /// The 8-bit RGB of `px` at exposure × `gain`; `rng` draws the sensor noise of σ `noise`
-    /// grey levels.
-    pub fn shade(&self, px: &Pixel, gain: f64, noise: f64, seed: u64, rng: &mut Rng) -> [u8; 3] {
+    /// The 8-bit RGB of `px` at `exposure` (the clip's [`WaterLook::exposure`] times its
+    /// gain); `rng` draws the sensor noise of σ `noise` grey levels.
+    pub fn shade(&self, px: &Pixel, exposure: f64, noise: f64, seed: u64, rng: &mut Rng) -> [u8; 3] {
         let mut l = self.facet(px.p, px.q);
         if self.foam && px.slope_rms > 0.0 {
             let steep = (px.p * px.p + px.q * px.q).sqrt() / px.slope_rms;
@@ -243,7 +256,6 @@ impl WaterLook {
             let white = self.foam_radiance();
             l.iter_mut().for_each(|c| *c = (1.0 - cover) * *c + cover * white);
         }
-        let exposure = gain * self.exposure();
         l.map(|c| {
             let v = 255.0 * srgb((c * exposure).clamp(0.0, 1.0));
             let n = if noise > 0.0 { noise * rng.normal() } else { 0.0 };
@@ -280,27 +292,37 @@ mod tests {
         assert!(luma(horizon) > luma(zenith), "{horizon:?} {zenith:?}");
     }
 
-    /// Strong glitter saturates a facet that mirrors the sun; the overcast sky never does.
+    /// Strong glitter saturates a facet that mirrors the sun at the metered exposure, and flat
+    /// water under an overcast sky is blue-green and unclipped.
     #[test]
     fn a_facet_mirroring_the_sun_saturates() {
         let strong = WaterLook::new(50.0, 30.0, Glitter::Strong, false);
-        let px = |p, q| Pixel { x: 0.0, y: 0.0, p, q, slope_rms: 0.1 };
+        let px = |p, q| Pixel { x: 0.0, y: 0.0, p, q, slope_rms: 0.2 };
         let mut rng = Rng::new(1);
         // The mirror slope: the half vector's.
         let (s, _) = strong.sun().unwrap();
         let v = strong.view().map(|x| -x);
         let h = [s[0] + v[0], s[1] + v[1], s[2] + v[2]];
-        let glint = strong.shade(&px(-h[0] / h[2], -h[1] / h[2]), 1.0, 0.0, 1, &mut rng);
+        let glint = strong.shade(&px(-h[0] / h[2], -h[1] / h[2]), strong.exposure(0.2), 0.0, 1, &mut rng);
         assert_eq!(glint, [255, 255, 255]);
         let overcast = WaterLook::new(50.0, 30.0, Glitter::None, false);
-        let flat = overcast.shade(&px(0.0, 0.0), 1.0, 0.0, 1, &mut rng);
-        // Back through the sRGB curve: flat water's linear luma is the exposure's 0.3.
-        let linear = |c: u8| {
-            let v = f64::from(c) / 255.0;
-            if v <= 0.04045 { v / 12.92 } else { ((v + 0.055) / 1.055).powf(2.4) }
-        };
-        let l = luma(flat.map(linear));
-        assert!((l - 0.3).abs() < 0.01, "{flat:?}: linear luma {l}");
-        assert!(flat[2] > flat[0], "water is blue-green: {flat:?}");
+        let flat = overcast.shade(&px(0.0, 0.0), overcast.exposure(0.2), 0.0, 1, &mut rng);
+        assert!(flat[2] > flat[0] && flat.iter().all(|&c| c < 250), "water is blue-green: {flat:?}");
+    }
+
+    /// The metered exposure puts the mean linear luma of facets drawn at random from the sea's
+    /// slope distribution (Monte Carlo, not the exposure's own quadrature) at 0.3.
+    #[test]
+    fn the_exposure_meters_the_mean_of_the_slopes() {
+        let mut rng = Rng::new(7);
+        for glitter in [Glitter::None, Glitter::Moderate] {
+            let look = WaterLook::new(55.0, 10.0, glitter, false);
+            let (rms, n) = (0.2, 40_000);
+            let sd = rms / std::f64::consts::SQRT_2;
+            let mean =
+                (0..n).map(|_| luma(look.facet(sd * rng.normal(), sd * rng.normal()))).sum::<f64>() / f64::from(n);
+            let metered = mean * look.exposure(rms);
+            assert!((metered - 0.3).abs() < 0.015, "{glitter:?}: mean linear luma {metered}");
+        }
     }
 }

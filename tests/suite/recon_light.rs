@@ -99,7 +99,7 @@ fn the_light_of_synthetic_waves_is_found_within_a_few_degrees_up_to_a_half_turn(
     );
     // Measured: slant error mean 0.37°, worst 1.35°; axis error mean 11.8°, worst 32.4° (the 48
     // waves' own anisotropy, which the tensor cannot tell from the light's); the half turn right
-    // in 17 of 32 (Airy waves are symmetric); r 0.717 under the true light, |r| 0.649 under
+    // in 18 of 32 (Airy waves are symmetric); r 0.717 under the true light, |r| 0.649 under
     // the estimate (0.658 with the tensor's axis alone).
     assert!(mean(&slant_errors) < 1.0 && worst(&slant_errors) < 3.0, "slant errors {slant_errors:?}");
     assert!(mean(&axis_errors) < 15.0 && worst(&axis_errors) < 40.0, "tilt axis errors {axis_errors:?}");
