@@ -90,6 +90,13 @@ pub fn from_front(path: &Path) -> Result<Vec<Measured>, FrontError> {
         };
         let num = |k: usize| f.get(k).and_then(|v| v.parse::<f64>().ok());
         let (Some(ms), Some(w), Some(h)) = (num(total), num(width), num(height)) else { continue };
+        // A time that is no time, or a frame of no pixels, would pick any preset.
+        let usable = ms.is_finite() && ms > 0.0 && w.is_finite() && h.is_finite() && w >= 1.0 && h >= 1.0;
+        if !usable {
+            return Err(malformed(format!(
+                "the {name} row has total_ms {ms} at {w}x{h}: a time per frame is a positive number, a frame at least 1x1"
+            )));
+        }
         out.push(Measured {
             name,
             ms_per_frame: ms,

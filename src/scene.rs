@@ -481,10 +481,28 @@ fn merge(base: &mut toml::Table, user: toml::Table, prefix: &str) -> Result<()> 
 
 /// The scene of the TOML `text` laid over `base`, validated; a `preset` in `text` is laid over
 /// `base` first.
-fn laid_over(mut base: toml::Table, text: &str) -> Result<Scene> {
-    let user: toml::Table = text.parse().map_err(|e: toml::de::Error| {
-        SceneError::Syntax(e.to_string().lines().next().unwrap_or("invalid TOML").trim().to_string())
-    })?;
+/// A TOML error in one line: where, and what (a duplicate key, a missing quote).
+fn syntax_message(e: &toml::de::Error) -> String {
+    let text = e.to_string();
+    let lines: Vec<&str> = text.lines().map(str::trim).filter(|l| !l.is_empty()).collect();
+    match (lines.first(), lines.last()) {
+        (Some(first), Some(last)) if first != last => format!("{first}: {last}"),
+        (Some(first), _) => first.to_string(),
+        _ => "invalid TOML".into(),
+    }
+}
+
+fn laid_over(base: toml::Table, text: &str) -> Result<Scene> {
+    laid_over_with(base, text, None)
+}
+
+/// [`laid_over`] with `preset` (if any) in place of the text's own `preset` key: its keys under
+/// the text's, over `base`.
+fn laid_over_with(mut base: toml::Table, text: &str, preset: Option<&str>) -> Result<Scene> {
+    let mut user: toml::Table = text.parse().map_err(|e: toml::de::Error| SceneError::Syntax(syntax_message(&e)))?;
+    if let Some(name) = preset {
+        user.insert("preset".into(), toml::Value::String(name.into()));
+    }
     if let Some(name) = user.get("preset").and_then(toml::Value::as_str).filter(|n| *n != "none") {
         let overlay = crate::presets::overlay(name).ok_or_else(|| {
             SceneError::out_of_range(
@@ -498,7 +516,14 @@ fn laid_over(mut base: toml::Table, text: &str) -> Result<Scene> {
     merge(&mut base, user, "")?;
     let scene: Scene = serde_path_to_error::deserialize(toml::Value::Table(base)).map_err(|e| {
         let key = e.path().to_string();
-        SceneError::Unreadable { key, message: e.into_inner().message().to_string() }
+        let message = e.into_inner().message().to_string();
+        let message = if message.contains("untagged enum Light") {
+            "a light is \"estimate\", { ps = .., qs = .. } or { slant_deg = .., tilt_deg = .. }: one of them, alone"
+                .to_string()
+        } else {
+            message
+        };
+        SceneError::Unreadable { key, message }
     })?;
     scene.validate()?;
     Ok(scene)
@@ -527,10 +552,19 @@ impl Scene {
         laid_over(self.to_toml().parse().expect("a scene's TOML parses"), text)
     }
 
-    /// As [`Self::from_toml_str`], with `preset` (if any) laid over the scene: its keys win over
-    /// the text's (`vsph record --preset`).
+    /// As [`Self::from_toml_str`], with `preset` (if any) in place of the text's own `preset`
+    /// key: laid over the defaults, under the text's keys (`vsph record --preset` with a scene
+    /// file, whose own keys win).
     pub fn from_toml_str_with_preset(text: &str, preset: Option<&str>) -> Result<Self> {
-        Self::from_toml_str(text)?.with_preset(preset)
+        laid_over_with(DEFAULT_SCENE_TOML.parse().expect("default scene parses"), text, preset)
+    }
+
+    /// [`Self::from_file`] with `preset` as [`Self::from_toml_str_with_preset`] lays it.
+    pub fn from_file_with_preset(path: &Path, preset: Option<&str>) -> Result<Self> {
+        let text =
+            std::fs::read_to_string(path).map_err(|source| SceneError::Read { path: path.to_path_buf(), source })?;
+        Self::from_toml_str_with_preset(&text, preset)
+            .map_err(|e| SceneError::InFile { path: path.to_path_buf(), source: Box::new(e) })
     }
 
     /// This scene with `preset`'s keys (if any) laid over it.
@@ -617,6 +651,7 @@ impl Scene {
             );
         }
         self.check_substeps(&mut c);
+        self.check_compression(&mut c);
         if self.video.fps.is_finite() && p.dt.is_finite() && p.dt > 1.0 / self.video.fps {
             c.fail(SceneError::out_of_range(
                 "sph.dt",
@@ -748,6 +783,40 @@ impl Scene {
                 format!(
                     "asks {substeps:.0} substeps a frame (a time step of {step:.3e} s at {} fps); at most {MAX_SUBSTEPS}",
                     self.video.fps
+                ),
+            );
+        }
+    }
+}
+
+/// The deepest water column [px] a run may hold: deeper than any video frame's height field
+/// over its bed; the volume stage refuses a deeper one by name.
+pub const MAX_COLUMN_DEPTH: f64 = 1024.0;
+
+/// The largest density excess the Tait equation may ask at [`MAX_COLUMN_DEPTH`]: the
+/// hydrostatic layering stacks a column's layers closer by about that fraction, and at about
+/// 100 % they touch (a table of layers that never reaches the bed).
+const MAX_COMPRESSION: f64 = 0.5;
+
+impl Scene {
+    /// Refuses a gravity (in px/s², through `video.metres_per_pixel`) and speed of sound under
+    /// which the Tait equation compresses water at [`MAX_COLUMN_DEPTH`] by more than
+    /// [`MAX_COMPRESSION`]: ρ/ρ₀ = (1 + γ·g·d/c_s²)^(1/γ) (hydrostatic pressure ρ₀gd, B = ρ₀c_s²/γ).
+    /// 1.4 % at 60 px and 16 % at 1024 px at the defaults; 52 % at `video.metres_per_pixel =
+    /// 0.001` (refused); `1e-7` asked 460 % and a layering whose gaps never reached the bed.
+    fn check_compression(&self, c: &mut Checks) {
+        let p = &self.sph;
+        let g = p.gravity.iter().map(|g| g * g).sum::<f64>().sqrt() / self.video.metres_per_pixel;
+        let excess =
+            (1.0 + p.gamma * g * MAX_COLUMN_DEPTH / (p.speed_of_sound * p.speed_of_sound)).powf(1.0 / p.gamma) - 1.0;
+        if excess.is_finite() && excess > MAX_COMPRESSION {
+            c.inconsistent(
+                "video.metres_per_pixel",
+                format!(
+                    "gravity of {g:.3e} px/s² with sph.speed_of_sound = {} px/s compresses water by {:.0} % at {MAX_COLUMN_DEPTH} px depth (at most {:.0} %): give a larger video.metres_per_pixel or sph.speed_of_sound",
+                    p.speed_of_sound,
+                    100.0 * excess,
+                    100.0 * MAX_COMPRESSION
                 ),
             );
         }

@@ -172,7 +172,12 @@ fn sweep(
             known.into_iter().collect::<Vec<_>>().join(", ")
         );
     }
-    std::fs::create_dir_all(out).map_err(|e| anyhow::anyhow!("cannot create {}: {e}", out.display()))?;
+    let mut reads: Vec<(&str, &std::path::Path)> = Vec::new();
+    if let Some(clip) = input.0 {
+        reads.push(("--input", clip));
+    }
+    vsph::outputs::check_paths(&reads, &[("--out", out)])?;
+    vsph::outputs::own_folder(out, |name| name == "sweep.csv" || name.ends_with(".svg"))?;
     let work = tempfile_dir()?;
     eprintln!(
         "sweeping {} points (each with its uncorrected reference) on {} cores",

@@ -1,4 +1,5 @@
-//! `vsph diff`: two recordings compared channel by channel (exit 0 equal, 1 different).
+//! `vsph diff`: two recordings compared channel by channel (exit 0 equal, 1 different, 2 when
+//! nothing was compared or a file cannot be read).
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -23,6 +24,14 @@ pub struct DiffArgs {
 
 pub fn run(a: DiffArgs) -> Result<ExitCode> {
     let report = vsph::log::diff::diff(&a.a, &a.b, a.channels.as_deref(), a.tol, a.include_timing)?;
+    // Nothing compared is no evidence of equality: a golden check with a mistyped pattern fails.
+    anyhow::ensure!(
+        !report.channels.is_empty(),
+        "no channel of {} or {} matches {}; nothing was compared",
+        a.a.display(),
+        a.b.display(),
+        a.channels.as_deref().map_or("any channel".to_string(), |g| format!("--channels '{g}'"))
+    );
     out!("{report}");
     Ok(if report.equal() { ExitCode::SUCCESS } else { ExitCode::from(1) })
 }

@@ -35,6 +35,14 @@ pub fn run(a: ExportArgs) -> Result<ExitCode> {
         ExportFormat::Ply => MeshFormat::Ply,
         ExportFormat::Obj => MeshFormat::Obj,
     };
+    let mut writes: Vec<(&str, &std::path::Path)> = Vec::new();
+    if let Some(dir) = &a.meshes {
+        writes.push(("--meshes", dir));
+    }
+    if let Some(dir) = &a.frames {
+        writes.push(("--frames", dir));
+    }
+    vsph::outputs::check_paths(&[("the recording", &a.file)], &writes)?;
     if let Some(dir) = &a.meshes {
         let files = export_meshes(&a.file, dir, format)?;
         outln!("wrote {} mesh files to {}", files.len(), dir.display());

@@ -56,12 +56,12 @@ pub fn run(a: RecordArgs) -> Result<ExitCode> {
         Some(budget) => Some(budget_preset(budget, &a)?),
         None => a.preset.clone(),
     };
-    let scene = match (&a.input, &a.scene) {
-        (None, None) => pipeline::demo_scene(),
-        (_, Some(path)) => Scene::from_file(path)?,
-        (Some(_), None) => Scene::default(),
+    // A scene file's own keys win over a preset; the demo's and the defaults lie under it.
+    let mut scene = match (&a.input, &a.scene) {
+        (None, None) => pipeline::demo_scene().with_preset(preset.as_deref())?,
+        (_, Some(path)) => Scene::from_file_with_preset(path, preset.as_deref())?,
+        (Some(_), None) => Scene::default().with_preset(preset.as_deref())?,
     };
-    let mut scene = scene.with_preset(preset.as_deref())?;
     a.first.inspect(|v| scene.video.first_frame = *v);
     a.count.inspect(|v| scene.video.frame_count = *v);
     a.stride.inspect(|v| scene.video.stride = *v);
@@ -80,6 +80,17 @@ pub fn run(a: RecordArgs) -> Result<ExitCode> {
             frames_dir.display()
         );
     }
+    let mut reads: Vec<(&str, &std::path::Path)> = Vec::new();
+    if let Some(p) = &a.input {
+        reads.push(("--input", p));
+    }
+    if let Some(p) = &a.scene {
+        reads.push(("--scene", p));
+    }
+    if let Some(p) = &a.front {
+        reads.push(("--front", p));
+    }
+    pipeline::check_output(&out, &reads, &[("the rendered frames' folder", &frames_dir)])?;
     let s = pipeline::record(&input, &scene, a.until.as_deref(), &out)?;
     eprintln!("recorded {} frames ({}) to {}", s.frames, s.stages.join(" → "), s.path.display());
     // The animation: PNG frames (and the MP4) next to the recording.

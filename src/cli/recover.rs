@@ -16,7 +16,11 @@ pub struct RecoverArgs {
 }
 
 pub fn run(a: RecoverArgs) -> Result<ExitCode> {
-    vsph::pipeline::check_output(&a.output, &a.input)?;
+    let recovering = vsph::log::recover::recovering_path(&a.output);
+    vsph::outputs::check_paths(
+        &[("the recording", &a.input)],
+        &[("the output", &a.output), ("its partial file", &recovering)],
+    )?;
     let r = vsph::log::recover::recover(&a.input, &a.output)?;
     eprintln!(
         "recovered {} complete frames ({} messages) into {}; left out {} messages of the last frame read; reading stopped at {}",

@@ -40,6 +40,11 @@ pub fn run(a: ReplayArgs) -> Result<ExitCode> {
     let default =
         a.log.with_file_name(format!("{}-replay.mcap", a.log.file_stem().and_then(|s| s.to_str()).unwrap_or("run")));
     let out = a.mirror.output(a.out.clone().unwrap_or(default))?;
+    let mut reads: Vec<(&str, &std::path::Path)> = vec![("the recording", &a.log)];
+    if let Some(p) = &a.scene {
+        reads.push(("--scene", p));
+    }
+    pipeline::check_output(&out, &reads, &[])?;
     let s = pipeline::replay(&a.log, mode, scene.as_ref(), &out)?;
     eprintln!("replayed {} ({} frames) to {}", s.stages.join(" → "), s.frames, s.path.display());
     Ok(ExitCode::SUCCESS)

@@ -29,6 +29,13 @@ pub enum LogError {
     /// replace (`--out /dev/null` once replaced the device node).
     #[error("{} is not a regular file; a recording is written to a file", .0.display())]
     NotAFile(PathBuf),
+    #[error(transparent)]
+    Output(#[from] crate::outputs::OutputError),
+    #[error(
+        "{} exists: another run is writing it, or a run was cut short there (recover its frames with `vsph recover {} OUT.mcap`, or delete it)",
+        .0.display(), .0.display()
+    )]
+    PartialExists(PathBuf),
     #[error("frame rate {0} must be a positive number")]
     FrameRate(f64),
     #[error("unknown topic {0}")]

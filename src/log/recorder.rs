@@ -8,9 +8,10 @@
 //! for later frames publishes frame k's result in a later round, and replay keeps those rounds. Payloads hold no wall-clock
 //! value; compression runs single-threaded, so the bytes do not depend on the machine.
 //!
-//! The file is written beside its target as `<stem>.partial.mcap` and only renamed to the
-//! target by [`Recorder::finish`], so a recording at the target is complete and an earlier one
-//! there survives a failed run. A run that stops early ([`Recorder::abandon`], or a recorder
+//! The file is written beside its target as `<stem>.partial.mcap`, created exclusively (a
+//! partial file that exists is another run's, or a cut-short run's still to recover, and the
+//! run is refused), and only renamed to the target by [`Recorder::finish`], so a recording at
+//! the target is complete and an earlier one there survives a failed run. A run that stops early ([`Recorder::abandon`], or a recorder
 //! dropped unfinished) keeps what it committed in the partial file, marked in its
 //! `vsph.recording` metadata record (`status = "cut short"`, with the reason and the frame
 //! count); a complete one says `status = "complete"`. A run that committed no frame leaves
@@ -66,14 +67,27 @@ impl Recorder {
     /// Starts a recording for `path` at `fps` frames per second (written to its partial file
     /// until [`Recorder::finish`]).
     pub fn create(path: &Path, fps: f64, mirror: Option<Mirror>) -> Result<Self> {
+        Self::create_via(path, &partial_path(path), fps, mirror)
+    }
+
+    /// [`Recorder::create`] written through `partial` until it is finished. The partial file is
+    /// created exclusively: one that exists is another run's, or a cut-short run's to recover,
+    /// and is refused untouched ([`LogError::PartialExists`]).
+    pub fn create_via(path: &Path, partial: &Path, fps: f64, mirror: Option<Mirror>) -> Result<Self> {
         if !(fps.is_finite() && fps > 0.0) {
             return Err(LogError::FrameRate(fps));
         }
         if std::fs::metadata(path).is_ok_and(|m| !m.is_file()) {
             return Err(LogError::NotAFile(path.to_path_buf()));
         }
-        let partial = partial_path(path);
-        let file = File::create(&partial).map_err(|source| LogError::Create { path: partial.clone(), source })?;
+        let partial = partial.to_path_buf();
+        let file = std::fs::OpenOptions::new().write(true).create_new(true).open(&partial).map_err(|source| {
+            if source.kind() == std::io::ErrorKind::AlreadyExists {
+                LogError::PartialExists(partial.clone())
+            } else {
+                LogError::Create { path: partial.clone(), source }
+            }
+        })?;
         let writer = mcap::WriteOptions::new()
             .compression(Some(mcap::Compression::Zstd))
             .compression_threads(0)

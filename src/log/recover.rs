@@ -39,6 +39,12 @@ struct Message {
     data: Vec<u8>,
 }
 
+/// Where [`recover`] writes `output` until it is whole: `<stem>.recovering.mcap` (not the
+/// recorder's `<stem>.partial.mcap`, which is the usual input).
+pub fn recovering_path(output: &Path) -> std::path::PathBuf {
+    output.with_extension("recovering.mcap")
+}
+
 /// Rewrites the complete rounds of `input` into `output`.
 pub fn recover(input: &Path, output: &Path) -> Result<Recovered, LogError> {
     let read_err = |source| LogError::Read { path: input.to_path_buf(), source };
@@ -97,7 +103,7 @@ pub fn recover(input: &Path, output: &Path) -> Result<Recovered, LogError> {
         path: input.to_path_buf(),
         detail: format!("no complete frame with its {RUN_INFO} record to recover (reading stopped at {stopped})"),
     })?;
-    let mut rec = Recorder::create(output, fps, None)?;
+    let mut rec = Recorder::create_via(output, &recovering_path(output), fps, None)?;
     let mut kept = 0;
     for round in &rounds {
         for m in round {

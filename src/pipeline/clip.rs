@@ -1,4 +1,5 @@
-//! `vsph synth --out`: a synthetic clip as a PNG directory (frames, `truth.mcap` with the truth
+//! `vsph synth --out`: a synthetic clip as a PNG directory (a folder vsph made, an earlier
+//! clip's files removed first, [`crate::outputs::own_folder`]: frames, `truth.mcap` with the truth
 //! channels and `scene.toml` with the light the frames were shaded with and, for filmed water,
 //! the camera's view) or as one MCAP recording of the `frames` stage (its recorded scene has
 //! them).
@@ -24,7 +25,9 @@ pub fn write(spec: &SynthSpec, out: &Path) -> Result<u32> {
         let output = Output { path: out.to_path_buf(), progress: true, ..Output::default() };
         return Ok(super::record(&Input::Synth(spec.clone()), &scene, Some("frames"), &output)?.frames);
     }
-    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    crate::outputs::own_folder(out, |name| {
+        crate::outputs::numbered(name, "frame_", ".png") || name == "truth.mcap" || name == "scene.toml"
+    })?;
     // A scene beside the frames with the light they were shaded with.
     let mut scene = Scene::default();
     scene.sfs.light = scene_light(spec);

@@ -1,18 +1,15 @@
 //! Ctrl-C, SIGTERM (what `timeout` and container stops send) and SIGHUP: the handler only
-//! raises a flag; the runner stops after the current frame and keeps the file, marked as cut
-//! short. A second signal while that frame finishes ends the process at once (exit code 130);
+//! raises the stop flag ([`crate::stop`]); the run stops at the next frame boundary or SPH
+//! substep, whichever comes first (a frame whose simulation is stopped is dropped), and keeps
+//! the file with its completed frames, marked as cut short. A second signal while that frame finishes ends the process at once (exit code 130);
 //! the chunks committed before it are complete, and `vsph recover` makes the file whole.
-
-use std::sync::atomic::{AtomicBool, Ordering};
-
-static REQUESTED: AtomicBool = AtomicBool::new(false);
 
 /// Installs the Ctrl-C handler (once per process; later calls do nothing).
 pub fn install() {
     static ONCE: std::sync::Once = std::sync::Once::new();
     ONCE.call_once(|| {
         let handler = || {
-            if REQUESTED.swap(true, Ordering::SeqCst) {
+            if crate::stop::request() {
                 eprintln!("vsph: stopped at once (second interrupt)");
                 std::process::exit(130);
             }
@@ -25,5 +22,5 @@ pub fn install() {
 
 /// Whether Ctrl-C was pressed (or SIGTERM or SIGHUP received).
 pub fn requested() -> bool {
-    REQUESTED.load(Ordering::SeqCst)
+    crate::stop::requested()
 }

@@ -98,22 +98,16 @@ pub fn floating_box(frame: (u32, u32), size: [f64; 3]) -> crate::scene::Solid {
     }
 }
 
-/// Refuses an output that would overwrite an input: the input file itself, or a file in the
-/// input folder (a frame of an image directory).
-pub fn check_output(out: &std::path::Path, input: &std::path::Path) -> Result<()> {
-    let canonical = |p: &std::path::Path| std::fs::canonicalize(p).ok();
-    let Some(input) = canonical(input) else { return Ok(()) };
-    let out_dir = out.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(std::path::Path::new("."));
-    let target = canonical(out_dir).map(|d| d.join(out.file_name().unwrap_or_default()));
-    match target {
-        Some(t) if t == input => {
-            bail!("--out {} is the input; give another output path", out.display())
-        }
-        Some(t) if input.is_dir() && t.starts_with(&input) => {
-            bail!("--out {} is inside the input folder {}; give a path outside it", out.display(), input.display())
-        }
-        _ => Ok(()),
+/// Refuses a run whose outputs (`out`'s recording, its partial file and `.rrd`, and `more`)
+/// would write over what it reads (`reads`) or over each other ([`crate::outputs`]).
+pub fn check_output(out: &Output, reads: &[(&str, &std::path::Path)], more: &[(&str, &std::path::Path)]) -> Result<()> {
+    let partial = partial_path(&out.path);
+    let mut writes = vec![("--out", out.path.as_path()), ("its partial file", partial.as_path())];
+    if let Some(MirrorTarget::Save(rrd)) = &out.mirror {
+        writes.push(("--rerun", rrd.as_path()));
     }
+    writes.extend_from_slice(more);
+    Ok(crate::outputs::check_paths(reads, &writes)?)
 }
 
 fn open_recorder(out: &Output, fps: f64) -> Result<Recorder> {
@@ -219,8 +213,9 @@ impl Runner {
 
     /// The last round: `last` (replay's copy of the recorded last round), then each stage in
     /// order emits what it still holds, delivered downstream before the next stage finishes.
-    /// Then the file is finished.
-    fn finish(mut self, last: impl FnOnce(&mut Self) -> Result<()>) -> Result<()> {
+    /// Then the file is finished: complete, or marked cut short for `cut_short` (a replay of a
+    /// recording that was).
+    fn finish(mut self, last: impl FnOnce(&mut Self) -> Result<()>, cut_short: Option<&str>) -> Result<()> {
         let result = self.round(|r| {
             last(r)?;
             for i in 0..r.stages.len() {
@@ -231,9 +226,10 @@ impl Runner {
             }
             Ok(true)
         });
-        match result {
-            Ok(_) => Ok(self.rec.finish().map(drop)?),
-            Err(e) => Err(self.fail(e)),
+        match (result, cut_short) {
+            (Ok(_), None) => Ok(self.rec.finish().map(drop)?),
+            (Ok(_), Some(reason)) => Ok(self.rec.finish_cut_short(reason).map(drop)?),
+            (Err(e), _) => Err(self.fail(e)),
         }
     }
 
@@ -366,7 +362,7 @@ impl ReadAhead {
 /// `vsph record`: frames from `input` through the stages up to `until`, into `out`.
 pub fn record(input: &Input, scene: &Scene, until: Option<&str>, out: &Output) -> Result<RunSummary> {
     if let Input::Path { path, .. } = input {
-        check_output(&out.path, path)?;
+        check_output(out, &[("--input", path)], &[])?;
     }
     let (mut source, label) = open_source(input, scene)?;
     // Stages and the recorded scene see the frame rate the frames actually have.
@@ -452,7 +448,7 @@ pub fn record(input: &Input, scene: &Scene, until: Option<&str>, out: &Output) -
         return Err(runner.fail(e));
     }
     let frames = runner.frame;
-    runner.finish(|_| Ok(()))?;
+    runner.finish(|_| Ok(()), None)?;
     Ok(RunSummary { path: out.path.clone(), frames, stages: info.stages })
 }
 
@@ -493,7 +489,7 @@ pub enum ReplayMode<'a> {
 /// `vsph replay`: re-runs stages of the recording `log` on its logged inputs, into `out`.
 /// `scene` overrides the recorded scene when given.
 pub fn replay(log: &std::path::Path, mode: ReplayMode, scene: Option<&Scene>, out: &Output) -> Result<RunSummary> {
-    check_output(&out.path, log)?;
+    check_output(out, &[("the recording", log)], &[])?;
     let reader = LogReader::open(log)?;
     let mut info = reader.run_info()?;
     let recorded_scene =
@@ -519,7 +515,15 @@ pub fn replay(log: &std::path::Path, mode: ReplayMode, scene: Option<&Scene>, ou
         bail!("{} did not record stage `{name}` (recorded: {})", log.display(), info.stages.join(", "));
     }
     if !rerun.contains(&"frames") {
-        // The frames are copied: their rate and range are the recording's.
+        // The frames are copied: their rate and range are the recording's, and a scene given
+        // for the replay whose [video] asks others (not the defaults') is refused, not ignored.
+        let asked = scene.video != Scene::default().video;
+        if asked && scene.video != recorded_scene.video {
+            bail!(
+                "the scene's [video] differs from the one {} was recorded with; a replay copies the recorded frames (their rate, range and scale), so give the recorded [video] or record again",
+                log.display()
+            );
+        }
         scene.video = recorded_scene.video.clone();
     }
     check_replay_scene(&recorded_scene, &scene, &rerun)?;
@@ -597,8 +601,26 @@ pub fn replay(log: &std::path::Path, mode: ReplayMode, scene: Option<&Scene>, ou
         }
     }
     progress.done();
-    runner.finish(|r| copy_round(r, &last))?;
-    Ok(RunSummary { path: out.path.clone(), frames, stages: rerun.iter().map(|s| s.to_string()).collect() })
+    // A recording cut short (or recovered) has no last round; its replay is cut short as well.
+    let cut_short = match reader.status()? {
+        Some(st) if st.get("status").map(String::as_str) == Some("cut short") => Some(format!(
+            "replayed from {}, which was cut short: {}",
+            log.display(),
+            st.get("reason").map_or("no reason given", String::as_str)
+        )),
+        _ => None,
+    };
+    runner.finish(|r| copy_round(r, &last), cut_short.as_deref())?;
+    // The frames the re-run stages wrote: the most messages of a channel they produce (fewer
+    // than the recording's frames where it was cut short before a stage's lag was made up).
+    let written = LogReader::open(&out.path)?
+        .channels()
+        .iter()
+        .filter(|c| topics::producer(&c.topic).is_some_and(|p| rerun.contains(&p)))
+        .map(|c| c.message_count as u32)
+        .max()
+        .unwrap_or(0);
+    Ok(RunSummary { path: out.path.clone(), frames: written, stages: rerun.iter().map(|s| s.to_string()).collect() })
 }
 
 /// Refuses a replay whose re-run stages would read a channel the recording left out (wholly or

@@ -1,8 +1,9 @@
 //! The rendered animation as files (`vsph export --frames DIR`, and the end of `vsph record`):
 //! every `/render/frame` of a recording as `frame_<frame:06>.png`, and, when `ffmpeg` is on
 //! PATH, `animation.mp4` (H.264, yuv420p, at the recording's frame rate) from those files.
-//! Frame files an earlier export left in the folder are removed first, so the folder holds this
-//! recording's frames only.
+//! The folder is one vsph made ([`crate::outputs::own_folder`]): frame files an earlier export
+//! left there are removed first, so it holds this recording's frames only, and a folder of
+//! someone else's files is refused untouched.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -28,8 +29,9 @@ pub fn export_frames(log: &Path, dir: &Path, mp4: bool) -> Result<Animation, Log
         return Err(LogError::Missing { path: log.to_path_buf(), what: RENDER_FRAME.into(), stage: "render" });
     }
     let fps = reader.run_info()?.fps;
-    std::fs::create_dir_all(dir).map_err(|source| LogError::Export { path: dir.to_path_buf(), source })?;
-    remove_old_frames(dir).map_err(|source| LogError::Export { path: dir.to_path_buf(), source })?;
+    crate::outputs::own_folder(dir, |name| {
+        crate::outputs::numbered(name, "frame_", ".png") || name == "animation.mp4"
+    })?;
     let mut frames = Vec::new();
     // One frame at a time: a long recording's frames are never held together.
     for (k, artifact) in reader.stream_decoded(RENDER_FRAME, &ChannelKind::Image)? {
@@ -41,22 +43,6 @@ pub fn export_frames(log: &Path, dir: &Path, mp4: bool) -> Result<Animation, Log
     }
     let mp4 = if mp4 { encode_mp4(dir, fps) } else { Err("not asked for".into()) };
     Ok(Animation { frames, mp4 })
-}
-
-/// Removes the `frame_<digits>.png` files and `animation.mp4` of an earlier export from `dir`.
-fn remove_old_frames(dir: &Path) -> std::io::Result<()> {
-    for entry in std::fs::read_dir(dir)? {
-        let path = entry?.path();
-        let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("");
-        let numbered = name
-            .strip_prefix("frame_")
-            .and_then(|n| n.strip_suffix(".png"))
-            .is_some_and(|n| !n.is_empty() && n.bytes().all(|b| b.is_ascii_digit()));
-        if numbered || name == "animation.mp4" {
-            std::fs::remove_file(&path)?;
-        }
-    }
-    Ok(())
 }
 
 /// `ffmpeg` over `dir/frame_%06d.png`; an error message when ffmpeg is missing or fails.

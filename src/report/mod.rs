@@ -12,7 +12,7 @@ pub mod svg;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use image::imageops::FilterType;
 
 use crate::artifact::{Artifact, RgbImage};
@@ -203,14 +203,13 @@ fn html(s: &str) -> String {
     s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
 }
 
-/// Writes the report of the recording `log_path` into `out` (created; files there are replaced).
+/// Writes the report of the recording `log_path` into `out`, a folder vsph made
+/// ([`crate::outputs::own_folder`]: an earlier report's pages, charts and pictures are replaced).
 pub fn write(log_path: &Path, out: &Path) -> Result<Report> {
+    crate::outputs::check_paths(&[("the recording", log_path)], &[("the report folder", out)])?;
     let log = LogReader::open(log_path)?;
     let info = log.run_info()?;
-    if out.exists() && !out.is_dir() {
-        bail!("{} exists and is not a directory", out.display());
-    }
-    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    crate::outputs::own_folder(out, |name| [".html", ".svg", ".png"].iter().any(|e| name.ends_with(e)))?;
     let has = |t: &str| log.has_topic(t);
     let mut wanted: Vec<(Chart, &str)> = Vec::new();
     let mut chart = |file: &str, title: &str, y_label: &str, series: Vec<Series>, source: &'static str| {

@@ -117,6 +117,9 @@ impl RigidBody {
         let n = extent.map(|e| ((2.0 * e / spacing).floor() as i64).max(1));
         let mut offsets = Vec::new();
         for k in 0..n.z {
+            if crate::stop::requested() {
+                break; // the run stops at the frame's end; the samples are not used
+            }
             for j in 0..n.y {
                 for i in 0..n.x {
                     let p = Vector3::new(

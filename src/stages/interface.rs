@@ -30,6 +30,9 @@ pub enum StageError {
          (`{{ slant_deg = .., tilt_deg = .. }}`) or record again"
     )]
     UnresolvedLight,
+    /// A stop signal arrived during the frame's work (the runner names the frame).
+    #[error("interrupted (Ctrl-C or a stop signal)")]
+    Interrupted,
     #[error("nothing to correct: {fluid} fluid particles simulated, {video} video particles away from the solids")]
     NothingToCorrect { fluid: usize, video: usize },
     #[error(

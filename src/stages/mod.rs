@@ -21,7 +21,7 @@ mod solids;
 pub mod sph;
 
 pub use interface::{Outbox, Stage, StageError, stats_record};
-pub use solids::{SolidError, solid_spec, solid_specs};
+pub use solids::{SolidError, SolidProblem, solid_specs};
 
 use crate::log::topics::PIPELINE;
 use crate::scene::Scene;

@@ -495,6 +495,16 @@ impl Stage for VolumeStage {
                 ),
             });
         }
+        if top - bed > crate::scene::MAX_COLUMN_DEPTH {
+            return Err(StageError::TooLarge {
+                key: "volume.bed_depth",
+                detail: format!(
+                    "the water would stand {:.0} px over its bed; vsph takes columns of at most {} px",
+                    top - bed,
+                    crate::scene::MAX_COLUMN_DEPTH
+                ),
+            });
+        }
         let tops = volume::column_tops(h, planes, w, hh, spacing);
         let columns_x = ((w as f64 / spacing).floor() as usize).max(1);
         let particles = volume::fill(&tops, columns_x, bed, self.radius, self.sigma, self.layers);

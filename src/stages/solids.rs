@@ -12,23 +12,57 @@ use crate::sim::solid::{Shape, SolidSpec};
 pub struct SolidError {
     pub name: String,
     #[source]
-    pub source: ObjError,
+    pub source: SolidProblem,
 }
 
-/// Every solid of `scene`, in scene order.
+/// What is wrong with a mesh solid.
+#[derive(Debug, thiserror::Error)]
+pub enum SolidProblem {
+    #[error(transparent)]
+    Mesh(#[from] ObjError),
+    /// Its bounding box holds more lattice points at the fluid's spacing than a solid may be
+    /// sampled with (each is tested against the mesh).
+    #[error(
+        "its mesh spans {extent:?} px: about {points:.1e} lattice points at the fluid's spacing {spacing} px to test; at most {max:.0e}",
+        max = crate::scene::MAX_SOLID_SAMPLES
+    )]
+    TooLarge { extent: [f64; 3], points: f64, spacing: f64 },
+}
+
+/// Every solid of `scene`, in scene order, a mesh's sampling bounded as a box's is
+/// ([`crate::scene::MAX_SOLID_SAMPLES`]).
 pub fn solid_specs(scene: &Scene) -> Result<Vec<SolidSpec>, SolidError> {
-    scene.solids.iter().map(solid_spec).collect()
+    let spacing = 2.0 * scene.volume.radius;
+    scene
+        .solids
+        .iter()
+        .map(|s| {
+            let spec = solid_spec(s)?;
+            if let Shape::Mesh(mesh) = &spec.shape {
+                let (lo, hi) = mesh.bounds();
+                let extent = [0, 1, 2].map(|k| hi[k] - lo[k]);
+                let points = extent.iter().map(|e| (e / spacing).floor().max(1.0)).product::<f64>();
+                if points.is_nan() || points > crate::scene::MAX_SOLID_SAMPLES {
+                    return Err(SolidError {
+                        name: s.name.clone(),
+                        source: SolidProblem::TooLarge { extent, points, spacing },
+                    });
+                }
+            }
+            Ok(spec)
+        })
+        .collect()
 }
 
 /// One `[[solid]]`, validated by [`Scene::validate`] (a box has its size, a sphere its radius,
 /// a mesh its path).
-pub fn solid_spec(s: &Solid) -> Result<SolidSpec, SolidError> {
+fn solid_spec(s: &Solid) -> Result<SolidSpec, SolidError> {
     let shape = match s.shape {
         SolidShape::Box => Shape::Box { size: s.size.unwrap_or([0.0; 3]) },
         SolidShape::Sphere => Shape::Sphere { radius: s.radius.unwrap_or(0.0) },
         SolidShape::Mesh => Shape::Mesh(
             ObjMesh::read(std::path::Path::new(s.path.as_deref().unwrap_or("")))
-                .map_err(|source| SolidError { name: s.name.clone(), source })?,
+                .map_err(|e| SolidError { name: s.name.clone(), source: e.into() })?,
         ),
     };
     Ok(SolidSpec {

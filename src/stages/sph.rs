@@ -320,6 +320,9 @@ impl SphStage {
             return Ok(());
         }
         for _ in 0..n {
+            if crate::stop::requested() {
+                return Err(StageError::Interrupted);
+            }
             fluid.step(dt);
             for (sum, b) in self.mean_force.iter_mut().zip(&fluid.bodies) {
                 *sum += b.force / f64::from(n);

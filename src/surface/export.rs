@@ -34,7 +34,14 @@ pub fn export_meshes(log: &Path, dir: &Path, format: MeshFormat) -> Result<Vec<P
     if topics.is_empty() {
         return Err(LogError::Missing { path: log.to_path_buf(), what: "meshes".into(), stage: "mesh" });
     }
-    std::fs::create_dir_all(dir).map_err(|source| LogError::Export { path: dir.to_path_buf(), source })?;
+    let objects: Vec<String> =
+        topics.iter().map(|t| solid_name(t, MESH_SOLID_PREFIX).unwrap_or("fluid").to_string()).collect();
+    crate::outputs::own_folder(dir, |name| {
+        objects.iter().any(|o| {
+            name == format!("{o}.mtl")
+                || [".ply", ".obj"].iter().any(|ext| crate::outputs::numbered(name, &format!("{o}_"), ext))
+        })
+    })?;
     let mut written = Vec::new();
     for topic in &topics {
         let object = solid_name(topic, MESH_SOLID_PREFIX).unwrap_or("fluid");

@@ -1,11 +1,12 @@
-//! A directory of still images, one frame per file, in name order. Each file's size is read
-//! from its header and checked before it is decoded.
+//! A directory of still images, one frame per file, in name order (or one image file, one
+//! frame). Each file's size is read from its header and checked before it is decoded.
 
 use std::path::{Path, PathBuf};
 
 use super::{FrameSource, Result, SourceFrame, VideoError, check_frame_size, rgb_of};
 
-const EXTENSIONS: &[&str] = &["png", "jpg", "jpeg", "pgm", "ppm", "pnm", "bmp"];
+/// The still-image files a directory's frames (or a one-frame input) may be.
+pub const EXTENSIONS: &[&str] = &["png", "jpg", "jpeg", "pgm", "ppm", "pnm", "bmp"];
 
 pub struct DirSource {
     dir: PathBuf,
@@ -30,6 +31,11 @@ impl DirSource {
         }
         files.sort();
         Ok(Self { dir: dir.to_path_buf(), files, next: 0, first_size: None })
+    }
+
+    /// One still image as a clip of one frame.
+    pub fn file(path: &Path) -> Self {
+        Self { dir: path.to_path_buf(), files: vec![path.to_path_buf()], next: 0, first_size: None }
     }
 }
 

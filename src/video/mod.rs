@@ -42,7 +42,7 @@ pub trait FrameSource {
 }
 
 /// Opens `input` by its kind: a directory, `.y4m`, `.gif`, `.mcap` (image `topic`, by default
-/// `/video/frame` or the first image channel), else through ffmpeg.
+/// `/video/frame` or the first image channel), one still image (a frame), else through ffmpeg.
 pub fn open(input: &Path, topic: Option<&str>) -> Result<Box<dyn FrameSource>> {
     if !input.exists() {
         return Err(VideoError::Missing(input.to_path_buf()));
@@ -55,6 +55,7 @@ pub fn open(input: &Path, topic: Option<&str>) -> Result<Box<dyn FrameSource>> {
         "y4m" => Box::new(y4m::Y4mSource::open(input)?),
         "gif" => Box::new(gif::GifSource::open(input)?),
         "mcap" => Box::new(mcap_topic::McapSource::open(input, topic)?),
+        e if dir::EXTENSIONS.contains(&e) => Box::new(dir::DirSource::file(input)),
         _ => Box::new(ffmpeg::open(input)?),
     })
 }

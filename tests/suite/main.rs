@@ -6,6 +6,7 @@ mod common;
 mod correct_loop;
 mod fuzz;
 mod icp;
+mod ownership;
 mod recon_light;
 mod recon_sfs;
 mod recon_stages;

@@ -40,5 +40,5 @@ fn a_report_of_no_recording_is_a_clear_error() {
     let dir = scratch("report-errors");
     assert_clean_error(&vsph(&dir, &["report", "missing.mcap"]), "missing.mcap");
     std::fs::write(dir.join("taken"), b"x").unwrap();
-    assert_clean_error(&vsph(&dir, &["report", GOLDEN, "--out", "taken"]), "not a directory");
+    assert_clean_error(&vsph(&dir, &["report", GOLDEN, "--out", "taken"]), "not a folder");
 }

@@ -167,14 +167,14 @@ fn an_output_that_is_an_input_is_refused() {
         write_png(&dir.join(format!("clip/f{k}.png")), 8, 8);
     }
     let o = vsph(&dir, &["record", "--input", "clip", "--out", "clip/f1.png"]);
-    assert_clean_error(&o, "--out clip/f1.png is inside the input folder");
+    assert_clean_error(&o, "--out clip/f1.png is inside --input clip");
     assert!(vsph(&dir, &["record", "--input", "clip", "--until", "sfs", "--out", "run.mcap"]).status.success());
     let before = std::fs::read(dir.join("run.mcap")).unwrap();
     assert_clean_error(
         &vsph(&dir, &["record", "--input", "run.mcap", "--until", "sfs"]),
-        "--out run.mcap is the input",
+        "--out run.mcap is --input run.mcap itself",
     );
-    assert_clean_error(&vsph(&dir, &["replay", "run.mcap", "--from", "sfs", "--out", "./run.mcap"]), "is the input");
+    assert_clean_error(&vsph(&dir, &["replay", "run.mcap", "--from", "sfs", "--out", "./run.mcap"]), "itself");
     assert_eq!(std::fs::read(dir.join("run.mcap")).unwrap(), before);
     assert!(LogReader::open(&dir.join("run.mcap")).unwrap().status().unwrap().unwrap()["status"] == "complete");
     // An output that is not a regular file (here a fifo and a folder; `--out /dev/null` once
@@ -243,7 +243,8 @@ fn interrupted_recording_keeps_its_frames(signal: &str) {
         pipe.write_all(&frame(40 + v)).unwrap();
     }
     pipe.flush().unwrap();
-    // vsph now waits for the fourth frame; the signal arrives, then the frame.
+    // vsph now waits for the fourth frame; the signal arrives, then the frame, whose
+    // simulation stops at its first substep: the file keeps the three completed frames.
     std::thread::sleep(std::time::Duration::from_millis(500));
     let pid = child.id().to_string();
     assert!(std::process::Command::new("kill").args([&format!("-{signal}"), &pid]).status().unwrap().success());
@@ -252,9 +253,9 @@ fn interrupted_recording_keeps_its_frames(signal: &str) {
     drop(pipe);
     let out = child.wait_with_output().unwrap();
     assert_clean_error(&out, "interrupted (Ctrl-C or a stop signal)");
-    assert!(common::stderr(&out).contains("holds the 4 completed frames"), "{}", common::stderr(&out));
+    assert!(common::stderr(&out).contains("holds the 3 completed frames"), "{}", common::stderr(&out));
     let log = LogReader::open(&dir.join("live.partial.mcap")).unwrap();
-    assert_eq!(log.raw_messages(Some(&[VIDEO_FRAME])).unwrap().len(), 4);
+    assert_eq!(log.raw_messages(Some(&[VIDEO_FRAME])).unwrap().len(), 3);
 }
 
 #[test]
@@ -381,7 +382,7 @@ fn a_killed_recording_is_recovered_up_to_its_last_complete_frame() {
         let o = vsph(&dir, &["replay", &fixed, "--from", "volume", "--out", &format!("again{i}.mcap")]);
         assert!(o.status.success(), "{}", stderr(&o));
     }
-    assert_clean_error(&vsph(&dir, &["recover", "r0.mcap", "r0.mcap"]), "is the input");
+    assert_clean_error(&vsph(&dir, &["recover", "r0.mcap", "r0.mcap"]), "itself");
 }
 
 /// Exit 2 after a complete recording, found by a hostile run: `mesh.enabled = false` still ran
@@ -445,11 +446,9 @@ fn a_replay_scene_may_change_only_what_the_replay_reruns() {
     assert_clean_error(&replay("correct", "solid.toml"), "--scene changes [solid], which stage sph reads");
     assert!(replay("sph", "dt.toml").status.success());
     assert!(replay("mesh", "cell.toml").status.success());
-    // The frames are copied: the recording's rate stays.
-    let o = replay("mesh", "fps.toml");
-    assert!(o.status.success(), "{}", stderr(&o));
-    let info = LogReader::open(&dir.join("fps.toml.mcap")).unwrap().run_info().unwrap();
-    assert_eq!(info.fps, 25.0);
+    // The frames are copied: a scene asking another rate is refused, not silently ignored.
+    assert_clean_error(&replay("mesh", "fps.toml"), "the scene's [video] differs");
+    assert!(!dir.join("fps.toml.mcap").exists());
 }
 
 /// A full disk, simulated by a file size limit (`ulimit -f`, SIGXFSZ ignored, so a write past it

@@ -84,7 +84,7 @@ fn synth_writes_png_frames_with_truth() {
     assert!(o.status.success(), "{}", common::stderr(&o));
     let pngs = std::fs::read_dir(dir.join("waves"))
         .unwrap()
-        .filter(|e| e.as_ref().unwrap().path().extension().unwrap() == "png")
+        .filter(|e| e.as_ref().unwrap().path().extension().is_some_and(|x| x == "png"))
         .count();
     assert_eq!(pngs, 3);
     let truth = LogReader::open(&dir.join("waves/truth.mcap")).unwrap();
