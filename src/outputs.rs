@@ -6,10 +6,12 @@
 //!   hard link or a symbolic link is the file it names), a written file inside a folder read,
 //!   or a file read inside a folder written, is refused before anything is opened.
 //! - [`own_folder`]: a folder a command fills with files of its own naming (rendered frames,
-//!   meshes, a report, a synthetic clip) is one it created: new or empty, it is marked with a
-//!   [`MARKER`] file; marked, the files an earlier run left there under the command's naming
-//!   are removed first (so it holds this run's only); holding anything else unmarked, it is
-//!   refused, and nothing in it is touched.
+//!   meshes, a report, a synthetic clip, a sweep) is one it created: new or empty, it is marked
+//!   with a [`MARKER`] file naming its kind; marked with that kind, the files an earlier run left
+//!   there under the command's naming are removed first (so it holds this run's only); holding
+//!   anything else unmarked, or marked as another kind of folder (a synthetic clip's frames are
+//!   not rendered frames), it is refused, and nothing in it is touched. [`check_folder`] asks
+//!   the same before a run, so that a run is not made in vain.
 
 use std::path::{Path, PathBuf};
 
@@ -28,6 +30,8 @@ pub enum OutputError {
         dir.display(), example
     )]
     Foreign { dir: PathBuf, example: String },
+    #[error("{} holds a vsph {found} (its {MARKER} says so), not {wanted}; give another folder", dir.display())]
+    OtherKind { dir: PathBuf, found: String, wanted: String },
     #[error("{} is a file, not a folder; give another path", .0.display())]
     NotAFolder(PathBuf),
     #[error("cannot prepare the folder {}: {message}", dir.display())]
@@ -109,34 +113,67 @@ pub fn check_paths(reads: &[(&str, &Path)], writes: &[(&str, &Path)]) -> Result<
     Ok(())
 }
 
-/// Makes `dir` ready for a command's files (see the module doc): `ours` says which names the
-/// command writes there.
-pub fn own_folder(dir: &Path, ours: impl Fn(&str) -> bool) -> Result<(), OutputError> {
-    let io = |e: std::io::Error| OutputError::Io { dir: dir.to_path_buf(), message: e.to_string() };
+/// The kind a [`MARKER`] file names (its first line).
+fn marked_kind(dir: &Path) -> Option<String> {
+    let text = std::fs::read_to_string(dir.join(MARKER)).ok()?;
+    Some(text.lines().next().unwrap_or("").trim().to_string())
+}
+
+/// Whether `dir` may be filled as a folder of `kind` ([`own_folder`]), without touching it.
+pub fn check_folder(dir: &Path, kind: &str) -> Result<(), OutputError> {
     if dir.exists() && !dir.is_dir() {
         return Err(OutputError::NotAFolder(dir.to_path_buf()));
     }
-    std::fs::create_dir_all(dir).map_err(io)?;
-    let marked = dir.join(MARKER).is_file();
-    let mut names = Vec::new();
-    for entry in std::fs::read_dir(dir).map_err(io)? {
-        let entry = entry.map_err(io)?;
-        names.push((entry.file_name().to_string_lossy().into_owned(), entry.path()));
+    if !dir.exists() {
+        return Ok(());
     }
-    names.sort();
-    if !marked && let Some((name, _)) = names.first() {
-        return Err(OutputError::Foreign { dir: dir.to_path_buf(), example: name.clone() });
-    }
-    for (name, path) in &names {
-        if name != MARKER && ours(name) && path.is_file() {
-            std::fs::remove_file(path).map_err(io)?;
+    let io = |e: std::io::Error| OutputError::Io { dir: dir.to_path_buf(), message: e.to_string() };
+    match marked_kind(dir) {
+        Some(found) if found == kind => Ok(()),
+        Some(found) => Err(OutputError::OtherKind { dir: dir.to_path_buf(), found, wanted: kind.to_string() }),
+        None => {
+            let mut names: Vec<String> = std::fs::read_dir(dir)
+                .map_err(io)?
+                .map(|e| e.map(|e| e.file_name().to_string_lossy().into_owned()))
+                .collect::<Result<_, _>>()
+                .map_err(io)?;
+            names.sort();
+            match names.first() {
+                Some(example) => Err(OutputError::Foreign { dir: dir.to_path_buf(), example: example.clone() }),
+                None => Ok(()),
+            }
         }
     }
-    if !marked {
-        std::fs::write(dir.join(MARKER), "A folder vsph writes: its files may be replaced by the next run.\n")
-            .map_err(io)?;
+}
+
+/// Makes `dir` ready for a command's files of `kind` (see the module doc): `ours` says which
+/// names the command writes there.
+pub fn own_folder(dir: &Path, kind: &str, ours: impl Fn(&str) -> bool) -> Result<(), OutputError> {
+    check_folder(dir, kind)?;
+    let io = |e: std::io::Error| OutputError::Io { dir: dir.to_path_buf(), message: e.to_string() };
+    std::fs::create_dir_all(dir).map_err(io)?;
+    if marked_kind(dir).is_none() {
+        let note = "A folder vsph writes: its files of this kind may be replaced by the next run.";
+        std::fs::write(dir.join(MARKER), format!("{kind}\n{note}\n")).map_err(io)?;
+        return Ok(());
+    }
+    for entry in std::fs::read_dir(dir).map_err(io)? {
+        let path = entry.map_err(io)?.path();
+        let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+        if name != MARKER && ours(&name) && path.is_file() {
+            std::fs::remove_file(&path).map_err(io)?;
+        }
     }
     Ok(())
+}
+
+/// The kinds of folder vsph fills.
+pub mod kind {
+    pub const FRAMES: &str = "rendered frames";
+    pub const MESHES: &str = "meshes";
+    pub const REPORT: &str = "report";
+    pub const CLIP: &str = "synthetic clip";
+    pub const SWEEP: &str = "sweep";
 }
 
 /// Whether `name` is `<prefix><digits><suffix>`.
@@ -189,17 +226,20 @@ mod tests {
         std::fs::create_dir_all(&frames).unwrap();
         std::fs::write(frames.join("frame_000001.png"), b"theirs").unwrap();
         let ours = |n: &str| numbered(n, "frame_", ".png");
-        assert!(matches!(own_folder(&frames, ours), Err(OutputError::Foreign { .. })));
+        assert!(matches!(own_folder(&frames, kind::FRAMES, ours), Err(OutputError::Foreign { .. })));
         assert_eq!(std::fs::read(frames.join("frame_000001.png")).unwrap(), b"theirs");
         // A new folder is marked; marked, the earlier run's files go and others stay.
         let fresh = dir.join("fresh");
-        own_folder(&fresh, ours).unwrap();
+        own_folder(&fresh, kind::FRAMES, ours).unwrap();
         std::fs::write(fresh.join("frame_000003.png"), b"old").unwrap();
         std::fs::write(fresh.join("notes.txt"), b"mine").unwrap();
-        own_folder(&fresh, ours).unwrap();
+        own_folder(&fresh, kind::FRAMES, ours).unwrap();
         assert!(!fresh.join("frame_000003.png").exists() && fresh.join("notes.txt").exists());
+        // Another kind of vsph folder (a synthetic clip's frames are a video, not renders).
+        assert!(matches!(own_folder(&fresh, kind::CLIP, ours), Err(OutputError::OtherKind { .. })));
+        assert!(fresh.join("notes.txt").exists());
         std::fs::write(dir.join("file"), b"").unwrap();
-        assert!(matches!(own_folder(&dir.join("file"), ours), Err(OutputError::NotAFolder(_))));
+        assert!(matches!(own_folder(&dir.join("file"), kind::FRAMES, ours), Err(OutputError::NotAFolder(_))));
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -91,10 +91,11 @@ pub fn from_front(path: &Path) -> Result<Vec<Measured>, FrontError> {
         let num = |k: usize| f.get(k).and_then(|v| v.parse::<f64>().ok());
         let (Some(ms), Some(w), Some(h)) = (num(total), num(width), num(height)) else { continue };
         // A time that is no time, or a frame of no pixels, would pick any preset.
-        let usable = ms.is_finite() && ms > 0.0 && w.is_finite() && h.is_finite() && w >= 1.0 && h >= 1.0;
+        let frame = 1.0..=16_384.0;
+        let usable = ms.is_finite() && ms > 0.0 && frame.contains(&w) && frame.contains(&h);
         if !usable {
             return Err(malformed(format!(
-                "the {name} row has total_ms {ms} at {w}x{h}: a time per frame is a positive number, a frame at least 1x1"
+                "the {name} row has total_ms {ms} at {w}x{h}: a time per frame is a positive number, a frame 1 to 16384 px a side"
             )));
         }
         out.push(Measured {

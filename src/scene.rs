@@ -602,7 +602,9 @@ impl Scene {
         if let Light::Angles { slant_deg, .. } = s.light {
             c.range("sfs.light.slant_deg", slant_deg, 0.0, 89.999);
         }
-        c.at_least("sfs.iterations", s.iterations.into(), 1.0);
+        // Loops a scene sets the length of are bounded (each sweep or step costs a frame's solve).
+        c.range("sfs.iterations", s.iterations.into(), 1.0, 10_000.0);
+        c.range("sfs.global_gauss_newton", s.global_gauss_newton.into(), 0.0, 50.0);
         c.positive("sfs.s0", s.s0);
         c.at_least("sfs.wn", s.wn, 0.0);
         c.finite("sfs.z0", s.z0);
@@ -621,12 +623,12 @@ impl Scene {
         let ve = &self.velocity;
         c.positive("velocity.alpha", ve.alpha);
         c.at_least("velocity.magnitude_weight", ve.magnitude_weight, 0.0);
-        c.positive("velocity.tolerance", ve.tolerance);
-        c.at_least("velocity.max_iterations", ve.max_iterations.into(), 1.0);
+        c.range("velocity.tolerance", ve.tolerance, 1e-12, 1.0);
+        c.range("velocity.max_iterations", ve.max_iterations.into(), 1.0, 100_000.0);
         c.range("velocity.coarsening", ve.coarsening.into(), 0.0, 6.0);
         let vo = &self.volume;
         c.positive("volume.radius", vo.radius);
-        c.positive("volume.bed_depth", vo.bed_depth);
+        c.range("volume.bed_depth", vo.bed_depth, 1e-3, MAX_COLUMN_DEPTH);
         c.range("volume.smoothing_radius", vo.smoothing_radius, 0.0, 1e4);
         let p = &self.sph;
         c.positive("sph.rest_density", p.rest_density);
@@ -660,7 +662,7 @@ impl Scene {
             ));
         }
         let co = &self.correct;
-        c.at_least("correct.icp_max_iterations", co.icp_max_iterations.into(), 1.0);
+        c.range("correct.icp_max_iterations", co.icp_max_iterations.into(), 1.0, 10_000.0);
         c.positive("correct.icp_tolerance", co.icp_tolerance);
         c.at_least("correct.normal_neighbours", co.normal_neighbours.into(), 3.0);
         c.positive("correct.max_correspondence", co.max_correspondence);

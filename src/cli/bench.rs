@@ -177,7 +177,7 @@ fn sweep(
         reads.push(("--input", clip));
     }
     vsph::outputs::check_paths(&reads, &[("--out", out)])?;
-    vsph::outputs::own_folder(out, |name| name == "sweep.csv" || name.ends_with(".svg"))?;
+    vsph::outputs::own_folder(out, vsph::outputs::kind::SWEEP, |name| name == "sweep.csv" || name.ends_with(".svg"))?;
     let work = tempfile_dir()?;
     eprintln!(
         "sweeping {} points (each with its uncorrected reference) on {} cores",

@@ -91,6 +91,7 @@ pub fn run(a: RecordArgs) -> Result<ExitCode> {
         reads.push(("--front", p));
     }
     pipeline::check_output(&out, &reads, &[("the rendered frames' folder", &frames_dir)])?;
+    vsph::outputs::check_folder(&frames_dir, vsph::outputs::kind::FRAMES)?;
     let s = pipeline::record(&input, &scene, a.until.as_deref(), &out)?;
     eprintln!("recorded {} frames ({}) to {}", s.frames, s.stages.join(" → "), s.path.display());
     // The animation: PNG frames (and the MP4) next to the recording.

@@ -21,9 +21,15 @@ pub fn run(a: RecoverArgs) -> Result<ExitCode> {
         &[("the recording", &a.input)],
         &[("the output", &a.output), ("its partial file", &recovering)],
     )?;
+    // A complete recording has nothing to recover (rewritten, it would be marked cut short).
+    if let Ok(log) = vsph::log::reader::LogReader::open(&a.input)
+        && log.status()?.is_some_and(|s| s.get("status").map(String::as_str) == Some("complete"))
+    {
+        anyhow::bail!("{} is a complete recording: nothing to recover (copy it instead)", a.input.display());
+    }
     let r = vsph::log::recover::recover(&a.input, &a.output)?;
     eprintln!(
-        "recovered {} complete frames ({} messages) into {}; left out {} messages of the last frame read; reading stopped at {}",
+        "recovered {} complete rounds, one per input frame read ({} messages) into {}; left out {} messages of the last round read; reading stopped at {}",
         r.frames,
         r.messages,
         a.output.display(),

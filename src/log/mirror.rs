@@ -5,7 +5,9 @@
 //! and fields images (a field one per plane), particle clouds points with velocity arrows,
 //! transforms transforms, meshes meshes, `vsph.FrameStats` and `vsph.Timing` records scalars,
 //! and a once-per-recording channel (`/run/info`: the scene as text) static data. Built only
-//! with the cargo feature `rerun`; without it, asking for a mirror is a clear error.
+//! with the cargo feature `rerun`; without it, asking for a mirror is a clear error. An `.rrd`
+//! file is written as `<stem>.partial.rrd` and renamed to its path only when the recording is
+//! complete, as the MCAP file is: a failed or stopped run leaves an earlier `.rrd` as it was.
 
 use std::path::PathBuf;
 
@@ -42,9 +44,14 @@ impl Mirror {
     pub fn log(&self, _topic: &str, _channel: &Channel, _frame: u32, _fps: f64, _artifact: &Artifact) -> Result<()> {
         Ok(())
     }
-    pub fn finish(self) -> Result<()> {
+    pub fn finish(self, _complete: bool) -> Result<()> {
         Ok(())
     }
+}
+
+/// Where an `.rrd` for `path` is written until its recording is complete.
+pub fn partial_rrd(path: &std::path::Path) -> PathBuf {
+    path.with_extension("partial.rrd")
 }
 
 #[cfg(feature = "rerun")]
@@ -81,6 +88,8 @@ mod imp {
     /// A Rerun recording stream that mirrors the MCAP log.
     pub struct Mirror {
         rec: rerun::RecordingStream,
+        /// A saved `.rrd`: where it is written, and where it goes when complete.
+        saved: Option<(PathBuf, PathBuf)>,
     }
 
     /// Colour of a particle by kind: fluid blue, solid orange, splash white.
@@ -96,9 +105,12 @@ mod imp {
     impl Mirror {
         pub fn open(target: &MirrorTarget) -> Result<Self> {
             let builder = rerun::RecordingStreamBuilder::new("vsph").recording_id("vsph").send_properties(false);
+            let mut saved = None;
             let rec = match target {
                 MirrorTarget::Save(path) => {
-                    builder.save(path).with_context(|| format!("cannot create Rerun file {}", path.display()))?
+                    let partial = super::partial_rrd(path);
+                    saved = Some((partial.clone(), path.clone()));
+                    builder.save(&partial).with_context(|| format!("cannot create Rerun file {}", partial.display()))?
                 }
                 MirrorTarget::Connect(url) => {
                     let url = url.clone().unwrap_or_else(|| DEFAULT_VIEWER_URL.to_string());
@@ -114,7 +126,7 @@ mod imp {
             };
             rec.set_log_time_enabled(false);
             rec.log_static("/", &rerun::ViewCoordinates::RIGHT_HAND_Z_UP())?;
-            Ok(Self { rec })
+            Ok(Self { rec, saved })
         }
 
         /// Mirrors one artifact of `topic`, declared as `channel`, at video frame `frame`.
@@ -215,8 +227,15 @@ mod imp {
             Ok(())
         }
 
-        pub fn finish(self) -> Result<()> {
+        /// Flushes the recording; a complete one's `.rrd` is moved to its path.
+        pub fn finish(self, complete: bool) -> Result<()> {
             self.rec.flush_blocking().context("cannot flush the Rerun recording")?;
+            let Self { rec, saved } = self;
+            drop(rec);
+            if let (true, Some((partial, path))) = (complete, saved) {
+                std::fs::rename(&partial, &path)
+                    .with_context(|| format!("cannot move {} to {}", partial.display(), path.display()))?;
+            }
             Ok(())
         }
     }

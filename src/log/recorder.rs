@@ -286,7 +286,8 @@ impl Recorder {
         }
         // The MCAP file is whole by now: a viewer that went away costs the mirror, not the
         // recording (it once turned a complete recording into exit 2).
-        if let Some(Err(e)) = self.mirror.take().map(Mirror::finish) {
+        let complete = status.iter().any(|&(k, v)| k == "status" && v == "complete");
+        if let Some(Err(e)) = self.mirror.take().map(|m| m.finish(complete)) {
             eprintln!("vsph: warning: the Rerun mirror is incomplete: {e:#}");
         }
         Ok(())

@@ -25,7 +25,7 @@ pub fn write(spec: &SynthSpec, out: &Path) -> Result<u32> {
         let output = Output { path: out.to_path_buf(), progress: true, ..Output::default() };
         return Ok(super::record(&Input::Synth(spec.clone()), &scene, Some("frames"), &output)?.frames);
     }
-    crate::outputs::own_folder(out, |name| {
+    crate::outputs::own_folder(out, crate::outputs::kind::CLIP, |name| {
         crate::outputs::numbered(name, "frame_", ".png") || name == "truth.mcap" || name == "scene.toml"
     })?;
     // A scene beside the frames with the light they were shaded with.
@@ -37,6 +37,13 @@ pub fn write(spec: &SynthSpec, out: &Path) -> Result<u32> {
     std::fs::write(&scene_path, scene.to_toml()).with_context(|| format!("cannot write {}", scene_path.display()))?;
     let mut truth = Recorder::create(&out.join("truth.mcap"), spec.fps, None)?;
     for k in 0..spec.frames {
+        if crate::stop::requested() {
+            anyhow::bail!(
+                "interrupted (Ctrl-C or a stop signal) after {k} of {} frames in {}",
+                spec.frames,
+                out.display()
+            );
+        }
         let f = spec.render(k);
         let path = out.join(format!("frame_{k:05}.png"));
         image::RgbImage::from_raw(f.image.width, f.image.height, f.image.data)

@@ -103,8 +103,13 @@ pub fn floating_box(frame: (u32, u32), size: [f64; 3]) -> crate::scene::Solid {
 pub fn check_output(out: &Output, reads: &[(&str, &std::path::Path)], more: &[(&str, &std::path::Path)]) -> Result<()> {
     let partial = partial_path(&out.path);
     let mut writes = vec![("--out", out.path.as_path()), ("its partial file", partial.as_path())];
-    if let Some(MirrorTarget::Save(rrd)) = &out.mirror {
-        writes.push(("--rerun", rrd.as_path()));
+    let partial_rrd = match &out.mirror {
+        Some(MirrorTarget::Save(rrd)) => Some((rrd.as_path(), crate::log::mirror::partial_rrd(rrd))),
+        _ => None,
+    };
+    if let Some((rrd, partial)) = &partial_rrd {
+        writes.push(("--rerun", rrd));
+        writes.push(("its partial file", partial.as_path()));
     }
     writes.extend_from_slice(more);
     Ok(crate::outputs::check_paths(reads, &writes)?)
@@ -242,7 +247,7 @@ impl Runner {
         drop(stages);
         match rec.abandon(&format!("{e:#}")) {
             Ok(Some(kept)) => e.context(format!(
-                "stopped; {} holds the {frames} completed frames ({target} was not written)",
+                "stopped; {} holds the {frames} completed rounds, one per input frame read (the later stages' outputs lag behind; {target} was not written)",
                 kept.display()
             )),
             Ok(None) => e.context(format!("stopped before the first frame; {target} was not written")),
@@ -531,6 +536,21 @@ pub fn replay(log: &std::path::Path, mode: ReplayMode, scene: Option<&Scene>, ou
     info.scene_toml = scene.to_toml();
     let partial = reader.partial_channels()?;
     check_inputs_whole(&partial, &rerun, &stages, log)?;
+    // A recording cut short before a stage's inputs were written gives it nothing to run on.
+    if let Some((first, _)) = stages.first().filter(|_| !rerun.contains(&"frames")) {
+        let fed = reader.channels().iter().any(|c| {
+            c.message_count > 0
+                && first.consumes(&c.topic)
+                && topics::producer(&c.topic).is_none_or(|p| !rerun.contains(&p))
+        });
+        if !fed {
+            bail!(
+                "{} holds nothing stage {} reads (it was cut short before the stages ahead of it wrote a frame); nothing to replay",
+                log.display(),
+                first.stage
+            );
+        }
+    }
     let rec = open_recorder(out, info.fps)?;
     let mut runner = Runner { rec, keep: out.keep.clone(), stages, frame: 0, round_times: Vec::new() };
     let frames_rerun = rerun.contains(&"frames");

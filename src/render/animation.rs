@@ -29,12 +29,15 @@ pub fn export_frames(log: &Path, dir: &Path, mp4: bool) -> Result<Animation, Log
         return Err(LogError::Missing { path: log.to_path_buf(), what: RENDER_FRAME.into(), stage: "render" });
     }
     let fps = reader.run_info()?.fps;
-    crate::outputs::own_folder(dir, |name| {
+    crate::outputs::own_folder(dir, crate::outputs::kind::FRAMES, |name| {
         crate::outputs::numbered(name, "frame_", ".png") || name == "animation.mp4"
     })?;
     let mut frames = Vec::new();
     // One frame at a time: a long recording's frames are never held together.
     for (k, artifact) in reader.stream_decoded(RENDER_FRAME, &ChannelKind::Image)? {
+        if crate::stop::requested() {
+            return Err(LogError::Interrupted { path: dir.to_path_buf(), written: frames.len() });
+        }
         let Artifact::Image(img) = artifact? else { unreachable!("the image codec yields images") };
         let path = dir.join(format!("frame_{k:06}.png"));
         image::save_buffer(&path, &img.data, img.width, img.height, image::ExtendedColorType::Rgb8)

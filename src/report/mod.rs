@@ -209,7 +209,9 @@ pub fn write(log_path: &Path, out: &Path) -> Result<Report> {
     crate::outputs::check_paths(&[("the recording", log_path)], &[("the report folder", out)])?;
     let log = LogReader::open(log_path)?;
     let info = log.run_info()?;
-    crate::outputs::own_folder(out, |name| [".html", ".svg", ".png"].iter().any(|e| name.ends_with(e)))?;
+    crate::outputs::own_folder(out, crate::outputs::kind::REPORT, |name| {
+        [".html", ".svg", ".png"].iter().any(|e| name.ends_with(e))
+    })?;
     let has = |t: &str| log.has_topic(t);
     let mut wanted: Vec<(Chart, &str)> = Vec::new();
     let mut chart = |file: &str, title: &str, y_label: &str, series: Vec<Series>, source: &'static str| {

@@ -36,7 +36,7 @@ pub fn export_meshes(log: &Path, dir: &Path, format: MeshFormat) -> Result<Vec<P
     }
     let objects: Vec<String> =
         topics.iter().map(|t| solid_name(t, MESH_SOLID_PREFIX).unwrap_or("fluid").to_string()).collect();
-    crate::outputs::own_folder(dir, |name| {
+    crate::outputs::own_folder(dir, crate::outputs::kind::MESHES, |name| {
         objects.iter().any(|o| {
             name == format!("{o}.mtl")
                 || [".ply", ".obj"].iter().any(|ext| crate::outputs::numbered(name, &format!("{o}_"), ext))
@@ -47,6 +47,9 @@ pub fn export_meshes(log: &Path, dir: &Path, format: MeshFormat) -> Result<Vec<P
         let object = solid_name(topic, MESH_SOLID_PREFIX).unwrap_or("fluid");
         let mut colour = None;
         for (frame, artifact) in reader.stream_decoded(topic, &ChannelKind::Mesh)? {
+            if crate::stop::requested() {
+                return Err(LogError::Interrupted { path: dir.to_path_buf(), written: written.len() });
+            }
             let Artifact::Mesh(m) = artifact? else { unreachable!("the mesh codec yields meshes") };
             colour.get_or_insert(m.color);
             let stem = dir.join(format!("{object}_{frame:06}"));

@@ -29,6 +29,14 @@ fn folders_of_the_users_files_are_never_written_into() {
         assert_clean_error(&vsph(&dir, &["export", golden, flag, "q-frames"]), "holds files vsph did not write");
     }
     assert_eq!(std::fs::read(dir.join("q-frames/frame_000001.png")).unwrap(), before);
+    // A synthetic clip's folder is a video, not a folder of renders: a recording beside it
+    // whose frames would go there is refused before it runs, and the clip stays whole.
+    assert!(vsph(&dir, &["synth", "--out", "data-frames", "--size", "16x12", "--frames", "2"]).status.success());
+    std::fs::write(dir.join("data.mcap"), b"precious").unwrap();
+    let o = vsph(&dir, &["record", "--out", "data.mcap", "--count", "2"]);
+    assert_clean_error(&o, "holds a vsph synthetic clip");
+    assert_eq!(std::fs::read(dir.join("data.mcap")).unwrap(), b"precious");
+    assert!(dir.join("data-frames/frame_00001.png").exists());
     // A folder vsph made is its own: exported twice, it holds the second export only.
     assert!(vsph(&dir, &["export", golden, "--frames", "out"]).status.success());
     std::fs::write(dir.join("out/frame_000999.png"), b"stale").unwrap();
@@ -48,6 +56,16 @@ fn the_rerun_file_is_checked_as_every_output_is() {
     let o = vsph(&dir, &["replay", "in.mcap", "--from", "mesh", "--out", "y.mcap", "--rerun", "y.mcap"]);
     assert_clean_error(&o, "--out y.mcap is --rerun y.mcap itself");
     assert_eq!(std::fs::read(dir.join("in.mcap")).unwrap(), before);
+    // A run that fails leaves an earlier .rrd as it was, as it leaves --out.
+    if cfg!(feature = "rerun") {
+        std::fs::create_dir(dir.join("clip")).unwrap();
+        write_png(&dir.join("clip/f0.png"));
+        std::fs::write(dir.join("clip/f1.png"), b"not a png").unwrap();
+        std::fs::write(dir.join("keep.rrd"), b"precious").unwrap();
+        let o = vsph(&dir, &["record", "--input", "clip", "--until", "sfs", "--out", "o.mcap", "--rerun", "keep.rrd"]);
+        assert!(!o.status.success(), "{}", stderr(&o));
+        assert_eq!(std::fs::read(dir.join("keep.rrd")).unwrap(), b"precious");
+    }
 }
 
 /// Two runs with one `--out` shared `<stem>.partial.mcap` and corrupted the recording; a new run
@@ -56,25 +74,25 @@ fn the_rerun_file_is_checked_as_every_output_is() {
 #[test]
 fn a_partial_file_belongs_to_one_run_and_recover_leaves_its_input() {
     let dir = scratch("own_partial");
-    let args = ["record", "--count", "2", "--until", "sfs", "--out", "run.mcap"];
+    let args = ["record", "--count", "6", "--until", "sfs", "--out", "run.mcap"];
     assert!(vsph(&dir, &args).status.success());
     let good = std::fs::read(dir.join("run.mcap")).unwrap();
-    // Another run's (or a cut-short run's) partial file: the new run is refused and touches
-    // neither file.
-    std::fs::copy(dir.join("run.mcap"), dir.join("run.partial.mcap")).unwrap();
+    // A cut-short run's partial file (a writer killed outright: no footer): a new run is
+    // refused and touches neither file.
+    let cut = good[..good.len() * 2 / 3].to_vec();
+    std::fs::write(dir.join("run.partial.mcap"), &cut).unwrap();
     assert_clean_error(&vsph(&dir, &args), "run.partial.mcap exists: another run is writing it");
     assert_eq!(std::fs::read(dir.join("run.mcap")).unwrap(), good);
-    assert_eq!(std::fs::read(dir.join("run.partial.mcap")).unwrap(), good);
+    assert_eq!(std::fs::read(dir.join("run.partial.mcap")).unwrap(), cut);
+    // A complete recording has nothing to recover.
+    assert_clean_error(&vsph(&dir, &["recover", "run.mcap", "copy.mcap"]), "is a complete recording");
     // README's example: the recovered file goes to run.mcap, its input stays as it was.
     std::fs::remove_file(dir.join("run.mcap")).unwrap();
     let o = vsph(&dir, &["recover", "run.partial.mcap", "run.mcap"]);
     assert!(o.status.success(), "{}", stderr(&o));
-    assert_eq!(std::fs::read(dir.join("run.partial.mcap")).unwrap(), good);
-    let frames = |name: &str| {
-        let log = LogReader::open(&dir.join(name)).unwrap();
-        log.raw_messages(Some(&["/video/frame"])).unwrap().len()
-    };
-    assert_eq!(frames("run.mcap"), frames("run.partial.mcap"));
+    assert_eq!(std::fs::read(dir.join("run.partial.mcap")).unwrap(), cut);
+    let log = LogReader::open(&dir.join("run.mcap")).unwrap();
+    assert!(!log.raw_messages(Some(&["/video/frame"])).unwrap().is_empty());
     assert!(!dir.join("run.recovering.mcap").exists());
 }
 
@@ -125,6 +143,12 @@ fn a_replay_of_a_cut_short_recording_is_cut_short_and_an_empty_diff_fails() {
     let said: u32 = stderr(&o).split('(').nth(1).and_then(|s| s.split(' ').next()).unwrap().parse().unwrap();
     let written = replayed.raw_messages(Some(&["/sph/state"])).unwrap().len() as u32;
     assert!(written >= 1 && said == written, "{written} written; {}", stderr(&o));
+    // Cut short before the stages ahead of sph wrote a frame: nothing to replay, said so.
+    std::fs::write(dir.join("early.partial.mcap"), &bytes[..bytes.len() / 6]).unwrap();
+    assert!(vsph(&dir, &["recover", "early.partial.mcap", "early.mcap"]).status.success());
+    let o = vsph(&dir, &["replay", "early.mcap", "--from", "sph", "--out", "none.mcap"]);
+    assert_clean_error(&o, "nothing to replay");
+    assert!(!dir.join("none.mcap").exists());
     let o = vsph(&dir, &["diff", "full.mcap", "full.mcap", "--channels", "/no/such/*"]);
     assert_clean_error(&o, "nothing was compared");
     assert_eq!(o.status.code(), Some(2));

@@ -137,7 +137,7 @@ fn corrupt_frame_stops_the_recording_after_the_completed_frames() {
     // An earlier recording at the output path survives the failed run.
     std::fs::write(dir.join("cut.mcap"), b"an earlier recording").unwrap();
     let o = vsph(&dir, &["record", "--input", "clip", "--out", "cut.mcap"]);
-    assert_clean_error(&o, "stopped; cut.partial.mcap holds the 4 completed frames (cut.mcap was not written)");
+    assert_clean_error(&o, "stopped; cut.partial.mcap holds the 4 completed rounds, one per input frame read");
     assert_eq!(std::fs::read(dir.join("cut.mcap")).unwrap(), b"an earlier recording");
     let log = LogReader::open(&dir.join("cut.partial.mcap")).unwrap();
     let frames: Vec<u32> = log.raw_messages(Some(&[VIDEO_FRAME])).unwrap().iter().map(|m| m.frame).collect();
@@ -253,7 +253,7 @@ fn interrupted_recording_keeps_its_frames(signal: &str) {
     drop(pipe);
     let out = child.wait_with_output().unwrap();
     assert_clean_error(&out, "interrupted (Ctrl-C or a stop signal)");
-    assert!(common::stderr(&out).contains("holds the 3 completed frames"), "{}", common::stderr(&out));
+    assert!(common::stderr(&out).contains("holds the 3 completed rounds"), "{}", common::stderr(&out));
     let log = LogReader::open(&dir.join("live.partial.mcap")).unwrap();
     assert_eq!(log.raw_messages(Some(&[VIDEO_FRAME])).unwrap().len(), 3);
 }
