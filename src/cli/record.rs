@@ -71,10 +71,12 @@ pub fn run(a: RecordArgs) -> Result<ExitCode> {
         None => Input::Demo,
     };
     let out = a.mirror.output(a.out.clone().unwrap_or_else(|| default_out(&a.input)))?;
-    // Where the animation goes, checked before the recording starts.
+    // Where the animation goes, checked before the recording starts (a run that stops before
+    // the render stage writes no frames).
     let frames_dir =
         out.path.with_file_name(format!("{}-frames", out.path.file_stem().and_then(|x| x.to_str()).unwrap_or("run")));
-    if frames_dir.exists() && !frames_dir.is_dir() {
+    let renders = a.until.as_deref().is_none_or(|u| u == "render");
+    if renders && frames_dir.exists() && !frames_dir.is_dir() {
         anyhow::bail!(
             "{} is a file, and the rendered frames go into a folder of that name; move it or choose another --out",
             frames_dir.display()
@@ -90,8 +92,11 @@ pub fn run(a: RecordArgs) -> Result<ExitCode> {
     if let Some(p) = &a.front {
         reads.push(("--front", p));
     }
-    pipeline::check_output(&out, &reads, &[("the rendered frames' folder", &frames_dir)])?;
-    vsph::outputs::check_folder(&frames_dir, vsph::outputs::kind::FRAMES)?;
+    let folder = [("the rendered frames' folder", frames_dir.as_path())];
+    pipeline::check_output(&out, &reads, if renders { &folder } else { &[] })?;
+    if renders {
+        vsph::outputs::check_folder(&frames_dir, vsph::outputs::kind::FRAMES)?;
+    }
     let s = pipeline::record(&input, &scene, a.until.as_deref(), &out)?;
     eprintln!("recorded {} frames ({}) to {}", s.frames, s.stages.join(" → "), s.path.display());
     // The animation: PNG frames (and the MP4) next to the recording.

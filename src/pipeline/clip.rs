@@ -26,7 +26,8 @@ pub fn write(spec: &SynthSpec, out: &Path) -> Result<u32> {
         return Ok(super::record(&Input::Synth(spec.clone()), &scene, Some("frames"), &output)?.frames);
     }
     crate::outputs::own_folder(out, crate::outputs::kind::CLIP, |name| {
-        crate::outputs::numbered(name, "frame_", ".png") || name == "truth.mcap" || name == "scene.toml"
+        crate::outputs::numbered(name, "frame_", ".png")
+            || ["truth.mcap", "truth.partial.mcap", "scene.toml"].contains(&name)
     })?;
     // A scene beside the frames with the light they were shaded with.
     let mut scene = Scene::default();

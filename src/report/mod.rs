@@ -334,10 +334,19 @@ pub fn write(log_path: &Path, out: &Path) -> Result<Report> {
     } else {
         format!("<p>Left out: {}.</p>", missing.iter().map(|m| html(m)).collect::<Vec<_>>().join("; "))
     };
+    // A cut-short recording says so at the top, as `vsph inspect` does.
+    let status_html = match log.status()? {
+        Some(st) if st.get("status").map(String::as_str) == Some("cut short") => format!(
+            "<p><strong>Cut short</strong> after {} rounds: {}.</p>\n",
+            html(st.get("frames").map_or("?", String::as_str)),
+            html(st.get("reason").map_or("no reason recorded", String::as_str))
+        ),
+        _ => String::new(),
+    };
     let page = format!(
         "<!doctype html>\n<html><head><meta charset=\"utf-8\"><title>vsph report: {file}</title>\
          <style>body{{font-family:sans-serif;margin:2em}}img{{margin:4px;border:1px solid #ccc}}td{{padding:0 1em 0 0}}</style>\
-         </head><body>\n<h1>vsph report: {file}</h1>\n<p>Input {input}, {w}×{h} at {fps} fps; stages {stages}; vsph {version}.</p>\n\
+         </head><body>\n<h1>vsph report: {file}</h1>\n{status_html}<p>Input {input}, {w}×{h} at {fps} fps; stages {stages}; vsph {version}.</p>\n\
          {light}\n<h2>Per frame</h2>\n{body}{missing_html}\n<h2>Heights</h2>\n{height_html}\n<h2>Contact sheet</h2>\n{sheet_html}\n</body></html>\n",
         file = html(&log_path.display().to_string()),
         input = html(&info.input),

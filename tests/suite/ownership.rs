@@ -120,7 +120,8 @@ fn scene_values_that_scale_work_are_bounded_before_the_run() {
 }
 
 /// `replay --from sph` of a recovered recording said "(8 frames)", wrote fewer and marked the
-/// output complete; `diff --channels` matching nothing said "equal" and exited 0.
+/// output complete, and its report did not say it was cut short; `diff --channels` matching
+/// nothing said "equal" and exited 0.
 #[test]
 fn a_replay_of_a_cut_short_recording_is_cut_short_and_an_empty_diff_fails() {
     let dir = scratch("own_replay");
@@ -143,6 +144,9 @@ fn a_replay_of_a_cut_short_recording_is_cut_short_and_an_empty_diff_fails() {
     let said: u32 = stderr(&o).split('(').nth(1).and_then(|s| s.split(' ').next()).unwrap().parse().unwrap();
     let written = replayed.raw_messages(Some(&["/sph/state"])).unwrap().len() as u32;
     assert!(written >= 1 && said == written, "{written} written; {}", stderr(&o));
+    // Its report says so at the top.
+    assert!(vsph(&dir, &["report", "re.mcap", "--out", "rep"]).status.success());
+    assert!(std::fs::read_to_string(dir.join("rep/index.html")).unwrap().contains("<strong>Cut short</strong>"));
     // Cut short before the stages ahead of sph wrote a frame: nothing to replay, said so.
     std::fs::write(dir.join("early.partial.mcap"), &bytes[..bytes.len() / 6]).unwrap();
     assert!(vsph(&dir, &["recover", "early.partial.mcap", "early.mcap"]).status.success());
