@@ -451,6 +451,9 @@ pub const MAX_SOLID_SAMPLES: f64 = 1e7;
 const REPLACED_WHOLE: &[&str] = &["sfs.light"];
 
 /// Lays `user` over `base`, refusing keys `base` does not have and values of another type.
+/// Keys a scene may give that the defaults leave out (unset: `None`).
+const OPTIONAL_KEYS: &[&str] = &["sfs.view_azimuth_deg"];
+
 fn merge(base: &mut toml::Table, user: toml::Table, prefix: &str) -> Result<()> {
     for (key, value) in user {
         let path = if prefix.is_empty() { key.clone() } else { format!("{prefix}.{key}") };
@@ -458,8 +461,13 @@ fn merge(base: &mut toml::Table, user: toml::Table, prefix: &str) -> Result<()> 
             base.insert(key, value);
             continue;
         }
+        if !base.contains_key(&key) && OPTIONAL_KEYS.contains(&path.as_str()) {
+            base.insert(key, value);
+            continue;
+        }
         let Some(slot) = base.get_mut(&key) else {
-            let known: Vec<&str> = base.keys().map(String::as_str).collect();
+            let optional = OPTIONAL_KEYS.iter().filter_map(|k| k.strip_prefix(&format!("{prefix}.")));
+            let known: Vec<&str> = base.keys().map(String::as_str).chain(optional).collect();
             return Err(SceneError::UnknownKey { key: path, known: known.join(", ") });
         };
         match (slot, value) {
@@ -479,8 +487,6 @@ fn merge(base: &mut toml::Table, user: toml::Table, prefix: &str) -> Result<()> 
     Ok(())
 }
 
-/// The scene of the TOML `text` laid over `base`, validated; a `preset` in `text` is laid over
-/// `base` first.
 /// A TOML error in one line: where, and what (a duplicate key, a missing quote).
 fn syntax_message(e: &toml::de::Error) -> String {
     let text = e.to_string();
@@ -492,6 +498,8 @@ fn syntax_message(e: &toml::de::Error) -> String {
     }
 }
 
+/// The scene of the TOML `text` laid over `base`, validated; a `preset` in `text` is laid over
+/// `base` first.
 fn laid_over(base: toml::Table, text: &str) -> Result<Scene> {
     laid_over_with(base, text, None)
 }
@@ -874,6 +882,17 @@ impl Checks {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_cameras_view_is_an_optional_key_that_reads_back() {
+        let s = Scene::from_toml_str("[sfs]\nview_azimuth_deg = 270.0\n").unwrap();
+        assert_eq!(s.sfs.view_azimuth_deg, Some(270.0));
+        assert_eq!(Scene::from_toml_str(&s.to_toml()).unwrap(), s);
+        assert_eq!(Scene::default().sfs.view_azimuth_deg, None);
+        let e = Scene::from_toml_str("[sfs]\nview_azimuth = 270.0\n").unwrap_err().to_string();
+        assert!(e.contains("view_azimuth_deg"), "{e}");
+        assert!(Scene::from_toml_str("[sfs]\nview_azimuth_deg = nan\n").is_err());
+    }
 
     #[test]
     fn default_scene_is_complete_and_valid() {
