@@ -31,7 +31,7 @@ pub enum LogError {
     NotAFile(PathBuf),
     #[error(transparent)]
     Output(#[from] crate::outputs::OutputError),
-    #[error("interrupted (Ctrl-C or a stop signal) with {written} files written to {}", path.display())]
+    #[error("interrupted (Ctrl-C or a stop signal) with {written} written to {}", path.display())]
     Interrupted { path: PathBuf, written: usize },
     #[error(
         "{} exists: another run is writing it, or a run was cut short there (recover its frames with `vsph recover {} OUT.mcap`, or delete it)",

@@ -106,6 +106,9 @@ pub fn recover(input: &Path, output: &Path) -> Result<Recovered, LogError> {
     let mut rec = Recorder::create_via(output, &recovering_path(output), fps, None)?;
     let mut kept = 0;
     for round in &rounds {
+        if crate::stop::requested() {
+            return Err(LogError::Interrupted { path: recovering_path(output), written: kept });
+        }
         for m in round {
             let (topic, schema_id, encoding) = &channels[&m.channel];
             let empty = SchemaRecord { name: String::new(), encoding: String::new(), data: Vec::new() };

@@ -208,6 +208,10 @@ impl Runner {
                 bail!("internal error (panic) at frame {}: {msg}", self.frame);
             }
         }
+        // Work cut short by a stop signal (a solver's iterations end early) is not a frame.
+        if interrupt::requested() {
+            bail!("interrupted (Ctrl-C or a stop signal)");
+        }
         for (stage, ms, calls) in std::mem::take(&mut self.round_times) {
             self.rec.log_timing(self.frame, stage, ms, calls)?;
         }
@@ -381,7 +385,14 @@ pub fn record(input: &Input, scene: &Scene, until: Option<&str>, out: &Output) -
         Some(_) => None,
         None => {
             ahead = ReadAhead::read(&mut source, LIGHT_FRAMES);
-            match ahead.estimate(&scene) {
+            let estimate = ahead.estimate(&scene);
+            if interrupt::requested() {
+                bail!(
+                    "interrupted (Ctrl-C or a stop signal) while estimating the light; {} was not written",
+                    out.path.display()
+                );
+            }
+            match estimate {
                 Ok(estimate) => {
                     log::info!(
                         "light estimated from {} frames: slant {:.1}° ± {:.1}, tilt {:.1}° ± {:.1}",

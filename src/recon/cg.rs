@@ -80,7 +80,8 @@ pub fn solve(
     let mut ap = vec![0.0; n];
     let mut rel = dot(&r, &r).sqrt() / b_norm;
     let mut it = 0;
-    while rel > tol && it < max_iterations {
+    // A stop signal ends the iteration early; the runner then drops the frame it was for.
+    while rel > tol && it < max_iterations && !crate::stop::requested() {
         apply(&p, &mut ap);
         let pap = dot(&p, &ap);
         if pap <= 0.0 || !pap.is_finite() {

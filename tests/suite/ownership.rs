@@ -192,3 +192,25 @@ fn small_misreadings_are_gone() {
     let o = vsph(&dir, &["record", "--input", "still.png", "--until", "sfs", "--out", "still.mcap"]);
     assert!(o.status.success(), "{}", common::stderr(&o));
 }
+
+/// The light's estimate on a large frame (eight global solves before the first frame) ran on
+/// for tens of seconds after SIGTERM: its solver's iterations poll the stop flag, and the run
+/// stops there, writing nothing.
+#[test]
+fn sigterm_stops_the_lights_estimate() {
+    let dir = scratch("own_estimate_stop");
+    let o = vsph(&dir, &["synth", "--out", "big", "--size", "512x512", "--frames", "1"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    std::fs::write(dir.join("estimate.toml"), "[sfs]\nlight = \"estimate\"\n").unwrap();
+    let child = std::process::Command::new(env!("CARGO_BIN_EXE_vsph"))
+        .args(["record", "--input", "big", "--scene", "estimate.toml", "--until", "frames", "--out", "b.mcap"])
+        .current_dir(&dir)
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    assert!(std::process::Command::new("kill").args(["-TERM", &child.id().to_string()]).status().unwrap().success());
+    let out = child.wait_with_output().unwrap();
+    assert_clean_error(&out, "while estimating the light");
+    assert!(!dir.join("b.mcap").exists() && !dir.join("b.partial.mcap").exists());
+}
