@@ -72,6 +72,12 @@ pub fn run(a: SynthArgs) -> Result<ExitCode> {
     let mut spec = SynthSpec::preset(a.preset).with_seed(a.seed);
     a.frames.inspect(|n| spec.frames = *n);
     if let Some((w, h)) = a.size {
+        let pixels = u64::from(w) * u64::from(h);
+        anyhow::ensure!(
+            pixels <= vsph::video::MAX_FRAME_PIXELS,
+            "--size {w}x{h}: {pixels} pixels a frame; vsph reads frames of at most {} pixels",
+            vsph::video::MAX_FRAME_PIXELS
+        );
         (spec.width, spec.height) = (w, h);
     }
     if let (Some(s), Some(t)) = (a.slant, a.tilt) {

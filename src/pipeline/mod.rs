@@ -108,6 +108,9 @@ pub fn check_output(out: &Output, reads: &[(&str, &std::path::Path)], more: &[(&
         _ => None,
     };
     if let Some((rrd, partial)) = &partial_rrd {
+        if rrd.is_dir() {
+            bail!("--rerun {} is a folder; a Rerun recording is written to a file", rrd.display());
+        }
         writes.push(("--rerun", rrd));
         writes.push(("its partial file", partial.as_path()));
     }

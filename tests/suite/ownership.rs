@@ -188,6 +188,14 @@ fn small_misreadings_are_gone() {
     std::fs::write(dir.join("two.toml"), "[sfs]\nlight = { ps = 0.1, qs = 0.1, slant_deg = 3.0, tilt_deg = 2.0 }\n")
         .unwrap();
     assert_clean_error(&vsph(&dir, &["scene", "--check", "two.toml"]), "one of them, alone");
+    // A synthetic frame larger than any frame vsph reads (it aborted allocating 40 GB), and a
+    // --rerun that names a folder (it exited 0 with a stray file), are refused before the run.
+    let o = vsph(&dir, &["synth", "--out", "huge", "--size", "100000x100000", "--frames", "1"]);
+    assert_clean_error(&o, "pixels a frame");
+    assert!(!dir.join("huge").exists());
+    std::fs::create_dir(dir.join("viewer")).unwrap();
+    let o = vsph(&dir, &["record", "--count", "1", "--until", "frames", "--out", "v.mcap", "--rerun", "viewer"]);
+    assert_clean_error(&o, "--rerun viewer is a folder");
     write_png(&dir.join("still.png"));
     let o = vsph(&dir, &["record", "--input", "still.png", "--until", "sfs", "--out", "still.mcap"]);
     assert!(o.status.success(), "{}", common::stderr(&o));
