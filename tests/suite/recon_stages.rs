@@ -247,7 +247,7 @@ fn velocity_of_travelling_waves_with_and_without_the_magnitude_term() {
     }
 }
 
-/// The flow is taken at the frame's time (issue 11, item 2): the velocity stage solves eq. 7
+/// The flow is taken at the frame's time: the velocity stage solves eq. 7
 /// between frames k and k + 1, which is the flow at k + ½; frame k's volume gets the mean of
 /// the flows at k − ½ and k + ½. On travelling waves (true heights) the emitted flow of frames
 /// 1–4 is compared with the water's depth-averaged flow at the frames' own times: correlation
