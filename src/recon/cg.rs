@@ -22,27 +22,24 @@ pub fn dot(a: &[f64], b: &[f64]) -> f64 {
     ordered_sum(parts)
 }
 
-/// One pass of the CG update: x += α·p, r −= α·Ap, z = r/diag; returns (r·z, r·r) summed over
-/// fixed chunks in order.
-fn update(x: &mut [f64], r: &mut [f64], z: &mut [f64], p: &[f64], ap: &[f64], inv: &[f64], alpha: f64) -> (f64, f64) {
-    let parts: Vec<(f64, f64)> = x
+/// One pass of the CG update: x += α·p, r −= α·Ap; returns r·r summed over fixed chunks in
+/// order.
+fn update(x: &mut [f64], r: &mut [f64], p: &[f64], ap: &[f64], alpha: f64) -> f64 {
+    let parts: Vec<f64> = x
         .par_chunks_mut(CHUNK)
         .zip(r.par_chunks_mut(CHUNK))
-        .zip(z.par_chunks_mut(CHUNK))
-        .zip(p.par_chunks(CHUNK).zip(ap.par_chunks(CHUNK)).zip(inv.par_chunks(CHUNK)))
-        .map(|(((x, r), z), ((p, ap), inv))| {
-            let (mut rz, mut rr) = (0.0, 0.0);
+        .zip(p.par_chunks(CHUNK).zip(ap.par_chunks(CHUNK)))
+        .map(|((x, r), (p, ap))| {
+            let mut rr = 0.0;
             for i in 0..x.len() {
                 x[i] += alpha * p[i];
                 r[i] -= alpha * ap[i];
-                z[i] = r[i] * inv[i];
-                rz += r[i] * z[i];
                 rr += r[i] * r[i];
             }
-            (rz, rr)
+            rr
         })
         .collect();
-    (ordered_sum(parts.iter().map(|p| p.0)), ordered_sum(parts.iter().map(|p| p.1)))
+    ordered_sum(parts)
 }
 
 /// How a solve ended.
@@ -57,8 +54,25 @@ pub struct CgReport {
 /// Solves A x = b from the initial guess in `x`, with the Jacobi preconditioner `diag` (A's
 /// diagonal), until ‖b − A x‖ ≤ tol·‖b‖ or `max_iterations`. `apply(v, out)` sets out = A v.
 pub fn solve(
-    mut apply: impl FnMut(&[f64], &mut [f64]),
+    apply: impl FnMut(&[f64], &mut [f64]),
     diag: &[f64],
+    b: &[f64],
+    x: &mut [f64],
+    tol: f64,
+    max_iterations: u32,
+) -> CgReport {
+    let inv: Vec<f64> = diag.iter().map(|&d| if d > 0.0 { 1.0 / d } else { 1.0 }).collect();
+    let jacobi = |r: &[f64], z: &mut [f64]| {
+        z.par_iter_mut().zip(r).zip(&inv).with_min_len(CHUNK).for_each(|((z, r), m)| *z = r * m);
+    };
+    solve_preconditioned(apply, jacobi, b, x, tol, max_iterations)
+}
+
+/// As [`solve`], with the symmetric positive definite preconditioner `precondition(r, z)`
+/// (z = M r, M ≈ A⁻¹).
+pub fn solve_preconditioned(
+    mut apply: impl FnMut(&[f64], &mut [f64]),
+    mut precondition: impl FnMut(&[f64], &mut [f64]),
     b: &[f64],
     x: &mut [f64],
     tol: f64,
@@ -70,11 +84,11 @@ pub fn solve(
         x.fill(0.0);
         return CgReport { iterations: 0, relative_residual: 0.0, converged: true };
     }
-    let inv: Vec<f64> = diag.iter().map(|&d| if d > 0.0 { 1.0 / d } else { 1.0 }).collect();
     let mut ax = vec![0.0; n];
     apply(x, &mut ax);
     let mut r: Vec<f64> = b.iter().zip(&ax).map(|(b, a)| b - a).collect();
-    let mut z: Vec<f64> = r.iter().zip(&inv).map(|(r, m)| r * m).collect();
+    let mut z = vec![0.0; n];
+    precondition(&r, &mut z);
     let mut p = z.clone();
     let mut rz = dot(&r, &z);
     let mut ap = vec![0.0; n];
@@ -87,7 +101,9 @@ pub fn solve(
         if pap <= 0.0 || !pap.is_finite() {
             break; // the search direction lies in the null space: nothing left to reduce
         }
-        let (rz_next, rr) = update(x, &mut r, &mut z, &p, &ap, &inv, rz / pap);
+        let rr = update(x, &mut r, &p, &ap, rz / pap);
+        precondition(&r, &mut z);
+        let rz_next = dot(&r, &z);
         let beta = rz_next / rz;
         rz = rz_next;
         p.par_iter_mut().zip(&z).with_min_len(CHUNK).for_each(|(p, z)| *p = z + beta * *p);

@@ -4,6 +4,7 @@
 //! shared least-squares numerics. `crate::stages::recon` adapts each to the pipeline's channels.
 
 pub mod cg;
+pub mod circulant;
 pub mod clean;
 pub mod light;
 pub mod remap;

@@ -10,8 +10,9 @@
 //!
 //! `global`: the height field minimising Σ (E − R(p, q))² + λ|∇z|² over the whole frame, with
 //! central differences for p, q and forward differences for ∇z: a linearised solve about the
-//! flat surface, then Gauss–Newton steps on the full eq. 1, each step by conjugate gradients,
-//! coarse to fine over a pyramid of 2× coarser grids.
+//! flat surface, then Gauss–Newton steps on the full eq. 1, each step by conjugate gradients
+//! preconditioned by the operator's circulant approximation ([`super::circulant`]), coarse to
+//! fine over a pyramid of 2× coarser grids.
 //!
 //! Both end with h = z − z_b (z_b the lowest depth) and, with `remove_drift`, the subtraction of
 //! the frame mean that removes global luminance drift. Output: `/recon/height_raw` (Grid `h`),
@@ -20,6 +21,7 @@
 use rayon::prelude::*;
 
 use super::cg;
+use super::circulant::{Circulant, Coefficients};
 use super::stencil::{Grid2, coarsen, pyramid_sizes, refine};
 use crate::shading::{LightGradient, reflectance};
 
@@ -208,8 +210,18 @@ fn gauss_newton(e: &[f64], weight: &[f64], g: Grid2, p: &SfsParams, z: &mut [f64
                 a[i] * a[i] * dxx + b[i] * b[i] * dyy + p.lambda * g.degree(i) + ridge
             })
             .collect();
+        let mean_diagonal = diag.iter().sum::<f64>() / n.max(1) as f64;
+        let mut circulant =
+            Circulant::new(g.width, g.height, g.spacing, Coefficients::mean(&a, &b), p.lambda, ridge, mean_diagonal);
         let mut delta = vec![0.0; n];
-        cg::solve(apply, &diag, &rhs, &mut delta, GLOBAL_TOLERANCE, GLOBAL_MAX_ITERATIONS);
+        cg::solve_preconditioned(
+            apply,
+            |r, z| circulant.apply(r, z),
+            &rhs,
+            &mut delta,
+            GLOBAL_TOLERANCE,
+            GLOBAL_MAX_ITERATIONS,
+        );
         for (z, d) in z.iter_mut().zip(&delta) {
             *z += d;
         }
