@@ -6,7 +6,7 @@
 //! matched pair becomes one particle at the video's own position (the data, so the correction
 //! anchors the simulation to the video and ICP transforms do not accumulate from frame to frame)
 //! with the mean velocity and acceleration (the paper's), or the video's
-//! (`correct.merged_velocity`), keeping the SPH id. Measured on 24 frames of demo waves
+//! (`correct.merged_velocity`), keeping the SPH id. Measured on 24 frames of eq. 1 waves
 //! without solids, the prediction one frame on: 176×144, 0.275 px RMS with the mean and 0.290
 //! with the video's; 72×48, 0.112 and 0.105 (no motion: 0.571 and 0.189). The splash test measures the
 //! distance to the video particles where they will be (their own positions), so no splash

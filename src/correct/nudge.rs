@@ -29,7 +29,7 @@
 //! to frame k + 1: held for a frame, so τ_h and τ_v are at least one frame.
 //! Why a drift and not a force: Δū as a velocity target of the flow's relaxation (the landed
 //! design) reaches the water only as fast as τ_v lets it and then stays in its momentum, so the
-//! height error lagged and persisted. On 24 frames of 176×144 demo waves without solids the
+//! height error lagged and persisted. On 24 frames of 176×144 eq. 1 waves without solids the
 //! simulated frame then predicted the video at 0.61 px RMS against 0.57 for no motion (below it
 //! on 6 of 22 frames); with the drift, 0.36 px, at most 0.8 × no motion on 21 of 22 frames
 //! (τ_v = 4 frames). τ_h = ½ frame overshoots and grows (1.8 px), 2 frames lags (0.52 px). The

@@ -29,13 +29,15 @@ use crate::progress::Progress;
 use crate::recon::light::{self, LightEstimate};
 use crate::scene::{Light, Scene};
 use crate::stages::{self as stage, Outbox, STAGES, Stage};
+use crate::synth::water::{Glitter, WaterLook};
 use crate::synth::{Preset, SynthSpec};
 use crate::video::{self, FrameSource, Selected, SynthSource};
 
 /// Where the frames come from.
 #[derive(Clone, Debug)]
 pub enum Input {
-    /// The built-in demo: synthetic travelling waves (with their truth channels).
+    /// The built-in demo: a synthetic sea filmed as water is ([`demo_spec`], with its truth
+    /// channels).
     Demo,
     /// A synthetic clip.
     Synth(SynthSpec),
@@ -64,19 +66,22 @@ pub struct RunSummary {
     pub stages: Vec<String>,
 }
 
-/// The built-in demo's clip.
+/// The built-in demo's clip: the synthetic sea filmed as water is, under an overcast sky with
+/// whitecaps, by a camera 60° from the vertical looking 20° off the waves' run (what `vsph synth
+/// --shading water --view-tilt 60 --wind-direction 20 --foam --noise 1.5` writes).
 pub fn demo_spec() -> SynthSpec {
-    SynthSpec::preset(Preset::Waves)
+    let mut spec = SynthSpec::preset(Preset::Waves);
+    spec.noise = 1.5;
+    crate::synth::suite::filmed(spec, WaterLook::new(60.0, 0.0, Glitter::None, true), 20.0)
 }
 
-/// The scene of the built-in demo: the defaults with the demo's light, the global SFS method
-/// (Tsai–Shah recovers little of a wave's height: r ≈ 0.1 against 0.99, tests/suite/recon_sfs.rs),
-/// and a box of half the water's density floating in the middle.
+/// The scene of the built-in demo: the defaults (the light estimated from the frames), the
+/// camera's view as the clip's `scene.toml` gives it, and a box of half the water's density
+/// floating in the middle.
 pub fn demo_scene() -> Scene {
     let mut scene = Scene::default();
-    scene.sfs.light = crate::synth::scene_light(&demo_spec());
-    scene.sfs.method = crate::scene::SfsMethod::Global;
     let spec = demo_spec();
+    scene.sfs.view_azimuth_deg = crate::synth::camera_view(&spec);
     scene.solids.push(floating_box((spec.width, spec.height), [30.0, 30.0, 18.0]));
     scene
 }

@@ -347,7 +347,7 @@ impl LayerTable {
 /// Steinberg 1976): each column's rounding error is passed on to the columns not yet rounded
 /// (7/16 to the next in the row, 3/16, 5/16 and 1/16 to the three below), so that the particle
 /// count over any few columns matches the video's water. Rounding each column alone turns a
-/// smooth surface into terraces a layer high whose errors do not average out: on the demo's
+/// smooth surface into terraces a layer high whose errors do not average out: on the eq. 1
 /// waves the volume's level by volume then lay 0.66 px RMS from the video's (measured).
 fn diffuse(gaps: &[f64], columns_x: usize) -> Vec<f64> {
     let mut carry = vec![0.0; gaps.len()];

@@ -77,16 +77,16 @@ impl ColumnLattice {
     /// A column holds a whole number of particles, so a volume laid from a height field (its
     /// counts rounded with error diffusion, `recon::volume::diffuse`) reads that field's level
     /// only to within the rounding the kernel leaves: at knots one spacing apart the kernel is
-    /// three columns wide and the demo's volume read 0.38 px RMS from its own height field's
+    /// three columns wide and the eq. 1 waves' volume read 0.38 px RMS from its own height field's
     /// level; two spacings apart 0.11 px, three 0.07 px (measured: `handoff_rms_px` of the
-    /// `"replace"` mode, whose corrected state is the video's volume; 176×144 demo waves). The
-    /// demo's waves are 40 px and longer; knots 6 px apart (2R = 3 px) keep 86 % of a 40 px
+    /// `"replace"` mode, whose corrected state is the video's volume; 176×144 eq. 1 waves). The
+    /// eq. 1 waves are 40 px and longer; knots 6 px apart (2R = 3 px) keep 86 % of a 40 px
     /// wave's height (the kernel's transfer sinc⁴(6/40), computed).
     ///
     /// The highest particle is not the level: in WCSPH the top layer, short of neighbours, has
     /// no pressure and sits closer to the layer below, and where the lattice has rearranged a
     /// column's highest particle is any of several. Read that way
-    /// ([`super::gauge::SurfaceGauge::height`]), the nudged surface of a 72×48 cut of the demo's
+    /// ([`super::gauge::SurfaceGauge::height`]), the nudged surface of a 72×48 cut of the eq. 1
     /// waves lay 0.38–0.50 px under the video's over frames 17–24, its RMS error 0.58–0.70 px
     /// where the waves moved 0.08–0.16 px a frame (measured). The level by volume is what the
     /// shallow-water divergence of the nudge moves (∂H/∂t = −∇·(D ū)).

@@ -7,7 +7,7 @@
 //! W_spiky = 15/(π h⁶)(h − r)³, for the pressure (eq. 11; Müller, Charypar & Gross 2003). With
 //! that pair the pressure force is not the gradient of the density it answers to, and still
 //! water does not stay still: a flat tank 60 px deep, laid in hydrostatic equilibrium, sank
-//! 1.7 px in 12 frames as its lattice rearranged, and the simulated surface of the demo's waves
+//! 1.7 px in 12 frames as its lattice rearranged, and the simulated surface of the eq. 1 waves
 //! fell 1.3 px below the video's; with Wendland C2 the same tank stays within 0.2 px
 //! (tests/suite/sph_fluid.rs, measured). Viscosity keeps the paper's ∇²W_visc(r) = 45/(π h⁶)·(h − r)
 //! (eq. 12).

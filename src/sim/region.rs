@@ -36,7 +36,7 @@
 //! whatever its heave). A sum over the region, not column by column: a disordered fluid's count
 //! per column jitters by a particle or two, and evening that out column by column stacked
 //! particles over the surface and threw them off as spray (measured). Without it the band is a wall whose
-//! height moves: on the demo's waves the region's water around the box stayed 2 px over the
+//! height moves: on the eq. 1 waves the region's water around the box stayed 2 px over the
 //! video's level as a trough passed (measured), since no water could leave.
 //!
 //! A column simulated once stays so until it lies half the band beyond the margin
@@ -471,7 +471,7 @@ fn neighbour_mean(lattice: &ColumnLattice, c: usize, value: impl Fn(usize) -> f3
 /// hydrostatic volume holds a whole number of gaps per column, so its tops step by up to a gap
 /// between neighbours (the rounding, `recon::volume::diffuse`); the simulation relaxes those
 /// steps in its first steps, the logged video water would keep them, and its mesh showed them
-/// as terraces beside the simulated water's smooth surface (seen on the demo's frames).
+/// as terraces beside the simulated water's smooth surface (seen on the eq. 1 waves' frames).
 pub fn smoothed_columns(lattice: &ColumnLattice, columns: &ByColumn, position: &[[f32; 3]]) -> Vec<[f32; 3]> {
     let tops = columns.tops(position);
     let mut out = position.to_vec();

@@ -130,7 +130,7 @@ pub fn correct(state: &ParticleSet, video: &ParticleSet, p: &CorrectParams) -> R
         (0..state.len()).filter(|&i| kind(i) != ParticleKind::Solid).partition(|&i| zone.contains(state.position[i]));
     let sph = state.select(&fluid);
     // Video particles in the zone, or closer than 1.5R to the water kept there, are left out.
-    // Leaving out those closer than 2R, the rest spacing, the demo's box (50 frames) rode 3.4 px
+    // Leaving out those closer than 2R, the rest spacing, the demo's box (50 frames of the eq. 1 waves) rode 3.4 px
     // below its uncorrected path on average (largest 5.1 px); at 1.7R 2.3 px (3.9); at 1.5R
     // 1.5 px (2.9), spray at most 24 of 64k particles; at 1.2R the overlap threw 441 (measured).
     // Why is not settled: 8–40 px deep within 30 px of the box the water stood at

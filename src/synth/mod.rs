@@ -56,7 +56,7 @@ impl Rng {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "kebab-case")]
 pub enum Preset {
-    /// Travelling waves (the demo).
+    /// Travelling waves (the demo's sea; shaded by eq. 1 unless `--shading water`).
     Waves,
     /// Hemisphere of radius 52 px on 128×128 (the survey's sphere).
     Sphere,

@@ -97,3 +97,20 @@ pub fn lit_default_sfs() -> vsph::scene::Sfs {
     s.light = vsph::scene::Light::Gradient { ps: 0.01, qs: 0.01 };
     s
 }
+
+/// The eq. 1 waves (`vsph synth --preset waves`): the travelling waves shaded by the paper's
+/// Lambertian grey under a known light, on which the coupling's figures are measured.
+pub fn eq1_waves() -> vsph::synth::SynthSpec {
+    vsph::synth::SynthSpec::preset(vsph::synth::Preset::Waves)
+}
+
+/// The scene of the coupling's tests on [`eq1_waves`]: the defaults with the waves' light and
+/// the global SFS, and a 30×30×18 px box of half the water's density floating in the middle.
+pub fn eq1_scene() -> vsph::scene::Scene {
+    let spec = eq1_waves();
+    let mut scene = vsph::scene::Scene::default();
+    scene.sfs.light = vsph::synth::scene_light(&spec);
+    scene.sfs.method = vsph::scene::SfsMethod::Global;
+    scene.solids.push(vsph::pipeline::floating_box((spec.width, spec.height), [30.0, 30.0, 18.0]));
+    scene
+}

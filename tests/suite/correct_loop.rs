@@ -15,9 +15,9 @@ use vsph::log::reader::LogReader;
 use vsph::pipeline::{self, Input, Output};
 use vsph::scene::{CorrectMode, Scene};
 
-/// Records `frames` frames of a `w`×`h` cut of the demo's waves under `scene`.
+/// Records `frames` frames of a `w`×`h` cut of the eq. 1 waves under `scene`.
 fn record(name: &str, scene: &Scene, w: u32, h: u32, frames: u32) -> LogReader {
-    record_clip(name, scene, pipeline::demo_spec(), w, h, frames)
+    record_clip(name, scene, common::eq1_waves(), w, h, frames)
 }
 
 /// Records `frames` frames of a `w`×`h` cut of the synthetic clip `spec` under `scene`.
@@ -71,7 +71,7 @@ fn rms(d: &[((i32, i32), f32)]) -> f32 {
 
 #[test]
 fn the_corrected_fluid_follows_the_video_surface() {
-    let mut scene = pipeline::demo_scene();
+    let mut scene = common::eq1_scene();
     scene.correct.mode = CorrectMode::Replace;
     scene.solids.clear();
     let log = record("tracking", &scene, 72, 48, 25);
@@ -104,7 +104,7 @@ fn the_corrected_fluid_follows_the_video_surface() {
 
 #[test]
 fn with_a_floating_box_the_deviation_gathers_around_the_box() {
-    let mut scene = pipeline::demo_scene();
+    let mut scene = common::eq1_scene();
     scene.correct.mode = CorrectMode::Replace;
     let (w, h) = (96u32, 64u32);
     let solid = &mut scene.solids[0];
@@ -159,9 +159,9 @@ fn stat(log: &LogReader, topic: &str, name: &str) -> BTreeMap<u32, f64> {
         .collect()
 }
 
-/// The demo's scene with a 15×15×9 px box of half the water's density on a 96×64 cut.
+/// The eq. 1 waves' scene with a 15×15×9 px box of half the water's density on a 96×64 cut.
 fn box_scene(mode: Option<CorrectMode>) -> Scene {
-    let mut scene = pipeline::demo_scene();
+    let mut scene = common::eq1_scene();
     let solid = &mut scene.solids[0];
     solid.size = Some([15.0, 15.0, 9.0]);
     solid.position = [48.0, 32.0, 0.0];
@@ -214,7 +214,7 @@ fn a_nudged_box_rides_as_it_would_uncorrected_and_keeps_its_water() {
 /// throws no spray, and its one-frame prediction of the video is printed beside no motion's.
 #[test]
 fn nudged_waves_keep_their_volume_and_throw_no_spray() {
-    let mut scene = pipeline::demo_scene();
+    let mut scene = common::eq1_scene();
     scene.solids.clear();
     let frames = 25;
     let log = record("waves_nudged", &scene, 72, 48, frames);
@@ -255,7 +255,7 @@ fn nudged_waves_keep_their_volume_and_throw_no_spray() {
 }
 
 /// The simulated frame k (after the substeps from the state at k − 1) against the video's k, in
-/// both modes, on 24 frames of the demo's waves without solids (176×144): below the prediction
+/// both modes, on 24 frames of the eq. 1 waves without solids (176×144): below the prediction
 /// of no motion (video k − 1) on every frame and at most 0.8 × it on at least 90 % of them; the
 /// signed mean within ±0.1 px (the nudge's: 0.020 px at most, measured; 0.111 px while the
 /// volume's blocks dropped the image's last 2 columns, `recon::volume::column_tops`).
@@ -263,7 +263,7 @@ fn nudged_waves_keep_their_volume_and_throw_no_spray() {
 /// 0.11 px at the default level smoothing (0.38 px at knots one column apart).
 #[test]
 fn both_modes_predict_the_video_better_than_no_motion() {
-    let mut scene = pipeline::demo_scene();
+    let mut scene = common::eq1_scene();
     scene.solids.clear();
     let frames = 24;
     for mode in [CorrectMode::Nudge, CorrectMode::Replace] {
@@ -329,7 +329,7 @@ fn a_sphere_in_still_water_floats_by_its_density() {
     assert!((settled - 0.7).abs() <= 0.05, "mean submerged fraction {settled}");
 }
 
-/// The default scene (with the clip's light and the paper's Tsai–Shah) on 160×128 waves with the demo's 30×30×18 px box of
+/// The default scene (with the clip's light and the paper's Tsai–Shah) on 160×128 waves with a 30×30×18 px box of
 /// half the water's density, nudged: the water the box's clearance took is laid back beside it
 /// (`sim::placement`), so the level away from the box stays on the video's. Measured: the signed
 /// mean within −0.080 to +0.038 px over these 14 frames (−0.087 to +0.038 over 30) and
@@ -340,7 +340,7 @@ fn a_box_under_the_default_scene_leaves_the_video_level_away_from_it() {
     let spec = vsph::synth::SynthSpec::preset(vsph::synth::Preset::Waves);
     let mut scene = Scene::default();
     scene.sfs.light = vsph::synth::scene_light(&spec);
-    scene.solids = pipeline::demo_scene().solids;
+    scene.solids = common::eq1_scene().solids;
     scene.solids[0].position = [80.0, 64.0, 0.0];
     // The clearance on near-flat water: the paper's Tsai–Shah heights (r ≈ 0.1 with these waves).
     // On the default global method's heights of the same waves (1–3 px, r ≈ 0.99) the level

@@ -205,3 +205,33 @@ fn overcast_views_reach_the_linear_ceiling() {
     assert!(ceiling > 0.6 && ceiling < 0.85, "the linear ceiling {ceiling}");
     assert!(viewed >= ceiling - 0.05, "the view given {viewed} against the ceiling {ceiling}");
 }
+
+/// The built-in demo records filmed water (colour, not eq. 1's grey), and the demo's scene
+/// recovers its waves crests up. Measured (176×144, frame 0, the light from 8 frames as `record`
+/// reads it, 2026-12-21): r = 0.80, the heights' RMS 0.36 of the truth's (the amplitude the
+/// eq. 1 slant gives filmed water, docs/water.md).
+#[test]
+fn the_demo_is_filmed_water_recovered_crests_up() {
+    let spec = vsph::pipeline::demo_spec();
+    let scene = vsph::pipeline::demo_scene();
+    // As `record` does, the light from the first 8 frames.
+    let frames: Vec<_> = (0..8).map(|k| spec.render(k)).collect();
+    let rgb = &frames[0].image;
+    let colour = rgb.data.chunks(3).filter(|px| px[2] as i32 - px[0] as i32 > 10).count();
+    assert!(colour * 2 > rgb.data.len() / 3, "{colour} of {} pixels bluer than red", rgb.data.len() / 3);
+    let (w, h) = (spec.width as usize, spec.height as usize);
+    let lumas: Vec<Vec<f32>> = frames.iter().map(|f| f.image.luma()).collect();
+    let mask = vsph::stages::recon::mask_params(&scene.sfs);
+    let masks: Vec<Vec<bool>> = frames.iter().zip(&lumas).map(|(f, l)| unexplained::mask(&f.image, l, &mask)).collect();
+    let lit = vsph::stages::recon::sfs_params(&crate::common::lit_default_sfs()).expect("a light is given");
+    let light = estimate_viewed(&lumas, &masks, w, h, &lit, scene.sfs.view_azimuth_deg).expect("a light").gradient();
+    let p = SfsParams { light, ..lit };
+    let (z, _) = height_field(&lumas[0], Some(&masks[0]), w, h, &p);
+    let z: Vec<f64> = z.iter().map(|&v| f64::from(v)).collect();
+    let truth: Vec<f64> = frames[0].height.planes[0].iter().map(|&v| f64::from(v)).collect();
+    let r = pearson(&z, &truth);
+    let spread = crate::common::rms(z.iter().copied())
+        / crate::common::rms(truth.iter().map(|t| t - truth.iter().sum::<f64>() / truth.len() as f64));
+    eprintln!("the demo: r {r:.3}, spread {spread:.3} of the truth's");
+    assert!(r >= 0.75, "the demo's heights against the truth: r {r}");
+}

@@ -44,6 +44,8 @@ fn inspect_lists_the_demo_channels_and_every_message_decodes() {
             ("/recon/height/stats", "vsph.FrameStats", 6),
             ("/recon/height_raw", "foxglove.Grid", 6),
             ("/recon/height_raw/stats", "vsph.FrameStats", 6),
+            // The demo's light is estimated from its first frames, once a run.
+            ("/recon/light/stats", "vsph.FrameStats", 1),
             ("/recon/mask", "foxglove.Grid", 6),
             ("/recon/remap", "foxglove.RawImage", 6),
             ("/recon/remap/stats", "vsph.FrameStats", 6),
@@ -57,7 +59,7 @@ fn inspect_lists_the_demo_channels_and_every_message_decodes() {
             ("/video/frame", "foxglove.RawImage", 6),
         ]
     );
-    assert_eq!(i.decoded, 6 * 14 + 1);
+    assert_eq!(i.decoded, 6 * 14 + 2);
     for c in &i.channels {
         let json = c.info.schema_name.starts_with("vsph.");
         assert_eq!(c.info.message_encoding, if json { "json" } else { "protobuf" }, "{}", c.info.topic);

@@ -4,7 +4,7 @@
 //! region is the video's volume (its columns smoothed to their neighbours' tops); the steps of the surface across the region's edge
 //! are no larger than the water's own; with no solids nothing is simulated.
 
-use crate::common::scratch;
+use crate::common::{self, scratch};
 
 use std::collections::BTreeMap;
 
@@ -16,7 +16,7 @@ use vsph::scene::{Scene, SphRegion};
 
 fn record(name: &str, scene: &Scene, w: u32, h: u32, frames: u32) -> LogReader {
     let dir = scratch(name);
-    let mut spec = pipeline::demo_spec();
+    let mut spec = common::eq1_waves();
     (spec.width, spec.height, spec.frames) = (w, h, frames);
     let out = Output { path: dir.join("run.mcap"), ..Default::default() };
     pipeline::record(&Input::Synth(spec), scene, Some("correct"), &out).unwrap();
@@ -46,10 +46,10 @@ fn stat(log: &LogReader, topic: &str, name: &str) -> BTreeMap<u32, f64> {
         .collect()
 }
 
-/// The demo's scene with a 15×15×9 px box of half the water's density on a 160×112 cut (the
+/// The eq. 1 waves' scene with a 15×15×9 px box of half the water's density on a 160×112 cut (the
 /// default margin, 6h = 36 px, then leaves a third of the columns to the video).
 fn box_scene(region: SphRegion) -> Scene {
-    let mut scene = pipeline::demo_scene();
+    let mut scene = common::eq1_scene();
     let solid = &mut scene.solids[0];
     solid.size = Some([15.0, 15.0, 9.0]);
     solid.position = [80.0, 56.0, 0.0];
@@ -99,7 +99,7 @@ fn beyond_the_region_the_water_is_the_videos_volume_and_meets_it_without_a_step(
     let frames = 6;
     let log = record("region_video", &box_scene(SphRegion::Solids), 160, 112, frames);
     let (states, volumes) = (particles(&log, "/sph/state"), particles(&log, "/recon/volume"));
-    let spacing = 2.0 * pipeline::demo_scene().volume.radius as f32;
+    let spacing = 2.0 * common::eq1_scene().volume.radius as f32;
     for k in 0..frames {
         let (s, v) = (&states[&k], &volumes[&k]);
         let kind = s.kind.as_ref().unwrap();
