@@ -165,6 +165,8 @@ pub struct Sfs {
     pub global_lambda: f64,
     /// Gauss–Newton refinements of the global method.
     pub global_gauss_newton: u32,
+    /// Relative residual at which each of the global method's conjugate-gradient solves stops.
+    pub global_tolerance: f64,
     /// Leave pixels shading cannot explain out of the solve (`recon::unexplained`).
     pub mask: bool,
     /// A channel at or above this value is clipped.
@@ -613,6 +615,7 @@ impl Scene {
         // Loops a scene sets the length of are bounded (each sweep or step costs a frame's solve).
         c.range("sfs.iterations", s.iterations.into(), 1.0, 10_000.0);
         c.range("sfs.global_gauss_newton", s.global_gauss_newton.into(), 0.0, 50.0);
+        c.range("sfs.global_tolerance", s.global_tolerance, 1e-12, 0.5);
         c.positive("sfs.s0", s.s0);
         c.at_least("sfs.wn", s.wn, 0.0);
         c.finite("sfs.z0", s.z0);

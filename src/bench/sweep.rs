@@ -77,6 +77,8 @@ pub const POINTS: &[Point] = &[
     point("sfs.iterations", "1 (tsai-shah)", "[sfs]\nmethod = \"tsai-shah\"\niterations = 1"),
     point("sfs.iterations", "5 (tsai-shah)", "[sfs]\nmethod = \"tsai-shah\"\niterations = 5"),
     point("sfs.mask", "false", "[sfs]\nmask = false"),
+    point("sfs.global_tolerance", "0.001", "[sfs]\nglobal_tolerance = 0.001"),
+    point("sfs.global_tolerance", "0.05", "[sfs]\nglobal_tolerance = 0.05"),
     point("velocity.coarsening", "0", "[velocity]\ncoarsening = 0"),
     point("velocity.coarsening", "5", "[velocity]\ncoarsening = 5"),
     point("velocity.tolerance", "1e-2", "[velocity]\ntolerance = 1e-2"),

@@ -460,6 +460,7 @@ mod tests {
             remove_drift: true,
             lambda: 0.05,
             gauss_newton: 0,
+            tolerance: 1e-2,
         }
     }
 

@@ -46,6 +46,8 @@ pub struct SfsParams {
     pub remove_drift: bool,
     pub lambda: f64,
     pub gauss_newton: u32,
+    /// Relative residual at which each conjugate-gradient solve of the global method stops.
+    pub tolerance: f64,
 }
 
 /// Backward differences (p, q) of `z` at pixel (r, c); 0 on the first column / row.
@@ -99,8 +101,6 @@ pub fn tsai_shah(e: &[f32], w: usize, h: usize, p: &SfsParams) -> Vec<f64> {
     z
 }
 
-/// Relative residual at which each Gauss–Newton step's CG stops.
-const GLOBAL_TOLERANCE: f64 = 1e-3;
 /// CG iteration cap of each Gauss–Newton step.
 const GLOBAL_MAX_ITERATIONS: u32 = 300;
 
@@ -219,7 +219,7 @@ fn gauss_newton(e: &[f64], weight: &[f64], g: Grid2, p: &SfsParams, z: &mut [f64
             |r, z| circulant.apply(r, z),
             &rhs,
             &mut delta,
-            GLOBAL_TOLERANCE,
+            p.tolerance,
             GLOBAL_MAX_ITERATIONS,
         );
         for (z, d) in z.iter_mut().zip(&delta) {

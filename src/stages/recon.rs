@@ -99,6 +99,7 @@ pub fn sfs_params(s: &crate::scene::Sfs) -> Option<sfs::SfsParams> {
         remove_drift: s.remove_drift,
         lambda: s.global_lambda,
         gauss_newton: s.global_gauss_newton,
+        tolerance: s.global_tolerance,
     })
 }
 

@@ -52,9 +52,9 @@ fn half_turns(rows: &[Row], pick: fn(&Row) -> f64) -> (usize, f64) {
 /// The default (the global method, the mask, the half turn by crest sharpness) recovers the
 /// filmed waves with the crests up where the view sees them; the camera's view given recovers
 /// the views across the waves too; the paper's Tsai–Shah (the light estimated for it, no mask:
-/// the previous default) recovers nothing. Measured on this suite (96×72, 2026-12-20), mean
+/// the previous default) recovers nothing. Measured on this suite (96×72, 2026-12-21), mean
 /// signed r default / with the view / Tsai–Shah: overcast 0.580 / 0.742 / 0.055, moderate
-/// glitter 0.374 / 0.413 / 0.094, strong glitter −0.023 / 0.078 / 0.001; the half turn right
+/// glitter 0.376 / 0.419 / 0.094, strong glitter −0.021 / 0.082 / 0.001; the half turn right
 /// on 15 of 15 and 18 of 18 clips recovered to |r| ≥ 0.5.
 #[test]
 fn the_default_recovers_filmed_waves_crests_up() {
@@ -184,8 +184,9 @@ fn linear_ceiling(clip: &SuiteClip, mask: &MaskParams, frames: u32) -> f64 {
 /// Under an overcast sky the default with the camera's view given reaches what a linear
 /// filter fitted with the truth reaches: the information a frame's shading holds linearly is
 /// spent, and what it leaves (views across a narrow sea see little of its slope) is not the
-/// solver's. Measured (96×72, 8 frames, 2026-12-20): mean ceiling 0.754 (0.751 from 16
-/// frames), the view given 0.742; the ceiling is 0.47 on the 55° view across a narrow sea.
+/// solver's. Nor is it the sensor's: without noise the default gains next to nothing. Measured
+/// (96×72, 8 frames, 2026-12-21): mean ceiling 0.754 (0.751 from 16 frames), the view given
+/// 0.742, without noise 0.751; the ceiling is 0.47 on the 55° view across a narrow sea.
 #[test]
 fn overcast_views_reach_the_linear_ceiling() {
     let scene = vsph::scene::Scene::default();
@@ -193,22 +194,25 @@ fn overcast_views_reach_the_linear_ceiling() {
     let default = vsph::stages::recon::sfs_params(&crate::common::lit_default_sfs()).expect("a light is given");
     let suite = realistic(SIZE.0, SIZE.1, 8);
     let overcast: Vec<&SuiteClip> = suite.iter().filter(|c| c.glitter == Glitter::None).collect();
-    let (mut ceiling, mut viewed) = (0.0, 0.0);
+    let (mut ceiling, mut viewed, mut noiseless) = (0.0, 0.0, 0.0);
     for clip in &overcast {
         let (c, v) = (linear_ceiling(clip, &mask, 8), measure(clip, &default, &mask, true));
-        eprintln!("{:34} ceiling {c:6.3}  the view given {v:6.3}", clip.name);
-        (ceiling, viewed) = (ceiling + c, viewed + v);
+        let quiet = SuiteClip { spec: vsph::synth::SynthSpec { noise: 0.0, ..clip.spec.clone() }, ..(*clip).clone() };
+        let q = measure(&quiet, &default, &mask, true);
+        eprintln!("{:34} ceiling {c:6.3}  the view given {v:6.3}  without noise {q:6.3}", clip.name);
+        (ceiling, viewed, noiseless) = (ceiling + c, viewed + v, noiseless + q);
     }
     let n = overcast.len() as f64;
-    let (ceiling, viewed) = (ceiling / n, viewed / n);
-    eprintln!("overcast mean: ceiling {ceiling:.3}, the view given {viewed:.3}");
+    let (ceiling, viewed, noiseless) = (ceiling / n, viewed / n, noiseless / n);
+    eprintln!("overcast mean: ceiling {ceiling:.3}, the view given {viewed:.3}, without noise {noiseless:.3}");
     assert!(ceiling > 0.6 && ceiling < 0.85, "the linear ceiling {ceiling}");
     assert!(viewed >= ceiling - 0.05, "the view given {viewed} against the ceiling {ceiling}");
+    assert!((noiseless - viewed).abs() < 0.03, "without noise {noiseless}, with {viewed}");
 }
 
 /// The built-in demo records filmed water (colour, not eq. 1's grey), and the demo's scene
 /// recovers its waves crests up. Measured (176×144, frame 0, the light from 8 frames as `record`
-/// reads it, 2026-12-21): r = 0.80, the heights' RMS 0.36 of the truth's (the amplitude the
+/// reads it, 2026-12-21): r = 0.79, the heights' RMS 0.36 of the truth's (the amplitude the
 /// eq. 1 slant gives filmed water, docs/water.md).
 #[test]
 fn the_demo_is_filmed_water_recovered_crests_up() {
