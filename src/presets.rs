@@ -1,6 +1,6 @@
 //! The presets: `preset = "preview" | "balanced" | "film"` in a scene (or `vsph record
 //! --preset`), each a point on the speed–accuracy front that `vsph bench sweep` measures
-//! (README, "Speed against accuracy"). A preset's scene keys (`src/scene_presets.toml`; every
+//! (docs/trade.md). A preset's scene keys (`src/scene_presets.toml`; every
 //! preset sets the same keys) are laid over the defaults before a file's own keys when the file
 //! names it, so the file can still set any key; `--preset` on the command line lays them over
 //! the scene, so the flag wins.

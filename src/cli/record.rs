@@ -37,7 +37,7 @@ pub struct RecordArgs {
     /// Use every N-th frame (overrides video.stride).
     #[arg(long)]
     stride: Option<u32>,
-    /// Lay a preset's keys over the scene (README, "Speed against accuracy").
+    /// Lay a preset's keys over the scene (docs/trade.md).
     #[arg(long, value_parser = vsph::presets::NAMES, conflicts_with = "budget_ms")]
     preset: Option<String>,
     /// Take the most accurate preset whose predicted time per frame fits this many milliseconds.

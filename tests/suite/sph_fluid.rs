@@ -115,7 +115,7 @@ fn video_columns_start_in_equilibrium() {
         }
     }
     // Pre-compressed, the column moves a sixth of what the rest-spacing layerings do, at either
-    // depth (the 0.05 px is not reached: the lattice is only metastable in WCSPH).
+    // depth (the aim of 0.05 px is not reached: the lattice is only metastable in WCSPH).
     for depth in ["60", "61.5"] {
         let (even, hydrostatic) = (moved[&(depth.to_string(), "even")], moved[&(depth.to_string(), "hydrostatic")]);
         assert!(hydrostatic.abs() <= 0.2, "depth {depth}: the hydrostatic column's top moved {hydrostatic} px");
