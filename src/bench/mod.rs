@@ -72,7 +72,7 @@ pub fn reconstruction(scene: &Scene, width: u32, height: u32, frames: u32) -> an
                 }
                 let mut out = Outbox::default();
                 let start = Instant::now();
-                crate::stages::handle(stages[i].as_mut(), &topic, frame, &artifact, &mut out)?;
+                stages[i].on_message(&topic, frame, &artifact, &mut out)?;
                 this_frame[i] += start.elapsed().as_secs_f64() * 1e3;
                 for (t, f, a) in out.messages.into_iter().rev() {
                     if let Artifact::Particles(p) = &a {

@@ -165,7 +165,9 @@ impl Runner {
             let mut out = Outbox::default();
             let start = Instant::now();
             let name = self.stages[i].0.stage;
-            crate::stages::handle(self.stages[i].1.as_mut(), topic, frame, artifact, &mut out)
+            self.stages[i]
+                .1
+                .on_message(topic, frame, artifact, &mut out)
                 .with_context(|| format!("stage {name}, frame {frame}"))?;
             self.time(name, start);
             self.emit(i, out)?;

@@ -93,20 +93,11 @@ pub fn stats_record(frame: u32, values: &[(&str, f64)]) -> Artifact {
 
 /// A processing stage. Its name and channels are its entry in `log::topics::PIPELINE`, which
 /// the runner holds beside it.
-pub trait Stage: Send {
+pub trait Stage {
     /// Handles one logged message of an input topic.
     fn on_message(&mut self, topic: &str, frame: u32, artifact: &Artifact, out: &mut Outbox) -> Result<()>;
     /// End of input: emit whatever waits for a later frame (nothing, for most stages).
     fn finish(&mut self, _out: &mut Outbox) -> Result<()> {
         Ok(())
     }
-}
-
-/// Hands one message to `stage` on a worker thread of the rayon pool. The stages' solvers run
-/// many short parallel loops a frame (a conjugate-gradient iteration is five); started from a
-/// worker, each is a split of the worker's own task, where started from the caller's thread each
-/// would be sent to the pool and waited for (measured on a 352×288 frame of the global SFS,
-/// 2 cores: 300 ms from the caller's thread, 116 ms from a worker).
-pub fn handle(stage: &mut dyn Stage, topic: &str, frame: u32, artifact: &Artifact, out: &mut Outbox) -> Result<()> {
-    rayon::scope(|_| stage.on_message(topic, frame, artifact, out))
 }

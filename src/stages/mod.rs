@@ -20,7 +20,7 @@ pub mod render;
 mod solids;
 pub mod sph;
 
-pub use interface::{Outbox, Stage, StageError, handle, stats_record};
+pub use interface::{Outbox, Stage, StageError, stats_record};
 pub use solids::{SolidError, SolidProblem, solid_specs};
 
 use crate::log::topics::PIPELINE;
