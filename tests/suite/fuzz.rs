@@ -82,6 +82,24 @@ fn read_all(log: &LogReader) {
     }
 }
 
+/// A Y4M stream header: `YUV4MPEG2` and up to six parameters, each a tag letter and up to 12
+/// characters of `[0-9A-Za-z:=]`, then a newline.
+fn y4m_header() -> impl Strategy<Value = String> {
+    let chars: Vec<char> = ('0'..='9').chain('A'..='Z').chain('a'..='z').chain([':', '=']).collect();
+    let tags = vec!['W', 'H', 'F', 'C', 'I', 'A', 'X'];
+    let parameter = (prop::sample::select(tags), prop::collection::vec(prop::sample::select(chars), 0..=12));
+    prop::collection::vec(parameter, 0..=6).prop_map(|parameters| {
+        let mut header = String::from("YUV4MPEG2");
+        for (tag, value) in parameters {
+            header.push(' ');
+            header.push(tag);
+            header.extend(value);
+        }
+        header.push('\n');
+        header
+    })
+}
+
 proptest! {
     #![proptest_config(ProptestConfig { cases: cases(), failure_persistence: None, ..ProptestConfig::default() })]
 
@@ -109,7 +127,7 @@ proptest! {
     }
 
     #[test]
-    fn y4m_streams_are_read_or_refused(header in "YUV4MPEG2( [WHFCIAX][0-9A-Za-z:=]{0,12}){0,6}\n", body in prop::collection::vec(any::<u8>(), 0..600)) {
+    fn y4m_streams_are_read_or_refused(header in y4m_header(), body in prop::collection::vec(any::<u8>(), 0..600)) {
         let path = scratch_file("clip.y4m");
         std::fs::write(&path, [header.as_bytes(), b"FRAME\n", &body].concat()).unwrap();
         read_clip(&path);
