@@ -17,6 +17,7 @@ pub mod report;
 pub mod scene;
 pub mod shading;
 pub mod sim;
+pub mod simd;
 pub mod stages;
 pub mod stop;
 pub mod surface;

@@ -1,6 +1,6 @@
 //! The presets: `preset = "preview" | "balanced" | "film"` in a scene (or `vsph record
 //! --preset`), each a point on the speed–accuracy front that `vsph bench sweep` measures
-//! (docs/trade.md). A preset's scene keys (`src/scene_presets.toml`; every
+//! (docs/trade.md). A preset's scene keys (`src/scene/presets.toml`; every
 //! preset sets the same keys) are laid over the defaults before a file's own keys when the file
 //! names it, so the file can still set any key; `--preset` on the command line lays them over
 //! the scene, so the flag wins.
@@ -14,7 +14,7 @@
 use std::path::Path;
 
 /// The presets' keys and measured times.
-pub const PRESETS_TOML: &str = include_str!("scene_presets.toml");
+pub const PRESETS_TOML: &str = include_str!("scene/presets.toml");
 
 /// The presets, the most accurate last.
 pub const NAMES: [&str; 3] = ["preview", "balanced", "film"];
@@ -37,7 +37,7 @@ pub struct Measured {
     pub source: String,
 }
 
-/// The times the presets were chosen by (`src/scene_presets.toml`).
+/// The times the presets were chosen by (`src/scene/presets.toml`).
 pub fn built_in() -> Vec<Measured> {
     let t = table();
     NAMES

@@ -248,7 +248,7 @@ pub struct IcpRun {
     pub mode: crate::scene::IcpPoints,
     /// Points aligned (per cloud).
     pub aligned: usize,
-    /// Surface selection of both clouds (0 for all points) [ms].
+    /// Surface selection of both clouds (0 for all points) \[ms\].
     pub select_ms: f64,
     pub normals_ms: f64,
     pub icp_ms: f64,
@@ -353,7 +353,7 @@ impl fmt::Display for IcpBench {
 #[derive(Clone, Debug)]
 pub struct SurfaceBench {
     pub particles: usize,
-    /// (cell size [px], band only, ms, triangles).
+    /// (cell size \[px\], band only, ms, triangles).
     pub meshes: Vec<(f32, bool, f64, usize)>,
     pub render_ms: f64,
     pub render_size: (u32, u32),

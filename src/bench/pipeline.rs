@@ -23,7 +23,7 @@ use crate::synth::{Preset, SynthSpec};
 #[derive(Clone, Debug)]
 pub struct StageRow {
     pub stage: String,
-    /// Median over the timed frames [ms].
+    /// Median over the timed frames \[ms\].
     pub median_ms: f64,
     /// Messages the stage handled per frame (sph and correct are fed twice).
     pub calls: f64,
@@ -38,7 +38,7 @@ pub struct PipelineReport {
     pub frames: usize,
     pub threads: usize,
     pub rows: Vec<StageRow>,
-    /// Median over the timed frames of the sum over stages [ms].
+    /// Median over the timed frames of the sum over stages \[ms\].
     pub total_ms: f64,
     /// Simulated fluid particles at the last frame.
     pub particles: Option<f64>,

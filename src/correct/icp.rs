@@ -34,7 +34,7 @@ const DAMPING: f64 = 1e-3;
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct IcpParams {
     pub max_iterations: u32,
-    /// Stop when the update's rotation [rad] and translation [px] are both below this.
+    /// Stop when the update's rotation \[rad\] and translation \[px\] are both below this.
     pub tolerance: f64,
     pub max_correspondence: f64,
     pub trim_fraction: f64,
@@ -44,7 +44,7 @@ pub struct IcpParams {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct IcpReport {
     pub iterations: u32,
-    /// RMS point-to-plane distance of the correspondences before and after [px].
+    /// RMS point-to-plane distance of the correspondences before and after \[px\].
     pub rms_before: f64,
     pub rms_after: f64,
     pub correspondences: usize,

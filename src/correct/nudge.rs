@@ -27,26 +27,16 @@
 //! The sph stage applies the drift and a_c to every fluid particle of the column, at any depth
 //! (the vertical motion follows from the drift and the fluid's own pressure), for the substeps
 //! to frame k + 1: held for a frame, so τ_h and τ_v are at least one frame.
-//! Why a drift and not a force: Δū as a velocity target of the flow's relaxation (the landed
-//! design) reaches the water only as fast as τ_v lets it and then stays in its momentum, so the
-//! height error lagged and persisted. On 24 frames of 176×144 eq. 1 waves without solids the
-//! simulated frame then predicted the video at 0.61 px RMS against 0.57 for no motion (below it
-//! on 6 of 22 frames); with the drift, 0.36 px, at most 0.8 × no motion on 21 of 22 frames
-//! (τ_v = 4 frames). τ_h = ½ frame overshoots and grows (1.8 px), 2 frames lags (0.52 px). The
-//! flow's relaxation toward the video's costs prediction where the water moves (0.44 px at
-//! τ_v = 1 frame, 0.35 px without it) and keeps still water still (a flat 72×48 clip at frame
-//! 24: 0.21 px at 1 frame, 0.26 px without it, 0.49 px uncorrected): the default τ_v is 4
-//! frames. (These were measured while the walls mirrored the pressure, src/sim/fluid.rs, and
-//! the volume's blocks left out the image's last columns; since then: 0.34 px, at most 0.8 × on
-//! 22 of 22 frames, and flat still water left alone keeps its level within 0.1 px.)
-//! One guard: the simulated surface is read from the bulk only (particles of at least half the
-//! rest density), since spray above a column is not its surface — read as surface, it made the
-//! forcing feed the spray (a 352×288 wave clip under the landed default scene: 8,608 spray
-//! particles after 3 frames, 6,433 with this guard, 6,325 without any forcing; measured).
+//! A drift and not a velocity target: a target reaches the water only as fast as τ_v lets it
+//! and then stays in its momentum, so the height error lags and persists. The simulated surface
+//! is read from the bulk only (particles of at least half the rest density): spray above a
+//! column is not its surface, and read as surface it makes the forcing feed the spray. The
+//! measurements behind τ_h, τ_v, the drift and this guard are in docs/design.md ("The coupling
+//! by relaxation").
 //! The weight w_c tapers from 0 within `correct.taper` of a solid horizontally to 1 at
 //! twice that: the water a solid displaces and the waves it makes are the simulation's own, not
 //! errors. Output: a [`Field`] on the column lattice (row j at the j-th lowest y), planes `ax`,
-//! `ay` [px/s²], `ux`, `uy` [px/s], `div` [1/s], `e` [px] and `w`.
+//! `ay` [px/s²], `ux`, `uy` [px/s], `div` [1/s], `e` \[px\] and `w`.
 
 use crate::artifact::{Field, ParticleKind, ParticleSet};
 use crate::recon::cg;
@@ -56,11 +46,11 @@ use crate::sim::grid::NeighbourGrid;
 /// Nudging settings (scene `[correct]`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct NudgeParams {
-    /// τ_h [s].
+    /// τ_h \[s\].
     pub height_relaxation: f64,
-    /// τ_v [s].
+    /// τ_v \[s\].
     pub velocity_relaxation: f64,
-    /// The taper's inner radius around solids [px] (0 within, 1 beyond twice it).
+    /// The taper's inner radius around solids \[px\] (0 within, 1 beyond twice it).
     pub solid_margin: f32,
     /// ρ₀ of the simulation: particles below half of it are spray, not surface.
     pub rest_density: f32,
@@ -75,9 +65,9 @@ pub struct Nudge {
     pub field: Field,
     /// The CG solve of step 2.
     pub solve: cg::CgReport,
-    /// RMS of the weighted height error e [px].
+    /// RMS of the weighted height error e \[px\].
     pub error_rms: f64,
-    /// The mean height error ē removed from it [px] (the volume's drift per area).
+    /// The mean height error ē removed from it \[px\] (the volume's drift per area).
     pub error_mean: f64,
 }
 

@@ -137,7 +137,7 @@ struct Runner {
     keep: Keep,
     stages: Vec<(&'static StageChannels, Box<dyn Stage>)>,
     frame: u32,
-    /// Each stage's wall-clock time this round [ms] and the messages it handled.
+    /// Each stage's wall-clock time this round \[ms\] and the messages it handled.
     round_times: Vec<(&'static str, f64, u32)>,
 }
 

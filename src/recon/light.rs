@@ -64,7 +64,7 @@ pub struct LightEstimate {
     pub tilt_sd_deg: f64,
     /// λ₁/λ₂ of the clip's image-gradient structure tensor.
     pub anisotropy: f64,
-    /// The structure tensor's axis [deg] (the tilt is this, a turn of it by the least
+    /// The structure tensor's axis \[deg\] (the tilt is this, a turn of it by the least
     /// objective, and the half turn).
     pub tensor_axis_deg: f64,
     /// Mean and variance of the grey value E over the frames.
@@ -170,7 +170,7 @@ fn moments(
     }
 }
 
-/// The gentle-slope root σ of cos σ (1 − V/sin²σ) = μ [rad], and whether μ lay above the
+/// The gentle-slope root σ of cos σ (1 − V/sin²σ) = μ \[rad\], and whether μ lay above the
 /// left side's maximum (then the maximum's σ).
 fn slant_of(mean: f64, variance: f64) -> (f64, bool) {
     let f = |s: f64| s.cos() * (1.0 - variance / (s.sin() * s.sin()));
@@ -249,7 +249,7 @@ fn crest_sharpness(z: &[f32], mask: &[bool], w: usize, h: usize) -> f64 {
 /// Fraction of the heights' own wavelength over which [`crest_sharpness`] takes its differences.
 const CURVATURE_STEP_PER_WAVELENGTH: f64 = 0.15;
 
-/// The step [px] of [`crest_sharpness`]'s differences: 0.15 of the heights' own wavelength
+/// The step \[px\] of [`crest_sharpness`]'s differences: 0.15 of the heights' own wavelength
 /// L = 2π·rms(z)/rms(∇z) (exact for one sinusoid; the solve's residual noise makes it short, about
 /// 14–21 px on the realistic suite's 32 px seas), at least 1 px and at most a quarter of the
 /// frame. At 1 px the curvature of heights solved from a noisy frame is mostly the noise's: on the

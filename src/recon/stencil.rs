@@ -15,7 +15,7 @@ use rayon::prelude::*;
 pub struct Grid2 {
     pub width: usize,
     pub height: usize,
-    /// Distance between neighbouring nodes [px].
+    /// Distance between neighbouring nodes \[px\].
     pub spacing: f64,
 }
 
@@ -61,7 +61,7 @@ fn diff_line(line: &[f64], out: &mut [f64], s: f64) {
 }
 
 /// The transposed difference along one contiguous line, scaled by `s`: in the interior
-/// (2 ≤ i ≤ n − 3) out[i] = (r[i−1] − r[i+1])/2; near the ends by the coefficients.
+/// (2 ≤ i ≤ n − 3) `out[i] = (r[i−1] − r[i+1])/2`; near the ends by the coefficients.
 fn diff_t_line(line: &[f64], out: &mut [f64], s: f64) {
     let n = line.len();
     for (i, o) in out.iter_mut().enumerate() {
@@ -73,7 +73,7 @@ fn diff_t_line(line: &[f64], out: &mut [f64], s: f64) {
     }
 }
 
-/// The transposed difference: out[i] = Σₖ coef(k, i) r[k].
+/// The transposed difference: `out[i] = Σₖ coef(k, i) r[k]`.
 fn line_diff_t(i: usize, n: usize, at: impl Fn(usize) -> f64) -> f64 {
     if n < 2 {
         return 0.0;

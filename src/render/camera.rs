@@ -10,19 +10,19 @@ use nalgebra::Vector3;
 /// The video size the scene's camera is given for.
 pub const REFERENCE_SIZE: (f64, f64) = (352.0, 288.0);
 
-/// Where the camera stands and looks, given for a [`REFERENCE_SIZE`] video [px].
+/// Where the camera stands and looks, given for a [`REFERENCE_SIZE`] video \[px\].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct View {
     pub eye: [f64; 3],
     pub target: [f64; 3],
-    /// Vertical field of view [deg].
+    /// Vertical field of view \[deg\].
     pub fov_deg: f64,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Camera {
     pub eye: Vector3<f64>,
-    /// Distance from the eye to the target [px].
+    /// Distance from the eye to the target \[px\].
     pub focus_distance: f64,
     right: Vector3<f64>,
     up: Vector3<f64>,
@@ -95,5 +95,5 @@ impl Camera {
     }
 }
 
-/// Nearest depth drawn [px].
+/// Nearest depth drawn \[px\].
 const NEAR: f64 = 1e-3;

@@ -22,7 +22,7 @@ fn check(a: &RgbImage, b: &RgbImage) -> Result<(), SizeMismatch> {
     Ok(())
 }
 
-/// 10·log₁₀(255² / MSE) over every channel of every pixel [dB] (infinite for equal images).
+/// 10·log₁₀(255² / MSE) over every channel of every pixel \[dB\] (infinite for equal images).
 pub fn psnr(a: &RgbImage, b: &RgbImage) -> Result<f64, SizeMismatch> {
     check(a, b)?;
     let mse = a.data.iter().zip(&b.data).map(|(&x, &y)| (f64::from(x) - f64::from(y)).powi(2)).sum::<f64>()

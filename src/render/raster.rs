@@ -144,7 +144,7 @@ pub fn render_video_view(
 
 /// Renders `objects` (mesh, material) seen by `camera` (made for the supersampled size,
 /// `width`·SUPERSAMPLING × `height`·SUPERSAMPLING) into a `width`×`height` image. Fog reaches
-/// half strength at `fog_distance` [px]. Projected materials without a `projection` take their
+/// half strength at `fog_distance` \[px\]. Projected materials without a `projection` take their
 /// mesh's colour.
 pub fn render(
     objects: &[(&TriMesh, Material)],

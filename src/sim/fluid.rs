@@ -19,27 +19,19 @@
 //!
 //! Walls are the paper's stationary spring–damper boundary: a particle closer than R to a wall
 //! of the domain box gets a = (k_s·δ − k_d·(v·n))·n, δ its penetration and n the wall's inward
-//! normal. Springs alone leave the particles next to a wall with half their neighbours, so with
-//! no pressure there the fluid collapses onto the wall (a 60 px column at rest settles 6.2 px
-//! lower, measured); with `wall_particles` (scene `sph.boundary = "particles"`, the default)
-//! each wall therefore also acts as a frozen half-lattice of particles continuing the fluid's rest lattice behind it (as boundary
-//! particles do, Akinci et al. 2012, generated on the fly where a particle is within h of a wall,
-//! each point behind a corner counted once): it adds its density m·Σ_b W(r_b), the pressure
-//! force −m·Σ_b (pᵢ + p_b)/ρᵢ² ∇W, and, at rest (v_b = 0, ρ_b = ρ₀), the viscous drag of
-//! eq. 12: a no-slip wall. A wall point's pressure is extrapolated from the fluid as Adami, Hu &
-//! Adams (2012, eq. 27) do for boundary particles: p_b = p̄ᵢ + ρᵢ g·(x_b − xᵢ), at least 0, with
-//! p̄ᵢ the Shepard mean Σⱼ pⱼWᵢⱼ / Σⱼ Wᵢⱼ over the particle and its neighbours. The
+//! normal. With `wall_particles` (scene `sph.boundary = "particles"`, the default) each wall
+//! also acts as a frozen half-lattice of particles continuing the fluid's rest lattice behind it
+//! (as boundary particles do, Akinci et al. 2012, generated on the fly where a particle is
+//! within h of a wall, each point behind a corner counted once), so that a particle at a wall
+//! has the neighbours it would have inside the fluid: it adds its density m·Σ_b W(r_b), the
+//! pressure force −m·Σ_b (pᵢ + p_b)/ρᵢ² ∇W, and, at rest (v_b = 0, ρ_b = ρ₀), the viscous drag
+//! of eq. 12: a no-slip wall. A wall point's pressure is extrapolated from the fluid as Adami,
+//! Hu & Adams (2012, eq. 27) do for boundary particles: p_b = p̄ᵢ + ρᵢ g·(x_b − xᵢ), at least 0,
+//! with p̄ᵢ the Shepard mean Σⱼ pⱼWᵢⱼ / Σⱼ Wᵢⱼ over the particle and its neighbours. The
 //! hydrostatic term gives a particle beside a side wall the vertical support its missing
 //! neighbours would, and the floor its full weight; the mean keeps the wall's push from
-//! following the particle's own pressure. Mirroring that pressure instead (p_b = pᵢ, Akinci et
-//! al. 2012) pumped energy into still water: on a flat 72×48 clip 60 px deep, left uncorrected
-//! under the default scene, its kinetic energy fell to 0.04 J by frame 10 and grew to 0.18 J by
-//! frame 24, the fastest particles (up to 51 px/s) in the columns at the walls, which sank
-//! 1.1 px below the rest. Extrapolated from pᵢ alone, the energy grew faster (0.39 J at frame
-//! 24); with only the particle's own term (the gradient of its energy, −m·pᵢ/ρᵢ²·Σ_b ∇W) the
-//! water calmed (0.007 J) but rested on the springs, its bottom layer 0.5 px into the floor of
-//! a 36 px tank. With the mean: 0.002 J at frame 24, the wall columns within 0.14 px of the
-//! rest (measured).
+//! following the particle's own pressure, which pumps energy into still water. The designs
+//! measured against this one are in docs/design.md ("Walls").
 //!
 //! Time integration is symplectic Euler. Every per-particle loop is parallel and reads only the
 //! previous state, so results do not depend on the thread count.
@@ -60,9 +52,9 @@ use super::solid::RigidBody;
 /// kg/m³ taken per px³ (see [`Water`]).
 #[derive(Clone, Debug, PartialEq)]
 pub struct FluidParams {
-    /// Particle spacing 2R [px].
+    /// Particle spacing 2R \[px\].
     pub spacing: f32,
-    /// Particle radius R [px].
+    /// Particle radius R \[px\].
     pub radius: f32,
     pub kernels: Kernels,
     pub rest_density: f32,
@@ -76,7 +68,7 @@ pub struct FluidParams {
     /// Kinematic viscosity ν [px²/s].
     pub viscosity: f32,
     pub gravity: [f32; 3],
-    /// The domain box [px]; its top is open.
+    /// The domain box \[px\]; its top is open.
     pub domain_lo: [f32; 3],
     pub domain_hi: [f32; 3],
     pub wall_stiffness: f32,
@@ -421,7 +413,7 @@ pub struct Fluid {
     /// β of the contact impulses (eq. 17): the share of tangential relative velocity kept.
     pub contact_beta: f32,
     /// Centre distance below which a fluid particle moving into a solid sample gets the contact
-    /// impulse [px] (see [`Fluid::contacts`]).
+    /// impulse \[px\] (see [`Fluid::contacts`]).
     pub contact_distance: f32,
     /// Accelerations and drifts by column added to every particle's (the coupling's nudge).
     pub forcing: Option<ColumnForcing>,

@@ -54,7 +54,7 @@ impl<'a> SurfaceGauge<'a> {
         top.map(|t| t + s / 2.0)
     }
 
-    /// The axes of a ring around `centre` (horizontal) from `inner` to `outer` [px], on a
+    /// The axes of a ring around `centre` (horizontal) from `inner` to `outer` \[px\], on a
     /// lattice of one spacing centred on `centre`.
     fn ring(&self, centre: [f32; 2], inner: f32, outer: f32) -> Vec<[f32; 2]> {
         let s = self.spacing;

@@ -2,10 +2,12 @@
 //! search (`grid`), the Verlet lists kept across steps (`neighbours`), the pair sums over them eight lanes at a
 //! time (`pairs`), the weakly compressible fluid with its walls (`fluid`), rigid solids coupled
 //! to it two ways (`solid`, with OBJ meshes from `obj`), the first water placed around them (`placement`), the column
-//! forcing of the coupling (`forcing`), the surface gauges (`gauge`) and the region of interest that
+//! forcing of the coupling (`forcing`), the surface gauges (`gauge`), the compression of resting
+//! water that hydrostatic columns start with (`compression`) and the region of interest that
 //! simulates only the water near the solids (`region`); the `sph` stage that
 //! runs them is `crate::stages::sph`.
 
+pub mod compression;
 pub mod fluid;
 pub mod forcing;
 pub mod gauge;

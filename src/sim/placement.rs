@@ -2,16 +2,12 @@
 //! frame's volume particles, and the solids displace them).
 //!
 //! A fluid particle closer than the spacing 2R to a solid's sample goes: nearer, the pair's
-//! density spike throws the solid (a clearance of 0.75 spacings threw a box 7.5 px up,
-//! measured). That clears more than the solid displaces. The solid displaces the water its
-//! samples' cubes hold (one spacing each, the volume the fluid sees: `solid.rs`), the video
-//! particles whose centre lies in one of those cubes; the rest of the cleared particles are the
-//! clearance, a moat of up to a spacing around the solid's wetted faces. The water then fills
-//! the moat, and with a fixed particle count the level falls everywhere, where the nudge, which
-//! moves water and creates none, cannot restore it: on 160×128 waves under the default scene
-//! with a 30×30×18 px box of half the water's density, 495 particles cleared for 326 displaced,
-//! and the level away from the box fell 0.35 px under the video's over 11 frames, corrected or
-//! not (measured).
+//! density spike throws the solid. That clears more than the solid displaces. The solid
+//! displaces the water its samples' cubes hold (one spacing each, the volume the fluid sees:
+//! `solid.rs`), the video particles whose centre lies in one of those cubes; the rest of the
+//! cleared particles are the clearance, a moat of up to a spacing around the solid's wetted
+//! faces. With a fixed particle count the water filling the moat would lower the level
+//! everywhere, where the nudge, which moves water and creates none, cannot restore it.
 //!
 //! So as many particles as the clearance took are laid back beside the solid: on the columns
 //! at least a spacing from every sample horizontally (not over or under it) and nearer than
@@ -22,13 +18,9 @@
 //! `level_smoothing`), a spacing above the column's top particle (the gap between its top
 //! two) with the top's velocity. These are the columns whose layering the error diffusion of the
 //! volume stage rounded down the most, so the laid-back water fills the rounding's dips and
-//! leaves no tower; the moat then fills from the water beside it. On the case above: 169 laid
-//! back, the mean level away from the box within −0.087 to +0.038 px of the video's over 30
-//! frames and V_sim/V_video 0.9990–0.9992 (was 0.9956). Measured against two other choices:
-//! ranked against the level of the water left after the clearing (the moat then lowers the
-//! neighbourhood's level next to the solid, so the outer ring filled first), −0.106 to +0.047 px;
-//! laid on the columns beyond `reach`, the level there started 0.23 px over the video's and
-//! swung to −0.15 px as the moat filled.
+//! leaves no tower; the moat then fills from the water beside it. The levels this keeps, and
+//! the two other rankings measured against it, are in docs/design.md ("The first water beside
+//! the solids").
 
 use std::collections::HashSet;
 

@@ -52,7 +52,7 @@ use super::grid::bounds;
 use super::prescribed::{PRESCRIBED_BASE, Prescribed};
 use super::solid::RigidBody;
 
-/// The region's extent [px].
+/// The region's extent \[px\].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Region {
     /// Columns whose axis lies within this of a solid's footprint are simulated.

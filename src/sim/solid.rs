@@ -30,7 +30,7 @@ pub use super::obj::ObjMesh;
 /// its bounding box).
 #[derive(Clone, Debug, PartialEq)]
 pub enum Shape {
-    /// Edge lengths along the body axes [px].
+    /// Edge lengths along the body axes \[px\].
     Box {
         size: [f64; 3],
     },
@@ -47,9 +47,9 @@ pub struct SolidSpec {
     pub shape: Shape,
     /// Density over the fluid's rest density.
     pub relative_density: f64,
-    /// Initial centre [px].
+    /// Initial centre \[px\].
     pub position: [f64; 3],
-    /// Initial roll, pitch, yaw [deg].
+    /// Initial roll, pitch, yaw \[deg\].
     pub orientation_deg: [f64; 3],
     /// Initial velocity [px/s].
     pub velocity: [f64; 3],
@@ -79,7 +79,7 @@ type Inside = Box<dyn Fn(&Vector3<f64>) -> bool>;
 #[derive(Clone, Debug, PartialEq)]
 pub struct RigidBody {
     pub name: String,
-    /// Sample offsets from the centroid in the body frame [px].
+    /// Sample offsets from the centroid in the body frame \[px\].
     pub offsets: Vec<Vector3<f64>>,
     /// Fluid-equivalent mass ψ_b per sample.
     pub psi: Vec<f32>,
@@ -97,7 +97,7 @@ pub struct RigidBody {
 }
 
 impl RigidBody {
-    /// Samples `solid` at `spacing` [px] in a fluid of rest density ρ₀ whose particles weigh
+    /// Samples `solid` at `spacing` \[px\] in a fluid of rest density ρ₀ whose particles weigh
     /// `fluid_mass`.
     pub fn sample(solid: &SolidSpec, spacing: f64, rest_density: f64, fluid_mass: f32) -> Self {
         let (extent, inside): (Vector3<f64>, Inside) = match &solid.shape {
@@ -179,7 +179,7 @@ impl RigidBody {
     /// `fluid_mass` and velocity `v_f` touching it at `x_c` with normal `n` (from the solid to
     /// the fluid). The relative velocity v_r = v_f − v_c, v_c = v_o + ω × r, r = x_c − x_o, is set
     /// to its tangential part times β (eq. 17's v_i = β(v_r − (v_r·n)n) − v_r is the change) by
-    /// the impulse P = K⁻¹ v_i with K = (1/m_f + 1/M)·E − [r]× I⁻¹ [r]× — the physically
+    /// the impulse P = K⁻¹ v_i with K = (1/m_f + 1/M)·E − \[r\]× I⁻¹ \[r\]× — the physically
     /// consistent reading of eq. 15, whose printed sum of a scalar and a matrix is this
     /// effective-mass matrix, and whose 1/Δt turns the impulse into a force. P goes to the fluid
     /// particle and −P to the body, so momentum is conserved. Returns the fluid particle's velocity

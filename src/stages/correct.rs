@@ -1,9 +1,9 @@
 //! The `correct` pipeline stage (paper §5.3): each simulated state `/sph/state` of frame k (after
 //! the substeps from k − 1) is coupled to the video's volume particles of the same frame,
 //! `/recon/volume` k and its surface `/recon/height` k, in one of two modes (`correct.mode`),
-//! and measured against it either way (`/correct/prediction/stats`, [`super::diagnose`]).
+//! and measured against it either way (`/correct/prediction/stats`, [`crate::correct::diagnose`]).
 //!
-//! `"nudge"` (the default): the drift and relaxation forces of [`super::nudge`] for the frame after k,
+//! `"nudge"` (the default): the drift and relaxation forces of [`crate::correct::nudge`] for the frame after k,
 //! `/correct/nudge` (Field on the column lattice) with `/correct/nudge/stats` (RMS and mean of
 //! the height error, CG iterations and residual, the largest forcing); the sph stage applies
 //! them (the runner's feedback edge). No particle is replaced; ICP is not run (what it would add
@@ -78,7 +78,7 @@ pub struct CorrectParams {
     pub video_velocity: bool,
     /// Particle spacing 2R: video particles this close to a solid sample are inside it.
     pub spacing: f32,
-    /// Horizontal reach of the zone around each solid left to the simulation [px].
+    /// Horizontal reach of the zone around each solid left to the simulation \[px\].
     pub solid_margin: f32,
     pub mode: CorrectMode,
     pub nudge: NudgeParams,

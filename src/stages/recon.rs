@@ -297,7 +297,7 @@ impl VelocityStage {
         }
     }
 
-    /// Depth above the river bed (placed under the first frame), at the mean of `a` and `b` [px].
+    /// Depth above the river bed (placed under the first frame), at the mean of `a` and `b` \[px\].
     fn depth(&self, a: &[f32], b: &[f32]) -> Vec<f64> {
         let bed = self.bed.expect("set by the first frame");
         a.iter().zip(b).map(|(&x, &y)| (f64::from(x) + f64::from(y)) / 2.0 - bed).collect()
@@ -428,7 +428,7 @@ pub fn layering(scene: &Scene) -> volume::Layering {
     match v.layers {
         Layers::Lattice => volume::Layering::Lattice,
         Layers::Even => volume::Layering::Even,
-        Layers::Hydrostatic => volume::Layering::Hydrostatic(volume::Compression::new(
+        Layers::Hydrostatic => volume::Layering::Hydrostatic(crate::sim::compression::Compression::new(
             scene.gravity_px(),
             s.speed_of_sound,
             s.gamma,

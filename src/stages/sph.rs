@@ -17,7 +17,7 @@
 //! `region_dropped`.
 //!
 //! The solids displace the first volume's water, and what their clearance takes beyond that is
-//! laid back beside them ([`super::placement`]); the first frame's `/sph/state/stats` logs
+//! laid back beside them ([`crate::sim::placement`]); the first frame's `/sph/state/stats` logs
 //! `solids_displaced`, `solids_cleared` and `clearance_restored`.
 //!
 //! Diagnostics of the coupling, per frame: in `/sph/state/stats` `probe_pressure_ratio`, the
@@ -32,7 +32,8 @@
 //!
 //! The domain is the box around the first volume (its columns R inside the walls, the bed R
 //! below the lowest particle; the top is open). Every frame the time step is checked against
-//! the acoustic bound 0.4·h/(c_s + |v|max) and the viscous bound 0.125·h²/ν: with
+//! the time-step bounds at the frame's fastest particle ([`crate::scene::StepBounds`]: acoustic,
+//! viscous and force): with
 //! `sph.on_cfl_violation = "substep"` the frame is split into more, equal substeps so frame
 //! boundaries stay on video time; with `"error"` the run stops naming the bound. A NaN or a
 //! particle faster than `sph.max_speed` stops the run with the frame and the particle id.
@@ -40,7 +41,7 @@
 use super::interface::{Outbox, Result, Stage, StageError, stats_record};
 use crate::artifact::{Artifact, ParticleKind, ParticleSet, RigidTransform};
 use crate::log::topics::{CORRECT_NUDGE, CORRECT_STATE, RECON_VOLUME, SPH_SOLID_PREFIX, SPH_STATE};
-use crate::scene::{Boundary, OnCflViolation, Scene, SphRegion};
+use crate::scene::{Boundary, OnCflViolation, Scene, SphRegion, StepBounds};
 use crate::sim::fluid::{Fluid, FluidParams, FluidState, Water};
 use crate::sim::forcing::{ColumnForcing, ColumnLattice};
 use crate::sim::gauge::{SurfaceGauge, horizontal_reach, submerged_fraction};
@@ -82,7 +83,7 @@ impl SphStage {
     }
 
     /// The region of interest's extent for the fluid's kernel support h: the scene's margin
-    /// [h], a band of 2h and a blend of 2h (at most half the margin).
+    /// \[h\], a band of 2h and a blend of 2h (at most half the margin).
     fn region(&self, h: f32) -> Region {
         let margin = self.scene.sph.region_margin as f32 * h;
         Region { margin, band: 2.0 * h, blend: (2.0 * h).min(margin / 2.0) }
@@ -173,18 +174,16 @@ impl SphStage {
         let frame_time = 1.0 / self.scene.video.fps;
         let h = f64::from(fluid.params.kernels.h);
         let vmax = f64::from(fluid.max_speed());
-        let acoustic = 0.4 * h / (sph.speed_of_sound + vmax);
-        let viscous = if sph.viscosity > 0.0 { 0.125 * h * h / sph.viscosity } else { f64::INFINITY };
-        let bound = acoustic.min(viscous);
         let n = (frame_time / sph.dt).round().max(1.0);
+        let Some((which, bound)) =
+            StepBounds::new(h, sph.speed_of_sound, vmax, sph.viscosity, self.scene.gravity_px()).tightest()
+        else {
+            return Ok(n as u32);
+        };
         if sph.dt <= bound {
             return Ok(n as u32);
         }
-        let which = if acoustic <= viscous {
-            format!("the acoustic bound 0.4·h/(c_s + |v|max) = {acoustic:.3e} s")
-        } else {
-            format!("the viscous bound 0.125·h²/ν = {viscous:.3e} s")
-        };
+        let which = format!("{} = {bound:.3e} s", which.formula());
         match sph.on_cfl_violation {
             OnCflViolation::Error => {
                 Err(StageError::Numerics { frame, problem: format!("sph.dt = {} exceeds {which}", sph.dt) })
@@ -372,7 +371,7 @@ pub fn water(s: &crate::scene::Sph) -> Water {
     }
 }
 
-/// The fluid's parameters for `scene` in the box `domain` [px]: the one place the scene's
+/// The fluid's parameters for `scene` in the box `domain` \[px\]: the one place the scene's
 /// `[sph]` and `[volume]` become [`FluidParams`] (the sph stage and `vsph bench sph`).
 pub fn fluid_params(scene: &Scene, domain: ([f32; 3], [f32; 3])) -> FluidParams {
     let sph = &scene.sph;

@@ -43,7 +43,7 @@ pub struct SurfaceParams {
 }
 
 impl SurfaceParams {
-    /// The kernel's compact support [px].
+    /// The kernel's compact support \[px\].
     pub fn support(&self) -> f32 {
         2.0 * self.smoothing_length * self.particle_radius
     }

@@ -248,7 +248,7 @@ pub struct SynthFrame {
     /// E = R(p, q) of eq. 1 before drift, noise and quantisation; for filmed water, the
     /// recorded pixel's luma.
     pub radiance: Vec<f32>,
-    /// True depth z [px] (`h`).
+    /// True depth z \[px\] (`h`).
     pub height: Field,
     /// True velocities [px/s] for waves: surface `u`, `v`, depth-averaged `um`, `vm`, vertical `w`.
     pub velocity: Option<Field>,

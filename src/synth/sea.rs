@@ -24,19 +24,19 @@ use super::waves::{Wave, WaveField};
 /// A directional sea state, in pixels and seconds.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SeaSpec {
-    /// Wavelength of the spectral peak [px].
+    /// Wavelength of the spectral peak \[px\].
     pub peak_wavelength: f64,
     /// JONSWAP peak enhancement γ (1 = Pierson–Moskowitz).
     pub peak_enhancement: f64,
     /// Spreading exponent s of cos^{2s}(Δθ/2).
     pub spreading: f64,
-    /// Mean direction of travel (the wind's) in image axes [rad].
+    /// Mean direction of travel (the wind's) in image axes \[rad\].
     pub direction: f64,
     /// RMS slope |∇η| of the first-order surface.
     pub slope_rms: f64,
     /// Number of wave components.
     pub components: usize,
-    /// Water depth [px].
+    /// Water depth \[px\].
     pub depth: f64,
     /// Gravity [px/s²].
     pub gravity: f64,

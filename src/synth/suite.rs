@@ -24,7 +24,7 @@ pub struct SuiteClip {
 
 /// RMS slope of the suite's seas (a light to moderate wind sea).
 pub const SLOPE_RMS: f64 = 0.2;
-/// Peak wavelength of the suite's seas [px].
+/// Peak wavelength of the suite's seas \[px\].
 pub const PEAK_WAVELENGTH: f64 = 32.0;
 
 /// The suite on `width`×`height` clips of `frames` frames.

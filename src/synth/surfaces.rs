@@ -2,7 +2,7 @@
 //! shading: a survey" (IEEE TPAMI 21(8), 1999), with analytic depth and gradient, in pixels.
 //! Gradients are in image axes: p along columns, q along rows (downward).
 
-/// Depth z [px] and gradient (p, q) at a pixel centre.
+/// Depth z \[px\] and gradient (p, q) at a pixel centre.
 pub type DepthSample = (f64, f64, f64);
 
 /// A hemisphere of radius `radius` centred in a `width`×`height` image, on a flat background

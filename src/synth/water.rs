@@ -43,9 +43,9 @@ pub enum Sky {
 /// How the water is filmed.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct WaterLook {
-    /// Camera tilt from the vertical [deg] (0 = looking straight down).
+    /// Camera tilt from the vertical \[deg\] (0 = looking straight down).
     pub view_tilt_deg: f64,
-    /// Horizontal direction the camera looks along, in image axes [deg].
+    /// Horizontal direction the camera looks along, in image axes \[deg\].
     pub view_azimuth_deg: f64,
     pub sky: Sky,
     /// Wind speed [m/s] of the sub-pixel slopes' Cox–Munk mean square.
@@ -68,7 +68,7 @@ pub enum Glitter {
 }
 
 impl WaterLook {
-    /// A look with tilt and azimuth [deg] under an overcast sky (`Glitter::None`) or a clear
+    /// A look with tilt and azimuth \[deg\] under an overcast sky (`Glitter::None`) or a clear
     /// sky whose sun lies 30° above and 25° beside (moderate) or 20° above (strong) the flat
     /// water's mirror direction (its elevation held at 85° at most, so that at tilts under 35°
     /// or 25° it lies nearer); sub-pixel slopes of a 0.5 m/s wind (the pixel's own waves

@@ -17,13 +17,13 @@ use super::Rng;
 /// One sinusoidal wave component.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Wave {
-    /// Amplitude [px].
+    /// Amplitude \[px\].
     pub amplitude: f64,
-    /// Wavelength [px].
+    /// Wavelength \[px\].
     pub wavelength: f64,
     /// Direction of travel in image axes [rad from the column axis toward the row axis].
     pub direction: f64,
-    /// Phase [rad].
+    /// Phase \[rad\].
     pub phase: f64,
 }
 
@@ -44,7 +44,7 @@ pub struct WaveSample {
 }
 
 /// How random waves are drawn: `count` waves with amplitudes and wavelengths uniform in the
-/// given ranges [px] and directions within `spread` of `direction` [rad].
+/// given ranges \[px\] and directions within `spread` of `direction` \[rad\].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct WaveMix {
     pub count: usize,
@@ -58,7 +58,7 @@ pub struct WaveMix {
 #[derive(Clone, Debug, PartialEq)]
 pub struct WaveField {
     pub waves: Vec<Wave>,
-    /// Mean water depth D [px].
+    /// Mean water depth D \[px\].
     pub depth: f64,
     /// Gravity [px/s²].
     pub gravity: f64,
@@ -110,7 +110,7 @@ impl WaveField {
         self.waves.iter().map(|w| 0.5 * (w.amplitude * TAU / w.wavelength).powi(2)).sum::<f64>().sqrt()
     }
 
-    /// Height, gradient and velocities at (x, y) [px] and time t [s]: of the linear waves, or
+    /// Height, gradient and velocities at (x, y) \[px\] and time t \[s\]: of the linear waves, or
     /// with `gerstner`, of the water that the displacement has carried to (x, y).
     pub fn sample(&self, x: f64, y: f64, t: f64) -> WaveSample {
         if !self.gerstner {

@@ -66,7 +66,8 @@ fn hydrostatic_column() {
 /// half a layer off (61.5 px), where the rest-spacing layerings must stretch their columns.
 #[test]
 fn video_columns_start_in_equilibrium() {
-    use vsph::recon::volume::{ColumnTop, Compression, Layering, fill};
+    use vsph::recon::volume::{ColumnTop, Layering, fill};
+    use vsph::sim::compression::Compression;
     const N: usize = 16;
     let (s, g, c) = (3.0f32, 981.0f32, 2000.0f32);
     let eos = Compression::new(f64::from(g), f64::from(c), 7.0, f64::from(s), 2.0);
@@ -134,11 +135,12 @@ fn video_columns_start_in_equilibrium() {
 /// more than their neighbours. With the walls' pressure mirrored (src/sim/fluid.rs) they were
 /// 2.6–3.3 and 28–37 px/s, the fastest particles at the walls. With the paper's kernel pair (W_poly6 density, W_spiky
 /// gradient) the top sank 1.7 px in 12 frames; at ν = 40 px²/s the mean speed rose to 14 px/s
-/// after 30 frames (src/sim/kernels.rs, src/scene_default.toml; measured).
+/// after 30 frames (src/sim/kernels.rs, src/scene/default.toml; measured).
 #[test]
 fn still_water_neither_sinks_nor_stirs() {
-    use vsph::recon::volume::{ColumnTop, Compression, Layering, fill};
+    use vsph::recon::volume::{ColumnTop, Layering, fill};
     use vsph::scene::Scene;
+    use vsph::sim::compression::Compression;
     const N: usize = 16;
     let scene = Scene::default();
     let water = vsph::stages::sph::water(&scene.sph);
@@ -216,8 +218,9 @@ fn still_water_neither_sinks_nor_stirs() {
 /// within 10 % of Airy's, the first trough at least 0.35 of the start.
 #[test]
 fn a_standing_wave_keeps_airys_period() {
-    use vsph::recon::volume::{ColumnTop, Compression, Layering, fill};
+    use vsph::recon::volume::{ColumnTop, Layering, fill};
     use vsph::scene::Scene;
+    use vsph::sim::compression::Compression;
     use vsph::sim::forcing::ColumnLattice;
     let (nx, ny, s, depth, height) = (40usize, 16usize, 3.0f64, 60.0f64, 6.0f64);
     let scene = Scene::default();
