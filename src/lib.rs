@@ -6,6 +6,7 @@
 pub mod artifact;
 pub mod bench;
 pub mod correct;
+pub mod ids;
 pub mod log;
 pub mod outputs;
 pub mod pipeline;

@@ -11,9 +11,9 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 
-use crate::artifact::Artifact;
 use crate::log::codec::ChannelKind;
 use crate::log::reader::LogReader;
+use crate::log::records::{FrameStats, Timing};
 use crate::log::topics::{self, RUN_TIMING, SPH_STATE};
 use crate::pipeline::{self, Input, Output};
 use crate::scene::Scene;
@@ -115,12 +115,11 @@ pub fn read_report(path: &Path, timed: std::ops::Range<u32>) -> Result<PipelineR
     let kind = topics::kind_of(RUN_TIMING).expect("a declared channel");
     let mut stages: Vec<(String, Vec<FrameTime>)> = Vec::new();
     for (frame, record) in log.stream_decoded(RUN_TIMING, &kind)? {
-        let Artifact::Json(v) = record? else { continue };
-        let (Some(stage), Some(ms)) = (v["stage"].as_str(), v["milliseconds"].as_f64()) else { continue };
-        let calls = v["calls"].as_f64().unwrap_or(1.0);
-        match stages.iter_mut().find(|s| s.0 == stage) {
-            Some(s) => s.1.push((frame, ms, calls)),
-            None => stages.push((stage.to_string(), vec![(frame, ms, calls)])),
+        let Some(t) = Timing::from_artifact(&record?) else { continue };
+        let row = (frame, t.milliseconds, f64::from(t.calls));
+        match stages.iter_mut().find(|s| s.0 == t.stage) {
+            Some(s) => s.1.push(row),
+            None => stages.push((t.stage, vec![row])),
         }
     }
     let rank = |stage: &str| topics::PIPELINE.iter().position(|s| s.stage == stage).map_or(0, |k| k + 1);
@@ -143,10 +142,7 @@ pub fn read_report(path: &Path, timed: std::ops::Range<u32>) -> Result<PipelineR
         .stream_decoded(&stats, &ChannelKind::Json(topics::FRAME_STATS_SCHEMA))
         .ok()
         .and_then(|s| s.filter_map(|(_, a)| a.ok()).last())
-        .and_then(|a| match a {
-            Artifact::Json(v) => v["stats"]["particles"].as_f64(),
-            _ => None,
-        });
+        .and_then(|a| FrameStats::from_artifact(&a)?.get("particles"));
     Ok(PipelineReport {
         input: info.input,
         width: info.width,

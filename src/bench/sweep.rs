@@ -33,6 +33,7 @@ use super::pipeline::{read_report, record_timed};
 use crate::artifact::{Artifact, Field};
 use crate::log::codec::ChannelKind;
 use crate::log::reader::LogReader;
+use crate::log::records::FrameStats;
 use crate::log::topics::{self, MESH_FLUID, RECON_HEIGHT, RECON_VELOCITY, TRUTH_HEIGHT, TRUTH_VELOCITY};
 use crate::pipeline::{self, Output, ReplayMode};
 use crate::recon::remap::pearson;
@@ -223,9 +224,7 @@ fn measure(path: &Path, point: Point, timed: std::ops::Range<u32>) -> Result<Mea
         let kind = ChannelKind::Json(topics::FRAME_STATS_SCHEMA);
         let read = log.read(topic, &kind).unwrap_or_default();
         read.into_iter()
-            .filter_map(
-                |(k, a)| if let Artifact::Json(j) = a { j["stats"][name].as_f64().map(|v| (k, v)) } else { None },
-            )
+            .filter_map(|(k, a)| Some((k, FrameStats::from_artifact(&a)?.get(name).filter(|v| !v.is_nan())?)))
             .collect()
     };
     let in_time = |m: &BTreeMap<u32, f64>| mean(timed.clone().filter_map(|k| m.get(&k).copied()));

@@ -5,9 +5,9 @@
 //! - `prediction_rms_px`, `prediction_mean_px`: away from solids (where the taper of
 //!   [`super::nudge`] is not 0), the simulated level of frame k (after the substeps from
 //!   k − 1, before any correction; the level by volume of its bulk, without spray,
-//!   [`super::nudge::bulk`], [`crate::sim::forcing::ColumnLattice::level_of`]) minus the
+//!   [`super::nudge::bulk`], [`crate::sim::columns::ColumnLattice::level_of`]) minus the
 //!   video's level of frame k (its height field `/recon/height` smoothed alike,
-//!   [`crate::sim::forcing::ColumnLattice::level`]: not its particles, whose tops a layering
+//!   [`crate::sim::columns::ColumnLattice::level`]: not its particles, whose tops a layering
 //!   may place up to half a layer off the surface);
 //! - `still_rms_px`, `still_mean_px`: the video's surface of frame k − 1 against its frame k
 //!   (the prediction of no motion), read alike;

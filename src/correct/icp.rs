@@ -21,7 +21,8 @@ use std::num::NonZeroUsize;
 use nalgebra::{Isometry3, Matrix3, Matrix6, SymmetricEigen, Translation3, UnitQuaternion, Vector3, Vector6};
 use rayon::prelude::*;
 
-use crate::sim::grid::{Columns, NeighbourGrid, bounds};
+use crate::sim::columns::ColumnBins;
+use crate::sim::grid::{NeighbourGrid, bounds};
 
 /// Chunk length of the deterministic reductions.
 const CHUNK: usize = 4096;
@@ -143,7 +144,7 @@ pub fn normals(points: &[[f32; 3]], k: usize) -> Result<Vec<[f32; 3]>, IcpError>
 /// neighbourhoods are isotropic, so its PCA normals are arbitrary and its point-to-plane terms
 /// noise; the surface is where eq. 19's planes are, and it is a twentieth of the points.
 pub fn surface(points: &[[f32; 3]], cell: f32) -> Vec<usize> {
-    let columns = Columns::new(points, cell);
+    let columns = ColumnBins::new(points, cell);
     let mut top: Vec<Option<usize>> = vec![None; columns.len()];
     for (i, p) in points.iter().enumerate() {
         let slot = &mut top[columns.index(*p)];

@@ -117,7 +117,7 @@ pub fn merge(
             }
         }
     }
-    let first_new_id = sph.id.iter().copied().max().map_or(0, |m| m + 1);
+    let first_new_id = crate::ids::after(&sph.id);
     for (n, j) in (0..video.len()).filter(|&j| !video_used[j]).enumerate() {
         counts.added += 1;
         push(

@@ -40,7 +40,7 @@
 
 use crate::artifact::{Field, ParticleKind, ParticleSet};
 use crate::recon::cg;
-use crate::sim::forcing::ColumnLattice;
+use crate::sim::columns::ColumnLattice;
 use crate::sim::grid::NeighbourGrid;
 
 /// Nudging settings (scene `[correct]`).

@@ -12,8 +12,8 @@ type Result<T, E = LogError> = std::result::Result<T, E>;
 
 use super::codec;
 use super::reader::{ChannelInfo, LogReader, RunInfo};
+use super::records::{FrameStats, Timing};
 use super::topics::{self, RUN_TIMING};
-use crate::artifact::Artifact;
 
 /// One channel's row.
 #[derive(Clone, Debug, PartialEq)]
@@ -72,11 +72,10 @@ pub fn inspect(path: &Path) -> Result<Inspection> {
                 })?;
                 decoded += 1;
                 if info.topic == RUN_TIMING
-                    && let Artifact::Json(v) = &a
-                    && let (Some(stage), Some(ms)) = (v["stage"].as_str(), v["milliseconds"].as_f64())
+                    && let Some(t) = Timing::from_artifact(&a)
                 {
-                    timings.entry(stage.to_string()).or_default().1 += ms;
-                    frames_timed.entry(stage.to_string()).or_default().insert(m.frame);
+                    timings.entry(t.stage.clone()).or_default().1 += t.milliseconds;
+                    frames_timed.entry(t.stage).or_default().insert(m.frame);
                 }
             }
         }
@@ -188,18 +187,17 @@ pub fn stats_table(path: &Path, prefix: &str) -> Result<String> {
     Ok(out)
 }
 
-/// The named values of a `/…/stats` channel, per frame (in the record's order; a value that is
-/// not a number reads as NaN). Read as vsph.FrameStats whatever the file's table declares: a
+/// The named values of a `/…/stats` channel, per frame ([`FrameStats`]: in sorted order; a value
+/// that is not a number reads as NaN). Read as vsph.FrameStats whatever the file's table declares: a
 /// channel of another schema is refused by name (a file from another tool or version), not a
 /// panic.
 pub fn frame_stats(log: &LogReader, topic: &str) -> Result<BTreeMap<u32, Vec<(String, f64)>>> {
     let kind = crate::log::codec::ChannelKind::Json(topics::FRAME_STATS_SCHEMA);
     let mut out = BTreeMap::new();
     for (frame, a) in log.read(topic, &kind)? {
-        let Artifact::Json(v) = a else { continue };
-        let Some(stats) = v["stats"].as_object() else { continue };
-        let values = stats.iter().map(|(name, value)| (name.clone(), value.as_f64().unwrap_or(f64::NAN))).collect();
-        out.insert(frame, values);
+        if let Some(stats) = FrameStats::from_artifact(&a) {
+            out.insert(frame, stats.values);
+        }
     }
     Ok(out)
 }

@@ -59,6 +59,7 @@ mod imp {
     use super::*;
     use crate::artifact::{Field, ParticleKind, ParticleSet, TriMesh};
     use crate::log::codec::ChannelKind;
+    use crate::log::records::{FrameStats, Timing};
     use crate::log::topics::{Cadence, FRAME_STATS_SCHEMA, RUN_INFO_SCHEMA, TIMING_SCHEMA};
     use anyhow::Context;
 
@@ -208,14 +209,14 @@ mod imp {
         fn log_json(&self, topic: &str, schema: &str, cadence: Cadence, v: &serde_json::Value) -> Result<()> {
             let text = |key: &str| v.get(key).and_then(|s| s.as_str());
             if schema == FRAME_STATS_SCHEMA.name {
-                for (name, value) in v.get("stats").and_then(|s| s.as_object()).into_iter().flatten() {
-                    if let Some(x) = value.as_f64() {
+                for (name, x) in FrameStats::from_json(v).map(|s| s.values).unwrap_or_default() {
+                    if x.is_finite() {
                         self.rec.log(format!("{topic}/{name}"), &rerun::Scalars::single(x))?;
                     }
                 }
             } else if schema == TIMING_SCHEMA.name {
-                if let (Some(stage), Some(ms)) = (text("stage"), v.get("milliseconds").and_then(|m| m.as_f64())) {
-                    self.rec.log(format!("{topic}/{stage}"), &rerun::Scalars::single(ms))?;
+                if let Some(t) = Timing::from_json(v) {
+                    self.rec.log(format!("{topic}/{}", t.stage), &rerun::Scalars::single(t.milliseconds))?;
                 }
             } else if schema == RUN_INFO_SCHEMA.name {
                 let doc = rerun::TextDocument::new(text("scene_toml").unwrap_or_default().to_string());

@@ -9,5 +9,6 @@ pub mod keep;
 pub mod mirror;
 pub mod reader;
 pub mod recorder;
+pub mod records;
 pub mod recover;
 pub mod topics;

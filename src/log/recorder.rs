@@ -26,6 +26,7 @@ use std::path::{Path, PathBuf};
 use super::codec::{self, ChannelKind, SchemaRecord};
 use super::error::LogError;
 use super::mirror::Mirror;
+use super::records::Timing;
 use super::topics::{self, RUN_TIMING};
 use crate::artifact::Artifact;
 
@@ -195,9 +196,8 @@ impl Recorder {
         if !self.record_timing {
             return Ok(());
         }
-        let record =
-            serde_json::json!({ "frame": frame, "stage": stage, "milliseconds": milliseconds, "calls": calls });
-        self.log(RUN_TIMING, frame, &Artifact::Json(record))
+        let record = Timing { frame, stage: stage.to_string(), milliseconds, calls };
+        self.log(RUN_TIMING, frame, &Artifact::Json(record.to_json()))
     }
 
     /// Writes the buffered messages of the current frame and closes the chunk.

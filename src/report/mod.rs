@@ -18,6 +18,7 @@ use image::imageops::FilterType;
 use crate::artifact::{Artifact, RgbImage};
 use crate::log::inspect::frame_stats;
 use crate::log::reader::LogReader;
+use crate::log::records::Timing;
 use crate::log::topics::{
     self, RECON_HEIGHT, RECON_LIGHT, RECON_MASK, RENDER_FRAME, RUN_TIMING, SPH_SOLID_PREFIX, VIDEO_FRAME,
 };
@@ -66,11 +67,8 @@ fn timing_series(log: &LogReader) -> Result<Vec<Series>> {
     let kind = topics::kind_of(RUN_TIMING).expect("declared");
     let mut by_stage: BTreeMap<String, Vec<(f64, f64)>> = BTreeMap::new();
     for (_, a) in log.read(RUN_TIMING, &kind)? {
-        let Artifact::Json(j) = a else { continue };
-        if let (Some(stage), Some(frame), Some(ms)) =
-            (j["stage"].as_str(), j["frame"].as_f64(), j["milliseconds"].as_f64())
-        {
-            by_stage.entry(stage.to_string()).or_default().push((frame, ms));
+        if let Some(t) = Timing::from_artifact(&a) {
+            by_stage.entry(t.stage).or_default().push((f64::from(t.frame), t.milliseconds));
         }
     }
     Ok(by_stage.into_iter().map(|(name, points)| Series { name, points }).collect())

@@ -455,5 +455,6 @@ pub struct Solid {
     pub angular_velocity: [f64; 3],
 }
 
-/// Most samples a solid may have at the fluid's spacing (the demo's box: 640).
-pub const MAX_SOLID_SAMPLES: f64 = 1e7;
+/// Most samples a solid may have at the fluid's spacing (the demo's box: 640): as many as its
+/// particle ids can name ([`crate::ids::SAMPLES_PER_SOLID`], 2²⁰).
+pub const MAX_SOLID_SAMPLES: f64 = crate::ids::SAMPLES_PER_SOLID as f64;

@@ -164,6 +164,16 @@ impl Scene {
                 ));
             }
         }
+        if self.solids.len() > crate::ids::MAX_SOLIDS as usize {
+            c.inconsistent(
+                "solid",
+                format!(
+                    "{} solids: at most {} (as many as particle ids can name)",
+                    self.solids.len(),
+                    crate::ids::MAX_SOLIDS
+                ),
+            );
+        }
         for (i, a) in self.solids.iter().enumerate() {
             if self.solids[..i].iter().any(|b| b.name == a.name) {
                 c.fail(SceneError::out_of_range(

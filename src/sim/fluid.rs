@@ -45,8 +45,9 @@ use super::grid::NeighbourGrid;
 use super::kernels::Kernels;
 use super::neighbours::NeighbourLists;
 use super::pairs::{self, ForceScales, LANES, Lanes};
-use super::prescribed::{PRESCRIBED_BASE, Prescribed};
+use super::prescribed::Prescribed;
 use super::solid::RigidBody;
+use crate::ids;
 
 /// Constants of one fluid simulation, in pixels and seconds; densities are the scene's ρ₀ in
 /// kg/m³ taken per px³ (see [`Water`]).
@@ -417,7 +418,7 @@ pub struct Fluid {
     pub contact_distance: f32,
     /// Accelerations and drifts by column added to every particle's (the coupling's nudge).
     pub forcing: Option<ColumnForcing>,
-    /// The particles with ids from [`PRESCRIBED_BASE`] on this path instead of their forces
+    /// The particles with ids from [`ids::PRESCRIBED_BASE`] on this path instead of their forces
     /// (the region of interest's band, `sim::region`).
     pub prescribed: Option<Prescribed>,
     /// The particles by cell as the lists were last built (cells h + skin wide).
@@ -770,8 +771,7 @@ impl Fluid {
             path.progress = (path.progress + dt * path.rate).min(1.0);
             let path = &*path;
             let moving = s.position.par_iter_mut().zip(s.velocity.par_iter_mut());
-            moving.zip(&s.id).filter(|(_, id)| **id >= PRESCRIBED_BASE).for_each(|((x, v), id)| {
-                let k = (id - PRESCRIBED_BASE) as usize;
+            moving.zip(&s.id).filter_map(|(xv, &id)| Some((xv, ids::prescribed_index(id)?))).for_each(|((x, v), k)| {
                 (*x, *v) = (path.position(k), path.velocity[k]);
             });
         }

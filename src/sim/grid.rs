@@ -46,44 +46,6 @@ pub fn clear_of(samples: &[[f32; 3]], points: &[[f32; 3]], distance: f32) -> Vec
     (0..points.len()).into_par_iter().with_min_len(4096).filter(|&i| clear(i)).collect()
 }
 
-/// The vertical columns of a point set: square cells of edge `cell` over its horizontal extent,
-/// for per-column look-ups (the highest point of a column, the columns at the border).
-#[derive(Clone, Debug)]
-pub struct Columns {
-    lo: [f32; 2],
-    cell: f32,
-    pub dims: [usize; 2],
-}
-
-impl Columns {
-    pub fn new(points: &[[f32; 3]], cell: f32) -> Self {
-        let (lo, hi) = bounds(points);
-        let dims =
-            if points.is_empty() { [0, 0] } else { [0, 1].map(|a| (((hi[a] - lo[a]) / cell).floor() as usize) + 1) };
-        Self { lo: [lo[0], lo[1]], cell, dims }
-    }
-
-    pub fn len(&self) -> usize {
-        self.dims[0] * self.dims[1]
-    }
-
-    pub fn is_empty(&self) -> bool {
-        self.len() == 0
-    }
-
-    /// The column of `p` (points outside the extent go to the nearest border column).
-    pub fn index(&self, p: [f32; 3]) -> usize {
-        let c = [0, 1].map(|a| (((p[a] - self.lo[a]) / self.cell).floor().max(0.0) as usize).min(self.dims[a] - 1));
-        c[1] * self.dims[0] + c[0]
-    }
-
-    /// Whether column `index` lies within `margin` columns of the extent's border.
-    pub fn near_border(&self, index: usize, margin: usize) -> bool {
-        let (x, y) = (index % self.dims[0], index / self.dims[0]);
-        x < margin || y < margin || x + margin >= self.dims[0] || y + margin >= self.dims[1]
-    }
-}
-
 /// Particles sorted by cell.
 #[derive(Clone, Debug, Default)]
 pub struct NeighbourGrid {

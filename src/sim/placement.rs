@@ -26,7 +26,7 @@ use std::collections::HashSet;
 
 use nalgebra::Vector3;
 
-use super::forcing::ColumnLattice;
+use super::columns::ColumnLattice;
 use super::grid::clear_of;
 use super::solid::RigidBody;
 use crate::artifact::ParticleSet;
@@ -114,7 +114,7 @@ fn lay_back(
             _ => None,
         })
         .collect();
-    let first_id = video.id.iter().max().map_or(0, |m| m + 1);
+    let first_id = crate::ids::after(&video.id);
     for (laid, next_id) in (0..count).zip(first_id..) {
         let lowest = residual
             .iter()

@@ -1,10 +1,6 @@
 //! Particles on a prescribed path instead of their forces (the region of interest's band,
-//! `sim::region`): the fluid moves every particle whose id is [`PRESCRIBED_BASE`] or more
-//! along the path of index id − base.
-
-/// Ids at and above this are prescribed particles (index = id − base); the solids' samples are
-/// logged from 2³¹.
-pub const PRESCRIBED_BASE: u32 = 1 << 30;
+//! `sim::region`): the fluid moves every particle whose id is the band's
+//! ([`crate::ids::prescribed_index`]) along the path of that index.
 
 /// The band's particles on their path over one step of the video: particle k goes from
 /// `from[k]` to `to[k]` as `progress` runs from 0 to 1, with `velocity[k]`.

@@ -46,11 +46,12 @@
 
 use crate::artifact::ParticleSet;
 
+use super::columns::{ByColumn, ColumnLattice};
 use super::fluid::{Fluid, FluidState};
-use super::forcing::ColumnLattice;
 use super::grid::bounds;
-use super::prescribed::{PRESCRIBED_BASE, Prescribed};
+use super::prescribed::Prescribed;
 use super::solid::RigidBody;
+use crate::ids;
 
 /// The region's extent \[px\].
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -137,45 +138,6 @@ impl Region {
     }
 }
 
-/// A volume's particles by column of `lattice`: column c holds `order[start[c]..start[c + 1]]`,
-/// bottom to top (the volume fills each column from the bed up; the sort is stable).
-pub struct ByColumn {
-    pub start: Vec<usize>,
-    pub order: Vec<u32>,
-}
-
-impl ByColumn {
-    pub fn of(lattice: &ColumnLattice, position: &[[f32; 3]]) -> Self {
-        let column: Vec<usize> = position.iter().map(|x| lattice.column(x[0], x[1])).collect();
-        let mut start = vec![0usize; lattice.len() + 1];
-        for &c in &column {
-            start[c + 1] += 1;
-        }
-        for c in 0..lattice.len() {
-            start[c + 1] += start[c];
-        }
-        let mut next = start.clone();
-        let mut order = vec![0u32; position.len()];
-        for (i, &c) in column.iter().enumerate() {
-            order[next[c]] = i as u32;
-            next[c] += 1;
-        }
-        Self { start, order }
-    }
-
-    /// The particles of column `c`, bottom to top.
-    pub fn column(&self, c: usize) -> &[u32] {
-        &self.order[self.start[c]..self.start[c + 1]]
-    }
-
-    /// The top particle's height of every column (−∞ for an empty one).
-    pub fn tops(&self, position: &[[f32; 3]]) -> Vec<f32> {
-        (0..self.start.len() - 1)
-            .map(|c| self.column(c).iter().map(|&i| position[i as usize][2]).fold(f32::NEG_INFINITY, f32::max))
-            .collect()
-    }
-}
-
 /// The band's particles between two volumes by column: layer k of a band column from its
 /// place in `prev` (its place in `next` where `prev`'s column is shorter) to its place in
 /// `next`, over `duration` seconds.
@@ -228,8 +190,7 @@ pub struct RegionRun {
     /// The video's particles as logged: each column stretched to its neighbours' mean top
     /// ([`smoothed_columns`]).
     logged_video: Vec<[f32; 3]>,
-    /// Ids below [`PRESCRIBED_BASE`]: a run adding more than 2³⁰ particles in all would reuse
-    /// them (about 10⁶ frames of a solid crossing fresh water at the demo's size).
+    /// The next new fluid id ([`ids::next_fluid`]).
     next_id: u32,
     /// The particles the solids displaced at the start (see the module doc).
     displaced: usize,
@@ -259,7 +220,7 @@ impl RegionRun {
         let keep: Vec<usize> = (0..st.len())
             .filter(|&i| zones[lattice.column(st.position[i][0], st.position[i][1])] == Zone::Simulated)
             .collect();
-        let next_id = st.id.iter().max().map_or(0, |m| m + 1);
+        let next_id = ids::after(&st.id);
         let mut run = Self {
             region,
             lattice,
@@ -295,7 +256,7 @@ impl RegionRun {
             })
             .collect();
         let mut edge: Vec<Vec<usize>> = vec![Vec::new(); zones.len()];
-        for i in (0..st.len()).filter(|&i| st.id[i] < PRESCRIBED_BASE) {
+        for i in (0..st.len()).filter(|&i| ids::is_fluid(st.id[i])) {
             let x = st.position[i];
             let c = self.lattice.column(x[0], x[1]);
             // A column that enters the region takes the video's particles; what strayed into
@@ -316,7 +277,7 @@ impl RegionRun {
             for &j in self.columns.column(c) {
                 let j = j as usize;
                 dynamic.push((self.next_id, self.video.position[j], self.video.velocity[j]));
-                self.next_id = (self.next_id + 1) % PRESCRIBED_BASE;
+                self.next_id = ids::next_fluid(self.next_id);
                 counts.added += 1;
             }
         }
@@ -381,7 +342,7 @@ impl RegionRun {
                 let Some(&j) = self.columns.column(c).last() else { continue };
                 let [x, y] = self.lattice.axis(c);
                 dynamic.push((self.next_id, [x, y, top + spacing], self.video.velocity[j as usize]));
-                self.next_id = (self.next_id + 1) % PRESCRIBED_BASE;
+                self.next_id = ids::next_fluid(self.next_id);
                 counts.added += 1;
             }
         }
@@ -407,7 +368,7 @@ impl RegionRun {
             position.push(x);
             velocity.push(v);
         }
-        id.extend((0..band.len() as u32).map(|k| PRESCRIBED_BASE + k));
+        id.extend((0..band.len()).map(ids::prescribed));
         position.extend_from_slice(&band.from);
         velocity.extend_from_slice(&band.velocity);
         fluid.state = FluidState::with_ids(id, position, velocity);
@@ -426,7 +387,7 @@ impl RegionRun {
             self.zones[c] == Zone::Simulated || x[2] > tops[c] + 2.0 * self.lattice.spacing
         };
         let simulated: Vec<usize> =
-            (0..state.len()).filter(|&i| state.id[i] < PRESCRIBED_BASE && kept(state.position[i])).collect();
+            (0..state.len()).filter(|&i| ids::is_fluid(state.id[i]) && kept(state.position[i])).collect();
         let video: Vec<usize> = (0..self.zones.len())
             .filter(|&c| self.zones[c] != Zone::Simulated)
             .flat_map(|c| self.columns.column(c).iter().map(|&i| i as usize))

@@ -47,7 +47,7 @@ use crate::log::topics::{
 };
 use crate::recon::volume::{LayerTable, Layering, surface_columns};
 use crate::scene::{CorrectMode, IcpPoints, MergedVelocity, Scene};
-use crate::sim::forcing::ColumnLattice;
+use crate::sim::columns::ColumnLattice;
 use crate::sim::grid::clear_of;
 
 /// The largest condition number written to the statistics: an unconstrained direction (a flat

@@ -84,11 +84,10 @@ impl Outbox {
     }
 }
 
-/// A `vsph.FrameStats` record of named per-frame statistics, for `/<topic>/stats`.
+/// A `vsph.FrameStats` record of named per-frame statistics, for `/<topic>/stats`
+/// ([`crate::log::records::FrameStats`]).
 pub fn stats_record(frame: u32, values: &[(&str, f64)]) -> Artifact {
-    let map: serde_json::Map<String, serde_json::Value> =
-        values.iter().map(|(k, v)| (k.to_string(), serde_json::json!(v))).collect();
-    Artifact::Json(serde_json::json!({ "frame": frame, "stats": map }))
+    crate::log::records::FrameStats::new(frame, values).into()
 }
 
 /// A processing stage. Its name and channels are its entry in `log::topics::PIPELINE`, which

@@ -40,14 +40,15 @@
 
 use super::interface::{Outbox, Result, Stage, StageError, stats_record};
 use crate::artifact::{Artifact, ParticleKind, ParticleSet, RigidTransform};
+use crate::ids;
 use crate::log::topics::{CORRECT_NUDGE, CORRECT_STATE, RECON_VOLUME, SPH_SOLID_PREFIX, SPH_STATE};
 use crate::scene::{Boundary, OnCflViolation, Scene, SphRegion, StepBounds};
+use crate::sim::columns::ColumnLattice;
 use crate::sim::fluid::{Fluid, FluidParams, FluidState, Water};
-use crate::sim::forcing::{ColumnForcing, ColumnLattice};
+use crate::sim::forcing::ColumnForcing;
 use crate::sim::gauge::{SurfaceGauge, horizontal_reach, submerged_fraction};
 use crate::sim::grid::{bounds, clear_of};
 use crate::sim::placement::{Placement, place};
-use crate::sim::prescribed::PRESCRIBED_BASE;
 use crate::sim::region::{Region, RegionRun};
 use crate::sim::solid::RigidBody;
 
@@ -125,7 +126,7 @@ impl SphStage {
         });
         let rows = rows.chain(beyond.iter().map(|&j| {
             let row = (video.velocity[j], video_acc(j), rho0, 0.0, ParticleKind::Video);
-            (PRESCRIBED_BASE + j as u32, region.logged_video()[j], row)
+            (ids::prescribed(j), region.logged_video()[j], row)
         }));
         for (id, x, (v, a, rho, p, kind)) in rows {
             set.id.push(id);
@@ -213,10 +214,10 @@ impl SphStage {
         let vmax = fluid.max_speed();
         let cfl = f64::from(vmax + fluid.params.speed_of_sound) * self.scene.sph.dt / f64::from(fluid.params.kernels.h);
         let mut set = self.water(fluid);
-        // The solids' samples follow, with ids 2³¹ + 2²⁰·body + sample.
+        // The solids' samples follow, with their ids (crate::ids).
         for (bi, body) in fluid.bodies.iter().enumerate() {
             let n = body.offsets.len();
-            set.id.extend((0..n as u32).map(|k| (1 << 31) | ((bi as u32) << 20) | k));
+            set.id.extend((0..n).map(|k| ids::solid_sample(bi, k)));
             set.position.extend(body.points());
             set.velocity.extend(body.point_velocities());
             set.acceleration.as_mut().expect("set").extend(std::iter::repeat_n([0.0; 3], n));

@@ -20,7 +20,8 @@ use nalgebra::Vector3;
 use rayon::prelude::*;
 
 use crate::artifact::TriMesh;
-use crate::sim::grid::{Columns, NeighbourGrid, bounds};
+use crate::sim::columns::ColumnBins;
+use crate::sim::grid::{NeighbourGrid, bounds};
 
 /// A splash particle with fewer other water particles than this within the kernel support is
 /// a droplet.
@@ -54,14 +55,14 @@ impl SurfaceParams {
     }
 }
 
-/// The particles the visible surface needs: in every column of 2R (see [`Columns`]) those
+/// The particles the visible surface needs: in every column of 2R (see [`ColumnBins`]) those
 /// within `depth` of the column's highest fluid particle, all splash particles, and the whole
 /// columns within `border` columns of the edge (the water's side walls). With `depth` at least
 /// the kernel support plus a cell, the colour field near the top — and so the top surface —
 /// is the full set's; underneath, the mesh closes over the band instead of the bed, which no
 /// camera above the water sees.
 pub fn surface_band(positions: &[[f32; 3]], splash: &[bool], spacing: f32, depth: f32, border: usize) -> Vec<usize> {
-    let columns = Columns::new(positions, spacing);
+    let columns = ColumnBins::new(positions, spacing);
     let mut top = vec![f32::MIN; columns.len()];
     for (x, &s) in positions.iter().zip(splash) {
         if !s {

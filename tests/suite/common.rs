@@ -114,3 +114,18 @@ pub fn eq1_scene() -> vsph::scene::Scene {
     scene.solids.push(vsph::pipeline::floating_box((spec.width, spec.height), [30.0, 30.0, 18.0]));
     scene
 }
+
+/// The statistic `name` of each frame of the `/…/stats` channel `topic` (NaN where a record
+/// lacks it).
+pub fn stat(log: &vsph::log::reader::LogReader, topic: &str, name: &str) -> std::collections::BTreeMap<u32, f64> {
+    let kind = vsph::log::topics::kind_of(topic).unwrap();
+    log.read(topic, &kind)
+        .unwrap()
+        .into_iter()
+        .map(|(k, a)| {
+            let stats =
+                vsph::log::records::FrameStats::from_artifact(&a).unwrap_or_else(|| panic!("{topic}: stats expected"));
+            (k, stats.get(name).unwrap_or(f64::NAN))
+        })
+        .collect()
+}

@@ -96,8 +96,8 @@ fn the_corrected_fluid_follows_the_video_surface() {
     // Nearly every simulated particle finds its video partner (ICP did not slide the clouds).
     let kind = vsph::log::topics::kind_of("/correct/state/stats").unwrap();
     for (k, a) in log.read("/correct/state/stats", &kind).unwrap() {
-        let Artifact::Json(j) = a else { panic!("json expected") };
-        let (matched, n) = (j["stats"]["matched"].as_f64().unwrap(), j["stats"]["particles"].as_f64().unwrap());
+        let stats = vsph::log::records::FrameStats::from_artifact(&a).expect("stats");
+        let (matched, n) = (stats.get("matched").unwrap(), stats.get("particles").unwrap());
         assert!(matched >= 0.95 * n, "frame {k}: {matched} of {n} matched");
     }
 }
@@ -147,18 +147,6 @@ fn with_a_floating_box_the_deviation_gathers_around_the_box() {
 }
 
 /// Per-frame statistics `name` of the stats channel `topic`.
-fn stat(log: &LogReader, topic: &str, name: &str) -> BTreeMap<u32, f64> {
-    let kind = vsph::log::topics::kind_of(topic).unwrap();
-    log.read(topic, &kind)
-        .unwrap()
-        .into_iter()
-        .map(|(k, a)| match a {
-            Artifact::Json(j) => (k, j["stats"][name].as_f64().unwrap_or(f64::NAN)),
-            _ => panic!("{topic}: json expected"),
-        })
-        .collect()
-}
-
 /// The eq. 1 waves' scene with a 15×15×9 px box of half the water's density on a 96×64 cut.
 fn box_scene(mode: Option<CorrectMode>) -> Scene {
     let mut scene = common::eq1_scene();
@@ -178,11 +166,13 @@ fn a_nudged_box_rides_as_it_would_uncorrected_and_keeps_its_water() {
     let free = record("box_free", &box_scene(None), 96, 64, frames);
     let nudged = record("box_nudged", &box_scene(Some(CorrectMode::Nudge)), 96, 64, frames);
     let topic = "/sph/solid/box/stats";
-    let (z_free, z) = (stat(&free, topic, "z_px"), stat(&nudged, topic, "z_px"));
-    let (force, near) = (stat(&nudged, topic, "fluid_fz_over_weight"), stat(&nudged, topic, "water_nearby"));
-    let near_free = stat(&free, topic, "water_nearby");
-    let (sub, prediction) = (stat(&nudged, topic, "submerged_fraction"), "/correct/prediction/stats");
-    let (ratio, particles) = (stat(&nudged, prediction, "volume_ratio"), stat(&nudged, prediction, "fluid_particles"));
+    let (z_free, z) = (common::stat(&free, topic, "z_px"), common::stat(&nudged, topic, "z_px"));
+    let (force, near) =
+        (common::stat(&nudged, topic, "fluid_fz_over_weight"), common::stat(&nudged, topic, "water_nearby"));
+    let near_free = common::stat(&free, topic, "water_nearby");
+    let (sub, prediction) = (common::stat(&nudged, topic, "submerged_fraction"), "/correct/prediction/stats");
+    let (ratio, particles) =
+        (common::stat(&nudged, prediction, "volume_ratio"), common::stat(&nudged, prediction, "fluid_particles"));
     eprintln!("frame  z free  z nudged  submerged  fluid force/weight  water within 4h (free)  V_sim/V_video");
     let mut deviation = Vec::new();
     for k in 1..frames {
@@ -219,9 +209,9 @@ fn nudged_waves_keep_their_volume_and_throw_no_spray() {
     let frames = 25;
     let log = record("waves_nudged", &scene, 72, 48, frames);
     let topic = "/correct/prediction/stats";
-    let (rms, mean) = (stat(&log, topic, "prediction_rms_px"), stat(&log, topic, "prediction_mean_px"));
-    let (still, ratio) = (stat(&log, topic, "still_rms_px"), stat(&log, topic, "volume_ratio"));
-    let (spray, count) = (stat(&log, topic, "spray"), stat(&log, topic, "fluid_particles"));
+    let (rms, mean) = (common::stat(&log, topic, "prediction_rms_px"), common::stat(&log, topic, "prediction_mean_px"));
+    let (still, ratio) = (common::stat(&log, topic, "still_rms_px"), common::stat(&log, topic, "volume_ratio"));
+    let (spray, count) = (common::stat(&log, topic, "spray"), common::stat(&log, topic, "fluid_particles"));
     eprintln!("frame  prediction RMS [px]  signed mean [px]  no motion RMS [px]  V_sim/V_video  spray");
     for k in 1..frames {
         eprintln!(
@@ -270,9 +260,11 @@ fn both_modes_predict_the_video_better_than_no_motion() {
         scene.correct.mode = mode;
         let log = record(&format!("predict_{mode:?}"), &scene, 176, 144, frames);
         let topic = "/correct/prediction/stats";
-        let (rms, mean) = (stat(&log, topic, "prediction_rms_px"), stat(&log, topic, "prediction_mean_px"));
-        let (still, handoff) = (stat(&log, topic, "still_rms_px"), stat(&log, topic, "handoff_rms_px"));
-        let (gain, correlation) = (stat(&log, topic, "change_gain"), stat(&log, topic, "change_correlation"));
+        let (rms, mean) =
+            (common::stat(&log, topic, "prediction_rms_px"), common::stat(&log, topic, "prediction_mean_px"));
+        let (still, handoff) = (common::stat(&log, topic, "still_rms_px"), common::stat(&log, topic, "handoff_rms_px"));
+        let (gain, correlation) =
+            (common::stat(&log, topic, "change_gain"), common::stat(&log, topic, "change_correlation"));
         eprintln!(
             "{mode:?}: frame  prediction RMS  signed mean  no motion RMS  ratio  hand-off RMS  change gain  correlation [px]"
         );
@@ -316,8 +308,8 @@ fn a_sphere_in_still_water_floats_by_its_density() {
     let frames = 20;
     let log = record_clip("still_sphere", &scene, spec, 64, 64, frames);
     let topic = "/sph/solid/ball/stats";
-    let (z, sub) = (stat(&log, topic, "z_px"), stat(&log, topic, "submerged_fraction"));
-    let speed = stat(&log, "/sph/state/stats", "max_speed");
+    let (z, sub) = (common::stat(&log, topic, "z_px"), common::stat(&log, topic, "submerged_fraction"));
+    let speed = common::stat(&log, "/sph/state/stats", "max_speed");
     for k in 0..frames {
         eprintln!(
             "frame {k:>2}: centre z {:+.2} px, submerged {:.3}, water's largest speed {:.1} px/s",
@@ -350,15 +342,16 @@ fn a_box_under_the_default_scene_leaves_the_video_level_away_from_it() {
     let frames = 14;
     let log = record_clip("default_box", &scene, spec, 160, 128, frames);
     let start = "/sph/state/stats";
-    let (cleared, displaced) = (stat(&log, start, "solids_cleared")[&0], stat(&log, start, "solids_displaced")[&0]);
-    let restored = stat(&log, start, "clearance_restored")[&0];
+    let (cleared, displaced) =
+        (common::stat(&log, start, "solids_cleared")[&0], common::stat(&log, start, "solids_displaced")[&0]);
+    let restored = common::stat(&log, start, "clearance_restored")[&0];
     eprintln!("the box cleared {cleared} particles, displaced {displaced}; {restored} laid back beside it");
     assert!(
         restored > 0.0 && restored == cleared - displaced,
         "{cleared} cleared, {displaced} displaced, {restored} laid back"
     );
     let topic = "/correct/prediction/stats";
-    let (mean, ratio) = (stat(&log, topic, "prediction_mean_px"), stat(&log, topic, "volume_ratio"));
+    let (mean, ratio) = (common::stat(&log, topic, "prediction_mean_px"), common::stat(&log, topic, "volume_ratio"));
     for k in 1..frames {
         eprintln!("frame {k:>2}: signed mean {:+.3} px, V_sim/V_video {:.4}", mean[&k], ratio[&k]);
     }

@@ -131,7 +131,6 @@ fn one_wave_train_shows_in_the_anisotropy() {
 /// the sfs stage (which takes the recorded light) reproduces the heights to the byte.
 #[test]
 fn a_recording_estimates_the_light_once_and_records_it_in_the_scene() {
-    use vsph::artifact::Artifact;
     use vsph::log::reader::LogReader;
     use vsph::pipeline::{self, Input, Output, ReplayMode};
     use vsph::scene::{Light, LightName};
@@ -149,9 +148,9 @@ fn a_recording_estimates_the_light_once_and_records_it_in_the_scene() {
     let topic = vsph::log::topics::RECON_LIGHT;
     let light = log.read(topic, &vsph::log::topics::kind_of(topic).unwrap()).unwrap();
     assert_eq!(light.len(), 1);
-    let Artifact::Json(j) = &light[0].1 else { panic!("json expected") };
-    assert_eq!(j["stats"]["tilt_deg"].as_f64(), Some(tilt_deg));
-    assert!(j["stats"]["slant_sd_deg"].as_f64().is_some_and(|s| s > 0.0 && s < 2.0), "{j}");
+    let stats = vsph::log::records::FrameStats::from_artifact(&light[0].1).expect("stats");
+    assert_eq!(stats.get("tilt_deg"), Some(tilt_deg));
+    assert!(stats.get("slant_sd_deg").is_some_and(|s| s > 0.0 && s < 2.0), "{stats:?}");
     let again = Output { path: dir.join("replay.mcap"), ..Default::default() };
     pipeline::replay(&out.path, ReplayMode::From("sfs"), Some(&scene), &again).unwrap();
     let height = |path: &std::path::Path| {

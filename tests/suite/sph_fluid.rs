@@ -220,8 +220,8 @@ fn still_water_neither_sinks_nor_stirs() {
 fn a_standing_wave_keeps_airys_period() {
     use vsph::recon::volume::{ColumnTop, Layering, fill};
     use vsph::scene::Scene;
+    use vsph::sim::columns::ColumnLattice;
     use vsph::sim::compression::Compression;
-    use vsph::sim::forcing::ColumnLattice;
     let (nx, ny, s, depth, height) = (40usize, 16usize, 3.0f64, 60.0f64, 6.0f64);
     let scene = Scene::default();
     let water = vsph::stages::sph::water(&scene.sph);

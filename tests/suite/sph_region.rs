@@ -34,18 +34,6 @@ fn particles(log: &LogReader, topic: &str) -> BTreeMap<u32, ParticleSet> {
         .collect()
 }
 
-fn stat(log: &LogReader, topic: &str, name: &str) -> BTreeMap<u32, f64> {
-    let kind = vsph::log::topics::kind_of(topic).unwrap();
-    let messages = log.read(topic, &kind).unwrap();
-    messages
-        .into_iter()
-        .map(|(k, a)| match a {
-            Artifact::Json(j) => (k, j["stats"][name].as_f64().unwrap_or(f64::NAN)),
-            _ => panic!("{topic}: json expected"),
-        })
-        .collect()
-}
-
 /// The eq. 1 waves' scene with a 15×15×9 px box of half the water's density on a 160×112 cut (the
 /// default margin, 6h = 36 px, then leaves a third of the columns to the video).
 fn box_scene(region: SphRegion) -> Scene {
@@ -63,10 +51,11 @@ fn the_box_keeps_its_path_and_its_water_with_only_the_region_simulated() {
     let full = record("region_full", &box_scene(SphRegion::All), 160, 112, frames);
     let roi = record("region_solids", &box_scene(SphRegion::Solids), 160, 112, frames);
     let (solid, state) = ("/sph/solid/box/stats", "/sph/state/stats");
-    let axes = ["x_px", "y_px", "z_px"].map(|k| (stat(&full, solid, k), stat(&roi, solid, k)));
-    let (level_full, level) = (stat(&full, solid, "water_level_px"), stat(&roi, solid, "water_level_px"));
-    let video = stat(&roi, solid, "video_level_px");
-    let (simulated, total) = (stat(&roi, state, "region_simulated"), stat(&full, state, "particles"));
+    let axes = ["x_px", "y_px", "z_px"].map(|k| (common::stat(&full, solid, k), common::stat(&roi, solid, k)));
+    let (level_full, level) =
+        (common::stat(&full, solid, "water_level_px"), common::stat(&roi, solid, "water_level_px"));
+    let video = common::stat(&roi, solid, "video_level_px");
+    let (simulated, total) = (common::stat(&roi, state, "region_simulated"), common::stat(&full, state, "particles"));
     let (mut worst, mut worst_level, mut off_video, mut off_video_full) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
     eprintln!("frame  |Δx| |Δy| |Δz| px  level full/region/video px  simulated/all");
     for k in 1..frames {
@@ -182,5 +171,5 @@ fn with_no_solids_the_region_is_empty_and_the_state_is_the_video() {
         };
         assert_eq!(horizontal(&s.position), horizontal(&volumes[k].position), "frame {k}");
     }
-    assert_eq!(stat(&log, "/sph/state/stats", "region_simulated")[&2], 0.0);
+    assert_eq!(common::stat(&log, "/sph/state/stats", "region_simulated")[&2], 0.0);
 }
