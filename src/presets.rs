@@ -62,13 +62,13 @@ pub fn built_in() -> Vec<Measured> {
 /// A sweep's CSV that cannot serve as the front.
 #[derive(Debug, thiserror::Error)]
 pub enum FrontError {
-    #[error("cannot read --front {}", path.display())]
+    #[error("cannot read the sweep's CSV {}", path.display())]
     Read {
         path: std::path::PathBuf,
         #[source]
         source: std::io::Error,
     },
-    #[error("--front {}: {what}", path.display())]
+    #[error("the sweep's CSV {}: {what}", path.display())]
     Malformed { path: std::path::PathBuf, what: String },
 }
 

@@ -6,7 +6,7 @@ use std::fmt;
 use std::time::Instant;
 
 use crate::artifact::Artifact;
-use crate::log::topics::{self, VIDEO_FRAME};
+use crate::log::topics::{StageId, VIDEO_FRAME};
 use crate::scene::Scene;
 use crate::stages::{self as stage, Outbox, Stage};
 use crate::synth::{Preset, SynthSpec};
@@ -23,7 +23,7 @@ fn read_npy(path: &std::path::Path) -> Result<Vec<f64>, npy::NpyError> {
 /// The median time of one stage per input frame.
 #[derive(Clone, Debug)]
 pub struct StageTime {
-    pub stage: &'static str,
+    pub stage: StageId,
     pub ms_per_frame: f64,
 }
 
@@ -56,9 +56,12 @@ pub fn reconstruction(scene: &Scene, width: u32, height: u32, frames: u32) -> an
     let mut scene = scene.clone();
     scene.sfs.light = crate::synth::scene_light(&spec);
     let scene = &scene;
-    let names = ["sfs", "clean", "remap", "velocity", "volume"];
-    let mut stages: Vec<Box<dyn Stage>> = names.iter().map(|n| stage::build(n, scene)).collect::<Result<_, _>>()?;
-    let declared: Vec<_> = names.iter().map(|n| topics::stage_channels(n).expect("a pipeline stage")).collect();
+    let names = [StageId::Sfs, StageId::Clean, StageId::Remap, StageId::Velocity, StageId::Volume];
+    let mut stages: Vec<Box<dyn Stage>> = names
+        .iter()
+        .map(|&n| Ok(stage::build(n, scene)?.expect("a processing stage")))
+        .collect::<anyhow::Result<_>>()?;
+    let declared: Vec<_> = names.iter().map(|n| n.channels()).collect();
     let mut frame_ms = vec![Vec::new(); stages.len()];
     let mut volume_particles = 0;
     for k in 0..spec.frames {

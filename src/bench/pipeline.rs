@@ -14,7 +14,7 @@ use anyhow::{Context, Result};
 use crate::log::codec::ChannelKind;
 use crate::log::reader::LogReader;
 use crate::log::records::{FrameStats, Timing};
-use crate::log::topics::{self, RUN_TIMING, SPH_STATE};
+use crate::log::topics::{self, RUN_TIMING, SPH_STATE, StageId};
 use crate::pipeline::{self, Input, Output};
 use crate::scene::Scene;
 use crate::synth::{Preset, SynthSpec};
@@ -122,7 +122,7 @@ pub fn read_report(path: &Path, timed: std::ops::Range<u32>) -> Result<PipelineR
             None => stages.push((t.stage, vec![row])),
         }
     }
-    let rank = |stage: &str| topics::PIPELINE.iter().position(|s| s.stage == stage).map_or(0, |k| k + 1);
+    let rank = |stage: &str| stage.parse::<StageId>().map_or(0, |s| s as usize + 1);
     stages.sort_by_key(|s| rank(&s.0));
     let timed = |rows: &[FrameTime]| rows.iter().filter(|r| timed.contains(&r.0)).copied().collect::<Vec<_>>();
     let mut per_frame_total = std::collections::BTreeMap::<u32, f64>::new();

@@ -6,8 +6,8 @@ use std::path::{Path, PathBuf};
 use anyhow::Result;
 use clap::Args;
 
-use vsph::log::keep::Keep;
 use vsph::log::mirror::MirrorTarget;
+use vsph::log::retention::{Retention, RetentionError};
 use vsph::pipeline::Output;
 use vsph::scene::Scene;
 
@@ -61,7 +61,10 @@ impl MirrorArgs {
         let mut chosen = targets.into_iter().flatten();
         let mirror = chosen.next();
         anyhow::ensure!(chosen.next().is_none(), "choose one of --rerun, --rerun-connect, --rerun-spawn");
-        let keep = Keep::new(&self.drop, self.heavy_every)?;
+        let keep = Retention::new(&self.drop, self.heavy_every).map_err(|e| match e {
+            RetentionError::ZeroEvery => anyhow::anyhow!("--heavy-every 0: {e}"),
+            _ => anyhow::anyhow!("--drop {e}"),
+        })?;
         Ok(Output { path, mirror, timing: self.timing, progress: true, keep })
     }
 }

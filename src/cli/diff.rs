@@ -6,6 +6,7 @@ use std::process::ExitCode;
 
 use anyhow::Result;
 use clap::Args;
+use vsph::log::error::LogError;
 
 #[derive(Args)]
 pub struct DiffArgs {
@@ -23,7 +24,11 @@ pub struct DiffArgs {
 }
 
 pub fn run(a: DiffArgs) -> Result<ExitCode> {
-    let report = vsph::log::diff::diff(&a.a, &a.b, a.channels.as_deref(), a.tol, a.include_timing)?;
+    let report =
+        vsph::log::diff::diff(&a.a, &a.b, a.channels.as_deref(), a.tol, a.include_timing).map_err(|e| match e {
+            LogError::Tolerance(_) => anyhow::Error::new(e).context("--tol"),
+            e => e.into(),
+        })?;
     // Nothing compared is no evidence of equality: a golden check with a mistyped pattern fails.
     anyhow::ensure!(
         !report.channels.is_empty(),

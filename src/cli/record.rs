@@ -4,10 +4,11 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use clap::Args;
 
 use super::common::{MirrorArgs, parse_finite, report_animation};
+use vsph::log::topics::StageId;
 use vsph::pipeline::{self, Input};
 use vsph::scene::Scene;
 
@@ -97,7 +98,8 @@ pub fn run(a: RecordArgs) -> Result<ExitCode> {
     if renders {
         vsph::outputs::check_folder(&frames_dir, vsph::outputs::kind::FRAMES)?;
     }
-    let s = pipeline::record(&input, &scene, a.until.as_deref(), &out)?;
+    let until = a.until.as_deref().map(str::parse::<StageId>).transpose()?;
+    let s = pipeline::record(&input, &scene, until, &out)?;
     eprintln!("recorded {} frames ({}) to {}", s.frames, s.stages.join(" → "), s.path.display());
     // The animation: PNG frames (and the MP4) next to the recording.
     if s.stages.iter().any(|st| st == "render") {
@@ -122,7 +124,7 @@ fn budget_preset(budget: f64, a: &RecordArgs) -> Result<String> {
         }
     };
     let measured = match &a.front {
-        Some(csv) => vsph::presets::from_front(csv)?,
+        Some(csv) => vsph::presets::from_front(csv).context("--front")?,
         None => vsph::presets::built_in(),
     };
     let pick = vsph::presets::pick(budget, size, &measured);

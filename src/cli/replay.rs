@@ -33,8 +33,8 @@ pub struct ReplayArgs {
 pub fn run(a: ReplayArgs) -> Result<ExitCode> {
     let scene = a.scene.as_deref().map(Scene::from_file).transpose()?;
     let mode = match (&a.from, &a.only) {
-        (Some(f), _) => ReplayMode::From(f),
-        (None, Some(o)) => ReplayMode::Only(o),
+        (Some(f), _) => ReplayMode::From(f.parse()?),
+        (None, Some(o)) => ReplayMode::Only(o.parse()?),
         (None, None) => unreachable!("clap requires --from or --only"),
     };
     let default =

@@ -95,7 +95,7 @@ pub enum LogError {
     Missing { path: PathBuf, what: String, stage: &'static str },
     #[error("{} has no statistics channel starting with `{prefix}`", path.display())]
     NoStatistics { path: PathBuf, prefix: String },
-    #[error("--tol {0}: must be a number >= 0")]
+    #[error("a diff's tolerance {0}: must be a number >= 0")]
     Tolerance(f64),
     /// A file written from a recording (an exported mesh or frame).
     #[error("cannot write {}", path.display())]

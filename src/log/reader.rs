@@ -279,7 +279,7 @@ impl LogReader {
         }
     }
 
-    /// The channels the recording left out at some frames ([`super::keep::Keep`]), from its
+    /// The channels the recording left out at some frames ([`super::retention::Retention`]), from its
     /// status record (`partial`, comma-separated); none for a recording that holds everything.
     pub fn partial_channels(&self) -> Result<Vec<String>> {
         let status = self.status()?.unwrap_or_default();

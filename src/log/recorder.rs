@@ -261,7 +261,7 @@ impl Recorder {
     }
 
     /// Notes that a message on `topic` was left out of the file (listed in the status record as
-    /// `partial`, for replay: [`super::keep::Keep`]).
+    /// `partial`, for replay: [`super::retention::Retention`]).
     pub fn leave_out(&mut self, topic: &str) {
         if !self.left_out.contains(topic) {
             self.left_out.insert(topic.to_string());

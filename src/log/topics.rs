@@ -102,10 +102,82 @@ const fn per_solid(prefix: &'static str, suffix: &'static str, kind: ChannelKind
     Channel { topic: Topic::PerSolid { prefix, suffix }, kind, cadence: Cadence::PerFrame }
 }
 
+/// A stage of the pipeline, in pipeline order (the order of [`PIPELINE`]). Its name is how
+/// recordings, the command line and the timings name it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum StageId {
+    Frames,
+    Sfs,
+    Clean,
+    Remap,
+    Velocity,
+    Volume,
+    Sph,
+    Correct,
+    Mesh,
+    Render,
+}
+
+impl StageId {
+    /// Every stage, in pipeline order.
+    pub const ALL: [StageId; 10] = [
+        StageId::Frames,
+        StageId::Sfs,
+        StageId::Clean,
+        StageId::Remap,
+        StageId::Velocity,
+        StageId::Volume,
+        StageId::Sph,
+        StageId::Correct,
+        StageId::Mesh,
+        StageId::Render,
+    ];
+
+    /// The stage's name.
+    pub const fn name(self) -> &'static str {
+        match self {
+            StageId::Frames => "frames",
+            StageId::Sfs => "sfs",
+            StageId::Clean => "clean",
+            StageId::Remap => "remap",
+            StageId::Velocity => "velocity",
+            StageId::Volume => "volume",
+            StageId::Sph => "sph",
+            StageId::Correct => "correct",
+            StageId::Mesh => "mesh",
+            StageId::Render => "render",
+        }
+    }
+
+    /// The stage's channels ([`PIPELINE`]).
+    pub fn channels(self) -> &'static StageChannels {
+        &PIPELINE[self as usize]
+    }
+}
+
+impl std::fmt::Display for StageId {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.pad(self.name())
+    }
+}
+
+/// A name that is no stage's.
+#[derive(Debug, thiserror::Error, PartialEq, Eq)]
+#[error("unknown stage `{0}` (stages: frames, sfs, clean, remap, velocity, volume, sph, correct, mesh, render)")]
+pub struct UnknownStage(pub String);
+
+impl std::str::FromStr for StageId {
+    type Err = UnknownStage;
+
+    fn from_str(name: &str) -> Result<Self, UnknownStage> {
+        StageId::ALL.into_iter().find(|s| s.name() == name).ok_or_else(|| UnknownStage(name.to_string()))
+    }
+}
+
 /// A stage's channels: the topics it consumes and the channels it writes.
 #[derive(Clone, Copy, Debug)]
 pub struct StageChannels {
-    pub stage: &'static str,
+    pub stage: StageId,
     pub inputs: &'static [Topic],
     pub outputs: &'static [Channel],
 }
@@ -130,7 +202,7 @@ const MESH_SOLID: Topic = Topic::PerSolid { prefix: MESH_SOLID_PREFIX, suffix: "
 /// `diff`, the recorder and README's channel table read the outputs.
 pub const PIPELINE: [StageChannels; 10] = [
     StageChannels {
-        stage: "frames",
+        stage: StageId::Frames,
         inputs: &[],
         outputs: &[
             per_frame(VIDEO_FRAME, ChannelKind::Image),
@@ -139,7 +211,7 @@ pub const PIPELINE: [StageChannels; 10] = [
         ],
     },
     StageChannels {
-        stage: "sfs",
+        stage: StageId::Sfs,
         inputs: &[Topic::Exact(VIDEO_FRAME)],
         outputs: &[
             per_frame(RECON_MASK, ChannelKind::Field),
@@ -148,27 +220,27 @@ pub const PIPELINE: [StageChannels; 10] = [
         ],
     },
     StageChannels {
-        stage: "clean",
+        stage: StageId::Clean,
         inputs: &[Topic::Exact(RECON_HEIGHT_RAW)],
         outputs: &[per_frame(RECON_HEIGHT, ChannelKind::Field), stats("/recon/height/stats")],
     },
     StageChannels {
-        stage: "remap",
+        stage: StageId::Remap,
         inputs: &[Topic::Exact(VIDEO_FRAME), Topic::Exact(RECON_HEIGHT)],
         outputs: &[per_frame(RECON_REMAP, ChannelKind::Image), stats("/recon/remap/stats")],
     },
     StageChannels {
-        stage: "velocity",
+        stage: StageId::Velocity,
         inputs: &[Topic::Exact(RECON_HEIGHT)],
         outputs: &[per_frame(RECON_VELOCITY, ChannelKind::Field), stats("/recon/velocity/stats")],
     },
     StageChannels {
-        stage: "volume",
+        stage: StageId::Volume,
         inputs: &[Topic::Exact(RECON_HEIGHT), Topic::Exact(RECON_VELOCITY)],
         outputs: &[per_frame(RECON_VOLUME, ChannelKind::Particles), stats("/recon/volume/stats")],
     },
     StageChannels {
-        stage: "sph",
+        stage: StageId::Sph,
         inputs: &[Topic::Exact(RECON_VOLUME), Topic::Exact(CORRECT_STATE), Topic::Exact(CORRECT_NUDGE)],
         outputs: &[
             per_frame(SPH_STATE, ChannelKind::Particles),
@@ -178,7 +250,7 @@ pub const PIPELINE: [StageChannels; 10] = [
         ],
     },
     StageChannels {
-        stage: "correct",
+        stage: StageId::Correct,
         inputs: &[Topic::Exact(RECON_VOLUME), Topic::Exact(SPH_STATE), Topic::Exact(RECON_HEIGHT)],
         outputs: &[
             per_frame(CORRECT_ICP, ChannelKind::Transform),
@@ -191,7 +263,7 @@ pub const PIPELINE: [StageChannels; 10] = [
         ],
     },
     StageChannels {
-        stage: "mesh",
+        stage: StageId::Mesh,
         inputs: &[Topic::Exact(SPH_STATE), Topic::Exact(CORRECT_STATE), SPH_SOLID],
         outputs: &[
             per_frame(MESH_FLUID, ChannelKind::Mesh),
@@ -200,7 +272,7 @@ pub const PIPELINE: [StageChannels; 10] = [
         ],
     },
     StageChannels {
-        stage: "render",
+        stage: StageId::Render,
         inputs: &[Topic::Exact(RUN_INFO), Topic::Exact(VIDEO_FRAME), Topic::Exact(MESH_FLUID), MESH_SOLID],
         outputs: &[per_frame(RENDER_FRAME, ChannelKind::Image)],
     },
@@ -214,11 +286,6 @@ pub const RUNNER: [Channel; 3] = [
     Channel { topic: Topic::Exact(RECON_LIGHT), kind: ChannelKind::Json(FRAME_STATS_SCHEMA), cadence: Cadence::Once },
 ];
 
-/// The channels of the stage `name` ([`PIPELINE`]).
-pub fn stage_channels(name: &str) -> Option<&'static StageChannels> {
-    PIPELINE.iter().find(|s| s.stage == name)
-}
-
 /// The declared channel `topic` is ([`PIPELINE`], [`RUNNER`]); `None` for a topic vsph does not
 /// write.
 pub fn channel_of(topic: &str) -> Option<&'static Channel> {
@@ -226,7 +293,7 @@ pub fn channel_of(topic: &str) -> Option<&'static Channel> {
 }
 
 /// The declared channel `topic` is, and the stage that writes it (`None`: the runner).
-fn declared(topic: &str) -> Option<(Option<&'static str>, &'static Channel)> {
+fn declared(topic: &str) -> Option<(Option<StageId>, &'static Channel)> {
     PIPELINE
         .iter()
         .find_map(|s| s.output(topic).map(|c| (Some(s.stage), c)))
@@ -240,7 +307,7 @@ pub fn kind_of(topic: &str) -> Option<ChannelKind> {
 }
 
 /// The stage that writes `topic`; `None` for the runner's own channels and unknown topics.
-pub fn producer(topic: &str) -> Option<&'static str> {
+pub fn producer(topic: &str) -> Option<StageId> {
     declared(topic).and_then(|(s, _)| s)
 }
 
@@ -273,14 +340,25 @@ pub fn markdown_table() -> String {
 mod tests {
     use super::*;
 
+    /// Each stage's entry stands at its place in [`PIPELINE`], and each name reads back.
+    #[test]
+    fn stages_are_their_pipeline_entries_and_names() {
+        for (i, s) in StageId::ALL.into_iter().enumerate() {
+            assert_eq!((s as usize, PIPELINE[i].stage, s.channels().stage), (i, s, s));
+            assert_eq!(s.name().parse::<StageId>(), Ok(s));
+            assert!(UnknownStage("x".into()).to_string().contains(s.name()));
+        }
+        assert_eq!("sfs ".parse::<StageId>(), Err(UnknownStage("sfs ".into())));
+    }
+
     #[test]
     fn topics_resolve_to_their_declared_channel_and_stage() {
         assert_eq!(kind_of(SPH_STATE), Some(ChannelKind::Particles));
         assert_eq!(kind_of("/sph/solid/box"), Some(ChannelKind::Transform));
         assert_eq!(kind_of("/sph/solid/box/stats"), Some(ChannelKind::Json(FRAME_STATS_SCHEMA)));
         assert_eq!(kind_of("/mesh/solid/box"), Some(ChannelKind::Mesh));
-        assert_eq!(producer("/correct/prediction/stats"), Some("correct"));
-        assert_eq!(producer(TRUTH_HEIGHT), Some("frames"));
+        assert_eq!(producer("/correct/prediction/stats"), Some(StageId::Correct));
+        assert_eq!(producer(TRUTH_HEIGHT), Some(StageId::Frames));
         assert_eq!(producer(RUN_INFO), None);
         assert_eq!(kind_of(RUN_TIMING), Some(ChannelKind::Json(TIMING_SCHEMA)));
         // Undeclared: no stats for the rendered frames, no unnamed or nested solid.

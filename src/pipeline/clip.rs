@@ -23,7 +23,13 @@ pub fn write(spec: &SynthSpec, out: &Path) -> Result<u32> {
         scene.sfs.light = scene_light(spec);
         scene.sfs.view_azimuth_deg = camera_view(spec);
         let output = Output { path: out.to_path_buf(), progress: true, ..Output::default() };
-        return Ok(super::record(&Input::Synth(spec.clone()), &scene, Some("frames"), &output)?.frames);
+        return Ok(super::record(
+            &Input::Synth(spec.clone()),
+            &scene,
+            Some(crate::log::topics::StageId::Frames),
+            &output,
+        )?
+        .frames);
     }
     crate::outputs::own_folder(out, crate::outputs::kind::CLIP, |name| {
         crate::outputs::numbered(name, "frame_", ".png")

@@ -22,9 +22,9 @@ use std::path::PathBuf;
 
 use anyhow::{Result, bail};
 
-use crate::log::keep::Keep;
 use crate::log::mirror::{Mirror, MirrorTarget};
 use crate::log::recorder::{Recorder, partial_path};
+use crate::log::retention::Retention;
 use crate::synth::SynthSpec;
 
 /// Where the frames come from.
@@ -48,8 +48,8 @@ pub struct Output {
     pub timing: bool,
     /// Show a progress bar (only drawn on a terminal).
     pub progress: bool,
-    /// The channels and frames written ([`Keep`]; default: all).
-    pub keep: Keep,
+    /// The channels and frames written ([`Retention`]; default: all).
+    pub keep: Retention,
 }
 
 /// What a run wrote.
@@ -116,9 +116,9 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("vsph-undeclared-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let rec = Recorder::create(&dir.join("run.mcap"), 25.0, None).unwrap();
-        let sfs = topics::stage_channels("sfs").unwrap();
+        let sfs = topics::StageId::Sfs.channels();
         let stages: Vec<(_, Box<dyn Stage>)> = vec![(sfs, Box::new(Stray))];
-        let mut runner = Runner { rec, keep: Keep::default(), stages, frame: 0, round_times: Vec::new() };
+        let mut runner = Runner { rec, keep: Retention::default(), stages, frame: 0, round_times: Vec::new() };
         let image = Artifact::Image(RgbImage { width: 1, height: 1, data: vec![0; 3] });
         let err = runner.round(|r| r.publish(None, VIDEO_FRAME, 0, &image).map(|()| true)).unwrap_err();
         let message = format!("{err:#}");

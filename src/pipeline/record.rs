@@ -9,7 +9,7 @@ use super::runner::{Runner, build_stages, stages_until};
 use super::{Input, Output, RunSummary, check_output, demo_spec, interrupt, open_recorder};
 use crate::artifact::Artifact;
 use crate::log::reader::RunInfo;
-use crate::log::topics::{RECON_LIGHT, RUN_INFO, VIDEO_FRAME};
+use crate::log::topics::{RECON_LIGHT, RUN_INFO, StageId, VIDEO_FRAME};
 use crate::progress::Progress;
 use crate::recon::light::{self, LightEstimate};
 use crate::scene::{Light, Scene};
@@ -86,7 +86,7 @@ impl ReadAhead {
 }
 
 /// `vsph record`: frames from `input` through the stages up to `until`, into `out`.
-pub fn record(input: &Input, scene: &Scene, until: Option<&str>, out: &Output) -> Result<RunSummary> {
+pub fn record(input: &Input, scene: &Scene, until: Option<StageId>, out: &Output) -> Result<RunSummary> {
     if let Input::Path { path, .. } = input {
         check_output(out, &[("--input", path)], &[])?;
     }
@@ -132,10 +132,11 @@ pub fn record(input: &Input, scene: &Scene, until: Option<&str>, out: &Output) -
         }
     };
     let fps = scene.video.fps;
-    let names = stages_until(until, &scene)?;
+    let names = stages_until(until, &scene);
     let stages = build_stages(&names, &scene)?;
     let rec = open_recorder(out, fps)?;
-    log::info!("recording {label} at {fps} fps through {} into {}", names.join(", "), out.path.display());
+    let listed = names.iter().map(|s| s.name()).collect::<Vec<_>>().join(", ");
+    log::info!("recording {label} at {fps} fps through {listed} into {}", out.path.display());
     let mut runner = Runner { rec, keep: out.keep.clone(), stages, frame: 0, round_times: Vec::new() };
     let progress = Progress::new(out.progress, None, "recording");
     let mut info = RunInfo {
@@ -162,7 +163,7 @@ pub fn record(input: &Input, scene: &Scene, until: Option<&str>, out: &Output) -
                     r.publish(None, RECON_LIGHT, 0, &stage::stats_record(0, &estimate.values()))?;
                 }
             }
-            r.time("frames", start);
+            r.time(StageId::Frames.name(), start);
             for (topic, artifact) in &frame.truth {
                 r.publish(None, topic, k, artifact)?;
             }

@@ -9,26 +9,25 @@ use super::{Output, RunSummary, check_output, open_recorder};
 use crate::artifact::Artifact;
 use crate::log::codec::ChannelKind;
 use crate::log::reader::LogReader;
-use crate::log::topics::{self, RUN_INFO, StageChannels, VIDEO_FRAME};
+use crate::log::topics::{self, RUN_INFO, StageChannels, StageId, VIDEO_FRAME};
 use crate::progress::Progress;
 use crate::scene::Scene;
-use crate::stages as stage;
-use crate::stages::{STAGES, Stage};
+use crate::stages::Stage;
 
 /// Refuses a replay scene that changes a table read first by a stage the replay copies instead
 /// of re-running (a solid added to a replay from mesh once wrote a file whose meshes name a
 /// solid its simulation never had): the copied channels would not be the ones that scene makes.
-fn check_replay_scene(recorded: &Scene, scene: &Scene, rerun: &[&str]) -> Result<()> {
+fn check_replay_scene(recorded: &Scene, scene: &Scene, rerun: &[StageId]) -> Result<()> {
     let table = |s: &Scene| -> toml::Table { s.to_toml().parse().expect("a scene's TOML parses") };
     let (a, b) = (table(recorded), table(scene));
     let keys: std::collections::BTreeSet<&String> = a.keys().chain(b.keys()).collect();
     for key in keys.into_iter().filter(|k| a.get(*k) != b.get(*k)) {
         let reader = match key.as_str() {
-            "video" => "frames",
-            "solid" => "sph",
+            "video" => StageId::Frames,
+            "solid" => StageId::Sph,
             // A preset is only the keys it sets, which are compared one by one.
             "preset" => continue,
-            other => other,
+            other => other.parse().with_context(|| format!("the scene's table [{other}]"))?,
         };
         if !rerun.contains(&reader) {
             bail!(
@@ -42,11 +41,11 @@ fn check_replay_scene(recorded: &Scene, scene: &Scene, rerun: &[&str]) -> Result
 
 /// Which stages a replay re-runs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum ReplayMode<'a> {
+pub enum ReplayMode {
     /// Re-run this stage and every stage after it.
-    From(&'a str),
+    From(StageId),
     /// Re-run only this stage.
-    Only(&'a str),
+    Only(StageId),
 }
 
 /// `vsph replay`: re-runs stages of the recording `log` on its logged inputs, into `out`.
@@ -63,21 +62,19 @@ pub fn replay(log: &std::path::Path, mode: ReplayMode, scene: Option<&Scene>, ou
         scene.sfs.light = recorded_scene.sfs.light;
     }
     let recorded: Vec<&str> = info.stages.iter().map(String::as_str).collect();
-    let (name, only) = match mode {
-        ReplayMode::From(n) => (n, false),
-        ReplayMode::Only(n) => (n, true),
+    let (first, only) = match mode {
+        ReplayMode::From(s) => (s, false),
+        ReplayMode::Only(s) => (s, true),
     };
-    let first = stage::index_of(name)?;
-    let rerun: Vec<&'static str> = STAGES
-        .iter()
-        .enumerate()
-        .filter(|(i, s)| recorded.contains(s) && (*i == first || (!only && *i > first)))
-        .map(|(_, s)| *s)
+    let rerun: Vec<StageId> = StageId::ALL
+        .into_iter()
+        .filter(|s| recorded.contains(&s.name()) && (*s == first || (!only && *s > first)))
         .collect();
-    if !rerun.contains(&name) {
+    if !rerun.contains(&first) {
+        let name = first.name();
         bail!("{} did not record stage `{name}` (recorded: {})", log.display(), info.stages.join(", "));
     }
-    if !rerun.contains(&"frames") {
+    if !rerun.contains(&StageId::Frames) {
         // The frames are copied: their rate and range are the recording's, and a scene given
         // for the replay whose [video] asks others (not the defaults') is refused, not ignored.
         let asked = scene.video != Scene::default().video;
@@ -95,7 +92,7 @@ pub fn replay(log: &std::path::Path, mode: ReplayMode, scene: Option<&Scene>, ou
     let partial = reader.partial_channels()?;
     check_inputs_whole(&partial, &rerun, &stages, log)?;
     // A recording cut short before a stage's inputs were written gives it nothing to run on.
-    if let Some((first, _)) = stages.first().filter(|_| !rerun.contains(&"frames")) {
+    if let Some((first, _)) = stages.first().filter(|_| !rerun.contains(&StageId::Frames)) {
         let fed = reader.channels().iter().any(|c| {
             c.message_count > 0
                 && first.consumes(&c.topic)
@@ -111,7 +108,7 @@ pub fn replay(log: &std::path::Path, mode: ReplayMode, scene: Option<&Scene>, ou
     }
     let rec = open_recorder(out, info.fps)?;
     let mut runner = Runner { rec, keep: out.keep.clone(), stages, frame: 0, round_times: Vec::new() };
-    let frames_rerun = rerun.contains(&"frames");
+    let frames_rerun = rerun.contains(&StageId::Frames);
     // The frame count from the (CRC-checked) statistics; the rounds are read one at a time.
     let frames = reader.channels().iter().find(|c| c.topic == VIDEO_FRAME).map_or(0, |c| c.message_count) as u32;
     // The recording's last round (after the last input frame) is replayed with the stages' own.
@@ -124,7 +121,7 @@ pub fn replay(log: &std::path::Path, mode: ReplayMode, scene: Option<&Scene>, ou
     let copy_round = |r: &mut Runner, group: &[crate::log::reader::RawMessage]| -> Result<()> {
         for m in group {
             let producer = topics::producer(&m.topic);
-            if m.topic == topics::RUN_TIMING || producer.is_some_and(|p| rerun.contains(&p) && p != "frames") {
+            if m.topic == topics::RUN_TIMING || producer.is_some_and(|p| rerun.contains(&p) && p != StageId::Frames) {
                 continue; // recomputed by the stages that run (timings too)
             }
             if m.topic == RUN_INFO {
@@ -139,7 +136,7 @@ pub fn replay(log: &std::path::Path, mode: ReplayMode, scene: Option<&Scene>, ou
             let kind = topics::kind_of(&m.topic);
             let consumed = r.stages.iter().any(|s| s.0.consumes(&m.topic));
             match kind {
-                Some(kind) if frames_rerun && producer == Some("frames") => {
+                Some(kind) if frames_rerun && producer == Some(StageId::Frames) => {
                     reader.check_channel(&m.topic, &kind)?;
                     r.publish(None, &m.topic, m.frame, &decode(&kind)?)?;
                 }
@@ -202,10 +199,10 @@ pub fn replay(log: &std::path::Path, mode: ReplayMode, scene: Option<&Scene>, ou
 }
 
 /// Refuses a replay whose re-run stages would read a channel the recording left out (wholly or
-/// at some frames, [`Keep`](crate::log::keep::Keep)), naming the stage to replay from instead.
+/// at some frames, [`Retention`](crate::log::retention::Retention)), naming the stage to replay from instead.
 fn check_inputs_whole(
     partial: &[String],
-    rerun: &[&str],
+    rerun: &[StageId],
     stages: &[(&'static StageChannels, Box<dyn Stage>)],
     log: &std::path::Path,
 ) -> Result<()> {

@@ -10,18 +10,18 @@ use anyhow::{Context, Result, anyhow, bail};
 use super::interrupt;
 use crate::artifact::Artifact;
 use crate::log::error::LogError;
-use crate::log::keep::Keep;
 use crate::log::recorder::{Recorder, partial_path};
-use crate::log::topics::{self, StageChannels};
+use crate::log::retention::Retention;
+use crate::log::topics::{StageChannels, StageId};
 use crate::scene::Scene;
 use crate::stages as stage;
-use crate::stages::{Outbox, STAGES, Stage};
+use crate::stages::{Outbox, Stage};
 
 /// Runs the stages in `stages` (each with its declared channels) over the rounds
 /// `next_round` yields and records everything.
 pub(super) struct Runner {
     pub(super) rec: Recorder,
-    pub(super) keep: Keep,
+    pub(super) keep: Retention,
     pub(super) stages: Vec<(&'static StageChannels, Box<dyn Stage>)>,
     pub(super) frame: u32,
     /// Each stage's wall-clock time this round \[ms\] and the messages it handled.
@@ -63,7 +63,7 @@ impl Runner {
             }
             let mut out = Outbox::default();
             let start = Instant::now();
-            let name = self.stages[i].0.stage;
+            let name = self.stages[i].0.stage.name();
             self.stages[i]
                 .1
                 .on_message(topic, frame, artifact, &mut out)
@@ -136,7 +136,7 @@ impl Runner {
             last(r)?;
             for i in 0..r.stages.len() {
                 let mut out = Outbox::default();
-                let name = r.stages[i].0.stage;
+                let name = r.stages[i].0.stage.name();
                 r.stages[i].1.finish(&mut out).with_context(|| format!("stage {name}, end of input"))?;
                 r.emit(i, out)?;
             }
@@ -182,26 +182,21 @@ impl Runner {
     }
 }
 
-pub(super) fn build_stages(names: &[&str], scene: &Scene) -> Result<Vec<(&'static StageChannels, Box<dyn Stage>)>> {
-    names
-        .iter()
-        .filter(|n| **n != "frames")
-        .map(|n| {
-            let channels = topics::stage_channels(n).ok_or_else(|| anyhow!("`{n}` declares no channels"))?;
-            Ok((channels, stage::build(n, scene)?))
-        })
-        .collect()
+pub(super) fn build_stages(stages: &[StageId], scene: &Scene) -> Result<Vec<(&'static StageChannels, Box<dyn Stage>)>> {
+    let mut built = Vec::new();
+    for &s in stages {
+        if let Some(stage) = stage::build(s, scene)? {
+            built.push((s.channels(), stage));
+        }
+    }
+    Ok(built)
 }
 
 /// Stages `record` runs: all available ones up to `until` (inclusive). The meshes are for the
 /// render: with `render.enabled = false` they are built only when asked for by name
 /// (`--until mesh`).
-pub(super) fn stages_until(until: Option<&str>, scene: &Scene) -> Result<Vec<&'static str>> {
-    let last = match until {
-        Some(u) => stage::index_of(u)?,
-        None => STAGES.len() - 1,
-    };
-    let avail = stage::available(scene);
-    let wanted = |s: &&str| *s != "mesh" || scene.render.enabled || until == Some("mesh");
-    Ok(STAGES[..=last].iter().copied().filter(|s| avail.contains(s) && wanted(s)).collect())
+pub(super) fn stages_until(until: Option<StageId>, scene: &Scene) -> Vec<StageId> {
+    let last = until.unwrap_or(StageId::Render);
+    let wanted = |s: StageId| s != StageId::Mesh || scene.render.enabled || until == Some(StageId::Mesh);
+    stage::available(scene).into_iter().filter(|&s| s <= last && wanted(s)).collect()
 }

@@ -7,5 +7,5 @@
 
 pub mod animation;
 pub mod camera;
-pub mod look;
+pub mod fidelity;
 pub mod raster;

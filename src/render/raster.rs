@@ -54,7 +54,7 @@ pub const MATTE: Material = Material { specular: 0.08, shininess: 8.0, smooth: f
 /// How much of the renderer's own shading a projected surface takes over its flat water's: the
 /// video carries its waves' shading already, this shows what the simulation tilts, and the
 /// meshed particles' bumps with it. From the video's viewpoint on 96×64 synthetic waves (tests/
-/// suite/render_look.rs, 4 frames) the render keeps 31.6 dB and SSIM 0.938 of the frames at 0,
+/// suite/render_fidelity.rs, 4 frames) the render keeps 31.6 dB and SSIM 0.938 of the frames at 0,
 /// 28.7 dB and 0.698 at 0.3, 20.5 dB and 0.260 at 1 (the flat blue: 10.8 dB, 0.182; measured).
 const RELIEF: f32 = 0.3;
 

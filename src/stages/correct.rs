@@ -1,7 +1,7 @@
 //! The `correct` pipeline stage (paper §5.3): each simulated state `/sph/state` of frame k (after
 //! the substeps from k − 1) is coupled to the video's volume particles of the same frame,
 //! `/recon/volume` k and its surface `/recon/height` k, in one of two modes (`correct.mode`),
-//! and measured against it either way (`/correct/prediction/stats`, [`crate::correct::diagnose`]).
+//! and measured against it either way (`/correct/prediction/stats`, [`crate::correct::diagnostics`]).
 //!
 //! `"nudge"` (the default): the drift and relaxation forces of [`crate::correct::nudge`] for the frame after k,
 //! `/correct/nudge` (Field on the column lattice) with `/correct/nudge/stats` (RMS and mean of
@@ -38,7 +38,7 @@ use nalgebra::Point3;
 
 use super::interface::{Outbox, Result, Stage, StageError, stats_record};
 use crate::artifact::{Artifact, ParticleKind, ParticleSet, RigidTransform};
-use crate::correct::diagnose::Diagnostics;
+use crate::correct::diagnostics::Diagnostics;
 use crate::correct::icp::{self, IcpParams};
 use crate::correct::merge::{MergeCounts, merge};
 use crate::correct::nudge::{FrameSurfaces, NudgeParams, nudge};

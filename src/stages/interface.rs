@@ -48,10 +48,6 @@ pub enum StageError {
         water_y: [f32; 2],
         water_z: f32,
     },
-    #[error("unknown stage `{name}` (stages: {known})")]
-    UnknownStage { name: String, known: String },
-    #[error("`{0}` is not a processing stage")]
-    NotProcessing(String),
     #[error(transparent)]
     Solid(#[from] super::SolidError),
     #[error(transparent)]

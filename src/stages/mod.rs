@@ -23,59 +23,39 @@ pub mod sph;
 pub use interface::{Outbox, Stage, StageError, stats_record};
 pub use solids::{SolidError, SolidProblem, solid_specs};
 
-use crate::log::topics::PIPELINE;
+use crate::log::topics::StageId;
 use crate::scene::Scene;
 
-/// Every stage of the pipeline, in order ([`PIPELINE`]).
-pub const STAGES: [&str; PIPELINE.len()] = {
-    let mut names = [""; PIPELINE.len()];
-    let mut i = 0;
-    while i < names.len() {
-        names[i] = PIPELINE[i].stage;
-        i += 1;
-    }
-    names
-};
-
-/// Whether `scene` asks for stage `name` (stages a scene can switch off: remap, correct, mesh,
+/// Whether `scene` asks for `stage` (stages a scene can switch off: remap, correct, mesh,
 /// render; render draws the meshes, so it runs only with them).
-pub fn enabled(name: &str, scene: &Scene) -> bool {
-    match name {
-        "remap" => scene.remap.enabled,
-        "correct" => scene.correct.enabled,
-        "mesh" => scene.mesh.enabled,
-        "render" => scene.render.enabled && scene.mesh.enabled,
+pub fn enabled(stage: StageId, scene: &Scene) -> bool {
+    match stage {
+        StageId::Remap => scene.remap.enabled,
+        StageId::Correct => scene.correct.enabled,
+        StageId::Mesh => scene.mesh.enabled,
+        StageId::Render => scene.render.enabled && scene.mesh.enabled,
         _ => true,
     }
 }
 
-/// Builds the processing stage `name` for `scene`. `frames` is the runner's source and never
-/// built here.
-pub fn build(name: &str, scene: &Scene) -> Result<Box<dyn Stage>, StageError> {
+/// Builds the processing stage `stage` for `scene`; `None` for the frames, the runner's source.
+pub fn build(stage: StageId, scene: &Scene) -> Result<Option<Box<dyn Stage>>, StageError> {
     use recon::{CleanStage, RemapStage, SfsStage, VelocityStage, VolumeStage};
-    Ok(match name {
-        "sfs" => Box::new(SfsStage::new(scene)?),
-        "clean" => Box::new(CleanStage::new(scene)),
-        "remap" => Box::new(RemapStage::default()),
-        "velocity" => Box::new(VelocityStage::new(scene)),
-        "volume" => Box::new(VolumeStage::new(scene)),
-        "sph" => Box::new(sph::SphStage::new(scene)),
-        "correct" => Box::new(correct::CorrectStage::new(scene)),
-        "mesh" => Box::new(mesh::MeshStage::new(scene)?),
-        "render" => Box::new(render::RenderStage::new(scene)),
-        _ => return Err(StageError::NotProcessing(name.to_string())),
-    })
+    Ok(Some(match stage {
+        StageId::Frames => return Ok(None),
+        StageId::Sfs => Box::new(SfsStage::new(scene)?),
+        StageId::Clean => Box::new(CleanStage::new(scene)),
+        StageId::Remap => Box::new(RemapStage::default()),
+        StageId::Velocity => Box::new(VelocityStage::new(scene)),
+        StageId::Volume => Box::new(VolumeStage::new(scene)),
+        StageId::Sph => Box::new(sph::SphStage::new(scene)),
+        StageId::Correct => Box::new(correct::CorrectStage::new(scene)),
+        StageId::Mesh => Box::new(mesh::MeshStage::new(scene)?),
+        StageId::Render => Box::new(render::RenderStage::new(scene)),
+    }))
 }
 
 /// Stages that can run for `scene`: the enabled ones, in pipeline order.
-pub fn available(scene: &Scene) -> Vec<&'static str> {
-    STAGES.iter().copied().filter(|s| enabled(s, scene)).collect()
-}
-
-/// Position of `name` in [`STAGES`], refusing unknown stages by name.
-pub fn index_of(name: &str) -> Result<usize, StageError> {
-    STAGES
-        .iter()
-        .position(|s| *s == name)
-        .ok_or_else(|| StageError::UnknownStage { name: name.to_string(), known: STAGES.join(", ") })
+pub fn available(scene: &Scene) -> Vec<StageId> {
+    StageId::ALL.into_iter().filter(|&s| enabled(s, scene)).collect()
 }

@@ -161,7 +161,7 @@ fn box_scene(mode: Option<CorrectMode>) -> Scene {
 }
 
 #[test]
-fn a_nudged_box_rides_as_it_would_uncorrected_and_keeps_its_water() {
+fn slow_a_nudged_box_rides_as_it_would_uncorrected_and_keeps_its_water() {
     let frames = 20;
     let free = record("box_free", &box_scene(None), 96, 64, frames);
     let nudged = record("box_nudged", &box_scene(Some(CorrectMode::Nudge)), 96, 64, frames);
@@ -252,7 +252,7 @@ fn nudged_waves_keep_their_volume_and_throw_no_spray() {
 /// `"replace"` hands the video's own volume on, which reads its height field's level to
 /// 0.11 px at the default level smoothing (0.38 px at knots one column apart).
 #[test]
-fn both_modes_predict_the_video_better_than_no_motion() {
+fn slow_both_modes_predict_the_video_better_than_no_motion() {
     let mut scene = common::eq1_scene();
     scene.solids.clear();
     let frames = 24;
@@ -328,7 +328,7 @@ fn a_sphere_in_still_water_floats_by_its_density() {
 /// V_sim/V_video 0.9990–0.9992; with the clearance lost, the mean fell to −0.35 px by frame 10
 /// and V_sim/V_video was 0.9956.
 #[test]
-fn a_box_under_the_default_scene_leaves_the_video_level_away_from_it() {
+fn slow_a_box_under_the_default_scene_leaves_the_video_level_away_from_it() {
     let spec = vsph::synth::SynthSpec::preset(vsph::synth::Preset::Waves);
     let mut scene = Scene::default();
     scene.sfs.light = vsph::synth::scene_light(&spec);

@@ -1,5 +1,8 @@
 //! The integration tests, one binary (one link of the library instead of one per file):
 //! each module holds the tests of one stage or concern, `common` the helpers they share.
+//! A test that takes more than about 9 s on 2 cores (a whole-clip run, the realistic suite, a
+//! thread-count sweep) is named `slow_…`: `cargo test -- --skip slow_` is the fast inner loop,
+//! and CI runs them all.
 
 mod codec_roundtrip;
 mod common;
@@ -12,8 +15,8 @@ mod recon_sfs;
 mod recon_stages;
 mod recon_water;
 mod recording;
+mod render_fidelity;
 mod render_frame;
-mod render_look;
 mod report;
 mod robustness;
 mod scene_extremes;

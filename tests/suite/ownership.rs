@@ -72,7 +72,7 @@ fn the_rerun_file_is_checked_as_every_output_is() {
 /// deleted the cut-short partial file README tells users to recover; `recover run.partial.mcap
 /// run.mcap` wrote over its own input.
 #[test]
-fn a_partial_file_belongs_to_one_run_and_recover_leaves_its_input() {
+fn slow_a_partial_file_belongs_to_one_run_and_recover_leaves_its_input() {
     let dir = scratch("own_partial");
     let args = ["record", "--count", "6", "--until", "sfs", "--out", "run.mcap"];
     assert!(vsph(&dir, &args).status.success());

@@ -55,7 +55,7 @@ fn height_r(spec: &SynthSpec, light: LightGradient) -> f64 {
 }
 
 #[test]
-fn the_light_of_synthetic_waves_is_found_within_a_few_degrees_up_to_a_half_turn() {
+fn slow_the_light_of_synthetic_waves_is_found_within_a_few_degrees_up_to_a_half_turn() {
     let (mut slant_errors, mut axis_errors, mut r_true, mut r_est, mut signs) =
         (Vec::new(), Vec::new(), Vec::new(), Vec::new(), 0);
     eprintln!("slant  tilt | slant^  ±    tilt^   ±   aniso | d slant  d axis | r(true) r(est)");
@@ -140,7 +140,7 @@ fn a_recording_estimates_the_light_once_and_records_it_in_the_scene() {
     let mut scene = Scene::default();
     scene.sfs.light = Light::Named(LightName::Estimate);
     let out = Output { path: dir.join("run.mcap"), ..Default::default() };
-    pipeline::record(&Input::Synth(spec), &scene, Some("sfs"), &out).unwrap();
+    pipeline::record(&Input::Synth(spec), &scene, Some(vsph::log::topics::StageId::Sfs), &out).unwrap();
     let log = LogReader::open(&out.path).unwrap();
     let recorded = Scene::from_toml_str(&log.run_info().unwrap().scene_toml).unwrap();
     let Light::Angles { slant_deg, tilt_deg } = recorded.sfs.light else { panic!("{:?}", recorded.sfs.light) };
@@ -152,7 +152,7 @@ fn a_recording_estimates_the_light_once_and_records_it_in_the_scene() {
     assert_eq!(stats.get("tilt_deg"), Some(tilt_deg));
     assert!(stats.get("slant_sd_deg").is_some_and(|s| s > 0.0 && s < 2.0), "{stats:?}");
     let again = Output { path: dir.join("replay.mcap"), ..Default::default() };
-    pipeline::replay(&out.path, ReplayMode::From("sfs"), Some(&scene), &again).unwrap();
+    pipeline::replay(&out.path, ReplayMode::From(vsph::log::topics::StageId::Sfs), Some(&scene), &again).unwrap();
     let height = |path: &std::path::Path| {
         let log = LogReader::open(path).unwrap();
         log.read("/recon/height_raw", &vsph::log::topics::kind_of("/recon/height_raw").unwrap()).unwrap()

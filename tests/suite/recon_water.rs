@@ -57,7 +57,7 @@ fn half_turns(rows: &[Row], pick: fn(&Row) -> f64) -> (usize, f64) {
 /// glitter 0.376 / 0.419 / 0.094, strong glitter −0.021 / 0.082 / 0.001; the half turn right
 /// on 15 of 15 and 18 of 18 clips recovered to |r| ≥ 0.5.
 #[test]
-fn the_default_recovers_filmed_waves_crests_up() {
+fn slow_the_default_recovers_filmed_waves_crests_up() {
     let suite = realistic(SIZE.0, SIZE.1, LIGHT_FRAMES);
     let scene = vsph::scene::Scene::default();
     let default = vsph::stages::recon::sfs_params(&crate::common::lit_default_sfs()).expect("a light is given");
@@ -188,7 +188,7 @@ fn linear_ceiling(clip: &SuiteClip, mask: &MaskParams, frames: u32) -> f64 {
 /// (96×72, 8 frames, 2026-12-21): mean ceiling 0.754 (0.751 from 16 frames), the view given
 /// 0.742, without noise 0.751; the ceiling is 0.47 on the 55° view across a narrow sea.
 #[test]
-fn overcast_views_reach_the_linear_ceiling() {
+fn slow_overcast_views_reach_the_linear_ceiling() {
     let scene = vsph::scene::Scene::default();
     let mask = vsph::stages::recon::mask_params(&scene.sfs);
     let default = vsph::stages::recon::sfs_params(&crate::common::lit_default_sfs()).expect("a light is given");

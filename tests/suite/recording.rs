@@ -79,7 +79,7 @@ fn inspect_lists_the_demo_channels_and_every_message_decodes() {
 }
 
 #[test]
-fn same_demo_is_byte_identical_at_any_thread_count() {
+fn slow_same_demo_is_byte_identical_at_any_thread_count() {
     let dir = scratch("determinism");
     let a = std::fs::read(record_demo_all(&dir, "a.mcap", &[("RAYON_NUM_THREADS", "1")])).unwrap();
     let b = std::fs::read(record_demo_all(&dir, "b.mcap", &[("RAYON_NUM_THREADS", "2")])).unwrap();
@@ -160,7 +160,7 @@ fn assert_same_channels(a: &Path, b: &Path) {
 }
 
 #[test]
-fn replay_reproduces_every_stage_byte_for_byte() {
+fn slow_replay_reproduces_every_stage_byte_for_byte() {
     let dir = scratch("replay_frames");
     record_demo_all(&dir, "a.mcap", &[]);
     let o = vsph(&dir, &["replay", "a.mcap", "--from", "frames", "--out", "b.mcap"]);
@@ -196,7 +196,7 @@ fn replay_reproduces_every_stage_byte_for_byte() {
 /// that would read what it left out, and `replay --from` the stage that writes it regenerates
 /// every channel byte for byte.
 #[test]
-fn a_thinned_recording_is_smaller_and_replay_regenerates_what_it_left_out() {
+fn slow_a_thinned_recording_is_smaller_and_replay_regenerates_what_it_left_out() {
     let dir = scratch("keep");
     let full = record_demo_all(&dir, "a.mcap", &[]);
     let thin =
@@ -227,7 +227,7 @@ fn a_thinned_recording_is_smaller_and_replay_regenerates_what_it_left_out() {
 }
 
 #[test]
-fn timing_is_opt_in_and_ignored_by_diff() {
+fn slow_timing_is_opt_in_and_ignored_by_diff() {
     let dir = scratch("timing");
     record_demo(&dir, "a.mcap", &[], &[]);
     record_demo(&dir, "t.mcap", &["--timing"], &[]);

@@ -126,7 +126,7 @@ fn impossible_synth_parameters_are_refused_by_flag() {
 }
 
 #[test]
-fn corrupt_frame_stops_the_recording_after_the_completed_frames() {
+fn slow_corrupt_frame_stops_the_recording_after_the_completed_frames() {
     let dir = scratch("corrupt_frame");
     std::fs::create_dir(dir.join("clip")).unwrap();
     for k in 0..4 {
@@ -337,7 +337,7 @@ type Row = (String, u32, u64, u64, Vec<u8>);
 /// recover`, which rewrites its complete rounds into a file every command takes, equal message
 /// for message to the first rounds of the same run recorded whole.
 #[test]
-fn a_killed_recording_is_recovered_up_to_its_last_complete_frame() {
+fn slow_a_killed_recording_is_recovered_up_to_its_last_complete_frame() {
     let dir = scratch("killed");
     let args = ["record", "--count", "12", "--until", "volume", "--out"];
     let o = vsph(&dir, &[&args[..], &["whole.mcap"]].concat());
@@ -527,7 +527,7 @@ fn a_missing_rerun_viewer_is_found_before_the_run_and_a_lost_one_costs_only_the_
 /// the volume particles) is written, replayed and diffed by processes whose address space is
 /// capped at 60 MB (`ulimit -v`), so none of them can hold the file.
 #[test]
-fn a_recording_larger_than_the_address_space_is_written_replayed_and_diffed() {
+fn slow_a_recording_larger_than_the_address_space_is_written_replayed_and_diffed() {
     let dir = scratch("larger_than_memory");
     let o = vsph(&dir, &["synth", "--out", "clip", "--size", "48x40", "--frames", "400"]);
     assert!(o.status.success(), "{}", stderr(&o));

@@ -210,7 +210,7 @@ fn still_water_neither_sinks_nor_stirs() {
 /// same wave started by Airy's velocity field instead, on fresh water or on water relaxed for
 /// 20 frames alike, peaks at 4.66 px a quarter period on where Lamb leaves 5.5, then decays by
 /// 0.83 and 0.77 per half period. Its cause is open; it bounds how well freshly laid water
-/// carries the video's waves (src/correct/diagnose.rs). At twice the resolution (R = 0.75 px,
+/// carries the video's waves (src/correct/diagnostics.rs). At twice the resolution (R = 0.75 px,
 /// 24 px wide) the first trough is 0.29 and the period 21.8 frames; free-slip walls left 0.62
 /// in the wide tank but stirred still water to 5–6 px/s (with the present walls, 0.54 at 24 px
 /// wide with the particle's own pressure on the walls, and still water's mean speed swung between

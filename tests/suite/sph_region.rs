@@ -19,7 +19,7 @@ fn record(name: &str, scene: &Scene, w: u32, h: u32, frames: u32) -> LogReader {
     let mut spec = common::eq1_waves();
     (spec.width, spec.height, spec.frames) = (w, h, frames);
     let out = Output { path: dir.join("run.mcap"), ..Default::default() };
-    pipeline::record(&Input::Synth(spec), scene, Some("correct"), &out).unwrap();
+    pipeline::record(&Input::Synth(spec), scene, Some(vsph::log::topics::StageId::Correct), &out).unwrap();
     LogReader::open(&out.path).unwrap()
 }
 
@@ -46,7 +46,7 @@ fn box_scene(region: SphRegion) -> Scene {
 }
 
 #[test]
-fn the_box_keeps_its_path_and_its_water_with_only_the_region_simulated() {
+fn slow_the_box_keeps_its_path_and_its_water_with_only_the_region_simulated() {
     let frames = 12;
     let full = record("region_full", &box_scene(SphRegion::All), 160, 112, frames);
     let roi = record("region_solids", &box_scene(SphRegion::Solids), 160, 112, frames);

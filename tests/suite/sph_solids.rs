@@ -106,7 +106,7 @@ fn settle(relative_density: f64) -> Floating {
 /// Archimedes across densities: the submerged volume fraction, measured against the water
 /// level around the box, is the relative density within 0.05; the fluid carries the weight.
 #[test]
-fn a_floating_box_is_submerged_by_its_relative_density() {
+fn slow_a_floating_box_is_submerged_by_its_relative_density() {
     let settled: Vec<(f64, Floating)> = [0.2, 0.36, 0.5, 0.8].into_iter().map(|d| (d, settle(d))).collect();
     for (density, f) in &settled {
         eprintln!(

@@ -7,7 +7,7 @@ use vsph::artifact::{Artifact, RgbImage, TriMesh};
 use vsph::log::reader::LogReader;
 use vsph::log::topics::{MESH_FLUID, VIDEO_FRAME, kind_of};
 use vsph::pipeline::{self, Input, Output};
-use vsph::render::look::{psnr, ssim};
+use vsph::render::fidelity::{psnr, ssim};
 use vsph::render::raster::{Projection, VIDEO_WATER, WATER, render_video_view};
 use vsph::scene::Scene;
 use vsph::synth::{Preset, SynthSpec, scene_light};
@@ -24,7 +24,7 @@ fn water_wearing_the_video_reproduces_its_frames_from_the_video_viewpoint() {
     scene.sfs.light = scene_light(&spec);
     let dir = crate::common::scratch("render-look");
     let out = Output { path: dir.join("run.mcap"), ..Default::default() };
-    pipeline::record(&Input::Synth(spec), &scene, Some("mesh"), &out).unwrap();
+    pipeline::record(&Input::Synth(spec), &scene, Some(vsph::log::topics::StageId::Mesh), &out).unwrap();
     let log = LogReader::open(&out.path).unwrap();
     let frames = by_frame(&log, VIDEO_FRAME, |a| match a {
         Artifact::Image(i) => i,

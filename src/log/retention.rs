@@ -15,7 +15,7 @@ const ALWAYS_KEPT: [&str; 2] = [RUN_INFO, VIDEO_FRAME];
 
 /// The channels and frames a recording keeps.
 #[derive(Clone, Debug, PartialEq, Eq)]
-pub struct Keep {
+pub struct Retention {
     /// Topics left out at every frame (declared channels; `/sph/solid/` and `/mesh/solid/` stand
     /// for every solid's).
     drop: Vec<String>,
@@ -23,7 +23,7 @@ pub struct Keep {
     heavy_every: u32,
 }
 
-impl Default for Keep {
+impl Default for Retention {
     fn default() -> Self {
         Self { drop: Vec::new(), heavy_every: 1 }
     }
@@ -36,29 +36,29 @@ pub fn is_heavy(topic: &str) -> bool {
 
 /// A channel that cannot be left out, or a topic that is no channel.
 #[derive(Debug, thiserror::Error, PartialEq, Eq)]
-pub enum KeepError {
-    #[error("--drop {0}: no such channel (see the channel table in README, or `vsph inspect`)")]
+pub enum RetentionError {
+    #[error("{0}: no such channel (see the channel table in README, or `vsph inspect`)")]
     Unknown(String),
-    #[error("--drop {0}: replay starts from this channel, so a recording always keeps it")]
+    #[error("{0}: replay starts from this channel, so a recording always keeps it")]
     Required(String),
-    #[error("--heavy-every 0: must be at least 1 (1 keeps every frame)")]
+    #[error("the heavy channels' interval must be at least 1 frame (1 keeps every frame)")]
     ZeroEvery,
 }
 
-impl Keep {
+impl Retention {
     /// Leaves out `drop` (declared channels, not `/run/info` or `/video/frame`) and keeps the
     /// heavy channels every `heavy_every` frames.
-    pub fn new(drop: &[String], heavy_every: u32) -> Result<Self, KeepError> {
+    pub fn new(drop: &[String], heavy_every: u32) -> Result<Self, RetentionError> {
         if heavy_every == 0 {
-            return Err(KeepError::ZeroEvery);
+            return Err(RetentionError::ZeroEvery);
         }
         for t in drop {
             if ALWAYS_KEPT.contains(&t.as_str()) {
-                return Err(KeepError::Required(t.clone()));
+                return Err(RetentionError::Required(t.clone()));
             }
             let solid_prefix = matches!(t.as_str(), "/sph/solid/" | "/mesh/solid/");
             if topics::channel_of(t).is_none() && !solid_prefix {
-                return Err(KeepError::Unknown(t.clone()));
+                return Err(RetentionError::Unknown(t.clone()));
             }
         }
         Ok(Self { drop: drop.to_vec(), heavy_every })
@@ -83,19 +83,19 @@ mod tests {
 
     #[test]
     fn heavy_channels_are_kept_every_nth_frame_and_dropped_ones_never() {
-        let keep = Keep::new(&["/mesh/fluid".into(), "/sph/solid/".into()], 3).unwrap();
+        let keep = Retention::new(&["/mesh/fluid".into(), "/sph/solid/".into()], 3).unwrap();
         assert!(!keep.keeps("/mesh/fluid", 0));
         assert!(!keep.keeps("/sph/solid/box", 4) && !keep.keeps("/sph/solid/box/stats", 4));
         assert!(keep.keeps("/sph/state", 3) && !keep.keeps("/sph/state", 4));
         assert!(keep.keeps("/sph/state/stats", 4) && keep.keeps("/recon/height", 4) && keep.keeps("/video/frame", 4));
         assert!(is_heavy("/recon/volume") && is_heavy("/mesh/solid/box") && !is_heavy("/video/frame"));
-        assert!(Keep::default().is_all() && !keep.is_all());
+        assert!(Retention::default().is_all() && !keep.is_all());
     }
 
     #[test]
     fn unknown_and_required_channels_are_refused_by_name() {
-        assert_eq!(Keep::new(&["/sph/stat".into()], 1), Err(KeepError::Unknown("/sph/stat".into())));
-        assert_eq!(Keep::new(&["/video/frame".into()], 1), Err(KeepError::Required("/video/frame".into())));
-        assert_eq!(Keep::new(&[], 0), Err(KeepError::ZeroEvery));
+        assert_eq!(Retention::new(&["/sph/stat".into()], 1), Err(RetentionError::Unknown("/sph/stat".into())));
+        assert_eq!(Retention::new(&["/video/frame".into()], 1), Err(RetentionError::Required("/video/frame".into())));
+        assert_eq!(Retention::new(&[], 0), Err(RetentionError::ZeroEvery));
     }
 }
