@@ -4,7 +4,6 @@
 //! and mirrored to Rerun, and any stage can be replayed from a log.
 
 pub mod artifact;
-pub mod bench;
 pub mod correct;
 pub mod ids;
 pub mod log;

@@ -72,6 +72,20 @@ pub enum FrontError {
     Malformed { path: std::path::PathBuf, what: String },
 }
 
+/// The columns of a sweep's CSV that the presets' budget reads: `vsph bench sweep` writes its
+/// header with these names (`bench::sweep::csv`) and [`from_front`] finds its figures by them.
+pub mod sweep_columns {
+    /// The knob a row moves (`preset` for the presets' rows).
+    pub const KNOB: &str = "knob";
+    /// The knob's value (a preset's name).
+    pub const VALUE: &str = "value";
+    /// The frame size the row was measured at \[px\].
+    pub const WIDTH: &str = "width";
+    pub const HEIGHT: &str = "height";
+    /// The whole pipeline's median time per frame \[ms\].
+    pub const TOTAL_MS: &str = "total_ms";
+}
+
 /// The presets' times from a `vsph bench sweep` CSV: the rows of knob `preset`.
 pub fn from_front(path: &Path) -> Result<Vec<Measured>, FrontError> {
     let malformed = |what: String| FrontError::Malformed { path: path.to_path_buf(), what };
@@ -81,11 +95,13 @@ pub fn from_front(path: &Path) -> Result<Vec<Measured>, FrontError> {
     let col = |name: &str| {
         header.iter().position(|h| *h == name).ok_or_else(|| malformed(format!("no `{name}` column (not a sweep.csv)")))
     };
-    let (value, total, width, height) = (col("value")?, col("total_ms")?, col("width")?, col("height")?);
+    use sweep_columns::{HEIGHT, KNOB, TOTAL_MS, VALUE, WIDTH};
+    let (knob, value, total) = (col(KNOB)?, col(VALUE)?, col(TOTAL_MS)?);
+    let (width, height) = (col(WIDTH)?, col(HEIGHT)?);
     let mut out = Vec::new();
     for line in lines {
         let f: Vec<&str> = line.split(',').collect();
-        let Some(&name) = NAMES.iter().find(|n| f.first() == Some(&"preset") && f.get(value) == Some(*n)) else {
+        let Some(&name) = NAMES.iter().find(|n| f.get(knob) == Some(&"preset") && f.get(value) == Some(*n)) else {
             continue;
         };
         let num = |k: usize| f.get(k).and_then(|v| v.parse::<f64>().ok());

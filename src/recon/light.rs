@@ -31,9 +31,8 @@
 //! heights of real seas are positively skewed, Longuet-Higgins 1963), read as the skewness of
 //! the curvature −∇²z of the heights the run's own method solves (with its mask), taken over a
 //! step of 0.15 of the heights' own wavelength ([`curvature_step`]): positive where the crests
-//! are sharp. The heights' own skewness, which decided before, is drawn at
-//! random on a frame of a few waves (±0.3 on the synthetic seas); the curvature's reads every
-//! wave. On linear (Airy) waves, symmetric by construction, the choice is a guess, and the
+//! are sharp. The heights' own skewness would be drawn at random on a frame of a few waves
+//! (±0.3 on the synthetic seas); the curvature's reads every wave. On linear (Airy) waves, symmetric by construction, the choice is a guess, and the
 //! estimate's `height_skewness` (the curvature's) says how strong the evidence was.
 //!
 //! Each statistic is taken over the four quadrants of every frame (weighted by the pixels its

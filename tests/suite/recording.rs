@@ -266,6 +266,30 @@ fn bench_pipeline_times_every_stage_per_frame() {
     assert!(particles > 1000.0, "{text}");
 }
 
+/// `vsph bench recon` times the five reconstruction stages as the runner runs them: each once
+/// per SFS method, in pipeline order, with the volume's particle count read back from the run.
+#[test]
+fn bench_recon_times_the_five_stages_through_the_runner() {
+    let dir = scratch("bench_recon");
+    let o = vsph(&dir, &["bench", "recon", "--size", "48x40", "--frames", "2"]);
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    let text = stdout(&o);
+    assert_eq!(text.matches("reconstruction at 48x40, 2 frames").count(), 2, "{text}");
+    let stages = ["sfs", "clean", "remap", "velocity", "volume"];
+    let timed = |l: &str| {
+        let cells: Vec<&str> = l.split_whitespace().collect();
+        cells.len() == 2 && stages.contains(&cells[0]) && cells[1].parse::<f64>().is_ok_and(|ms| ms > 0.0)
+    };
+    assert_eq!(text.lines().filter(|l| timed(l)).count(), 10, "{text}");
+    for report in text.split("sfs.method").skip(1) {
+        let at: Vec<usize> = stages.iter().map(|s| report.find(&format!("\n{s} ")).expect(s)).collect();
+        assert!(at.windows(2).all(|w| w[0] < w[1]), "{report}");
+        let particles: f64 =
+            report.split("volume particles per frame: ").nth(1).unwrap().lines().next().unwrap().parse().unwrap();
+        assert!(particles > 100.0, "{report}");
+    }
+}
+
 /// The golden recording in fixtures/ was made by `tools/regen-golden.sh`; any change in what
 /// the demo records shows here, value by value.
 #[test]

@@ -15,7 +15,7 @@ use vsph::sim::fluid::{Fluid, FluidParams, FluidState};
 /// J. C. Martin, W. J. Moyce, "An experimental study of the collapse of liquid columns on a
 /// rigid horizontal plane", Phil. Trans. R. Soc. A 244, 312–324 (1952),
 /// doi:10.1098/rsta.1952.0006; n² = 2, a = 2.25 in (their tables 2 and 6 as transcribed in
-/// public CFD validation scripts; ../shared/references.md).
+/// public CFD validation scripts).
 const MARTIN_MOYCE: [(f32, f32); 15] = [
     (0.41, 1.11),
     (0.84, 1.22),

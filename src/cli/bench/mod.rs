@@ -7,8 +7,12 @@ use std::process::ExitCode;
 use anyhow::Result;
 use clap::{Args, Subcommand};
 
+mod npy;
+mod pipeline;
+mod sweep;
+mod timing;
+
 use super::common::{load_scene, parse_size};
-use vsph::pipeline;
 use vsph::scene::{Scene, SfsMethod};
 
 #[derive(Args)]
@@ -83,7 +87,7 @@ enum Target {
         out: PathBuf,
     },
     /// Outlier removal on the peers' data (a directory with sor_cloud.npy and sor_spikes.npy
-    /// from ../shared/peers/pointcloud/gen_data.py).
+    /// from the peers' point-cloud generator `gen_data.py`, which is not in this repository).
     Sor {
         dir: PathBuf,
         /// Runs timed (at least 3).
@@ -119,12 +123,12 @@ pub fn run(a: BenchArgs) -> Result<ExitCode> {
         None => reconstruction(&a.recon)?,
         Some(Target::Recon(r)) => reconstruction(&r)?,
         Some(Target::Sph { frames, scene }) => {
-            out!("{}", vsph::bench::sph(&load_scene(scene.as_deref())?, (117, 96), 20, frames.max(1) * 8));
+            out!("{}", timing::sph(&load_scene(scene.as_deref())?, (117, 96), 20, frames.max(1) * 8));
         }
         Some(Target::Pipeline { size, frames, warmup, scene, input }) => {
             let scene = load_scene(scene.as_deref())?;
             let work = tempfile_dir()?;
-            let report = vsph::bench::pipeline::pipeline(input.as_deref(), &scene, size, frames.max(1), warmup, &work);
+            let report = pipeline::pipeline(input.as_deref(), &scene, size, frames.max(1), warmup, &work);
             let _ = std::fs::remove_dir_all(&work);
             out!("{}", report?);
         }
@@ -132,9 +136,9 @@ pub fn run(a: BenchArgs) -> Result<ExitCode> {
             let clip = (input.as_deref(), shading == SweepShading::Water);
             sweep(&load_scene(scene.as_deref())?, clip, size, (frames.max(1), warmup.max(2)), &knobs, &out)?
         }
-        Some(Target::Sor { dir, runs }) => out!("{}", vsph::bench::outlier_removal(&dir, runs.max(3))?),
-        Some(Target::Icp { dir }) => out!("{}", vsph::bench::icp(&dir)?),
-        Some(Target::Surface { dir, runs }) => out!("{}", vsph::bench::surface(&dir, runs.clamp(1, 3))?),
+        Some(Target::Sor { dir, runs }) => out!("{}", timing::outlier_removal(&dir, runs.max(3))?),
+        Some(Target::Icp { dir }) => out!("{}", timing::icp(&dir)?),
+        Some(Target::Surface { dir, runs }) => out!("{}", timing::surface(&dir, runs.clamp(1, 3))?),
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -161,7 +165,7 @@ fn sweep(
     knobs: &[String],
     out: &std::path::Path,
 ) -> Result<()> {
-    use vsph::bench::sweep::{self, POINTS};
+    use sweep::{self, POINTS};
     let points: Vec<_> =
         POINTS.iter().copied().filter(|p| knobs.is_empty() || knobs.iter().any(|k| k == p.knob)).collect();
     if points.is_empty() {
@@ -209,7 +213,7 @@ fn reconstruction(a: &ReconArgs) -> Result<()> {
         Some(path) => vec![Scene::from_file(path)?],
         None => [SfsMethod::TsaiShah, SfsMethod::Global]
             .map(|m| {
-                let mut s = pipeline::demo_scene();
+                let mut s = vsph::pipeline::demo_scene();
                 s.sfs.method = m;
                 s
             })
@@ -217,7 +221,10 @@ fn reconstruction(a: &ReconArgs) -> Result<()> {
     };
     for scene in &scenes {
         outln!("sfs.method = {:?}", scene.sfs.method);
-        outln!("{}", vsph::bench::reconstruction(scene, a.size.0, a.size.1, a.frames)?);
+        let work = tempfile_dir()?;
+        let report = timing::reconstruction(scene, a.size.0, a.size.1, a.frames, &work);
+        let _ = std::fs::remove_dir_all(&work);
+        outln!("{}", report?);
     }
     Ok(())
 }

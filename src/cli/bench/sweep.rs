@@ -30,15 +30,15 @@ use std::path::Path;
 use anyhow::Result;
 
 use super::pipeline::{read_report, record_timed};
-use crate::artifact::{Artifact, Field};
-use crate::log::codec::ChannelKind;
-use crate::log::reader::LogReader;
-use crate::log::records::FrameStats;
-use crate::log::topics::{self, MESH_FLUID, RECON_HEIGHT, RECON_VELOCITY, StageId, TRUTH_HEIGHT, TRUTH_VELOCITY};
-use crate::pipeline::{self, Output, ReplayMode};
-use crate::recon::remap::pearson;
-use crate::report::svg;
-use crate::scene::{Scene, SphRegion};
+use vsph::artifact::{Artifact, Field};
+use vsph::log::codec::ChannelKind;
+use vsph::log::reader::LogReader;
+use vsph::log::records::FrameStats;
+use vsph::log::topics::{self, MESH_FLUID, RECON_HEIGHT, RECON_VELOCITY, StageId, TRUTH_HEIGHT, TRUTH_VELOCITY};
+use vsph::pipeline::{self, Output, ReplayMode};
+use vsph::recon::remap::pearson;
+use vsph::report::svg;
+use vsph::scene::{Scene, SphRegion};
 
 /// One point of the sweep: the knob, its value, and the scene keys that set it (laid over the
 /// base scene); `size` another frame size for the synthetic clip.
@@ -308,11 +308,14 @@ fn tops_rms(
 pub fn csv(rows: &[Row]) -> String {
     let stages: Vec<String> =
         rows.first().map(|r| r.stage_ms.iter().map(|s| s.0.clone()).collect()).unwrap_or_default();
-    let mut out = String::from("knob,value,width,height");
+    use vsph::presets::sweep_columns::{HEIGHT, KNOB, TOTAL_MS, VALUE, WIDTH};
+    let mut out = format!("{KNOB},{VALUE},{WIDTH},{HEIGHT}");
     for s in &stages {
         out.push_str(&format!(",{s}_ms"));
     }
-    out.push_str(",total_ms,height_error,velocity_error,prediction_px,level_px,solid_px,mesh_px,bytes_per_frame\n");
+    out.push_str(&format!(
+        ",{TOTAL_MS},height_error,velocity_error,prediction_px,level_px,solid_px,mesh_px,bytes_per_frame\n"
+    ));
     let num = |v: f64| if v.is_finite() { format!("{v:.6}") } else { String::new() };
     for r in rows {
         out.push_str(&format!("{},{},{},{}", r.point.knob, r.point.value, r.size.0, r.size.1));

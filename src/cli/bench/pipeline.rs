@@ -11,13 +11,13 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 
-use crate::log::codec::ChannelKind;
-use crate::log::reader::LogReader;
-use crate::log::records::{FrameStats, Timing};
-use crate::log::topics::{self, RUN_TIMING, SPH_STATE, StageId};
-use crate::pipeline::{self, Input, Output};
-use crate::scene::Scene;
-use crate::synth::{Preset, SynthSpec};
+use vsph::log::codec::ChannelKind;
+use vsph::log::reader::LogReader;
+use vsph::log::records::{FrameStats, Timing};
+use vsph::log::topics::{self, RUN_TIMING, SPH_STATE, StageId};
+use vsph::pipeline::{self, Input, Output};
+use vsph::scene::Scene;
+use vsph::synth::{Preset, SynthSpec};
 
 /// One stage's time per video frame.
 #[derive(Clone, Debug)]
@@ -62,7 +62,7 @@ pub fn pipeline(
 }
 
 /// Records `frames` frames of `clip` (if `None`, synthetic waves of `size`: lit by their own
-/// light, or with `water` a sea filmed as water is, [`crate::synth::suite::bench_water`]) with
+/// light, or with `water` a sea filmed as water is, [`vsph::synth::suite::bench_water`]) with
 /// `scene`, a floating box added when it has none, and timings, to `out`.
 pub fn record_timed(
     clip: Option<&Path>,
@@ -81,9 +81,9 @@ pub fn record_timed(
             let mut spec = SynthSpec::preset(Preset::Waves);
             (spec.width, spec.height, spec.frames) = (size.0, size.1, frames);
             if water {
-                spec = crate::synth::suite::bench_water(spec);
+                spec = vsph::synth::suite::bench_water(spec);
             }
-            scene.sfs.light = crate::synth::scene_light(&spec);
+            scene.sfs.light = vsph::synth::scene_light(&spec);
             Input::Synth(spec)
         }
     };
@@ -92,7 +92,7 @@ pub fn record_timed(
         // The frame size is known once the clip is open; a synthetic one has it already.
         let (w, h) = match &input {
             Input::Synth(s) => (s.width, s.height),
-            _ => crate::video::open(clip.expect("a clip"), None)?
+            _ => vsph::video::open(clip.expect("a clip"), None)?
                 .next_frame()?
                 .map_or((0, 0), |f| (f.image.width, f.image.height)),
         };
@@ -134,7 +134,11 @@ pub fn read_report(path: &Path, timed: std::ops::Range<u32>) -> Result<PipelineR
                 *per_frame_total.entry(r.0).or_default() += r.1;
             }
             let calls = rows.iter().map(|r| r.2).sum::<f64>() / rows.len().max(1) as f64;
-            StageRow { stage: stage.clone(), median_ms: super::median(rows.iter().map(|r| r.1).collect()), calls }
+            StageRow {
+                stage: stage.clone(),
+                median_ms: super::timing::median(rows.iter().map(|r| r.1).collect()),
+                calls,
+            }
         })
         .collect();
     let stats = format!("{SPH_STATE}/stats");
@@ -150,7 +154,7 @@ pub fn read_report(path: &Path, timed: std::ops::Range<u32>) -> Result<PipelineR
         frames: per_frame_total.len(),
         threads: rayon::current_num_threads(),
         rows,
-        total_ms: super::median(per_frame_total.into_values().collect()),
+        total_ms: super::timing::median(per_frame_total.into_values().collect()),
         particles,
     })
 }

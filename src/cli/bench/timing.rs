@@ -1,19 +1,19 @@
 //! `vsph bench`: milliseconds per frame of each reconstruction stage on synthetic waves at a
-//! chosen size (the paper's 352×288 by default), with the machine's core count. Stages run as
-//! the pipeline runs them, on the previous stage's output, without logging.
+//! chosen size (the paper's 352×288 by default), with the machine's core count. The stages run
+//! in the runner, as a recording runs them; their times are the runner's own (`/run/timing`),
+//! which leave out the logging.
 
 use std::fmt;
+use std::path::Path;
 use std::time::Instant;
 
-use crate::artifact::Artifact;
-use crate::log::topics::{StageId, VIDEO_FRAME};
-use crate::scene::Scene;
-use crate::stages::{self as stage, Outbox, Stage};
-use crate::synth::{Preset, SynthSpec};
+use vsph::log::reader::LogReader;
+use vsph::log::topics::StageId;
+use vsph::pipeline::{Input, Output};
+use vsph::scene::Scene;
+use vsph::synth::{Preset, SynthSpec};
 
-pub mod npy;
-pub mod pipeline;
-pub mod sweep;
+use super::{npy, pipeline};
 
 /// The values of the `.npy` file at `path`, flattened.
 fn read_npy(path: &std::path::Path) -> Result<Vec<f64>, npy::NpyError> {
@@ -28,7 +28,7 @@ pub struct StageTime {
 }
 
 /// The median of `ms` (0 for none).
-fn median(mut ms: Vec<f64>) -> f64 {
+pub(super) fn median(mut ms: Vec<f64>) -> f64 {
     ms.sort_by(f64::total_cmp);
     ms.get(ms.len() / 2).copied().unwrap_or(0.0)
 }
@@ -44,52 +44,41 @@ pub struct BenchReport {
     pub volume_particles: usize,
 }
 
-/// Times sfs, clean, remap, velocity and volume over `frames` frames of `width`×`height` waves
-/// (the first two frames warm up and are not counted; the velocity stage emits with a lag of
-/// two frames, so every stage has then reached its steady state). Each stage's figure is the
-/// median over the frames of its time per frame: a shared machine's hiccups do not move it.
-/// The scene's light is the clip's own, as in [`pipeline::pipeline`]: with another light the height
-/// field, and so the volume's depth and the cleaning's work, would be another clip's.
-pub fn reconstruction(scene: &Scene, width: u32, height: u32, frames: u32) -> anyhow::Result<BenchReport> {
+/// Times sfs, clean, remap, velocity and volume over `frames` frames of `width`×`height` waves,
+/// recorded by the runner itself (`record --until volume` with timings, into `work`, read back
+/// from `/run/timing`), so what is timed is routed as a run routes it. The first two frames warm
+/// up and are not counted (the velocity stage emits with a lag of two frames, so every stage has
+/// then reached its steady state); each stage's figure is the median over the frames of its
+/// time per frame: a shared machine's hiccups do not move it. The scene's light is the clip's
+/// own, as in [`pipeline::pipeline`]: with another light the height field, and so the volume's
+/// depth and the cleaning's work, would be another clip's.
+pub fn reconstruction(scene: &Scene, width: u32, height: u32, frames: u32, work: &Path) -> anyhow::Result<BenchReport> {
+    const WARMUP: u32 = 2;
     let mut spec = SynthSpec::preset(Preset::Waves);
-    (spec.width, spec.height, spec.frames) = (width, height, frames + 2);
+    (spec.width, spec.height, spec.frames) = (width, height, frames + WARMUP);
     let mut scene = scene.clone();
-    scene.sfs.light = crate::synth::scene_light(&spec);
-    let scene = &scene;
+    scene.sfs.light = vsph::synth::scene_light(&spec);
+    (scene.video.first_frame, scene.video.frame_count) = (0, spec.frames);
+    let out = work.join("bench-recon.mcap");
+    let output = Output { path: out.clone(), timing: true, ..Output::default() };
+    vsph::pipeline::record(&Input::Synth(spec), &scene, Some(StageId::Volume), &output)?;
+    let report = pipeline::read_report(&out, WARMUP..WARMUP + frames);
+    let particles = LogReader::open(&out).map(|log| {
+        vsph::log::inspect::frame_stats(&log, "/recon/volume/stats").ok().and_then(|s| {
+            s.into_values().last().and_then(|v| v.into_iter().find(|(k, _)| k == "particles").map(|(_, n)| n))
+        })
+    });
+    let _ = std::fs::remove_file(&out);
+    let (report, particles) = (report?, particles?);
     let names = [StageId::Sfs, StageId::Clean, StageId::Remap, StageId::Velocity, StageId::Volume];
-    let mut stages: Vec<Box<dyn Stage>> = names
+    let times = names
         .iter()
-        .map(|&n| Ok(stage::build(n, scene)?.expect("a processing stage")))
-        .collect::<anyhow::Result<_>>()?;
-    let declared: Vec<_> = names.iter().map(|n| n.channels()).collect();
-    let mut frame_ms = vec![Vec::new(); stages.len()];
-    let mut volume_particles = 0;
-    for k in 0..spec.frames {
-        let counted = k >= 2;
-        let mut this_frame = vec![0.0; stages.len()];
-        let mut queue = vec![(0usize, VIDEO_FRAME.to_string(), k, Artifact::Image(spec.render(k).image))];
-        while let Some((from, topic, frame, artifact)) = queue.pop() {
-            for i in from..stages.len() {
-                if !declared[i].consumes(&topic) {
-                    continue;
-                }
-                let mut out = Outbox::default();
-                let start = Instant::now();
-                stages[i].on_message(&topic, frame, &artifact, &mut out)?;
-                this_frame[i] += start.elapsed().as_secs_f64() * 1e3;
-                for (t, f, a) in out.messages.into_iter().rev() {
-                    if let Artifact::Particles(p) = &a {
-                        volume_particles = p.len();
-                    }
-                    queue.push((i + 1, t, f, a));
-                }
-            }
-        }
-        if counted {
-            frame_ms.iter_mut().zip(this_frame).for_each(|(all, ms)| all.push(ms));
-        }
-    }
-    let times = names.iter().zip(frame_ms).map(|(&stage, ms)| StageTime { stage, ms_per_frame: median(ms) }).collect();
+        .filter_map(|&stage| {
+            let row = report.rows.iter().find(|r| r.stage == stage.name())?;
+            Some(StageTime { stage, ms_per_frame: row.median_ms })
+        })
+        .collect();
+    let volume_particles = particles.unwrap_or(0.0) as usize;
     Ok(BenchReport { width, height, frames, threads: rayon::current_num_threads(), times, volume_particles })
 }
 
@@ -124,8 +113,8 @@ pub struct SorReport {
 }
 
 pub fn outlier_removal(dir: &std::path::Path, repeats: u32) -> anyhow::Result<SorReport> {
-    use crate::recon::clean::Search;
-    use crate::recon::clean::{mean_knn_distances, outliers};
+    use vsph::recon::clean::Search;
+    use vsph::recon::clean::{mean_knn_distances, outliers};
     let cloud = read_npy(&dir.join("sor_cloud.npy"))?;
     let spikes = read_npy(&dir.join("sor_spikes.npy"))?;
     let pts: Vec<[f64; 3]> = cloud.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
@@ -196,7 +185,7 @@ pub struct SphReport {
 }
 
 pub fn sph(scene: &Scene, columns: (usize, usize), layers: usize, steps: u32) -> SphReport {
-    use crate::sim::fluid::{Fluid, FluidState};
+    use vsph::sim::fluid::{Fluid, FluidState};
     let s = 2.0 * scene.volume.radius as f32;
     let mut pos = Vec::with_capacity(columns.0 * columns.1 * layers);
     for k in 0..layers {
@@ -209,7 +198,7 @@ pub fn sph(scene: &Scene, columns: (usize, usize), layers: usize, steps: u32) ->
     let n = pos.len();
     let sp = &scene.sph;
     let hi = [columns.0 as f32 * s, columns.1 as f32 * s, 4.0 * layers as f32 * s];
-    let params = crate::stages::sph::fluid_params(scene, ([0.0; 3], hi));
+    let params = vsph::stages::sph::fluid_params(scene, ([0.0; 3], hi));
     let mut fluid = Fluid::new(params, FluidState::new(pos, vec![[0.0; 3]; n]));
     fluid.step(sp.dt as f32);
     let start = Instant::now();
@@ -237,7 +226,7 @@ impl fmt::Display for SphReport {
 }
 
 /// Normals, point-to-plane ICP and the merge on the peers' data set (`vol_target.npy`,
-/// `vol_source.npy`, `T_gt.npy` from ../shared/peers/pointcloud/gen_data.py, source = T_gt ·
+/// `vol_source.npy`, `T_gt.npy` from the peers' point-cloud generator `gen_data.py`, source = T_gt ·
 /// target + noise), with every particle and with the surfaces only (`correct.icp_points`).
 #[derive(Clone, Debug)]
 pub struct IcpBench {
@@ -248,7 +237,7 @@ pub struct IcpBench {
 /// One alignment of [`IcpBench`].
 #[derive(Clone, Debug)]
 pub struct IcpRun {
-    pub mode: crate::scene::IcpPoints,
+    pub mode: vsph::scene::IcpPoints,
     /// Points aligned (per cloud).
     pub aligned: usize,
     /// Surface selection of both clouds (0 for all points) \[ms\].
@@ -256,16 +245,16 @@ pub struct IcpRun {
     pub normals_ms: f64,
     pub icp_ms: f64,
     pub merge_ms: f64,
-    pub report: crate::correct::icp::IcpReport,
+    pub report: vsph::correct::icp::IcpReport,
     pub rotation_error_deg: f64,
     pub translation_error: f64,
 }
 
 pub fn icp(dir: &std::path::Path) -> anyhow::Result<IcpBench> {
-    use crate::artifact::ParticleSet;
-    use crate::correct::icp::{IcpParams, align, normals, surface};
-    use crate::scene::IcpPoints;
     use nalgebra::{Matrix4, Point3};
+    use vsph::artifact::ParticleSet;
+    use vsph::correct::icp::{IcpParams, align, normals, surface};
+    use vsph::scene::IcpPoints;
     let load = |name: &str| -> anyhow::Result<Vec<[f32; 3]>> {
         let v = read_npy(&dir.join(name))?;
         Ok(v.chunks_exact(3).map(|c| [c[0] as f32, c[1] as f32, c[2] as f32]).collect())
@@ -307,7 +296,7 @@ pub fn icp(dir: &std::path::Path) -> anyhow::Result<IcpBench> {
                 [y.x as f32, y.y as f32, y.z as f32]
             })
             .collect();
-        let _ = crate::correct::merge::merge(&sph, &video, &aligned, 1.5, 3.0, false);
+        let _ = vsph::correct::merge::merge(&sph, &video, &aligned, 1.5, 3.0, false);
         let merge_ms = start.elapsed().as_secs_f64() * 1e3;
         let e = m.to_homogeneous() * t_gt;
         let cos = ((e[(0, 0)] + e[(1, 1)] + e[(2, 2)] - 1.0) / 2.0).clamp(-1.0, 1.0);
@@ -363,8 +352,8 @@ pub struct SurfaceBench {
 }
 
 pub fn surface(dir: &std::path::Path, repeats: u32) -> anyhow::Result<SurfaceBench> {
-    use crate::render::raster::{WATER, render_scene};
-    use crate::surface::fluid::{SurfaceParams, water_mesh};
+    use vsph::render::raster::{WATER, render_scene};
+    use vsph::surface::fluid::{SurfaceParams, water_mesh};
     let v = read_npy(&dir.join("vol_target.npy"))?;
     let points: Vec<[f32; 3]> = v.chunks_exact(3).map(|c| [c[0] as f32, c[1] as f32, c[2] as f32]).collect();
     let scene = Scene::default();
@@ -372,7 +361,7 @@ pub fn surface(dir: &std::path::Path, repeats: u32) -> anyhow::Result<SurfaceBen
     let mut meshes = Vec::new();
     let mut coarse = None;
     for (cell, band) in [(0.75f32, false), (1.5, false), (0.75, true), (1.5, true)] {
-        let params = SurfaceParams { cell_size: cell, band, ..crate::stages::mesh::surface_params(&scene) };
+        let params = SurfaceParams { cell_size: cell, band, ..vsph::stages::mesh::surface_params(&scene) };
         let mut best = f64::INFINITY;
         for _ in 0..repeats.max(1) {
             let start = Instant::now();
@@ -384,9 +373,9 @@ pub fn surface(dir: &std::path::Path, repeats: u32) -> anyhow::Result<SurfaceBen
         meshes.push((cell, band, best, triangles));
     }
     let mesh = coarse.expect("meshed");
-    let stage = crate::stages::render::RenderStage::new(&scene);
+    let stage = vsph::stages::render::RenderStage::new(&scene);
     let video = (352, 288);
-    let size = crate::stages::render::RenderStage::image_size(scene.render.scale, video);
+    let size = vsph::stages::render::RenderStage::image_size(scene.render.scale, video);
     let mut render_ms = f64::INFINITY;
     for _ in 0..repeats.max(1) {
         let start = Instant::now();
