@@ -19,6 +19,12 @@ use vsph::pipeline::{self, Input, Output};
 use vsph::scene::Scene;
 use vsph::synth::{Preset, SynthSpec};
 
+/// The median of `ms` (0 for none).
+pub(super) fn median(mut ms: Vec<f64>) -> f64 {
+    ms.sort_by(f64::total_cmp);
+    ms.get(ms.len() / 2).copied().unwrap_or(0.0)
+}
+
 /// One stage's time per video frame.
 #[derive(Clone, Debug)]
 pub struct StageRow {
@@ -134,11 +140,7 @@ pub fn read_report(path: &Path, timed: std::ops::Range<u32>) -> Result<PipelineR
                 *per_frame_total.entry(r.0).or_default() += r.1;
             }
             let calls = rows.iter().map(|r| r.2).sum::<f64>() / rows.len().max(1) as f64;
-            StageRow {
-                stage: stage.clone(),
-                median_ms: super::timing::median(rows.iter().map(|r| r.1).collect()),
-                calls,
-            }
+            StageRow { stage: stage.clone(), median_ms: median(rows.iter().map(|r| r.1).collect()), calls }
         })
         .collect();
     let stats = format!("{SPH_STATE}/stats");
@@ -154,7 +156,7 @@ pub fn read_report(path: &Path, timed: std::ops::Range<u32>) -> Result<PipelineR
         frames: per_frame_total.len(),
         threads: rayon::current_num_threads(),
         rows,
-        total_ms: super::timing::median(per_frame_total.into_values().collect()),
+        total_ms: median(per_frame_total.into_values().collect()),
         particles,
     })
 }

@@ -13,7 +13,8 @@ use vsph::pipeline::{Input, Output};
 use vsph::scene::Scene;
 use vsph::synth::{Preset, SynthSpec};
 
-use super::{npy, pipeline};
+use super::npy;
+use super::pipeline::{self, median};
 
 /// The values of the `.npy` file at `path`, flattened.
 fn read_npy(path: &std::path::Path) -> Result<Vec<f64>, npy::NpyError> {
@@ -25,12 +26,6 @@ fn read_npy(path: &std::path::Path) -> Result<Vec<f64>, npy::NpyError> {
 pub struct StageTime {
     pub stage: StageId,
     pub ms_per_frame: f64,
-}
-
-/// The median of `ms` (0 for none).
-pub(super) fn median(mut ms: Vec<f64>) -> f64 {
-    ms.sort_by(f64::total_cmp);
-    ms.get(ms.len() / 2).copied().unwrap_or(0.0)
 }
 
 /// A benchmark run.
