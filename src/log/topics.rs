@@ -163,7 +163,7 @@ impl std::fmt::Display for StageId {
 
 /// A name that is no stage's.
 #[derive(Debug, thiserror::Error, PartialEq, Eq)]
-#[error("unknown stage `{0}` (stages: frames, sfs, clean, remap, velocity, volume, sph, correct, mesh, render)")]
+#[error("unknown stage `{0}` (stages: {known})", known = StageId::ALL.map(StageId::name).join(", "))]
 pub struct UnknownStage(pub String);
 
 impl std::str::FromStr for StageId {

@@ -110,6 +110,15 @@ pub fn record_timed(
     Ok(())
 }
 
+/// The statistic `name` of the last record of the `/…/stats` channel `topic` (none where the
+/// recording holds no such record).
+pub(super) fn last_stat(log: &LogReader, topic: &str, name: &str) -> Option<f64> {
+    log.stream_decoded(topic, &ChannelKind::Json(topics::FRAME_STATS_SCHEMA))
+        .ok()
+        .and_then(|s| s.filter_map(|(_, a)| a.ok()).last())
+        .and_then(|a| FrameStats::from_artifact(&a)?.get(name))
+}
+
 /// One `/run/timing` record: frame, milliseconds, calls.
 type FrameTime = (u32, f64, f64);
 
@@ -144,11 +153,7 @@ pub fn read_report(path: &Path, timed: std::ops::Range<u32>) -> Result<PipelineR
         })
         .collect();
     let stats = format!("{SPH_STATE}/stats");
-    let particles = log
-        .stream_decoded(&stats, &ChannelKind::Json(topics::FRAME_STATS_SCHEMA))
-        .ok()
-        .and_then(|s| s.filter_map(|(_, a)| a.ok()).last())
-        .and_then(|a| FrameStats::from_artifact(&a)?.get("particles"));
+    let particles = last_stat(&log, &stats, "particles");
     Ok(PipelineReport {
         input: info.input,
         width: info.width,

@@ -58,11 +58,7 @@ pub fn reconstruction(scene: &Scene, width: u32, height: u32, frames: u32, work:
     let output = Output { path: out.clone(), timing: true, ..Output::default() };
     vsph::pipeline::record(&Input::Synth(spec), &scene, Some(StageId::Volume), &output)?;
     let report = pipeline::read_report(&out, WARMUP..WARMUP + frames);
-    let particles = LogReader::open(&out).map(|log| {
-        vsph::log::inspect::frame_stats(&log, "/recon/volume/stats").ok().and_then(|s| {
-            s.into_values().last().and_then(|v| v.into_iter().find(|(k, _)| k == "particles").map(|(_, n)| n))
-        })
-    });
+    let particles = LogReader::open(&out).map(|log| pipeline::last_stat(&log, "/recon/volume/stats", "particles"));
     let _ = std::fs::remove_file(&out);
     let (report, particles) = (report?, particles?);
     let names = [StageId::Sfs, StageId::Clean, StageId::Remap, StageId::Velocity, StageId::Volume];
