@@ -125,7 +125,7 @@ impl WaterLook {
     }
 
     /// The linear RGB radiance of a facet of slope (p, q), before foam.
-    fn facet(&self, p: f64, q: f64) -> [f64; 3] {
+    pub fn facet(&self, p: f64, q: f64) -> [f64; 3] {
         let (mut out, glint) = (self.diffuse(p, q), self.glint(p, q));
         out.iter_mut().for_each(|o| *o += glint);
         out
@@ -256,12 +256,17 @@ impl WaterLook {
             let white = self.foam_radiance();
             l.iter_mut().for_each(|c| *c = (1.0 - cover) * *c + cover * white);
         }
-        l.map(|c| {
-            let v = 255.0 * srgb((c * exposure).clamp(0.0, 1.0));
+        expose(l, exposure).map(|v| {
             let n = if noise > 0.0 { noise * rng.normal() } else { 0.0 };
             (v + n).round().clamp(0.0, 255.0) as u8
         })
     }
+}
+
+/// The sensor's response to linear radiance `l` at `exposure`, in grey levels before noise and
+/// quantisation: clipped at full scale, the sRGB curve.
+pub fn expose(l: [f64; 3], exposure: f64) -> [f64; 3] {
+    l.map(|c| 255.0 * srgb((c * exposure).clamp(0.0, 1.0)))
 }
 
 #[cfg(test)]

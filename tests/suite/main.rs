@@ -14,6 +14,7 @@ mod recon_light;
 mod recon_sfs;
 mod recon_stages;
 mod recon_water;
+mod recon_water_oracle;
 mod recording;
 mod render_fidelity;
 mod render_frame;
