@@ -453,6 +453,44 @@ pub struct Solid {
     /// [rad/s].
     #[serde(default)]
     pub angular_velocity: [f64; 3],
+    /// Moved by the water and gravity, or on a path ([`crate::sim::script`]); written only when
+    /// scripted.
+    #[serde(default, skip_serializing_if = "SolidMotion::is_dynamic")]
+    pub motion: SolidMotion,
+    /// `motion = "scripted"`: the path's keys, in increasing time (none: the solid moves on from
+    /// `position` at `velocity` and `angular_velocity`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub keyframes: Vec<PathKey>,
+}
+
+/// How a solid moves.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SolidMotion {
+    /// By the water's forces and gravity.
+    #[default]
+    Dynamic,
+    /// On its path; the water feels it, it feels nothing back.
+    Scripted,
+}
+
+impl SolidMotion {
+    fn is_dynamic(&self) -> bool {
+        *self == SolidMotion::Dynamic
+    }
+}
+
+/// One key of a scripted solid's path.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PathKey {
+    /// \[s\] from the clip's start.
+    pub time: f64,
+    /// Centre \[px\].
+    pub position: [f64; 3],
+    /// Roll, pitch, yaw \[degrees\].
+    #[serde(default)]
+    pub orientation_deg: [f64; 3],
 }
 
 /// Most samples a solid may have at the fluid's spacing (the demo's box: 640): as many as its

@@ -92,3 +92,27 @@ fn validation_names_the_camera_and_orientation_keys() {
     assert_eq!(e.to_string(), "solid[0].orientation_deg = NaN: must be a finite number");
     assert_eq!(key("[sph]\ndt = 0.5\n").as_deref(), Some("sph.dt"));
 }
+
+/// A scripted solid's keyframes read back, and a path that cannot be followed is refused by the
+/// key: times that do not increase, a single key, keys on a dynamic solid, a NaN position.
+#[test]
+fn scripted_solids_keyframes_are_checked_by_key() {
+    let solid = "[[solid]]\nname = \"boat\"\nshape = \"box\"\nsize = [9.0, 6.0, 6.0]\nrelative_density = 0.5\nposition = [0.0, 0.0, 0.0]\n";
+    let path = "keyframes = [{ time = 0.0, position = [10.0, 10.0, 5.0] }, { time = 2.0, position = [90.0, 10.0, 5.0], orientation_deg = [0.0, 0.0, 30.0] }]\n";
+    let s = Scene::from_toml_str(&format!("{solid}motion = \"scripted\"\n{path}")).unwrap();
+    assert_eq!(s.solids[0].motion, SolidMotion::Scripted);
+    assert_eq!(s.solids[0].keyframes[1].orientation_deg, [0.0, 0.0, 30.0]);
+    assert_eq!(Scene::from_toml_str(&s.to_toml()).unwrap(), s);
+    let key = |toml: String| Scene::from_toml_str(&toml).unwrap_err().key().map(str::to_string);
+    let backwards =
+        "keyframes = [{ time = 1.0, position = [0.0, 0.0, 0.0] }, { time = 1.0, position = [1.0, 0.0, 0.0] }]\n";
+    assert_eq!(
+        key(format!("{solid}motion = \"scripted\"\n{backwards}")).as_deref(),
+        Some("solid[0].keyframes[1].time")
+    );
+    let single = "keyframes = [{ time = 0.0, position = [0.0, 0.0, 0.0] }]\n";
+    assert_eq!(key(format!("{solid}motion = \"scripted\"\n{single}")).as_deref(), Some("solid[0].keyframes"));
+    assert_eq!(key(format!("{solid}{path}")).as_deref(), Some("solid[0].keyframes"));
+    let nan = "keyframes = [{ time = 0.0, position = [nan, 0.0, 0.0] }, { time = 1.0, position = [1.0, 0.0, 0.0] }]\n";
+    assert_eq!(key(format!("{solid}motion = \"scripted\"\n{nan}")).as_deref(), Some("solid[0].keyframes[0].position"));
+}

@@ -142,6 +142,23 @@ impl Scene {
             ] {
                 values.iter().for_each(|&x| c.finite(&key(k), x));
             }
+            if solid.motion == SolidMotion::Dynamic && !solid.keyframes.is_empty() {
+                c.inconsistent(key("keyframes"), "only a solid with motion = \"scripted\" follows keyframes");
+            }
+            if solid.keyframes.len() == 1 {
+                c.inconsistent(
+                    key("keyframes"),
+                    "a path needs two keyframes or more (none: the solid moves on at its velocity)",
+                );
+            }
+            for (k, frame) in solid.keyframes.iter().enumerate() {
+                let at = |f: &str| key(&format!("keyframes[{k}].{f}"));
+                c.finite(&at("time"), frame.time);
+                frame.position.iter().chain(&frame.orientation_deg).for_each(|&x| c.finite(&at("position"), x));
+                if k > 0 && frame.time.partial_cmp(&solid.keyframes[k - 1].time) != Some(std::cmp::Ordering::Greater) {
+                    c.inconsistent(at("time"), "keyframe times must increase");
+                }
+            }
         }
         // A solid is sampled at the fluid's spacing: refused before it is, by the samples needed.
         let spacing = 2.0 * self.volume.radius;

@@ -5,7 +5,8 @@
 //! lattice of the water's columns and its levels by volume (`columns`), the column forcing of the
 //! coupling (`forcing`), the surface gauges (`gauge`), the compression of resting
 //! water that hydrostatic columns start with (`compression`) and the region of interest that
-//! simulates only the water near the solids (`region`); the `sph` stage that
+//! simulates only the water near the solids (`region`), the paths of scripted solids
+//! (`script`); the `sph` stage that
 //! runs them is `crate::stages::sph`.
 
 pub mod columns;
@@ -21,4 +22,5 @@ pub mod pairs;
 pub mod placement;
 pub mod prescribed;
 pub mod region;
+pub mod script;
 pub mod solid;

@@ -25,6 +25,7 @@
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 
 pub use super::obj::ObjMesh;
+use super::script::Script;
 
 /// A solid's shape, centred on its centre in the body frame (a mesh's centre is the middle of
 /// its bounding box).
@@ -55,6 +56,8 @@ pub struct SolidSpec {
     pub velocity: [f64; 3],
     /// Initial angular velocity [rad/s].
     pub angular_velocity: [f64; 3],
+    /// The path of a scripted solid ([`super::script`]); none: the water and gravity move it.
+    pub script: Option<Script>,
 }
 
 impl SolidSpec {
@@ -68,6 +71,7 @@ impl SolidSpec {
             orientation_deg: [0.0; 3],
             velocity: [0.0; 3],
             angular_velocity: [0.0; 3],
+            script: None,
         }
     }
 }
@@ -91,9 +95,13 @@ pub struct RigidBody {
     pub velocity: Vector3<f64>,
     pub orientation: UnitQuaternion<f64>,
     pub angular_velocity: Vector3<f64>,
-    /// Force and torque of the last step (gravity included).
+    /// Force and torque of the last step (gravity included); a scripted solid's are logged,
+    /// not applied.
     pub force: Vector3<f64>,
     pub torque: Vector3<f64>,
+    /// A scripted solid's path, and the simulated time it has run.
+    pub script: Option<Script>,
+    pub clock: f64,
 }
 
 impl RigidBody {
@@ -147,7 +155,7 @@ impl RigidBody {
             .fold(Matrix3::zeros(), |acc, q| acc + m * (Matrix3::identity() * q.norm_squared() - q * q.transpose()));
         let psi = vec![fluid_mass; offsets.len()];
         let [roll, pitch, yaw] = solid.orientation_deg.map(f64::to_radians);
-        Self {
+        let mut body = Self {
             name: solid.name.clone(),
             offsets,
             psi,
@@ -159,6 +167,26 @@ impl RigidBody {
             angular_velocity: Vector3::from(solid.angular_velocity),
             force: Vector3::zeros(),
             torque: Vector3::zeros(),
+            script: solid.script.clone(),
+            clock: 0.0,
+        };
+        body.follow_script();
+        body
+    }
+
+    /// A scripted solid put where its path has it at its clock (a dynamic one left as it is).
+    fn follow_script(&mut self) {
+        if let Some(p) = self.script.as_ref().map(|s| s.pose(self.clock)) {
+            (self.position, self.velocity, self.orientation, self.angular_velocity) =
+                (p.position, p.velocity, p.orientation, p.angular_velocity);
+        }
+    }
+
+    /// The body's linear acceleration: its path's if scripted, else its last force over its mass.
+    pub fn acceleration(&self) -> Vector3<f64> {
+        match &self.script {
+            Some(s) => s.pose(self.clock).acceleration,
+            None => self.force / self.mass,
         }
     }
 
@@ -199,6 +227,10 @@ impl RigidBody {
             return None;
         }
         let v_i = beta * (v_r - vn * n) - v_r;
+        if self.script.is_some() {
+            // A scripted solid is a body of infinite mass: the fluid particle takes it all.
+            return Some(v_i);
+        }
         let rot = self.orientation.to_rotation_matrix();
         let inv_inertia = (rot.matrix() * self.inertia_body * rot.matrix().transpose()).try_inverse()?;
         let rx = r.cross_matrix();
@@ -210,8 +242,14 @@ impl RigidBody {
     }
 
     /// One semi-implicit Euler step under `force` and `torque` (world frame, about x_o).
+    /// A scripted solid records the force and moves on its path instead.
     pub fn integrate(&mut self, force: Vector3<f64>, torque: Vector3<f64>, dt: f64) {
         (self.force, self.torque) = (force, torque);
+        if self.script.is_some() {
+            self.clock += dt;
+            self.follow_script();
+            return;
+        }
         self.velocity += force / self.mass * dt;
         self.position += self.velocity * dt;
         let r = self.orientation.to_rotation_matrix();

@@ -2,8 +2,11 @@
 //! ([`SolidSpec`]), an OBJ solid's file read once here. `vsph scene --check` runs it too, so a
 //! missing or malformed mesh file is found before a recording starts.
 
-use crate::scene::{Scene, Solid, SolidShape};
+use nalgebra::{UnitQuaternion, Vector3};
+
+use crate::scene::{Scene, Solid, SolidMotion, SolidShape};
 use crate::sim::obj::{ObjError, ObjMesh};
+use crate::sim::script::{Key, Script};
 use crate::sim::solid::{Shape, SolidSpec};
 
 /// A solid whose mesh file could not be used.
@@ -54,6 +57,32 @@ pub fn solid_specs(scene: &Scene) -> Result<Vec<SolidSpec>, SolidError> {
         .collect()
 }
 
+/// The path of a scripted `[[solid]]` (none for a dynamic one).
+fn script(s: &Solid) -> Option<Script> {
+    let rotation = |deg: [f64; 3]| {
+        let [roll, pitch, yaw] = deg.map(f64::to_radians);
+        UnitQuaternion::from_euler_angles(roll, pitch, yaw)
+    };
+    match (s.motion, s.keyframes.as_slice()) {
+        (SolidMotion::Dynamic, _) => None,
+        (SolidMotion::Scripted, []) => Some(Script::Constant {
+            position: Vector3::from(s.position),
+            orientation: rotation(s.orientation_deg),
+            velocity: Vector3::from(s.velocity),
+            angular_velocity: Vector3::from(s.angular_velocity),
+        }),
+        (SolidMotion::Scripted, keys) => Some(Script::Keys(
+            keys.iter()
+                .map(|k| Key {
+                    time: k.time,
+                    position: Vector3::from(k.position),
+                    orientation: rotation(k.orientation_deg),
+                })
+                .collect(),
+        )),
+    }
+}
+
 /// One `[[solid]]`, validated by [`Scene::validate`] (a box has its size, a sphere its radius,
 /// a mesh its path).
 fn solid_spec(s: &Solid) -> Result<SolidSpec, SolidError> {
@@ -73,5 +102,6 @@ fn solid_spec(s: &Solid) -> Result<SolidSpec, SolidError> {
         orientation_deg: s.orientation_deg,
         velocity: s.velocity,
         angular_velocity: s.angular_velocity,
+        script: script(s),
     })
 }

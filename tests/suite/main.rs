@@ -25,6 +25,7 @@ mod sph_dam_break;
 mod sph_extremes;
 mod sph_fluid;
 mod sph_region;
+mod sph_scripted;
 mod sph_solids;
 mod surface_mesh;
 mod trade;

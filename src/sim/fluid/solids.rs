@@ -56,7 +56,7 @@ impl Samples {
         self.position = order.iter().map(|&i| position[i as usize]).collect();
         self.psi = order.iter().map(|&i| psi[i as usize]).collect();
         self.body = order.iter().map(|&i| body[i as usize]).collect();
-        self.body_acceleration = bodies.iter().map(|b| (b.force / b.mass).map(|v| v as f32).into()).collect();
+        self.body_acceleration = bodies.iter().map(|b| b.acceleration().map(|v| v as f32).into()).collect();
     }
 
     /// The pressure of each sample extrapolated from the fluid within the support (Adami, Hu &
