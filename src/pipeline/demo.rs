@@ -39,6 +39,7 @@ pub fn floating_box(frame: (u32, u32), size: [f64; 3]) -> crate::scene::Solid {
         orientation_deg: [0.0, 0.0, 10.0],
         velocity: [0.0; 3],
         angular_velocity: [0.0; 3],
+        enter_time: 0.0,
         motion: crate::scene::SolidMotion::Dynamic,
         keyframes: Vec::new(),
     }

@@ -457,6 +457,10 @@ pub struct Solid {
     /// scripted.
     #[serde(default, skip_serializing_if = "SolidMotion::is_dynamic")]
     pub motion: SolidMotion,
+    /// \[s\] from the clip's start: the solid enters at the first frame boundary at or after
+    /// this time (0: from the first frame); written only when later.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub enter_time: f64,
     /// `motion = "scripted"`: the path's keys, in increasing time (none: the solid moves on from
     /// `position` at `velocity` and `angular_velocity`).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
@@ -472,6 +476,10 @@ pub enum SolidMotion {
     Dynamic,
     /// On its path; the water feels it, it feels nothing back.
     Scripted,
+}
+
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
 }
 
 impl SolidMotion {

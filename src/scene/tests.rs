@@ -93,8 +93,9 @@ fn validation_names_the_camera_and_orientation_keys() {
     assert_eq!(key("[sph]\ndt = 0.5\n").as_deref(), Some("sph.dt"));
 }
 
-/// A scripted solid's keyframes read back, and a path that cannot be followed is refused by the
-/// key: times that do not increase, a single key, keys on a dynamic solid, a NaN position.
+/// A scripted solid's keyframes and a later entry read back, and what cannot be followed is
+/// refused by the key: times that do not increase, a single key, keys on a dynamic solid, a NaN
+/// position, a negative entry time, a later entry with the region of interest.
 #[test]
 fn scripted_solids_keyframes_are_checked_by_key() {
     let solid = "[[solid]]\nname = \"boat\"\nshape = \"box\"\nsize = [9.0, 6.0, 6.0]\nrelative_density = 0.5\nposition = [0.0, 0.0, 0.0]\n";
@@ -115,4 +116,9 @@ fn scripted_solids_keyframes_are_checked_by_key() {
     assert_eq!(key(format!("{solid}{path}")).as_deref(), Some("solid[0].keyframes"));
     let nan = "keyframes = [{ time = 0.0, position = [nan, 0.0, 0.0] }, { time = 1.0, position = [1.0, 0.0, 0.0] }]\n";
     assert_eq!(key(format!("{solid}motion = \"scripted\"\n{nan}")).as_deref(), Some("solid[0].keyframes[0].position"));
+    assert_eq!(key(format!("{solid}enter_time = -1.0\n")).as_deref(), Some("solid[0].enter_time"));
+    let region = "[sph]\nregion = \"solids\"\n[correct]\nmode = \"nudge\"\n";
+    assert_eq!(key(format!("{region}{solid}enter_time = 1.0\n")).as_deref(), Some("solid[0].enter_time"));
+    let later = Scene::from_toml_str(&format!("{solid}enter_time = 1.5\n")).unwrap();
+    assert_eq!(Scene::from_toml_str(&later.to_toml()).unwrap().solids[0].enter_time, 1.5);
 }

@@ -6,11 +6,12 @@
 //! coupling (`forcing`), the surface gauges (`gauge`), the compression of resting
 //! water that hydrostatic columns start with (`compression`) and the region of interest that
 //! simulates only the water near the solids (`region`), the paths of scripted solids
-//! (`script`); the `sph` stage that
+//! (`script`) and the solids that enter later (`entry`); the `sph` stage that
 //! runs them is `crate::stages::sph`.
 
 pub mod columns;
 pub mod compression;
+pub mod entry;
 pub mod fluid;
 pub mod forcing;
 pub mod gauge;

@@ -58,6 +58,8 @@ pub struct SolidSpec {
     pub angular_velocity: [f64; 3],
     /// The path of a scripted solid ([`super::script`]); none: the water and gravity move it.
     pub script: Option<Script>,
+    /// When it enters \[s\] (0: from the start).
+    pub enter_time: f64,
 }
 
 impl SolidSpec {
@@ -72,6 +74,7 @@ impl SolidSpec {
             velocity: [0.0; 3],
             angular_velocity: [0.0; 3],
             script: None,
+            enter_time: 0.0,
         }
     }
 }
@@ -172,6 +175,12 @@ impl RigidBody {
         };
         body.follow_script();
         body
+    }
+
+    /// Starts the body's clock at `time` \[s\]: a scripted solid goes where its path has it then.
+    pub fn start_at(&mut self, time: f64) {
+        self.clock = time;
+        self.follow_script();
     }
 
     /// A scripted solid put where its path has it at its clock (a dynamic one left as it is).

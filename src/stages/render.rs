@@ -1,4 +1,5 @@
-//! The `render` pipeline stage: once a frame's fluid mesh and every solid's mesh have arrived,
+//! The `render` pipeline stage: once a frame's fluid mesh and the mesh of every solid present
+//! then (a solid with `enter_time` is absent before its frame, as the sph stage has it) have arrived,
 //! the frame is rendered at `render.scale` × the video size from the scene's camera (scaled to
 //! the video, see `camera`), water shiny and solids matte, and logged as `/render/frame`. With
 //! `render.water = "video"` (the default) the water wears that frame's `/video/frame`
@@ -18,7 +19,9 @@ pub struct RenderStage {
     view: View,
     /// Output size over the video's (`render.scale`).
     scale: f64,
-    solids: usize,
+    /// When each solid enters \[s\], and the frame rate that turns frames into time.
+    enter_times: Vec<f64>,
+    fps: f64,
     video: Option<(u32, u32)>,
     /// Whether the water wears the video.
     projected: bool,
@@ -40,7 +43,8 @@ impl RenderStage {
         Self {
             view: View { eye: r.eye, target: r.target, fov_deg: r.fov_deg },
             scale: r.scale,
-            solids: scene.solids.len(),
+            enter_times: scene.solids.iter().map(|s| s.enter_time).collect(),
+            fps: scene.video.fps,
             video: None,
             projected: r.water == RenderWater::Video,
             pending: BTreeMap::new(),
@@ -51,6 +55,13 @@ impl RenderStage {
     pub fn image_size(scale: f64, video: (u32, u32)) -> (u32, u32) {
         let size = |v: u32| ((f64::from(v) * scale).round() as u32).max(1);
         (size(video.0), size(video.1))
+    }
+
+    /// The solids present at `frame`: those whose time has come by the frame's (the sph stage's
+    /// rule).
+    fn solids_at(&self, frame: u32) -> usize {
+        let time = f64::from(frame) / self.fps;
+        self.enter_times.iter().filter(|&&t| crate::sim::entry::present(t, time)).count()
     }
 
     /// The scene's camera, `[render]` eye, target and field of view.
@@ -98,7 +109,7 @@ impl Stage for RenderStage {
         }
         // Drawn once all of it is in, whichever piece came last.
         let entry = &self.pending[&frame];
-        let complete = entry.fluid.is_some() && entry.solids.len() == self.solids;
+        let complete = entry.fluid.is_some() && entry.solids.len() == self.solids_at(frame);
         if complete && (entry.frame.is_some() || !self.projected) {
             let mut p = self.pending.remove(&frame).expect("present");
             p.solids.sort_by(|a, b| a.name.cmp(&b.name));

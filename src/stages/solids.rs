@@ -103,5 +103,6 @@ fn solid_spec(s: &Solid) -> Result<SolidSpec, SolidError> {
         velocity: s.velocity,
         angular_velocity: s.angular_velocity,
         script: script(s),
+        enter_time: s.enter_time,
     })
 }

@@ -44,6 +44,7 @@ use crate::ids;
 use crate::log::topics::{CORRECT_NUDGE, CORRECT_STATE, RECON_VOLUME, SPH_SOLID_PREFIX, SPH_STATE};
 use crate::scene::{Boundary, OnCflViolation, Scene, SphRegion, StepBounds};
 use crate::sim::columns::ColumnLattice;
+use crate::sim::entry::{self, Waiting};
 use crate::sim::fluid::{Fluid, FluidParams, FluidState, Water};
 use crate::sim::forcing::ColumnForcing;
 use crate::sim::gauge::{SurfaceGauge, horizontal_reach, submerged_fraction};
@@ -67,6 +68,12 @@ pub struct SphStage {
     /// The last volume's particles: the video's water, for the level around each solid (kept
     /// only when the scene has solids).
     video: Vec<[f32; 3]>,
+    /// The solids that enter later (`enter_time`), in scene order.
+    waiting: Vec<Waiting>,
+    /// The scene index of each of the fluid's bodies (their particle ids name it).
+    scene_index: Vec<usize>,
+    /// The bodies that entered during the last frame, and the fluid particles each displaced.
+    entered: Vec<(usize, usize)>,
 }
 
 impl SphStage {
@@ -80,6 +87,18 @@ impl SphStage {
             start: None,
             region: None,
             video: Vec::new(),
+            waiting: Vec::new(),
+            scene_index: Vec::new(),
+            entered: Vec::new(),
+        }
+    }
+
+    /// Lets in the waiting solids present by `time` \[s\] ([`crate::sim::entry`]).
+    fn admit(&mut self, time: f64) {
+        let fluid = self.fluid.as_mut().expect("started");
+        for e in entry::admit(&mut self.waiting, fluid, time) {
+            self.scene_index.push(e.index);
+            self.entered.push((e.body, e.displaced));
         }
     }
 
@@ -140,7 +159,10 @@ impl SphStage {
         set
     }
 
-    fn start(&self, p: &ParticleSet, frame: u32) -> Result<(Fluid, Placement)> {
+    /// The simulation started from the first volume: the fluid with the solids present from
+    /// the start, what they took from the water, the solids that wait, and the present ones'
+    /// scene indices.
+    fn start(&self, p: &ParticleSet, frame: u32) -> Result<(Fluid, Placement, Vec<Waiting>, Vec<usize>)> {
         if p.is_empty() {
             return Err(StageError::input(RECON_VOLUME, frame, "has no particles to start the simulation from"));
         }
@@ -151,9 +173,22 @@ impl SphStage {
             ([lo[0] - radius, lo[1] - radius, lo[2] - radius], [hi[0] + radius, hi[1] + radius, hi[2] + radius]);
         let params = fluid_params(&self.scene, domain);
         let (spacing, rho0, mass) = (f64::from(params.spacing), f64::from(params.rest_density), params.mass);
-        let bodies: Vec<RigidBody> =
-            super::solid_specs(&self.scene)?.iter().map(|s| RigidBody::sample(s, spacing, rho0, mass)).collect();
+        let specs = super::solid_specs(&self.scene)?;
+        let mut bodies: Vec<RigidBody> = specs.iter().map(|s| RigidBody::sample(s, spacing, rho0, mass)).collect();
         bodies.iter().try_for_each(|b| check_over_water(b, domain))?;
+        // The solids that enter later wait (in scene order of their times).
+        let now = f64::from(frame) / self.scene.video.fps;
+        let mut waiting = Vec::new();
+        let mut present = Vec::new();
+        for (index, (spec, body)) in specs.iter().zip(bodies.drain(..)).enumerate() {
+            if !entry::present(spec.enter_time, now) {
+                waiting.push(Waiting { index, time: spec.enter_time, body });
+            } else {
+                present.push((index, body));
+            }
+        }
+        waiting.sort_by(|a, b| a.time.total_cmp(&b.time));
+        let (present_index, bodies): (Vec<usize>, Vec<RigidBody>) = present.into_iter().unzip();
         // The solids displace the water; what their clearance takes is laid back beside them.
         let mut placed = place(p, &bodies, params.spacing, 4.0 * params.kernels.h);
         let state = FluidState::with_ids(
@@ -166,7 +201,7 @@ impl SphStage {
         fluid.contact_beta = sph.contact_beta as f32;
         fluid.contact_distance = (sph.contact_distance * self.scene.volume.radius) as f32;
         fluid.update_density();
-        Ok((fluid, placed))
+        Ok((fluid, placed, waiting, present_index))
     }
 
     /// Substeps for one frame: 1/(fps·dt), more if the time step breaks a stability bound.
@@ -217,7 +252,7 @@ impl SphStage {
         // The solids' samples follow, with their ids (crate::ids).
         for (bi, body) in fluid.bodies.iter().enumerate() {
             let n = body.offsets.len();
-            set.id.extend((0..n).map(|k| ids::solid_sample(bi, k)));
+            set.id.extend((0..n).map(|k| ids::solid_sample(self.scene_index[bi], k)));
             set.position.extend(body.points());
             set.velocity.extend(body.point_velocities());
             set.acceleration.as_mut().expect("set").extend(std::iter::repeat_n([0.0; 3], n));
@@ -280,7 +315,7 @@ impl SphStage {
                 (body.velocity, body.angular_velocity, body.force * mpp.powi(4), body.torque * mpp.powi(5));
             let force = self.mean_force.get(bi).copied().unwrap_or(body.force);
             let solid = solid_diagnostics(fluid, body, force, [&gauge, &video_gauge]);
-            let values = [
+            let mut values = vec![
                 ("x_px", body.position.x),
                 ("y_px", body.position.y),
                 ("z_px", body.position.z),
@@ -303,7 +338,15 @@ impl SphStage {
                 ("ty_nm", t.y),
                 ("tz_nm", t.z),
             ];
+            if let Some(&(_, displaced)) = self.entered.iter().find(|e| e.0 == bi) {
+                values.push(("entered_displaced", displaced as f64));
+            }
             out.push(format!("{topic}/stats"), frame, stats_record(frame, &values));
+        }
+        // A solid yet to enter has no pose: its stats say so.
+        for w in &self.waiting {
+            let topic = format!("{SPH_SOLID_PREFIX}{}/stats", w.body.name);
+            out.push(topic, frame, stats_record(frame, &[("entered", 0.0), ("enter_time_s", w.time)]));
         }
         Ok(())
     }
@@ -439,7 +482,8 @@ impl Stage for SphStage {
             self.video.clone_from(&p.position);
         }
         if self.fluid.is_none() {
-            let (mut fluid, placed) = self.start(p, frame)?;
+            let (mut fluid, placed, waiting, scene_index) = self.start(p, frame)?;
+            (self.waiting, self.scene_index) = (waiting, scene_index);
             self.lattice = ColumnLattice::of(&p.position, 2.0 * self.scene.volume.radius as f32);
             if let (SphRegion::Solids, Some(lattice)) = (self.scene.sph.region, self.lattice) {
                 let region = self.region(fluid.params.kernels.h);
@@ -452,9 +496,13 @@ impl Stage for SphStage {
             if let (Some(region), Some(fluid)) = (self.region.as_mut(), self.fluid.as_mut()) {
                 region.next_frame(fluid, p, frame.saturating_sub(self.last_frame).max(1) as f32 * frame_time);
             }
-            for _ in self.last_frame..frame {
+            self.entered.clear();
+            for k in self.last_frame..frame {
+                self.admit(f64::from(k) / self.scene.video.fps);
                 self.advance(frame)?;
             }
+            // A solid due at this frame's time is in its log.
+            self.admit(f64::from(frame) / self.scene.video.fps);
         }
         self.last_frame = frame;
         self.emit(frame, out)

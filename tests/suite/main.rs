@@ -22,6 +22,7 @@ mod report;
 mod robustness;
 mod scene_extremes;
 mod sph_dam_break;
+mod sph_entry;
 mod sph_extremes;
 mod sph_fluid;
 mod sph_region;

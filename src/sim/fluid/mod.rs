@@ -194,6 +194,20 @@ impl FluidState {
         apply(&mut self.pressure, order, &mut scratch.scalars);
     }
 
+    /// Keeps the particles whose `keep` is true, every attribute.
+    pub fn retain(&mut self, keep: &[bool]) {
+        fn apply<T: Copy>(v: &mut Vec<T>, keep: &[bool]) {
+            let mut k = keep.iter();
+            v.retain(|_| *k.next().expect("one flag a particle"));
+        }
+        apply(&mut self.id, keep);
+        apply(&mut self.position, keep);
+        apply(&mut self.velocity, keep);
+        apply(&mut self.acceleration, keep);
+        apply(&mut self.density, keep);
+        apply(&mut self.pressure, keep);
+    }
+
     pub fn len(&self) -> usize {
         self.position.len()
     }
