@@ -122,3 +122,21 @@ fn scripted_solids_keyframes_are_checked_by_key() {
     let later = Scene::from_toml_str(&format!("{solid}enter_time = 1.5\n")).unwrap();
     assert_eq!(Scene::from_toml_str(&later.to_toml()).unwrap().solids[0].enter_time, 1.5);
 }
+
+/// The example scenes of `scenes/` are valid scenes with the solids their comments describe.
+#[test]
+fn the_example_scenes_load() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
+    let mut names: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().path()).collect();
+    names.retain(|p| p.extension().is_some_and(|e| e == "toml"));
+    names.sort();
+    assert_eq!(names.len(), 2, "{names:?}");
+    for path in &names {
+        let scene = Scene::from_file(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        assert_eq!(scene.solids.len(), 1, "{}", path.display());
+    }
+    let boat = Scene::from_file(&dir.join("boat-path.toml")).unwrap();
+    assert_eq!((boat.solids[0].motion, boat.solids[0].keyframes.len()), (SolidMotion::Scripted, 3));
+    let rock = Scene::from_file(&dir.join("rock-thrown.toml")).unwrap();
+    assert!(rock.solids[0].enter_time > 0.0);
+}
