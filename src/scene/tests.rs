@@ -116,9 +116,15 @@ fn scripted_solids_keyframes_are_checked_by_key() {
     assert_eq!(key(format!("{solid}{path}")).as_deref(), Some("solid[0].keyframes"));
     let nan = "keyframes = [{ time = 0.0, position = [nan, 0.0, 0.0] }, { time = 1.0, position = [1.0, 0.0, 0.0] }]\n";
     assert_eq!(key(format!("{solid}motion = \"scripted\"\n{nan}")).as_deref(), Some("solid[0].keyframes[0].position"));
+    let turned = "keyframes = [{ time = 0.0, position = [0.0, 0.0, 0.0], orientation_deg = [0.0, nan, 0.0] }, { time = 1.0, position = [1.0, 0.0, 0.0] }]\n";
+    assert_eq!(
+        key(format!("{solid}motion = \"scripted\"\n{turned}")).as_deref(),
+        Some("solid[0].keyframes[0].orientation_deg")
+    );
     assert_eq!(key(format!("{solid}enter_time = -1.0\n")).as_deref(), Some("solid[0].enter_time"));
     let region = "[sph]\nregion = \"solids\"\n[correct]\nmode = \"nudge\"\n";
     assert_eq!(key(format!("{region}{solid}enter_time = 1.0\n")).as_deref(), Some("solid[0].enter_time"));
+    assert_eq!(key(format!("{region}{solid}motion = \"scripted\"\n")).as_deref(), Some("solid[0].motion"));
     let later = Scene::from_toml_str(&format!("{solid}enter_time = 1.5\n")).unwrap();
     assert_eq!(Scene::from_toml_str(&later.to_toml()).unwrap().solids[0].enter_time, 1.5);
 }

@@ -146,6 +146,9 @@ impl Scene {
             if solid.enter_time > 0.0 && self.sph.region == SphRegion::Solids {
                 c.inconsistent(key("enter_time"), "a solid that enters later needs sph.region = \"all\" (the region is laid around the solids of the first frame)");
             }
+            if solid.motion == SolidMotion::Scripted && self.sph.region == SphRegion::Solids {
+                c.inconsistent(key("motion"), "a scripted solid needs sph.region = \"all\" (the region is laid around the solids of the first frame)");
+            }
             if solid.motion == SolidMotion::Dynamic && !solid.keyframes.is_empty() {
                 c.inconsistent(key("keyframes"), "only a solid with motion = \"scripted\" follows keyframes");
             }
@@ -158,7 +161,8 @@ impl Scene {
             for (k, frame) in solid.keyframes.iter().enumerate() {
                 let at = |f: &str| key(&format!("keyframes[{k}].{f}"));
                 c.finite(&at("time"), frame.time);
-                frame.position.iter().chain(&frame.orientation_deg).for_each(|&x| c.finite(&at("position"), x));
+                frame.position.iter().for_each(|&x| c.finite(&at("position"), x));
+                frame.orientation_deg.iter().for_each(|&x| c.finite(&at("orientation_deg"), x));
                 if k > 0 && frame.time.partial_cmp(&solid.keyframes[k - 1].time) != Some(std::cmp::Ordering::Greater) {
                     c.inconsistent(at("time"), "keyframe times must increase");
                 }

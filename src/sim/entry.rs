@@ -38,6 +38,9 @@ pub fn admit(waiting: &mut Vec<Waiting>, fluid: &mut Fluid, time: f64) -> Vec<En
         .drain(..due)
         .map(|mut w| {
             w.body.start_at(time);
+            // It has taken no step yet: the force on it is its weight, the water's nothing.
+            let g = nalgebra::Vector3::from(fluid.params.gravity.map(f64::from));
+            (w.body.force, w.body.torque) = (g * w.body.mass, nalgebra::Vector3::zeros());
             let clear = clear_of(&w.body.points(), &fluid.state.position, fluid.params.spacing);
             let mut keep = vec![false; fluid.state.len()];
             clear.iter().for_each(|&i| keep[i] = true);

@@ -6,10 +6,10 @@
 //! The path is a constant motion (the solid's position and orientation carried on at its
 //! velocity and angular velocity) or keyframes of time, position and orientation: positions by
 //! a cubic Hermite spline through the keys whose tangents are the finite differences of the
-//! neighbouring keys (Catmull–Rom for unequal times: C¹, the velocity continuous through every
-//! key; one-sided at the first and last), orientations by spherical linear interpolation
-//! between keys (a constant angular velocity within a segment). Before the first key and after
-//! the last the solid holds still there.
+//! neighbouring keys (Catmull–Rom for unequal times) and zero at the first and last, so that the
+//! solid starts and stops smoothly and its velocity is continuous everywhere (C¹), before the
+//! first key and after the last, where it holds still, included; orientations by spherical
+//! linear interpolation between keys (a constant angular velocity within a segment).
 
 use nalgebra::{UnitQuaternion, Vector3};
 
@@ -82,8 +82,10 @@ fn keyed(keys: &[Key], t: f64) -> Pose {
     let (a, b) = (&keys[k], &keys[k + 1]);
     let span = b.time - a.time;
     let tangent = |i: usize| {
-        let (lo, hi) = (i.saturating_sub(1), (i + 1).min(keys.len() - 1));
-        (keys[hi].position - keys[lo].position) / (keys[hi].time - keys[lo].time)
+        if i == 0 || i + 1 == keys.len() {
+            return Vector3::zeros();
+        }
+        (keys[i + 1].position - keys[i - 1].position) / (keys[i + 1].time - keys[i - 1].time)
     };
     let (ma, mb) = (tangent(k) * span, tangent(k + 1) * span);
     let u = (t - a.time) / span;
@@ -137,7 +139,7 @@ mod tests {
     }
 
     /// The velocity and acceleration are the position's derivatives (central differences, the
-    /// brute-force twin), and the velocity is continuous through the interior keys.
+    /// brute-force twin), and the velocity is continuous through every key.
     #[test]
     fn the_velocity_is_the_positions_derivative() {
         let s = keys();
@@ -159,7 +161,8 @@ mod tests {
             let w = lo.orientation.rotation_to(&hi.orientation).scaled_axis() / (2.0 * e);
             assert!((w - mid.angular_velocity).norm() < 1e-5, "t {t}: {w:?} against {:?}", mid.angular_velocity);
         }
-        for key in [1.0, 2.5] {
+        // Through every key, the first and last (where the solid starts and stops) included.
+        for key in [0.5, 1.0, 2.5, 3.0] {
             let (before, after) = (s.pose(key - 1e-9), s.pose(key + 1e-9));
             assert!((before.velocity - after.velocity).norm() < 1e-5, "at {key}: {before:?} {after:?}");
         }

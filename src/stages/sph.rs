@@ -184,6 +184,8 @@ impl SphStage {
             if !entry::present(spec.enter_time, now) {
                 waiting.push(Waiting { index, time: spec.enter_time, body });
             } else {
+                let mut body = body;
+                body.start_at(now);
                 present.push((index, body));
             }
         }

@@ -72,6 +72,9 @@ fn a_solid_enters_at_its_time() {
     let before = count.iter().find(|c| c.0 == 4).expect("frame 4").1;
     let after = count.iter().find(|c| c.0 == 5).expect("frame 5").1;
     assert_eq!(before - after, block[0].1, "the fluid's count fell by what the block displaced");
+    // On its first frame it has taken no step: the water carries none of its weight.
+    let carried = stats("/sph/solid/rock/stats", "fluid_fz_over_weight");
+    assert_eq!(carried.first(), Some(&(5, 0.0)), "{carried:?}");
     let z = stats("/sph/solid/rock/stats", "z_px");
     let (z5, z9) = (z.iter().find(|v| v.0 == 5).unwrap().1, z.iter().find(|v| v.0 == 9).unwrap().1);
     assert!((z5 - 25.0).abs() < 1e-9, "the rock enters where it was placed: {z5}");
