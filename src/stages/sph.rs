@@ -173,20 +173,18 @@ impl SphStage {
             ([lo[0] - radius, lo[1] - radius, lo[2] - radius], [hi[0] + radius, hi[1] + radius, hi[2] + radius]);
         let params = fluid_params(&self.scene, domain);
         let (spacing, rho0, mass) = (f64::from(params.spacing), f64::from(params.rest_density), params.mass);
-        let specs = super::solid_specs(&self.scene)?;
-        let mut bodies: Vec<RigidBody> = specs.iter().map(|s| RigidBody::sample(s, spacing, rho0, mass)).collect();
-        bodies.iter().try_for_each(|b| check_over_water(b, domain))?;
-        // The solids that enter later wait (in scene order of their times).
+        // The solids present now start their clocks; those that enter later wait, in the order
+        // of their times.
         let now = f64::from(frame) / self.scene.video.fps;
-        let mut waiting = Vec::new();
-        let mut present = Vec::new();
-        for (index, (spec, body)) in specs.iter().zip(bodies.drain(..)).enumerate() {
-            if !entry::present(spec.enter_time, now) {
-                waiting.push(Waiting { index, time: spec.enter_time, body });
-            } else {
-                let mut body = body;
+        let (mut waiting, mut present) = (Vec::new(), Vec::new());
+        for (index, spec) in super::solid_specs(&self.scene)?.iter().enumerate() {
+            let mut body = RigidBody::sample(spec, spacing, rho0, mass);
+            check_over_water(&body, domain)?;
+            if entry::present(spec.enter_time, now) {
                 body.start_at(now);
                 present.push((index, body));
+            } else {
+                waiting.push(Waiting { index, time: spec.enter_time, body });
             }
         }
         waiting.sort_by(|a, b| a.time.total_cmp(&b.time));
