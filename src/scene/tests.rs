@@ -136,10 +136,11 @@ fn the_example_scenes_load() {
     let mut names: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().path()).collect();
     names.retain(|p| p.extension().is_some_and(|e| e == "toml"));
     names.sort();
-    assert_eq!(names.len(), 2, "{names:?}");
+    assert_eq!(names.len(), 3, "{names:?}");
     for path in &names {
         let scene = Scene::from_file(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-        assert_eq!(scene.solids.len(), 1, "{}", path.display());
+        let want = if path.ends_with("crates-collide.toml") { 2 } else { 1 };
+        assert_eq!(scene.solids.len(), want, "{}", path.display());
     }
     let boat = Scene::from_file(&dir.join("boat-path.toml")).unwrap();
     assert_eq!((boat.solids[0].motion, boat.solids[0].keyframes.len()), (SolidMotion::Scripted, 3));

@@ -6,7 +6,8 @@
 //! coupling (`forcing`), the surface gauges (`gauge`), the compression of resting
 //! water that hydrostatic columns start with (`compression`) and the region of interest that
 //! simulates only the water near the solids (`region`), the paths of scripted solids
-//! (`script`) and the solids that enter later (`entry`); the `sph` stage that
+//! (`script`), the solids that enter later (`entry`) and the exact surfaces on which solids
+//! touch each other (`outline`; the contact itself is in `fluid`); the `sph` stage that
 //! runs them is `crate::stages::sph`.
 
 pub mod columns;
@@ -19,6 +20,7 @@ pub mod grid;
 pub mod kernels;
 pub mod neighbours;
 pub mod obj;
+pub mod outline;
 pub mod pairs;
 pub mod placement;
 pub mod prescribed;

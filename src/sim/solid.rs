@@ -25,6 +25,7 @@
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 
 pub use super::obj::ObjMesh;
+use super::outline::Outline;
 use super::script::Script;
 
 /// A solid's shape, centred on its centre in the body frame (a mesh's centre is the middle of
@@ -102,6 +103,10 @@ pub struct RigidBody {
     /// not applied.
     pub force: Vector3<f64>,
     pub torque: Vector3<f64>,
+    /// The other solids' push of the last step (part of `force`; `sim::fluid::touch`).
+    pub contact_force: Vector3<f64>,
+    /// The exact surface the other solids touch (none: a mesh parry could not index).
+    pub outline: Option<Outline>,
     /// A scripted solid's path, and the simulated time it has run.
     pub script: Option<Script>,
     pub clock: f64,
@@ -170,6 +175,8 @@ impl RigidBody {
             angular_velocity: Vector3::from(solid.angular_velocity),
             force: Vector3::zeros(),
             torque: Vector3::zeros(),
+            contact_force: Vector3::zeros(),
+            outline: Outline::of(&solid.shape),
             script: solid.script.clone(),
             clock: 0.0,
         };
@@ -204,6 +211,11 @@ impl RigidBody {
         self.offsets.iter().map(|q| (self.position + self.orientation * q).map(|v| v as f32).into()).collect()
     }
 
+    /// The velocity v_o + ω × r of the body's point at `x` (r = x − x_o).
+    pub fn velocity_at(&self, x: &Vector3<f64>) -> Vector3<f64> {
+        self.velocity + self.angular_velocity.cross(&(x - self.position))
+    }
+
     /// Sample velocities v_o + ω × r.
     pub fn point_velocities(&self) -> Vec<[f32; 3]> {
         self.offsets
@@ -230,7 +242,7 @@ impl RigidBody {
         beta: f64,
     ) -> Option<Vector3<f64>> {
         let r = x_c - self.position;
-        let v_r = v_f - (self.velocity + self.angular_velocity.cross(&r));
+        let v_r = v_f - self.velocity_at(&x_c);
         let vn = v_r.dot(&n);
         if vn >= 0.0 {
             return None;

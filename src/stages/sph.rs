@@ -28,7 +28,10 @@
 //! 3h beyond the solid's reach), `video_level_px` (the same of the frame's volume particles:
 //! the video's water there), `draft_px` (that level minus the solid's lowest point),
 //! `submerged_fraction`, `fluid_fz_over_weight` (the vertical force of the fluid, averaged over
-//! the frame's substeps, over the solid's weight) and `water_nearby` (fluid particles within 4h of a sample).
+//! the frame's substeps, over the solid's weight, the other solids' push left out),
+//! `water_nearby` (fluid particles within 4h of a sample) and, in a scene of several solids,
+//! `contact_fx_n` … `contact_fz_n` (the other solids' push, [`crate::sim::fluid`]'s contact, in
+//! newtons, averaged over the frame).
 //!
 //! The domain is the box around the first volume (its columns R inside the walls, the bed R
 //! below the lowest particle; the top is open). Every frame the time step is checked against
@@ -58,8 +61,9 @@ pub struct SphStage {
     fluid: Option<Fluid>,
     /// The first volume's column lattice, for the nudge's forcing.
     lattice: Option<ColumnLattice>,
-    /// Each solid's force (gravity included) averaged over the last frame's substeps.
-    mean_force: Vec<nalgebra::Vector3<f64>>,
+    /// Each solid's force (gravity included) and the other solids' push in it, averaged over
+    /// the last frame's substeps.
+    mean_force: Vec<[nalgebra::Vector3<f64>; 2]>,
     last_frame: u32,
     /// The first frame and what its solids took from the water (logged with that frame).
     start: Option<(u32, Placement)>,
@@ -313,8 +317,8 @@ impl SphStage {
             let mpp = self.scene.video.metres_per_pixel;
             let (v, w, f, t) =
                 (body.velocity, body.angular_velocity, body.force * mpp.powi(4), body.torque * mpp.powi(5));
-            let force = self.mean_force.get(bi).copied().unwrap_or(body.force);
-            let solid = solid_diagnostics(fluid, body, force, [&gauge, &video_gauge]);
+            let [force, push] = self.mean_force.get(bi).copied().unwrap_or([body.force, body.contact_force]);
+            let solid = solid_diagnostics(fluid, body, force - push, [&gauge, &video_gauge]);
             let mut values = vec![
                 ("x_px", body.position.x),
                 ("y_px", body.position.y),
@@ -338,6 +342,10 @@ impl SphStage {
                 ("ty_nm", t.y),
                 ("tz_nm", t.z),
             ];
+            if self.scene.solids.len() > 1 {
+                let f = push * mpp.powi(4);
+                values.extend([("contact_fx_n", f.x), ("contact_fy_n", f.y), ("contact_fz_n", f.z)]);
+            }
             if let Some(&(_, displaced)) = self.entered.iter().find(|e| e.0 == bi) {
                 values.push(("entered_displaced", displaced as f64));
             }
@@ -357,7 +365,7 @@ impl SphStage {
         let dt = (1.0 / (self.scene.video.fps * f64::from(n))) as f32;
         let max_speed = self.scene.sph.max_speed as f32;
         let fluid = self.fluid.as_mut().expect("started");
-        self.mean_force = vec![nalgebra::Vector3::zeros(); fluid.bodies.len()];
+        self.mean_force = vec![[nalgebra::Vector3::zeros(); 2]; fluid.bodies.len()];
         if fluid.state.is_empty() {
             // A region of interest with no solids: the water is the video's, nothing to step.
             return Ok(());
@@ -368,7 +376,8 @@ impl SphStage {
             }
             fluid.step(dt);
             for (sum, b) in self.mean_force.iter_mut().zip(&fluid.bodies) {
-                *sum += b.force / f64::from(n);
+                sum[0] += b.force / f64::from(n);
+                sum[1] += b.contact_force / f64::from(n);
             }
             let bad = fluid.state.velocity.iter().position(|v| {
                 let s2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];

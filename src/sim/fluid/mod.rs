@@ -50,6 +50,7 @@ use super::solid::RigidBody;
 use crate::ids;
 
 mod solids;
+mod touch;
 mod walls;
 
 use solids::Samples;

@@ -14,6 +14,8 @@ pub(super) struct Samples {
     pub(super) reach_lo: [f32; 3],
     pub(super) reach_hi: [f32; 3],
     pub(super) position: Vec<[f32; 3]>,
+    /// v_o + ω × r of each sample.
+    pub(super) velocity: Vec<[f32; 3]>,
     pub(super) psi: Vec<f32>,
     pub(super) body: Vec<u32>,
     /// Each body's linear acceleration of the last step, for the pressure extrapolation.
@@ -29,6 +31,7 @@ impl Samples {
             reach_lo: [f32::MAX; 3],
             reach_hi: [f32::MIN; 3],
             position: Vec::new(),
+            velocity: Vec::new(),
             psi: Vec::new(),
             body: Vec::new(),
             body_acceleration: Vec::new(),
@@ -43,9 +46,10 @@ impl Samples {
     }
 
     pub(super) fn gather(&mut self, bodies: &[RigidBody], h: f32) {
-        let (mut position, mut psi, mut body) = (Vec::new(), Vec::new(), Vec::new());
+        let (mut position, mut velocity, mut psi, mut body) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
         for (bi, b) in bodies.iter().enumerate() {
             position.extend(b.points());
+            velocity.extend(b.point_velocities());
             psi.extend_from_slice(&b.psi);
             body.extend(std::iter::repeat_n(bi as u32, b.psi.len()));
         }
@@ -54,6 +58,7 @@ impl Samples {
         (self.reach_lo, self.reach_hi) = (lo.map(|v| v - h), hi.map(|v| v + h));
         let order = self.grid.order();
         self.position = order.iter().map(|&i| position[i as usize]).collect();
+        self.velocity = order.iter().map(|&i| velocity[i as usize]).collect();
         self.psi = order.iter().map(|&i| psi[i as usize]).collect();
         self.body = order.iter().map(|&i| body[i as usize]).collect();
         self.body_acceleration = bodies.iter().map(|b| b.acceleration().map(|v| v as f32).into()).collect();
@@ -110,18 +115,15 @@ impl Fluid {
                         f[k] -= g * f64::from(d[k]);
                     }
                 });
-                // The walls push a sample that comes within R like a fluid particle.
-                let mut w = [0.0f32; 3];
-                wall_acceleration(p, xb, [0.0; 3], &mut w);
-                for k in 0..3 {
-                    f[k] += f64::from(w[k] * p.mass);
-                }
-                f
+                // The walls touch a sample as another solid would (`touch`).
+                let w = super::touch::wall_contact(p, xb, samples.velocity[b]);
+                [f[0] + w.x, f[1] + w.y, f[2] + w.z]
             })
             .collect()
     }
 
-    /// Moves the solids one step under gravity, the fluid's forces and the walls.
+    /// Moves the solids one step under gravity, the fluid's forces, the walls and each other
+    /// ([`super::touch`]).
     pub(super) fn move_bodies(&mut self, dt: f32) {
         if self.bodies.is_empty() {
             return;
@@ -135,9 +137,11 @@ impl Fluid {
             totals[bi].0 += f;
             totals[bi].1 += r.cross(&f);
         }
+        let contacts = self.solid_contacts(true);
         let g = Vector3::from(self.params.gravity.map(f64::from));
-        for (body, (force, torque)) in self.bodies.iter_mut().zip(totals) {
-            body.integrate(force + g * body.mass, torque, f64::from(dt));
+        for ((body, (force, torque)), (push, twist)) in self.bodies.iter_mut().zip(totals).zip(contacts) {
+            body.contact_force = push;
+            body.integrate(force + push + g * body.mass, torque + twist, f64::from(dt));
         }
     }
 
