@@ -19,8 +19,23 @@ use super::solid::Shape;
 pub enum Outline {
     Box(Cuboid),
     Sphere(Ball),
-    /// The triangles (shifted to the body frame) and the mesh for the inside test.
-    Mesh(Arc<(TriMesh, ObjMesh)>),
+    Mesh(Arc<MeshOutline>),
+}
+
+/// A mesh's triangles in the body frame, indexed by parry for the nearest point, and as an
+/// [`ObjMesh`] for the inside test, which only points within its bounds need.
+#[derive(Debug)]
+pub struct MeshOutline {
+    triangles: TriMesh,
+    mesh: ObjMesh,
+    bounds: (Vector3<f64>, Vector3<f64>),
+}
+
+impl MeshOutline {
+    fn contains(&self, p: &Vector3<f64>) -> bool {
+        let (lo, hi) = &self.bounds;
+        (0..3).all(|k| p[k] >= lo[k] && p[k] <= hi[k]) && self.mesh.contains(p)
+    }
 }
 
 impl PartialEq for Outline {
@@ -28,7 +43,7 @@ impl PartialEq for Outline {
         match (self, other) {
             (Self::Box(a), Self::Box(b)) => a == b,
             (Self::Sphere(a), Self::Sphere(b)) => a == b,
-            (Self::Mesh(a), Self::Mesh(b)) => a.1 == b.1,
+            (Self::Mesh(a), Self::Mesh(b)) => a.mesh == b.mesh,
             _ => false,
         }
     }
@@ -57,7 +72,8 @@ impl Outline {
                 };
                 let points = local.vertices.iter().map(|v| Point3::from(*v)).collect();
                 let indices = local.triangles.iter().map(|t| t.map(|i| i as u32)).collect();
-                Self::Mesh(Arc::new((TriMesh::new(points, indices).ok()?, local)))
+                let triangles = TriMesh::new(points, indices).ok()?;
+                Self::Mesh(Arc::new(MeshOutline { triangles, bounds: local.bounds(), mesh: local }))
             }
         })
     }
@@ -67,7 +83,7 @@ impl Outline {
         match self {
             Self::Box(c) => c.half_extents.norm(),
             Self::Sphere(b) => b.radius,
-            Self::Mesh(m) => m.1.vertices.iter().map(|v| v.norm()).fold(0.0, f64::max),
+            Self::Mesh(m) => m.mesh.vertices.iter().map(|v| v.norm()).fold(0.0, f64::max),
         }
     }
 
@@ -91,8 +107,8 @@ impl Outline {
                 (q.point, q.is_inside)
             }
             Self::Mesh(m) => {
-                let q = m.0.project_point(&pose, &p, false);
-                (q.point, m.1.contains(&(orientation.inverse() * (x - position))))
+                let q = m.triangles.project_point(&pose, &p, false);
+                (q.point, m.contains(&(orientation.inverse() * (x - position))))
             }
         };
         let away = x - proj.coords;

@@ -216,13 +216,16 @@ fn still_water_neither_sinks_nor_stirs() {
 /// wide with the particle's own pressure on the walls, and still water's mean speed swung between
 /// 1.2 and 4.8 px/s). Asserted: the period
 /// within 10 % of Airy's, the first trough at least 0.35 of the start.
-#[test]
-fn a_standing_wave_keeps_airys_period() {
+/// A standing wave of one wavelength across a tank of `nx` × `ny` columns, `depth` px deep and
+/// `height` px high, released at rest under the default scene's water and run for `frames`
+/// frames: its amplitude (the cos(kx) component of the columns' level by volume) `samples`
+/// times a frame, and Airy's period in frames.
+fn standing_wave(nx: usize, ny: usize, depth: f64, height: f64, frames: usize, samples: usize) -> (Vec<f64>, f64) {
     use vsph::recon::volume::{ColumnTop, Layering, fill};
     use vsph::scene::Scene;
     use vsph::sim::columns::ColumnLattice;
     use vsph::sim::compression::Compression;
-    let (nx, ny, s, depth, height) = (40usize, 16usize, 3.0f64, 60.0f64, 6.0f64);
+    let s = 3.0f64;
     let scene = Scene::default();
     let water = vsph::stages::sph::water(&scene.sph);
     let g = scene.gravity_px();
@@ -251,14 +254,29 @@ fn a_standing_wave_keeps_airys_period() {
         projected / norm
     };
     let airy = std::f64::consts::TAU / (g * k * (k * depth).tanh()).sqrt() * scene.video.fps;
-    let steps = (1.0 / (scene.video.fps * scene.sph.dt)).round() as usize;
+    let steps = (1.0 / (scene.video.fps * scene.sph.dt) / samples as f64).round() as usize;
     let mut a = vec![amplitude(&fluid.state.position)];
-    for _ in 0..18 {
+    for _ in 0..frames * samples {
         for _ in 0..steps {
             fluid.step(scene.sph.dt as f32);
         }
         a.push(amplitude(&fluid.state.position));
     }
+    (a, airy)
+}
+
+/// The times of a signal's extremes (the vertices of the parabolas through each and its two
+/// neighbours), in samples.
+fn extremes(a: &[f64]) -> Vec<f64> {
+    (1..a.len() - 1)
+        .filter(|&i| (a[i] - a[i - 1]) * (a[i + 1] - a[i]) < 0.0)
+        .map(|i| i as f64 + 0.5 * (a[i - 1] - a[i + 1]) / (a[i - 1] - 2.0 * a[i] + a[i + 1]))
+        .collect()
+}
+
+#[test]
+fn a_standing_wave_keeps_airys_period() {
+    let (a, airy) = standing_wave(40, 16, 60.0, 6.0, 18, 1);
     eprintln!("amplitude by frame [px]: {:?}", a.iter().map(|v| (v * 100.0).round() / 100.0).collect::<Vec<_>>());
     // The first trough, at the vertex of the parabola through the lowest frame and its two
     // neighbours, is half a period after the release.
@@ -269,4 +287,28 @@ fn a_standing_wave_keeps_airys_period() {
     eprintln!("period {period:.1} frames (Airy {airy:.1}); first trough {trough:.2} of the start");
     assert!((period / airy - 1.0).abs() <= 0.1, "period {period} frames against Airy's {airy}");
     assert!(-trough >= 0.35, "the first trough is {trough} of the start");
+}
+
+/// Standing waves in shallow water run fast (docs/limitations.md): in a tank 8 columns wide,
+/// λ = 78 px over 16.5 px of water (kd 1.33) oscillates with a period of 0.87 of Airy's
+/// (measured 2026-12-21: 16.4 frames against 18.95, the speed 1.15 × Airy's), the same wave
+/// 60 px deep at 0.92–0.95 (16.3–16.8 against 17.67). Asserted: the deep wave within
+/// 10 % of Airy's period, and the shallow one no further off than measured (0.82 of Airy's at
+/// least), so that a change that makes waves faster or slower shows.
+#[test]
+fn shallow_standing_waves_run_fast_by_a_measured_margin() {
+    for (depth, lowest) in [(60.0, 0.9), (16.5, 0.82)] {
+        let samples = 4;
+        let (a, airy) = standing_wave(26, 8, depth, 1.5, 34, samples);
+        let t = extremes(&a);
+        let periods: Vec<f64> = t.windows(3).map(|w| (w[2] - w[0]) / samples as f64).collect();
+        eprintln!("{depth} px deep: periods {periods:.2?} frames, Airy {airy:.2}");
+        assert!(periods.len() >= 2, "{depth} px deep: extremes at {t:?}");
+        for p in &periods {
+            assert!(
+                p / airy >= lowest && p / airy <= 1.1,
+                "{depth} px deep: a period of {p:.2} frames against Airy's {airy:.2}"
+            );
+        }
+    }
 }
