@@ -29,6 +29,7 @@ mod sph_fluid;
 mod sph_region;
 mod sph_scripted;
 mod sph_solids;
+mod sph_splash;
 mod surface_mesh;
 mod trade;
 mod video_sources;
