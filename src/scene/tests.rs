@@ -95,7 +95,8 @@ fn validation_names_the_camera_and_orientation_keys() {
 
 /// A scripted solid's keyframes and a later entry read back, and what cannot be followed is
 /// refused by the key: times that do not increase, a single key, keys on a dynamic solid, a NaN
-/// position, a negative entry time, a later entry with the region of interest.
+/// position, a negative entry time; a later entry and a path with the region of interest are
+/// taken.
 #[test]
 fn scripted_solids_keyframes_are_checked_by_key() {
     let solid = "[[solid]]\nname = \"boat\"\nshape = \"box\"\nsize = [9.0, 6.0, 6.0]\nrelative_density = 0.5\nposition = [0.0, 0.0, 0.0]\n";
@@ -123,8 +124,8 @@ fn scripted_solids_keyframes_are_checked_by_key() {
     );
     assert_eq!(key(format!("{solid}enter_time = -1.0\n")).as_deref(), Some("solid[0].enter_time"));
     let region = "[sph]\nregion = \"solids\"\n[correct]\nmode = \"nudge\"\n";
-    assert_eq!(key(format!("{region}{solid}enter_time = 1.0\n")).as_deref(), Some("solid[0].enter_time"));
-    assert_eq!(key(format!("{region}{solid}motion = \"scripted\"\n")).as_deref(), Some("solid[0].motion"));
+    assert!(Scene::from_toml_str(&format!("{region}{solid}enter_time = 1.0\n")).is_ok());
+    assert!(Scene::from_toml_str(&format!("{region}{solid}motion = \"scripted\"\n{path}")).is_ok());
     let later = Scene::from_toml_str(&format!("{solid}enter_time = 1.5\n")).unwrap();
     assert_eq!(Scene::from_toml_str(&later.to_toml()).unwrap().solids[0].enter_time, 1.5);
 }

@@ -143,12 +143,6 @@ impl Scene {
                 values.iter().for_each(|&x| c.finite(&key(k), x));
             }
             c.range(&key("enter_time"), solid.enter_time, 0.0, 1e6);
-            if solid.enter_time > 0.0 && self.sph.region == SphRegion::Solids {
-                c.inconsistent(key("enter_time"), "a solid that enters later needs sph.region = \"all\" (the region is laid around the solids of the first frame)");
-            }
-            if solid.motion == SolidMotion::Scripted && self.sph.region == SphRegion::Solids {
-                c.inconsistent(key("motion"), "a scripted solid needs sph.region = \"all\" (the region is laid around the solids of the first frame)");
-            }
             if solid.motion == SolidMotion::Dynamic && !solid.keyframes.is_empty() {
                 c.inconsistent(key("keyframes"), "only a solid with motion = \"scripted\" follows keyframes");
             }

@@ -2,12 +2,13 @@
 //! the first frame at or after their time. At entry a solid's clock starts there (a scripted one
 //! goes where its path has it, `sim::script`) and the fluid particles closer than a spacing to
 //! its samples make way, the first frame's clearance ([`super::placement`]), here not laid back
-//! beside it. The render stage waits for the meshes of the solids present by the same rule
+//! beside it (the region of interest's band keeps to its path: `sim::region`). The render stage waits for the meshes of the solids present by the same rule
 //! ([`present`]).
 
 use super::fluid::Fluid;
 use super::grid::clear_of;
 use super::solid::RigidBody;
+use crate::ids;
 
 /// A solid waiting to enter.
 pub struct Waiting {
@@ -42,9 +43,9 @@ pub fn admit(waiting: &mut Vec<Waiting>, fluid: &mut Fluid, time: f64) -> Vec<En
             let g = nalgebra::Vector3::from(fluid.params.gravity.map(f64::from));
             (w.body.force, w.body.torque) = (g * w.body.mass, nalgebra::Vector3::zeros());
             let clear = clear_of(&w.body.points(), &fluid.state.position, fluid.params.spacing);
-            let mut keep = vec![false; fluid.state.len()];
+            let mut keep: Vec<bool> = fluid.state.id.iter().map(|&id| !ids::is_fluid(id)).collect();
             clear.iter().for_each(|&i| keep[i] = true);
-            let displaced = fluid.state.len() - clear.len();
+            let displaced = keep.iter().filter(|&&k| !k).count();
             fluid.state.retain(&keep);
             fluid.bodies.push(w.body);
             Entered { body: fluid.bodies.len() - 1, index: w.index, displaced }

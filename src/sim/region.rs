@@ -13,8 +13,10 @@
 //!   outside them that stands more than two spacings over the video's top of its column (one
 //!   resting on the band's surface is not spray). A
 //!   simulated particle that has left the region below that is dropped (its water is the
-//!   video's again); the video's particles of a column that enters the region (a solid moving)
-//!   are added.
+//!   video's again); the video's particles of a column that enters the region (a solid moving,
+//!   on its path or its own, or entering) are added, but for those within a spacing of a
+//!   solid's samples, which it holds (counted with the water the solids displaced, as is the
+//!   water a solid displaces when it enters in the region).
 //! - The band's particles move on a prescribed path ([`Prescribed`]): layer k of column c from
 //!   its place in the frame's volume to its place in the next, linearly over the frame, with the
 //!   volume's horizontal velocity and the vertical velocity of that path. They take part in
@@ -48,7 +50,7 @@ use crate::artifact::ParticleSet;
 
 use super::columns::{ByColumn, ColumnLattice};
 use super::fluid::{Fluid, FluidState};
-use super::grid::bounds;
+use super::grid::{bounds, clear_of};
 use super::prescribed::Prescribed;
 use super::solid::RigidBody;
 use crate::ids;
@@ -239,6 +241,12 @@ impl RegionRun {
         run
     }
 
+    /// Counts `n` more particles of the region's water as held by its solids (a solid that
+    /// entered in it displaced them), so that the exchange at its edge does not make them up.
+    pub fn displace(&mut self, n: usize) {
+        self.displaced += n;
+    }
+
     /// Partitions the water again for the solids' places now (see the module doc) and sets the
     /// band on its path from the last volume to `volume` over `duration` seconds.
     pub fn next_frame(&mut self, fluid: &mut Fluid, volume: &ParticleSet, duration: f32) {
@@ -273,13 +281,20 @@ impl RegionRun {
                 counts.dropped += 1;
             }
         }
-        for c in (0..zones.len()).filter(|&c| zones[c] == Zone::Simulated && self.zones[c] != Zone::Simulated) {
-            for &j in self.columns.column(c) {
-                let j = j as usize;
-                dynamic.push((self.next_id, self.video.position[j], self.video.velocity[j]));
-                self.next_id = ids::next_fluid(self.next_id);
-                counts.added += 1;
-            }
+        // The video's particles of the columns entering the region, less those within a
+        // spacing of a solid's samples (a solid that entered or moved over them holds them).
+        let entering: Vec<usize> = (0..zones.len())
+            .filter(|&c| zones[c] == Zone::Simulated && self.zones[c] != Zone::Simulated)
+            .flat_map(|c| self.columns.column(c).iter().map(|&j| j as usize))
+            .collect();
+        let samples: Vec<[f32; 3]> = fluid.bodies.iter().flat_map(RigidBody::points).collect();
+        let points: Vec<[f32; 3]> = entering.iter().map(|&j| self.video.position[j]).collect();
+        let clear = clear_of(&samples, &points, spacing);
+        self.displaced += entering.len() - clear.len();
+        for j in clear.into_iter().map(|k| entering[k]) {
+            dynamic.push((self.next_id, self.video.position[j], self.video.velocity[j]));
+            self.next_id = ids::next_fluid(self.next_id);
+            counts.added += 1;
         }
         // The exchange at the edge (see the module doc), to the next volume's count.
         let columns = ByColumn::of(&self.lattice, &volume.position);

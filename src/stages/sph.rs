@@ -103,6 +103,9 @@ impl SphStage {
         for e in entry::admit(&mut self.waiting, fluid, time) {
             self.scene_index.push(e.index);
             self.entered.push((e.body, e.displaced));
+            if let Some(region) = self.region.as_mut() {
+                region.displace(e.displaced);
+            }
         }
     }
 

@@ -173,3 +173,78 @@ fn with_no_solids_the_region_is_empty_and_the_state_is_the_video() {
     }
     assert_eq!(common::stat(&log, "/sph/state/stats", "region_simulated")[&2], 0.0);
 }
+
+/// Feeds `frames` frames of one still volume (30 × 30 columns, 8 layers, its top at z = 1.5)
+/// to the sph stage of `scene`; the value `name` of the stats on `topic` by frame.
+fn still_run(scene: &Scene, frames: u32) -> impl Fn(&str, &str) -> BTreeMap<u32, f64> + use<> {
+    let water = common::block([30, 30, 8], 3.0, [1.5, 1.5, -19.5]);
+    let n = water.len();
+    let volume = Artifact::Particles(ParticleSet {
+        id: (0..n as u32).collect(),
+        position: water,
+        velocity: vec![[0.0; 3]; n],
+        acceleration: Some(vec![[0.0; 3]; n]),
+        ..Default::default()
+    });
+    let inputs: Vec<_> = (0..frames).map(|k| ("/recon/volume", k, &volume)).collect();
+    let out = common::run_stage(&mut vsph::stages::sph::SphStage::new(scene), &inputs).expect("the run");
+    move |topic: &str, name: &str| {
+        out.iter()
+            .filter(|(t, _, _)| t == topic)
+            .filter_map(|(_, f, a)| vsph::log::records::FrameStats::from_artifact(a)?.get(name).map(|v| (*f, v)))
+            .collect()
+    }
+}
+
+fn still_scene(solid: &str) -> Scene {
+    let mut scene =
+        Scene::from_toml_str(&format!("[sph]\nregion = \"solids\"\n[correct]\nenabled = false\n{solid}")).unwrap();
+    scene.video.fps = 25.0;
+    scene
+}
+
+/// The region follows solids that enter later and solids on a path: a rock that enters at
+/// 0.2 s above still water has no water simulated until it is there, then falls into simulated
+/// water that carries it; a block that enters inside the water rises as with all the water
+/// simulated; a box on a path across the tank keeps simulated water around it all the way, the
+/// region taking in the columns ahead of it.
+#[test]
+fn the_region_follows_a_solid_that_enters_and_one_on_a_path() {
+    let rock = "[[solid]]\nname = \"rock\"\nshape = \"sphere\"\nradius = 4.5\nrelative_density = 1.5\nposition = [45.0, 45.0, 12.0]\nenter_time = 0.2\n";
+    let scene = still_scene(rock);
+    let stats = still_run(&scene, 14);
+    let simulated = stats("/sph/state/stats", "region_simulated");
+    eprintln!("simulated by frame: {simulated:?}");
+    assert!((0..=5).all(|k| simulated[&k] == 0.0), "nothing is simulated before the rock is there");
+    assert!((6..14).all(|k| simulated[&k] > 500.0), "the water around the rock is simulated from frame 6");
+    let (z, carried) = (stats("/sph/solid/rock/stats", "z_px"), stats("/sph/solid/rock/stats", "fluid_fz_over_weight"));
+    eprintln!("rock z {z:?}\ncarried {carried:?}");
+    assert!(z[&13] < 5.0, "the rock has fallen into the water: z {}", z[&13]);
+    assert!((9..14).any(|k| carried[&k] > 0.5), "the water carries the rock: {carried:?}");
+    // A block that enters inside the water: the columns the region takes in leave it the water
+    // it holds, and it rises as it does with all the water simulated (measured 2026-12-21:
+    // within 0.1 px over frames 6–9, from z = −9 to −7.04 against −7.06).
+    let block = "[[solid]]\nname = \"block\"\nshape = \"box\"\nsize = [9.0, 9.0, 9.0]\nrelative_density = 0.5\nposition = [45.0, 45.0, -9.0]\nenter_time = 0.2\n";
+    let scene = still_scene(block);
+    let z = still_run(&scene, 10)("/sph/solid/block/stats", "z_px");
+    let mut all = still_scene(block);
+    all.sph.region = SphRegion::All;
+    let z_all = still_run(&all, 10)("/sph/solid/block/stats", "z_px");
+    assert!(z[&9] > z[&5] + 1.0, "the block rises: {z:?}");
+    assert!((6..10).all(|k| (z[&k] - z_all[&k]).abs() < 0.3), "the block's path {z:?}, all simulated {z_all:?}");
+    let boat = "[[solid]]\nname = \"boat\"\nshape = \"box\"\nsize = [12.0, 9.0, 6.0]\nrelative_density = 0.5\nposition = [20.0, 45.0, 0.0]\nmotion = \"scripted\"\nkeyframes = [{ time = 0.0, position = [20.0, 45.0, 0.0] }, { time = 0.5, position = [70.0, 45.0, 0.0] }]\n";
+    let scene = still_scene(boat);
+    let stats = still_run(&scene, 14);
+    let (added, nearby, x) = (
+        stats("/sph/state/stats", "region_added"),
+        stats("/sph/solid/boat/stats", "water_nearby"),
+        stats("/sph/solid/boat/stats", "x_px"),
+    );
+    eprintln!("added {added:?}\nnearby {nearby:?}\nx {x:?}");
+    assert!((x[&13] - 70.0).abs() < 1e-6, "the boat ends where its path has it: {}", x[&13]);
+    assert!(
+        (2..12).filter(|k| added[k] > 0.0).count() >= 5,
+        "the region takes in columns ahead of the boat: {added:?}"
+    );
+    assert!((0..14).all(|k| nearby[&k] > 100.0), "simulated water around the boat all the way: {nearby:?}");
+}
