@@ -217,10 +217,15 @@ fn still_water_neither_sinks_nor_stirs() {
 /// 1.2 and 4.8 px/s). Asserted: the period
 /// within 10 % of Airy's, the first trough at least 0.35 of the start.
 /// A standing wave of one wavelength across a tank of `nx` × `ny` columns, `depth` px deep and
-/// `height` px high, released at rest under the default scene's water and run for `frames`
-/// frames: its amplitude (the cos(kx) component of the columns' level by volume) `samples`
-/// times a frame, and Airy's period in frames.
-fn standing_wave(nx: usize, ny: usize, depth: f64, height: f64, frames: usize, samples: usize) -> (Vec<f64>, f64) {
+/// `height` px high, released at rest under the default scene's water with a kernel support of
+/// `support` spacings and run for `frames` frames: its amplitude (the cos(kx) component of the
+/// columns' level by volume) `samples` times a frame, and Airy's period in frames.
+fn standing_wave(
+    (nx, ny, depth, height): (usize, usize, f64, f64),
+    support: f32,
+    frames: usize,
+    samples: usize,
+) -> (Vec<f64>, f64) {
     use vsph::recon::volume::{ColumnTop, Layering, fill};
     use vsph::scene::Scene;
     use vsph::sim::columns::ColumnLattice;
@@ -240,7 +245,7 @@ fn standing_wave(nx: usize, ny: usize, depth: f64, height: f64, frames: usize, s
         .collect();
     let p = fill(&tops, nx, 0.0, s / 2.0, 0.0, Layering::Hydrostatic(eos));
     let domain = ([0.0, 0.0, -s as f32 / 2.0], [length as f32, (ny as f64 * s) as f32, 400.0]);
-    let params = FluidParams::new(s as f32, 2.0, water, [0.0, 0.0, -g as f32], domain, (2e5, 200.0));
+    let params = FluidParams::new(s as f32, support, water, [0.0, 0.0, -g as f32], domain, (2e5, 200.0));
     let mut fluid = Fluid::new(params, FluidState::new(p.position.clone(), p.velocity.clone()));
     let lattice = ColumnLattice::of(&p.position, s as f32).unwrap();
     let amplitude = |pos: &[[f32; 3]]| -> f64 {
@@ -276,7 +281,7 @@ fn extremes(a: &[f64]) -> Vec<f64> {
 
 #[test]
 fn a_standing_wave_keeps_airys_period() {
-    let (a, airy) = standing_wave(40, 16, 60.0, 6.0, 18, 1);
+    let (a, airy) = standing_wave((40, 16, 60.0, 6.0), 2.0, 18, 1);
     eprintln!("amplitude by frame [px]: {:?}", a.iter().map(|v| (v * 100.0).round() / 100.0).collect::<Vec<_>>());
     // The first trough, at the vertex of the parabola through the lowest frame and its two
     // neighbours, is half a period after the release.
@@ -289,7 +294,8 @@ fn a_standing_wave_keeps_airys_period() {
     assert!(-trough >= 0.35, "the first trough is {trough} of the start");
 }
 
-/// Standing waves in shallow water run fast (docs/limitations.md): in a tank 8 columns wide,
+/// Standing waves in shallow water run fast under the default kernel support of 2 spacings
+/// (docs/limitations.md): in a tank 8 columns wide,
 /// λ = 78 px over 16.5 px of water (kd 1.33) oscillates with a period of 0.87 of Airy's
 /// (measured 2026-12-21: 16.4 frames against 18.95, the speed 1.15 × Airy's), the same wave
 /// 60 px deep at 0.92–0.95 (16.3–16.8 against 17.67). Asserted: the deep wave within
@@ -299,7 +305,7 @@ fn a_standing_wave_keeps_airys_period() {
 fn shallow_standing_waves_run_fast_by_a_measured_margin() {
     for (depth, lowest) in [(60.0, 0.9), (16.5, 0.82)] {
         let samples = 4;
-        let (a, airy) = standing_wave(26, 8, depth, 1.5, 34, samples);
+        let (a, airy) = standing_wave((26, 8, depth, 1.5), 2.0, 34, samples);
         let t = extremes(&a);
         let periods: Vec<f64> = t.windows(3).map(|w| (w[2] - w[0]) / samples as f64).collect();
         eprintln!("{depth} px deep: periods {periods:.2?} frames, Airy {airy:.2}");
@@ -308,6 +314,32 @@ fn shallow_standing_waves_run_fast_by_a_measured_margin() {
             assert!(
                 p / airy >= lowest && p / airy <= 1.1,
                 "{depth} px deep: a period of {p:.2} frames against Airy's {airy:.2}"
+            );
+        }
+    }
+}
+
+/// With a kernel support of 2.5 spacings (`sph.support_factor = 2.5`, 1.9 × the SPH stage's
+/// time: docs/trade.md) standing waves keep Airy's period in shallow and deep water alike.
+/// Measured (2026-12-21, tanks 8 columns wide, ν = 80 px²/s, 44 frames): λ = 78 px 16.5 px deep
+/// 19.0–19.8 frames against 18.95 (2 spacings: 16.4), λ = 120 px 16.5 px deep 25.1 against 26.23
+/// (2 spacings: 21.5–22.3), λ = 78 px 60 px deep 19.0–19.2 against 17.67, λ = 120 px 60 px deep
+/// 22.8 against 21.96; and the wave swings about flat (under 2 spacings +0.3–0.5 px of a 1.5 px
+/// start stays). Asserted: every period within 10 % of Airy's.
+#[test]
+fn slow_a_wider_kernel_keeps_airys_period_over_shallow_and_deep_water() {
+    let samples = 4;
+    for (nx, depth) in [(26, 16.5), (40, 16.5), (26, 60.0), (40, 60.0)] {
+        let (a, airy) = standing_wave((nx, 8, depth, 1.5), 2.5, 44, samples);
+        let t = extremes(&a);
+        let periods: Vec<f64> = t.windows(3).map(|w| (w[2] - w[0]) / samples as f64).collect();
+        eprintln!("λ = {} px, {depth} px deep: periods {periods:.2?} frames, Airy {airy:.2}", nx * 3);
+        assert!(!periods.is_empty(), "λ = {} px, {depth} px deep: extremes at {t:?}", nx * 3);
+        for p in &periods {
+            assert!(
+                (p / airy - 1.0).abs() <= 0.1,
+                "λ = {} px, {depth} px deep: {p:.2} frames against Airy's {airy:.2}",
+                nx * 3
             );
         }
     }
