@@ -64,6 +64,18 @@ pub fn water(rest_density: f32, speed_of_sound: f32, viscosity: f32) -> vsph::si
     vsph::sim::fluid::Water { rest_density, speed_of_sound, gamma: 7.0, viscosity }
 }
 
+/// The volume stage's particles at `position`, at rest (ids in order).
+pub fn volume_at_rest(position: Vec<[f32; 3]>) -> vsph::artifact::Artifact {
+    let n = position.len();
+    vsph::artifact::Artifact::Particles(vsph::artifact::ParticleSet {
+        id: (0..n as u32).collect(),
+        position,
+        velocity: vec![[0.0; 3]; n],
+        acceleration: Some(vec![[0.0; 3]; n]),
+        ..Default::default()
+    })
+}
+
 /// Feeds `inputs` (topic, frame, artifact) to `stage` in order and ends its input, as the runner
 /// does; every message it wrote, or the first error.
 pub fn run_stage(

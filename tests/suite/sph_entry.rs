@@ -3,7 +3,6 @@
 //! makes way, and a solid dropped from above falls from there.
 
 use crate::common;
-use vsph::artifact::{Artifact, ParticleSet};
 use vsph::log::records::FrameStats;
 use vsph::scene::{Scene, Solid, SolidMotion, SolidShape};
 use vsph::stages::sph::SphStage;
@@ -38,15 +37,7 @@ fn a_solid_enters_at_its_time() {
         solid("rock", SolidShape::Sphere, 4.5, [18.0, 18.0, 25.0]),
         solid("block", SolidShape::Box, 9.0, [9.0, 9.0, 0.0]),
     ];
-    let water = common::block([12; 3], 3.0, [1.5, 1.5, -20.0]);
-    let n = water.len();
-    let volume = Artifact::Particles(ParticleSet {
-        id: (0..n as u32).collect(),
-        position: water,
-        velocity: vec![[0.0; 3]; n],
-        acceleration: Some(vec![[0.0; 3]; n]),
-        ..Default::default()
-    });
+    let volume = common::volume_at_rest(common::block([12; 3], 3.0, [1.5, 1.5, -20.0]));
     let inputs: Vec<_> = (0..10).map(|k| ("/recon/volume", k, &volume)).collect();
     let out = common::run_stage(&mut SphStage::new(&scene), &inputs).expect("the run");
     let stats = |topic: &str, name: &str| -> Vec<(u32, f64)> {

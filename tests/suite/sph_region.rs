@@ -177,15 +177,7 @@ fn with_no_solids_the_region_is_empty_and_the_state_is_the_video() {
 /// Feeds `frames` frames of one still volume (30 × 30 columns, 8 layers, its top at z = 1.5)
 /// to the sph stage of `scene`; the value `name` of the stats on `topic` by frame.
 fn still_run(scene: &Scene, frames: u32) -> impl Fn(&str, &str) -> BTreeMap<u32, f64> + use<> {
-    let water = common::block([30, 30, 8], 3.0, [1.5, 1.5, -19.5]);
-    let n = water.len();
-    let volume = Artifact::Particles(ParticleSet {
-        id: (0..n as u32).collect(),
-        position: water,
-        velocity: vec![[0.0; 3]; n],
-        acceleration: Some(vec![[0.0; 3]; n]),
-        ..Default::default()
-    });
+    let volume = common::volume_at_rest(common::block([30, 30, 8], 3.0, [1.5, 1.5, -19.5]));
     let inputs: Vec<_> = (0..frames).map(|k| ("/recon/volume", k, &volume)).collect();
     let out = common::run_stage(&mut vsph::stages::sph::SphStage::new(scene), &inputs).expect("the run");
     move |topic: &str, name: &str| {
