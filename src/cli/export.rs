@@ -1,4 +1,5 @@
-//! `vsph export`: a recording's meshes as PLY or OBJ files, its rendered frames as PNG (and MP4).
+//! `vsph export`: a recording's meshes as PLY or OBJ files or one USD stage, its rendered frames
+//! as PNG (and MP4).
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -14,8 +15,12 @@ pub struct ExportArgs {
     /// Recording made through the `mesh` stage.
     file: PathBuf,
     /// Directory for the mesh files (created if missing).
-    #[arg(long, value_name = "DIR", required_unless_present = "frames")]
+    #[arg(long, value_name = "DIR", required_unless_present_any = ["frames", "usd"])]
     meshes: Option<PathBuf>,
+    /// One USD stage (text, `.usda`): the fluid surface time-sampled, each solid's mesh under its
+    /// time-sampled transform, the frame rate and metres per unit.
+    #[arg(long, value_name = "FILE")]
+    usd: Option<PathBuf>,
     /// Directory for the rendered frames as PNG files and animation.mp4.
     #[arg(long, value_name = "DIR")]
     frames: Option<PathBuf>,
@@ -42,10 +47,25 @@ pub fn run(a: ExportArgs) -> Result<ExitCode> {
     if let Some(dir) = &a.frames {
         writes.push(("--frames", dir));
     }
+    if let Some(file) = &a.usd {
+        if file.extension().is_none_or(|e| e != "usda") {
+            anyhow::bail!("--usd {}: the stage is written as text, to a file named .usda", file.display());
+        }
+        writes.push(("--usd", file));
+    }
     vsph::outputs::check_paths(&[("the recording", &a.file)], &writes)?;
     if let Some(dir) = &a.meshes {
         let files = export_meshes(&a.file, dir, format)?;
         outln!("wrote {} mesh files to {}", files.len(), dir.display());
+    }
+    if let Some(file) = &a.usd {
+        let stage = vsph::surface::usd::export_usda(&a.file, file)?;
+        outln!(
+            "wrote {} ({} frames of the fluid surface, {} solids)",
+            stage.path.display(),
+            stage.frames,
+            stage.solids.len()
+        );
     }
     if let Some(dir) = &a.frames {
         report_animation(&vsph::render::animation::export_frames(&a.file, dir, true)?, dir);

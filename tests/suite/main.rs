@@ -32,4 +32,5 @@ mod sph_solids;
 mod sph_splash;
 mod surface_mesh;
 mod trade;
+mod usd_export;
 mod video_sources;

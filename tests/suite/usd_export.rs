@@ -1,0 +1,55 @@
+//! `vsph export --usd` (src/surface/usd.rs): the golden pipeline recording as one USD stage,
+//! read back by Pixar's own library (`tools/check_usd.py`) where `pxr` is installed; a
+//! recording without meshes and a file that is not `.usda` are refused by name.
+
+use crate::common::{self, scratch};
+
+use std::path::Path;
+use std::process::Command;
+
+fn golden() -> std::path::PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/pipeline-48x40.mcap")
+}
+
+#[test]
+fn the_golden_run_exports_as_a_usd_stage_pxr_opens() {
+    let dir = scratch("usd_export");
+    let o = common::vsph(&dir, &["export", golden().to_str().unwrap(), "--usd", "shot.usda"]);
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    assert!(common::stdout(&o).contains("4 frames of the fluid surface, 1 solids"), "{}", common::stdout(&o));
+    let text = std::fs::read_to_string(dir.join("shot.usda")).unwrap();
+    assert!(text.starts_with("#usda 1.0\n"));
+    for needle in
+        ["def Mesh \"Fluid\"", "def Xform \"box\"", "metersPerUnit = 0.01", "framesPerSecond = 25", "endTimeCode = 3"]
+    {
+        assert!(text.contains(needle), "the stage lacks `{needle}`");
+    }
+    assert!(!dir.join("shot.usda.partial").exists(), "the partial file is moved into place");
+    let pxr = Command::new("python3").args(["-c", "import pxr"]).output().is_ok_and(|o| o.status.success());
+    if !pxr {
+        eprintln!("skipped: Pixar's USD (`pip install usd-core`) is not installed; the stage was not opened by it");
+        return;
+    }
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tools/check_usd.py");
+    let args = ["shot.usda", "--frames", "4", "--solids", "box", "--metres-per-unit", "0.01"];
+    let check = Command::new("python3").arg(&script).args(args).current_dir(&dir).output().unwrap();
+    assert!(check.status.success(), "{}{}", common::stdout(&check), common::stderr(&check));
+    eprintln!("{}", common::stdout(&check).trim());
+    // The check fails on what does not hold: a frame count the stage does not have.
+    let args = ["shot.usda", "--frames", "5", "--solids", "box", "--metres-per-unit", "0.01"];
+    let wrong = Command::new("python3").arg(&script).args(args).current_dir(&dir).output().unwrap();
+    assert!(!wrong.status.success(), "the check took 5 frames for 4");
+}
+
+#[test]
+fn a_usd_export_without_meshes_or_to_another_format_is_refused() {
+    let dir = scratch("usd_refused");
+    let frames_only = Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/demo-frames-2.mcap");
+    let o = common::vsph(&dir, &["export", frames_only.to_str().unwrap(), "--usd", "shot.usda"]);
+    common::assert_clean_error(&o, "holds no meshes");
+    assert!(!dir.join("shot.usda").exists() && !dir.join("shot.usda.partial").exists());
+    let o = common::vsph(&dir, &["export", golden().to_str().unwrap(), "--usd", "shot.usdc"]);
+    common::assert_clean_error(&o, ".usda");
+    let o = common::vsph(&dir, &["export", golden().to_str().unwrap(), "--usd", golden().to_str().unwrap()]);
+    assert!(!o.status.success(), "the recording itself is not overwritten");
+}

@@ -1,0 +1,88 @@
+#!/usr/bin/env python3
+"""Opens a stage written by `vsph export --usd` with Pixar's own USD library (`pip install
+usd-core`) and checks it: the stage's frame range, rate and units; the fluid mesh's time
+samples (points, topology, normals, extent: indices within the points, the extent the points'
+bounds); each solid's transform samples and its mesh. Exits 0 and prints a summary line when
+the stage is sound, 1 naming the first problem.
+
+    python3 tools/check_usd.py shot.usda --frames N --solids NAME [NAME ...] --metres-per-unit M
+"""
+import argparse
+import sys
+
+from pxr import Gf, Usd, UsdGeom
+
+
+def fail(msg):
+    print("check_usd: " + msg)
+    sys.exit(1)
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("stage")
+    ap.add_argument("--frames", type=int, required=True)
+    ap.add_argument("--solids", nargs="*", default=[])
+    ap.add_argument("--metres-per-unit", type=float, required=True)
+    ap.add_argument("--fps", type=float, default=25.0)
+    a = ap.parse_args()
+    stage = Usd.Stage.Open(a.stage)
+    if stage is None:
+        fail("the stage does not open")
+    if UsdGeom.GetStageUpAxis(stage) != UsdGeom.Tokens.z:
+        fail("up axis %s" % UsdGeom.GetStageUpAxis(stage))
+    if abs(UsdGeom.GetStageMetersPerUnit(stage) - a.metres_per_unit) > 1e-12:
+        fail("metres per unit %s" % UsdGeom.GetStageMetersPerUnit(stage))
+    if stage.GetTimeCodesPerSecond() != a.fps or stage.GetFramesPerSecond() != a.fps:
+        fail("rate %s / %s" % (stage.GetTimeCodesPerSecond(), stage.GetFramesPerSecond()))
+    fluid = UsdGeom.Mesh.Get(stage, "/World/Fluid")
+    if not fluid:
+        fail("no /World/Fluid mesh")
+    times = fluid.GetPointsAttr().GetTimeSamples()
+    if len(times) != a.frames:
+        fail("%d time samples of the fluid's points, %d frames expected" % (len(times), a.frames))
+    if stage.GetStartTimeCode() != times[0] or stage.GetEndTimeCode() != times[-1]:
+        fail("the frame range %s-%s against samples %s-%s" % (stage.GetStartTimeCode(), stage.GetEndTimeCode(), times[0], times[-1]))
+    for attr in (fluid.GetFaceVertexCountsAttr(), fluid.GetFaceVertexIndicesAttr(), fluid.GetNormalsAttr(), fluid.GetExtentAttr()):
+        if attr.GetTimeSamples() != times:
+            fail("%s is not sampled on the points' frames" % attr.GetName())
+    vertices = 0
+    for t in times:
+        pts = fluid.GetPointsAttr().Get(t)
+        counts = fluid.GetFaceVertexCountsAttr().Get(t)
+        idx = fluid.GetFaceVertexIndicesAttr().Get(t)
+        normals = fluid.GetNormalsAttr().Get(t)
+        lo, hi = fluid.GetExtentAttr().Get(t)
+        if len(pts) == 0 or len(normals) != len(pts):
+            fail("frame %s: %d points, %d normals" % (t, len(pts), len(normals)))
+        if sum(counts) != len(idx) or any(c != 3 for c in counts) or max(idx) >= len(pts) or min(idx) < 0:
+            fail("frame %s: the topology does not index its %d points" % (t, len(pts)))
+        bounds = UsdGeom.PointBased.ComputeExtent(pts)
+        if any(abs(bounds[0][k] - lo[k]) > 1e-4 or abs(bounds[1][k] - hi[k]) > 1e-4 for k in range(3)):
+            fail("frame %s: extent %s %s, points within %s %s" % (t, lo, hi, bounds[0], bounds[1]))
+        vertices += len(pts)
+    for name in a.solids:
+        xf = UsdGeom.Xform.Get(stage, "/World/Solids/" + name)
+        mesh = UsdGeom.Mesh.Get(stage, "/World/Solids/%s/Mesh" % name)
+        if not xf or not mesh:
+            fail("no solid %s" % name)
+        ops = [op.GetOpName() for op in xf.GetOrderedXformOps()]
+        if ops != ["xformOp:translate", "xformOp:orient"]:
+            fail("%s: transform operations %s" % (name, ops))
+        samples = xf.GetOrderedXformOps()[0].GetAttr().GetTimeSamples()
+        if not samples:
+            fail("%s: no transform samples" % name)
+        # The mesh in the world at each sample is centred near the solid's translate.
+        for t in samples:
+            world = xf.ComputeLocalToWorldTransform(t)
+            pts = mesh.GetPointsAttr().Get()
+            centre = sum((world.Transform(Gf.Vec3d(p)) for p in pts), Gf.Vec3d(0, 0, 0)) / len(pts)
+            translate = xf.GetOrderedXformOps()[0].Get(t)
+            if (centre - translate).GetLength() > 0.5 * (Gf.Vec3d(*mesh.GetExtentAttr().Get()[1]) - Gf.Vec3d(*mesh.GetExtentAttr().Get()[0])).GetLength():
+                fail("%s at %s: the mesh's centre %s is far from the translate %s" % (name, t, centre, translate))
+    print("check_usd: %s opens in pxr %s: %d frames (%d fluid vertices in all), solids %s" % (
+        a.stage, ".".join(map(str, Usd.GetVersion())), len(times), vertices, a.solids))
+
+
+if __name__ == "__main__":
+    main()
