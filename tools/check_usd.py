@@ -2,10 +2,11 @@
 """Opens a stage written by `vsph export --usd` with Pixar's own USD library (`pip install
 usd-core`) and checks it: the stage's frame range, rate and units; the fluid mesh's time
 samples (points, topology, normals, extent: indices within the points, the extent the points'
-bounds); each solid's transform samples and its mesh. Exits 0 and prints a summary line when
+bounds); each solid's transform samples and its mesh; the camera's field of view and aim. Exits 0 and prints a summary line when
 the stage is sound, 1 naming the first problem.
 
-    python3 tools/check_usd.py shot.usda --frames N --solids NAME [NAME ...] --metres-per-unit M
+    python3 tools/check_usd.py shot.usda --frames N --solids NAME [NAME ...] --metres-per-unit M \
+        --fov DEG --look-at X Y Z
 """
 import argparse
 import sys
@@ -25,6 +26,8 @@ def main():
     ap.add_argument("--solids", nargs="*", default=[])
     ap.add_argument("--metres-per-unit", type=float, required=True)
     ap.add_argument("--fps", type=float, default=25.0)
+    ap.add_argument("--fov", type=float, required=True, help="the render camera's vertical field of view [deg]")
+    ap.add_argument("--look-at", type=float, nargs=3, required=True, help="the point the camera looks at")
     a = ap.parse_args()
     stage = Usd.Stage.Open(a.stage)
     if stage is None:
@@ -35,6 +38,16 @@ def main():
         fail("metres per unit %s" % UsdGeom.GetStageMetersPerUnit(stage))
     if stage.GetTimeCodesPerSecond() != a.fps or stage.GetFramesPerSecond() != a.fps:
         fail("rate %s / %s" % (stage.GetTimeCodesPerSecond(), stage.GetFramesPerSecond()))
+    camera = UsdGeom.Camera.Get(stage, "/World/Camera")
+    if not camera:
+        fail("no /World/Camera")
+    gf = camera.GetCamera(Usd.TimeCode.Default())
+    if abs(gf.GetFieldOfView(Gf.Camera.FOVVertical) - a.fov) > 1e-3:
+        fail("the camera's vertical field of view is %s" % gf.GetFieldOfView(Gf.Camera.FOVVertical))
+    eye = gf.frustum.GetPosition()
+    to_target = (Gf.Vec3d(*a.look_at) - eye).GetNormalized()
+    if Gf.Dot(gf.frustum.ComputeViewDirection(), to_target) < 1 - 1e-6:
+        fail("the camera at %s looks along %s, not at %s" % (eye, gf.frustum.ComputeViewDirection(), a.look_at))
     fluid = UsdGeom.Mesh.Get(stage, "/World/Fluid")
     if not fluid:
         fail("no /World/Fluid mesh")

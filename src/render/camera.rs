@@ -76,6 +76,11 @@ impl Camera {
         Self::new(scale(view.eye), scale(view.target), view.fov_deg, image.0, image.1)
     }
 
+    /// The camera's axes in the world: right, up (in the image) and the viewing direction.
+    pub fn axes(&self) -> [Vector3<f64>; 3] {
+        [self.right, self.up, self.forward]
+    }
+
     /// Pixel coordinates (x right, y down) and depth along the view direction of `p`; `None`
     /// behind the near plane.
     pub fn project(&self, p: &Vector3<f64>) -> Option<[f64; 3]> {

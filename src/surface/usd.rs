@@ -7,6 +7,9 @@
 //!   orient) over one `Mesh` in the solid's own frame (its first `/mesh/solid/<name>` taken back
 //!   through that frame's pose), so that a solid is not re-meshed per frame; a solid that enters
 //!   later is `invisible` until its first pose;
+//! - `/World/Camera`, the render stage's camera ([`crate::render::camera::Camera::for_video`]:
+//!   `[render]`'s eye, target and vertical field of view for the recording's frame size) as a
+//!   USD camera looking down its −z, its aperture the rendered image's aspect;
 //! - the frame range, `timeCodesPerSecond` and `framesPerSecond` from the recording's frame rate,
 //!   `metersPerUnit` from `video.metres_per_pixel` (one unit is a pixel), `upAxis` Z.
 //!
@@ -14,7 +17,7 @@
 //! (no frame is held past its own sample); the file is written beside its name and moved into
 //! place once complete. Measured 2026-12-21: a 30-frame run of the demo (a 205 MB recording)
 //! exports in 4.5 s to a 220 MB stage with a 50 MB peak resident set (the 4-frame golden run:
-//! 17 MB). Not written yet: the render camera, the video as a backplate, the spray as points. USDA is a plain documented grammar (Pixar's "USD
+//! 17 MB). Not written yet: the video as a backplate, the spray as points. USDA is a plain documented grammar (Pixar's "USD
 //! file formats"), so it is written here rather than through a binding to the C++ library; the
 //! tests read the result with Pixar's own `pxr` where it is installed.
 
@@ -79,6 +82,7 @@ pub fn export_usda(log: &Path, out: &Path) -> Result<UsdSummary> {
         scene.video.metres_per_pixel
     )
     .map_err(io)?;
+    write_camera(&scene, (info.width, info.height), &mut w).map_err(io)?;
     write_fluid(&reader, &mut w, out).map_err(|e| e.at(&partial))?;
     if !solids.is_empty() {
         w.write_all(b"    def Scope \"Solids\"\n    {\n").map_err(io)?;
@@ -92,6 +96,27 @@ pub fn export_usda(log: &Path, out: &Path) -> Result<UsdSummary> {
     drop(w);
     std::fs::rename(&partial, out).map_err(|source| LogError::Export { path: out.to_path_buf(), source })?;
     Ok(UsdSummary { path: out.to_path_buf(), frames: frames.len(), solids })
+}
+
+/// The render camera as a USD camera: its transform takes the camera's −z to the viewing
+/// direction and +y to the image's up, at the eye; focal length 50 and the vertical aperture
+/// that gives the field of view, the horizontal one the rendered image's aspect.
+fn write_camera(scene: &Scene, video: (u32, u32), w: &mut impl Write) -> std::io::Result<()> {
+    use crate::render::camera::{Camera, View};
+    let r = &scene.render;
+    let image = [video.0, video.1].map(|n| ((f64::from(n) * r.scale).round() as u32).max(1));
+    let camera =
+        Camera::for_video(&View { eye: r.eye, target: r.target, fov_deg: r.fov_deg }, video, (image[0], image[1]));
+    let [right, up, forward] = camera.axes();
+    let (e, b) = (camera.eye, -forward);
+    let focal = 50.0;
+    let vertical = 2.0 * focal * (r.fov_deg.to_radians() / 2.0).tan();
+    let horizontal = vertical * f64::from(image[0]) / f64::from(image[1]);
+    writeln!(
+        w,
+        "    def Camera \"Camera\"\n    {{\n        matrix4d xformOp:transform = ( ({}, {}, {}, 0), ({}, {}, {}, 0), ({}, {}, {}, 0), ({}, {}, {}, 1) )\n        uniform token[] xformOpOrder = [\"xformOp:transform\"]\n        float focalLength = {focal}\n        float verticalAperture = {vertical}\n        float horizontalAperture = {horizontal}\n        float2 clippingRange = (0.1, 100000)\n        float focusDistance = {}\n    }}",
+        right.x, right.y, right.z, up.x, up.y, up.z, b.x, b.y, b.z, e.x, e.y, e.z, camera.focus_distance
+    )
 }
 
 /// A failure while writing: a read of the recording, or the write itself (named at the end).

@@ -19,9 +19,14 @@ fn the_golden_run_exports_as_a_usd_stage_pxr_opens() {
     assert!(common::stdout(&o).contains("4 frames of the fluid surface, 1 solids"), "{}", common::stdout(&o));
     let text = std::fs::read_to_string(dir.join("shot.usda")).unwrap();
     assert!(text.starts_with("#usda 1.0\n"));
-    for needle in
-        ["def Mesh \"Fluid\"", "def Xform \"box\"", "metersPerUnit = 0.01", "framesPerSecond = 25", "endTimeCode = 3"]
-    {
+    for needle in [
+        "def Mesh \"Fluid\"",
+        "def Xform \"box\"",
+        "def Camera \"Camera\"",
+        "metersPerUnit = 0.01",
+        "framesPerSecond = 25",
+        "endTimeCode = 3",
+    ] {
         assert!(text.contains(needle), "the stage lacks `{needle}`");
     }
     assert!(!dir.join("shot.usda.partial").exists(), "the partial file is moved into place");
@@ -31,12 +36,14 @@ fn the_golden_run_exports_as_a_usd_stage_pxr_opens() {
         return;
     }
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tools/check_usd.py");
-    let args = ["shot.usda", "--frames", "4", "--solids", "box", "--metres-per-unit", "0.01"];
+    // The render camera: [render]'s eye and target scaled from 352×288 to the clip's 48×40.
+    let camera = ["--fov", "45", "--look-at", "24", "20", "0"];
+    let args = [&["shot.usda", "--frames", "4", "--solids", "box", "--metres-per-unit", "0.01"][..], &camera].concat();
     let check = Command::new("python3").arg(&script).args(args).current_dir(&dir).output().unwrap();
     assert!(check.status.success(), "{}{}", common::stdout(&check), common::stderr(&check));
     eprintln!("{}", common::stdout(&check).trim());
     // The check fails on what does not hold: a frame count the stage does not have.
-    let args = ["shot.usda", "--frames", "5", "--solids", "box", "--metres-per-unit", "0.01"];
+    let args = [&["shot.usda", "--frames", "5", "--solids", "box", "--metres-per-unit", "0.01"][..], &camera].concat();
     let wrong = Command::new("python3").arg(&script).args(args).current_dir(&dir).output().unwrap();
     assert!(!wrong.status.success(), "the check took 5 frames for 4");
 }
