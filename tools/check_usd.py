@@ -76,7 +76,7 @@ def main():
         vertices += len(pts)
     for name in a.solids:
         xf = UsdGeom.Xform.Get(stage, "/World/Solids/" + name)
-        mesh = UsdGeom.Mesh.Get(stage, "/World/Solids/%s/Mesh" % name)
+        mesh = UsdGeom.Mesh.Get(stage, "/World/Solids/%s/%s" % (name, name))
         if not xf or not mesh:
             fail("no solid %s" % name)
         ops = [op.GetOpName() for op in xf.GetOrderedXformOps()]

@@ -4,7 +4,7 @@
 //! - `/World/Fluid`, a `Mesh` whose points, topology (`faceVertexCounts`, `faceVertexIndices`),
 //!   normals and extent are time-sampled, one sample a frame of `/mesh/fluid`;
 //! - `/World/Solids/<name>`, an `Xform` time-sampled from `/sph/solid/<name>` (translate, then
-//!   orient) over one `Mesh` in the solid's own frame (its first `/mesh/solid/<name>` taken back
+//!   orient) over one `Mesh` of the same name in the solid's own frame (its first `/mesh/solid/<name>` taken back
 //!   through that frame's pose), so that a solid is not re-meshed per frame; a solid that enters
 //!   later is `invisible` until its first pose;
 //! - `/World/Camera`, the render stage's camera ([`crate::render::camera::Camera::for_video`]:
@@ -267,8 +267,12 @@ fn write_solid(reader: &LogReader, name: &str, start: u32, w: &mut impl Write) -
     w.write_all(
         b"            }\n            uniform token[] xformOpOrder = [\"xformOp:translate\", \"xformOp:orient\"]\n",
     )?;
-    w.write_all(
-        b"            def Mesh \"Mesh\"\n            {\n                uniform token subdivisionScheme = \"none\"\n",
+    // The mesh is named as its solid: Blender merges an Xform with its one mesh into one object
+    // named after the mesh.
+    let prim = prim_name(name);
+    writeln!(
+        w,
+        "            def Mesh \"{prim}\"\n            {{\n                uniform token subdivisionScheme = \"none\""
     )?;
     for attribute in MeshAttribute::ALL {
         writeln!(w, "                {} = {}", attribute.declaration(), attribute.value(&m))?;

@@ -1,6 +1,8 @@
 //! `vsph export --usd` (src/surface/usd.rs): the golden pipeline recording as one USD stage,
-//! read back by Pixar's own library (`tools/check_usd.py`) where `pxr` is installed; a
-//! recording without meshes and a file that is not `.usda` are refused by name.
+//! read back by Pixar's own library (`tools/check_usd.py`) where `pxr` is installed and
+//! imported into Blender (`tools/blender/check_import.py`) where a Blender built with USD is
+//! (the `bpy` module, or a `blender` binary; Debian's 3.4 is built without USD); a recording
+//! without meshes and a file that is not `.usda` are refused by name.
 
 use crate::common::{self, scratch};
 
@@ -59,4 +61,38 @@ fn a_usd_export_without_meshes_or_to_another_format_is_refused() {
     common::assert_clean_error(&o, ".usda");
     let o = common::vsph(&dir, &["export", golden().to_str().unwrap(), "--usd", golden().to_str().unwrap()]);
     assert!(!o.status.success(), "the recording itself is not overwritten");
+}
+
+/// Whether `program args…` runs and exits 0.
+fn runs(program: &str, args: &[&str]) -> bool {
+    Command::new(program).args(args).output().is_ok_and(|o| o.status.success())
+}
+
+#[test]
+fn the_golden_run_s_stage_imports_into_blender() {
+    let usd_build = "import bpy, sys; sys.exit(0 if bpy.app.build_options.usd else 1)";
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tools/blender/check_import.py");
+    let script = script.to_str().unwrap();
+    let command: Vec<&str> = if runs("python3", &["-c", usd_build]) {
+        vec!["python3", script]
+    } else if runs("blender", &["-b", "--factory-startup", "--python-exit-code", "1", "--python-expr", usd_build]) {
+        vec!["blender", "-b", "--factory-startup", "--python-exit-code", "1", "--python", script, "--"]
+    } else {
+        eprintln!(
+            "skipped: no Blender built with USD (`pip install bpy`, or a blender.org build); the stage was not imported"
+        );
+        return;
+    };
+    let dir = scratch("usd_blender");
+    let o = common::vsph(&dir, &["export", golden().to_str().unwrap(), "--usd", "shot.usda"]);
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    let check = Command::new(command[0])
+        .args(&command[1..])
+        .args(["shot.usda", "4", "box"])
+        .current_dir(&dir)
+        .output()
+        .unwrap();
+    let said = common::stdout(&check);
+    assert!(check.status.success() && said.contains("check_import: Blender"), "{said}{}", common::stderr(&check));
+    eprintln!("{}", said.lines().find(|l| l.starts_with("check_import")).unwrap_or_default());
 }
