@@ -16,8 +16,9 @@
 //! The text is written attribute by attribute, each reading its topic's messages one at a time
 //! (no frame is held past its own sample); the file is written beside its name and moved into
 //! place once complete. Measured 2026-12-21: a 30-frame run of the demo (a 205 MB recording)
-//! exports in 4.5 s to a 220 MB stage with a 50 MB peak resident set (the 4-frame golden run:
-//! 17 MB). Not written yet: the video as a backplate, the spray as points. USDA is a plain documented grammar (Pixar's "USD
+//! exports in 4.5 s to a 220 MB stage with a 50 MB peak resident set; a 48×40 clip with a box,
+//! 50 frames and 500 frames: 17.7 and 18.6 MB peak (1.4 and 13 s, stages of 50 and 490 MB), so
+//! memory stays flat in the run's length. Not written yet: the video as a backplate, the spray as points. USDA is a plain documented grammar (Pixar's "USD
 //! file formats"), so it is written here rather than through a binding to the C++ library; the
 //! tests read the result with Pixar's own `pxr` where it is installed.
 
