@@ -66,9 +66,13 @@ pub fn export_usda(log: &Path, out: &Path) -> Result<UsdSummary> {
     if !topics.iter().any(|t| t == MESH_FLUID) {
         return Err(LogError::Missing { path: log.to_path_buf(), what: "meshes".into(), stage: "mesh" });
     }
-    let solids: Vec<String> =
+    let mut solids: Vec<String> =
         topics.iter().filter_map(|t| solid_name(t, MESH_SOLID_PREFIX)).map(str::to_string).collect();
-    let frames: Vec<u32> = reader.stream_decoded(MESH_FLUID, &ChannelKind::Mesh)?.map(|(f, _)| f).collect();
+    // The frame numbers from the messages' headers, without decoding the meshes.
+    let frames: Vec<u32> = reader
+        .stream(Some(&[MESH_FLUID]), crate::log::reader::ReadOrder::LogTime)?
+        .map(|m| m.map(|m| m.frame))
+        .collect::<Result<_>>()?;
     let (first, last) = (frames.first().copied().unwrap_or(0), frames.last().copied().unwrap_or(0));
     let partial = out.with_extension("usda.partial");
     let written = std::fs::File::create(&partial).map_err(|source| LogError::Export { path: partial.clone(), source });
@@ -87,9 +91,13 @@ pub fn export_usda(log: &Path, out: &Path) -> Result<UsdSummary> {
     write_fluid(&reader, &mut w, out).map_err(|e| e.at(&partial))?;
     if !solids.is_empty() {
         w.write_all(b"    def Scope \"Solids\"\n    {\n").map_err(io)?;
-        for name in &solids {
-            write_solid(&reader, name, first, &mut w).map_err(|e| e.at(&partial))?;
+        let mut written = Vec::new();
+        for name in solids {
+            if write_solid(&reader, &name, first, &mut w).map_err(|e| e.at(&partial))? {
+                written.push(name);
+            }
         }
+        solids = written;
         w.write_all(b"    }\n").map_err(io)?;
     }
     w.write_all(b"}\n").map_err(io)?;
@@ -225,8 +233,9 @@ fn write_fluid(reader: &LogReader, w: &mut impl Write, out: &Path) -> Result<(),
 }
 
 /// A solid's prim: its poses as time-sampled transform operations over its mesh in its own
-/// frame (from its first mesh and that frame's pose).
-fn write_solid(reader: &LogReader, name: &str, start: u32, w: &mut impl Write) -> Result<(), WriteError> {
+/// frame (from its first mesh and that frame's pose); false (nothing written) for a solid with
+/// no mesh at a posed frame.
+fn write_solid(reader: &LogReader, name: &str, start: u32, w: &mut impl Write) -> Result<bool, WriteError> {
     let poses: Vec<(u32, RigidTransform)> = reader
         .stream_decoded(&format!("{SPH_SOLID_PREFIX}{name}"), &ChannelKind::Transform)?
         .map(|(f, a)| match a {
@@ -237,10 +246,10 @@ fn write_solid(reader: &LogReader, name: &str, start: u32, w: &mut impl Write) -
         .collect::<Result<_>>()?;
     let first_mesh = reader.stream_decoded(&format!("{MESH_SOLID_PREFIX}{name}"), &ChannelKind::Mesh)?.next();
     let (Some((frame, mesh)), Some(&(entry, _))) = (first_mesh, poses.first()) else {
-        return Ok(());
+        return Ok(false);
     };
     let Artifact::Mesh(mut m) = mesh? else { unreachable!("the mesh codec yields meshes") };
-    let Some((_, pose)) = poses.iter().find(|(f, _)| *f == frame) else { return Ok(()) };
+    let Some((_, pose)) = poses.iter().find(|(f, _)| *f == frame) else { return Ok(false) };
     let [qx, qy, qz, qw] = pose.rotation;
     let back = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(qw, qx, qy, qz)).inverse();
     let t = nalgebra::Vector3::from(pose.translation);
@@ -279,7 +288,7 @@ fn write_solid(reader: &LogReader, name: &str, start: u32, w: &mut impl Write) -
         writeln!(w, "                {} = {}", attribute.declaration(), attribute.value(&m))?;
     }
     writeln!(w, "                {}\n            }}\n        }}", display_color(&m))?;
-    Ok(())
+    Ok(true)
 }
 
 #[cfg(test)]
