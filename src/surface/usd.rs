@@ -18,9 +18,13 @@
 //! place once complete. Measured 2026-12-21: a 30-frame run of the demo (a 205 MB recording)
 //! exports in 4.5 s to a 220 MB stage with a 50 MB peak resident set; a 48×40 clip with a box,
 //! 50 frames and 500 frames: 17.7 and 18.6 MB peak (1.4 and 13 s, stages of 50 and 490 MB), so
-//! memory stays flat in the run's length. Not written yet: the video as a backplate, the spray as points. USDA is a plain documented grammar (Pixar's "USD
-//! file formats"), so it is written here rather than through a binding to the C++ library; the
-//! tests read the result with Pixar's own `pxr` where it is installed.
+//! memory stays flat in the run's length. Not written yet: the video as a backplate, the spray
+//! as points, the binary form.
+//!
+//! The text is written by hand from USDA's documented grammar, which this needs little of; the
+//! pure-Rust `openusd` crate also writes USDA and the binary USDC and is the way to `.usdc`, not
+//! yet weighed against the pinned set and the determinism rule. The tests read the result with
+//! Pixar's own `pxr` and with Blender where they are installed.
 
 use std::fmt::Write as _;
 use std::io::Write;
