@@ -2,8 +2,8 @@
 //! the first frame at or after their time. At entry a solid's clock starts there (a scripted one
 //! goes where its path has it, `sim::script`) and the fluid particles closer than a spacing to
 //! its samples make way, the first frame's clearance ([`super::placement`]), here not laid back
-//! beside it (the region of interest's band keeps to its path: `sim::region`). The render stage waits for the meshes of the solids present by the same rule
-//! ([`present`]).
+//! beside it (the region of interest's band keeps to its path: `sim::region`). The render stage
+//! waits for the meshes of the solids present by the same rule ([`present`]).
 
 use super::fluid::Fluid;
 use super::grid::clear_of;

@@ -1,7 +1,8 @@
 //! The two-way coupling of the fluid with rigid solids (paper §5.2, eq. 13–18): each step the
 //! solids' samples are gathered into a grid, take the pressure extrapolated from the fluid
 //! around them, and exchange pressure forces with the fluid particles in reach; the solids move
-//! under the sum of those forces and gravity, and the contact impulses of eq. 15–17 stop a fluid
+//! under the sum of those forces, gravity and their contacts with each other and the walls
+//! ([`super::touch`]), and the contact impulses of eq. 15–17 stop a fluid
 //! particle moving into a sample closer than the contact distance.
 
 use super::*;
