@@ -27,6 +27,7 @@ mod sph_entry;
 mod sph_extremes;
 mod sph_fluid;
 mod sph_region;
+mod sph_rings;
 mod sph_scripted;
 mod sph_solids;
 mod sph_splash;

@@ -219,13 +219,14 @@ fn still_water_neither_sinks_nor_stirs() {
 /// A standing wave of one wavelength across a tank of `nx` × `ny` columns, `depth` px deep and
 /// `height` px high, released at rest under the default scene's water with a kernel support of
 /// `support` spacings and run for `frames` frames: its amplitude (the cos(kx) component of the
-/// columns' level by volume) `samples` times a frame, and Airy's period in frames.
+/// columns' level by volume) `samples` times a frame, Airy's period in frames, and the water's
+/// depth by volume (a spacing more than `depth`, the top layer's height over the bed).
 fn standing_wave(
     (nx, ny, depth, height): (usize, usize, f64, f64),
     support: f32,
     frames: usize,
     samples: usize,
-) -> (Vec<f64>, f64) {
+) -> (Vec<f64>, f64, f64) {
     use vsph::recon::volume::{ColumnTop, Layering, fill};
     use vsph::scene::Scene;
     use vsph::sim::columns::ColumnLattice;
@@ -258,7 +259,13 @@ fn standing_wave(
         }
         projected / norm
     };
-    let airy = std::f64::consts::TAU / (g * k * (k * depth).tanh()).sqrt() * scene.video.fps;
+    // The water reaches from the floor, half a spacing under the lowest layer, to its level by
+    // volume: a spacing deeper than the top layer's height `depth` (the top particle sits on
+    // the surface it was laid for, and holds a spacing's column of water).
+    let level = lattice.level_of(&fluid.state.position, 0.0);
+    let water_depth =
+        level.iter().map(|l| f64::from(l.expect("water on every column"))).sum::<f64>() / level.len() as f64 + s / 2.0;
+    let airy = std::f64::consts::TAU / (g * k * (k * water_depth).tanh()).sqrt() * scene.video.fps;
     let steps = (1.0 / (scene.video.fps * scene.sph.dt) / samples as f64).round() as usize;
     let mut a = vec![amplitude(&fluid.state.position)];
     for _ in 0..frames * samples {
@@ -267,7 +274,7 @@ fn standing_wave(
         }
         a.push(amplitude(&fluid.state.position));
     }
-    (a, airy)
+    (a, airy, water_depth)
 }
 
 /// The times of a signal's extremes (the vertices of the parabolas through each and its two
@@ -281,7 +288,7 @@ fn extremes(a: &[f64]) -> Vec<f64> {
 
 #[test]
 fn a_standing_wave_keeps_airys_period() {
-    let (a, airy) = standing_wave((40, 16, 60.0, 6.0), 2.0, 18, 1);
+    let (a, airy, _) = standing_wave((40, 16, 60.0, 6.0), 2.0, 18, 1);
     eprintln!("amplitude by frame [px]: {:?}", a.iter().map(|v| (v * 100.0).round() / 100.0).collect::<Vec<_>>());
     // The first trough, at the vertex of the parabola through the lowest frame and its two
     // neighbours, is half a period after the release.
@@ -295,20 +302,20 @@ fn a_standing_wave_keeps_airys_period() {
 }
 
 /// Standing waves in shallow water run fast under the default kernel support of 2 spacings
-/// (docs/limitations.md): in a tank 8 columns wide,
-/// λ = 78 px over 16.5 px of water (kd 1.33) oscillates with a period of 0.87 of Airy's
-/// (measured 2026-12-21: 16.4 frames against 18.95, the speed 1.15 × Airy's), the same wave
-/// 60 px deep at 0.92–0.95 (16.3–16.8 against 17.67). Asserted: the deep wave within
-/// 10 % of Airy's period, and the shallow one no further off than measured (0.82 of Airy's at
-/// least), so that a change that makes waves faster or slower shows.
+/// (docs/limitations.md): in a tank 8 columns wide, λ = 78 px over 19.5 px of water by volume
+/// (the top layer 16.5 px over the bed; kd 1.57) oscillates with a period of 0.89 of Airy's
+/// (measured 2026-12-21: 16.4 frames against 18.45, the speed 1.12 × Airy's), the same wave
+/// 63 px deep at 0.92–0.95 (16.3–16.8 against 17.67). Asserted: the deep wave within
+/// 10 % of Airy's period, and the shallow one no further off than 0.82 of Airy's, so that a
+/// change that makes waves faster or slower shows.
 #[test]
 fn shallow_standing_waves_run_fast_by_a_measured_margin() {
     for (depth, lowest) in [(60.0, 0.9), (16.5, 0.82)] {
         let samples = 4;
-        let (a, airy) = standing_wave((26, 8, depth, 1.5), 2.0, 34, samples);
+        let (a, airy, water) = standing_wave((26, 8, depth, 1.5), 2.0, 34, samples);
         let t = extremes(&a);
         let periods: Vec<f64> = t.windows(3).map(|w| (w[2] - w[0]) / samples as f64).collect();
-        eprintln!("{depth} px deep: periods {periods:.2?} frames, Airy {airy:.2}");
+        eprintln!("{water:.1} px deep: periods {periods:.2?} frames, Airy {airy:.2}");
         assert!(periods.len() >= 2, "{depth} px deep: extremes at {t:?}");
         for p in &periods {
             assert!(
@@ -321,19 +328,19 @@ fn shallow_standing_waves_run_fast_by_a_measured_margin() {
 
 /// With a kernel support of 2.5 spacings (`sph.support_factor = 2.5`, 1.9 × the SPH stage's
 /// time: docs/trade.md) standing waves keep Airy's period in shallow and deep water alike.
-/// Measured (2026-12-21, tanks 8 columns wide, ν = 80 px²/s, 44 frames): λ = 78 px 16.5 px deep
-/// 19.0–19.8 frames against 18.95 (2 spacings: 16.4), λ = 120 px 16.5 px deep 25.1 against 26.23
-/// (2 spacings: 21.5–22.3), λ = 78 px 60 px deep 19.0–19.2 against 17.67, λ = 120 px 60 px deep
-/// 22.8 against 21.96; and the wave swings about flat (under 2 spacings +0.3–0.5 px of a 1.5 px
-/// start stays). Asserted: every period within 10 % of Airy's.
+/// Measured (2026-12-21, tanks 8 columns wide, ν = 80 px²/s, 44 frames; depths by volume):
+/// λ = 78 px 19.5 px deep 19.0–19.8 frames against 18.45 (2 spacings: 16.4), λ = 120 px 19.5 px
+/// deep 25.1 against 24.96 (2 spacings: 21.5–22.3), λ = 78 px 63 px deep 19.0–19.2 against
+/// 17.67, λ = 120 px 63 px deep 22.8 against 21.95; and the wave swings about flat (under 2
+/// spacings +0.3–0.5 px of a 1.5 px start stays). Asserted: every period within 10 % of Airy's.
 #[test]
 fn slow_a_wider_kernel_keeps_airys_period_over_shallow_and_deep_water() {
     let samples = 4;
     for (nx, depth) in [(26, 16.5), (40, 16.5), (26, 60.0), (40, 60.0)] {
-        let (a, airy) = standing_wave((nx, 8, depth, 1.5), 2.5, 44, samples);
+        let (a, airy, water) = standing_wave((nx, 8, depth, 1.5), 2.5, 44, samples);
         let t = extremes(&a);
         let periods: Vec<f64> = t.windows(3).map(|w| (w[2] - w[0]) / samples as f64).collect();
-        eprintln!("λ = {} px, {depth} px deep: periods {periods:.2?} frames, Airy {airy:.2}", nx * 3);
+        eprintln!("λ = {} px, {water:.1} px deep: periods {periods:.2?} frames, Airy {airy:.2}", nx * 3);
         assert!(!periods.is_empty(), "λ = {} px, {depth} px deep: extremes at {t:?}", nx * 3);
         for p in &periods {
             assert!(

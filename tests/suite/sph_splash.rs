@@ -1,53 +1,31 @@
 //! A splash that settles: a sphere of twice the water's density dropped from 30 px above still
 //! water throws spray that falls back, the fluid keeps every particle, and the surface away
-//! from the sphere calms (not yet to the 0.2 px RMS of flat 20 frames on that a still shot
-//! needs: docs/limitations.md).
+//! from the sphere calms (in the closed tank not to the 0.2 px RMS of flat 20 frames on that a
+//! still shot needs: docs/limitations.md).
 
-use vsph::recon::volume::{ColumnTop, Layering, fill};
-use vsph::scene::Scene;
-use vsph::sim::columns::ColumnLattice;
-use vsph::sim::compression::Compression;
-use vsph::sim::fluid::{Fluid, FluidParams, FluidState};
+use super::common::still_tank;
+use vsph::sim::fluid::Fluid;
 use vsph::sim::solid::{RigidBody, Shape, SolidSpec};
 
 const S: f64 = 3.0;
 
-/// Still water `depth` px deep over `n` × `n` columns, laid in hydrostatic equilibrium under the
-/// default scene's water, and its column lattice.
-fn still_tank(n: usize, depth: f64) -> (Fluid, ColumnLattice) {
-    let scene = Scene::default();
-    let water = vsph::stages::sph::water(&scene.sph);
-    let g = scene.gravity_px();
-    let eos = Compression::new(g, f64::from(water.speed_of_sound), 7.0, S, 2.0);
-    let tops: Vec<ColumnTop> = (0..n * n)
-        .map(|c| ColumnTop {
-            x: S / 2.0 + S * (c % n) as f64,
-            y: S / 2.0 + S * (c / n) as f64,
-            z: depth,
-            ..Default::default()
-        })
-        .collect();
-    let p = fill(&tops, n, 0.0, S / 2.0, 0.0, Layering::Hydrostatic(eos));
-    let side = (n as f64 * S) as f32;
-    let domain = ([0.0, 0.0, -S as f32 / 2.0], [side, side, 400.0]);
-    let params = FluidParams::new(S as f32, 2.0, water, [0.0, 0.0, -g as f32], domain, (2e5, 200.0));
-    let lattice = ColumnLattice::of(&p.position, S as f32).expect("water");
-    (Fluid::new(params, FluidState::new(p.position, p.velocity)), lattice)
-}
-
 /// Measured (2026-12-21): a 9 px sphere of 2 ρ₀ dropped with its bottom 30 px above water
 /// 30 px deep (in a tank 150 px square) enters at frame 7 at 230 px/s and comes to rest on the
-/// bed by frame 11; the crater's collapse throws a jet 19 px high at frames 16–20 (8–11
-/// particles above two spacings, 0.04 % of the water), which has fallen back by frame 24. The
-/// surface beyond 3h from the sphere is 0.11–0.24 px RMS from flat before the entry, 0.91 px at
-/// the splash (frame 10), 0.66 px 20 frames after the entry (frame 27) and 0.34 px at frame 40: its waves
-/// run to and fro across the closed tank, under the default viscosity, for longer than 20
-/// frames (docs/limitations.md). Asserted: no particle lost, a jet that rises above 10 px and
-/// falls back, spray under 0.1 % on every frame and none from 17 frames after the entry on,
-/// and the surface at frame 40 at less than half its RMS at the splash.
+/// bed by frame 11; the crater's collapse throws a jet 20 px high at frames 15–22 (at most 13
+/// particles above two spacings, 0.05 % of the water), which has fallen back by frame 23. The surface
+/// beyond 3h from the sphere is 0.04–0.10 px RMS from its mean before the entry, 0.70 px at the
+/// jet (frame 16), 0.58 px 20 frames after the entry (frame 27) and 0.25 px at frame 40: its
+/// waves run to and fro across the closed tank for longer than 20 frames (docs/limitations.md).
+/// Asserted: no particle lost, a jet that rises above 10 px and falls back, spray under 0.1 %
+/// on every frame and none from 17 frames after the entry on, and the surface at frame 40 at
+/// less than half its largest RMS after the entry.
 #[test]
 fn slow_a_heavy_sphere_s_splash_settles() {
-    let (mut fluid, lattice) = still_tank(50, 30.0);
+    let (mut fluid, lattice) = still_tank(50, 30.0, 2.0);
+    // The surface as the pipeline compares surfaces (`correct.level_smoothing` = 2): at one
+    // column spacing the level of whole particle counts reads 0.11–0.24 px RMS off flat on
+    // still water, at two 0.04–0.10 px.
+    let lattice = lattice.smoothed(2.0);
     let count = fluid.state.len();
     let levels = |fluid: &Fluid| -> Vec<f64> {
         lattice.level_of(&fluid.state.position, 0.0).into_iter().map(|l| f64::from(l.unwrap_or(0.0))).collect()
@@ -77,7 +55,9 @@ fn slow_a_heavy_sphere_s_splash_settles() {
             entry = Some(frame);
         }
         let level = levels(&fluid);
-        rms = (away.iter().map(|&c| (level[c] - flat).powi(2)).sum::<f64>() / away.len() as f64).sqrt();
+        // About the level the water away from the sphere stands at (the sphere's volume raises it).
+        let mean = away.iter().map(|&c| level[c]).sum::<f64>() / away.len() as f64;
+        rms = (away.iter().map(|&c| (level[c] - mean).powi(2)).sum::<f64>() / away.len() as f64).sqrt();
         let above: Vec<f64> =
             fluid.state.position.iter().map(|p| f64::from(p[2]) - flat).filter(|&z| z > 2.0 * S).collect();
         if entry.is_some() {
@@ -94,6 +74,7 @@ fn slow_a_heavy_sphere_s_splash_settles() {
             above.len()
         );
     }
+    eprintln!("jet {jet:.1} px, at most {most_spray} of {count} particles in the spray");
     let entry = entry.expect("the sphere reaches the water");
     assert_eq!(fluid.state.len(), count, "particles lost");
     assert!(jet > 10.0, "the splash throws nothing higher than {jet:.1} px");
