@@ -5,7 +5,9 @@
 
 Every message of run.mcap is decoded by the Python `mcap` reader: protobuf channels through
 `mcap-protobuf-support`, from the FileDescriptorSet embedded in the file's schema records; JSON
-channels by `json`. With run.rrd, `rerun rrd verify` (rerun-sdk 0.35) checks the Rerun file.
+channels by `json`. With run.rrd, `rerun rrd verify` (rerun-sdk 0.35) checks the Rerun file, and
+`rerun rrd print` that it names the recording and carries the viewer's layout: a blueprint whose
+views are the ones the mirror sends (src/log/mirror.rs).
 Needs: pip install mcap mcap-protobuf-support rerun-sdk==0.35.0. Exits non-zero on any failure.
 """
 import collections
@@ -47,6 +49,19 @@ def check_rrd(path):
     if result.returncode != 0:
         sys.exit(f"rerun rrd verify failed on {path}")
     print(f"{path}: verified by `rerun rrd verify`")
+    printed = subprocess.run(["rerun", "rrd", "print", "-vvv", path], capture_output=True, text=True)
+    if printed.returncode != 0:
+        sys.exit(f"rerun rrd print failed on {path}: {printed.stderr.strip()}")
+    out = printed.stdout
+    if "BlueprintActivationCommand" not in out or "make_active: true" not in out:
+        sys.exit(f"{path}: no blueprint made active")
+    views = ["video", "rendered", "water and solids", "height field", "recon", "sph", "correct", "mesh", "timing"]
+    missing = [v for v in views if f"[{v}]" not in out]
+    if missing:
+        sys.exit(f"{path}: the blueprint lacks the views {missing}")
+    if "RecordingInfo:name" not in out:
+        sys.exit(f"{path}: the recording has no name")
+    print(f"{path}: named, with a blueprint of {len(views)} views (`rerun rrd print`)")
 
 
 if __name__ == "__main__":

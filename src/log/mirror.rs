@@ -2,9 +2,14 @@
 //! viewer reached over gRPC, or a spawned viewer) under the entity path equal to its MCAP topic,
 //! on a `frame` sequence timeline and a `video_time` duration timeline. What it becomes follows
 //! the channel's declaration in `topics` (its kind and cadence), not the artifact alone: images
-//! and fields images (a field one per plane), particle clouds points with velocity arrows,
+//! images and fields colour-mapped scalar images (one per plane), particle clouds points with velocity arrows,
 //! transforms transforms, meshes meshes, `vsph.FrameStats` and `vsph.Timing` records scalars,
-//! and a once-per-recording channel (`/run/info`: the scene as text) static data. Built only
+//! and a once-per-recording channel (`/run/info`: the scene as text) static data. The recording
+//! is named after its input and carries a blueprint, so that the viewer opens on the shot
+//! rather than on every entity in one 3D view: the video frame above the rendered frame, a 3D
+//! view of the fluid mesh and the solids (of the SPH state when the run makes no meshes; the
+//! other point clouds are left out, and the images, which a 3D view cannot place without a
+//! camera), the height field, and each stage's statistics as plots. Built only
 //! with the cargo feature `rerun`; without it, asking for a mirror is a clear error. An `.rrd`
 //! file is written as `<stem>.partial.rrd` and renamed to its path only when the recording is
 //! complete, as the MCAP file is: a failed or stopped run leaves an earlier `.rrd` as it was.
@@ -35,7 +40,7 @@ pub struct Mirror;
 
 #[cfg(not(feature = "rerun"))]
 impl Mirror {
-    pub fn open(target: &MirrorTarget) -> Result<Self> {
+    pub fn open(target: &MirrorTarget, _layout: &Layout) -> Result<Self> {
         anyhow::bail!(
             "cannot mirror to Rerun ({target:?}): this vsph was built without the `rerun` feature \
              (rebuild with default features)"
@@ -47,6 +52,16 @@ impl Mirror {
     pub fn finish(self, _complete: bool) -> Result<()> {
         Ok(())
     }
+}
+
+/// What the viewer is shown of a run: its name and whether it makes meshes.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Layout {
+    /// The recording's name in the viewer (the input's description).
+    pub name: String,
+    /// The run writes meshes: the 3D view shows the fluid's and the solids', else the SPH
+    /// state's particles.
+    pub meshes: bool,
 }
 
 /// Where an `.rrd` for `path` is written until its recording is complete.
@@ -103,8 +118,29 @@ mod imp {
         }
     }
 
+    /// The viewer's layout for a run ([`Layout`]; the module doc says what it holds).
+    fn blueprint(layout: &Layout) -> rerun::blueprint::Blueprint {
+        use crate::log::topics::{RECON_HEIGHT, RENDER_FRAME, RUN_TIMING, SPH_STATE, VIDEO_FRAME};
+        use rerun::blueprint::{Blueprint, Horizontal, Spatial2DView, Spatial3DView, Tabs, TimeSeriesView, Vertical};
+        let image = |name: &str, topic: &str| Spatial2DView::new(name).with_origin(topic).into();
+        // The fluid mesh and the solids' meshes (posed in the world), or the state's particles.
+        let shown = if layout.meshes { "/mesh/**" } else { SPH_STATE };
+        let scene = Spatial3DView::new("water and solids").with_origin("/").with_contents([shown]);
+        let plots = Tabs::new(
+            [("recon", "/recon"), ("sph", "/sph"), ("correct", "/correct"), ("mesh", "/mesh"), ("timing", RUN_TIMING)]
+                .map(|(name, origin)| TimeSeriesView::new(name).with_origin(origin).into()),
+        );
+        Blueprint::new(Horizontal::new([
+            Vertical::new([image("video", VIDEO_FRAME), image("rendered", RENDER_FRAME)]).into(),
+            scene.into(),
+            // The cleaned heights, not the mask of the ones cleaning replaced (`removed`).
+            Vertical::new([image("height field", &format!("{RECON_HEIGHT}/h")), plots.into()]).into(),
+        ]))
+        .with_auto_views(false)
+    }
+
     impl Mirror {
-        pub fn open(target: &MirrorTarget) -> Result<Self> {
+        pub fn open(target: &MirrorTarget, layout: &Layout) -> Result<Self> {
             let builder = rerun::RecordingStreamBuilder::new("vsph").recording_id("vsph").send_properties(false);
             let mut saved = None;
             let rec = match target {
@@ -126,6 +162,8 @@ mod imp {
                     .context("cannot spawn the Rerun viewer (is `rerun` on PATH? `pip install rerun-sdk==0.35.0`)")?,
             };
             rec.set_log_time_enabled(false);
+            rec.send_recording_name(&layout.name)?;
+            blueprint(layout).send(&rec, rerun::blueprint::BlueprintActivation::default())?;
             rec.log_static("/", &rerun::ViewCoordinates::RIGHT_HAND_Z_UP())?;
             Ok(Self { rec, saved })
         }
@@ -162,12 +200,21 @@ mod imp {
             Ok(())
         }
 
+        /// Each plane as a colour-mapped scalar image (viridis over the plane's own range; a
+        /// plain grey image of floats shows a height field of a few pixels as black).
         fn log_field(&self, topic: &str, f: &Field) -> Result<()> {
             for (name, plane) in f.names.iter().zip(&f.planes) {
-                self.rec.log(
-                    format!("{topic}/{name}"),
-                    &rerun::Image::from_elements(plane, [f.width, f.height], rerun::ColorModel::L),
-                )?;
+                let (lo, hi) =
+                    plane.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), &v| (lo.min(v), hi.max(v)));
+                let bytes: Vec<u8> = plane.iter().flat_map(|v| v.to_le_bytes()).collect();
+                let image = rerun::DepthImage::from_data_type_and_bytes(
+                    bytes,
+                    [f.width, f.height],
+                    rerun::datatypes::ChannelDatatype::F32,
+                )
+                .with_colormap(rerun::components::Colormap::Viridis);
+                let image = if lo < hi { image.with_depth_range([f64::from(lo), f64::from(hi)]) } else { image };
+                self.rec.log(format!("{topic}/{name}"), &image)?;
             }
             Ok(())
         }
@@ -248,7 +295,8 @@ mod tests {
 
     #[test]
     fn without_the_rerun_feature_a_mirror_is_refused_by_name() {
-        let err = Mirror::open(&MirrorTarget::Save("x.rrd".into())).err().expect("refused");
+        let layout = Layout { name: "demo".into(), meshes: true };
+        let err = Mirror::open(&MirrorTarget::Save("x.rrd".into()), &layout).err().expect("refused");
         assert!(err.to_string().contains("without the `rerun` feature"), "{err}");
     }
 }

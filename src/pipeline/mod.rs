@@ -22,7 +22,7 @@ use std::path::PathBuf;
 
 use anyhow::{Result, bail};
 
-use crate::log::mirror::{Mirror, MirrorTarget};
+use crate::log::mirror::{Layout, Mirror, MirrorTarget};
 use crate::log::recorder::{Recorder, partial_path};
 use crate::log::retention::Retention;
 use crate::synth::SynthSpec;
@@ -80,8 +80,9 @@ pub fn check_output(out: &Output, reads: &[(&str, &std::path::Path)], more: &[(&
     Ok(crate::outputs::check_paths(reads, &writes)?)
 }
 
-fn open_recorder(out: &Output, fps: f64) -> Result<Recorder> {
-    let mirror = out.mirror.as_ref().map(Mirror::open).transpose()?;
+/// The recording at `out`, mirrored as `layout` when `out` asks for a mirror.
+fn open_recorder(out: &Output, fps: f64, layout: &Layout) -> Result<Recorder> {
+    let mirror = out.mirror.as_ref().map(|target| Mirror::open(target, layout)).transpose()?;
     let mut rec = Recorder::create(&out.path, fps, mirror)?;
     rec.set_record_timing(out.timing);
     Ok(rec)

@@ -8,6 +8,7 @@ use anyhow::{Result, anyhow, bail};
 use super::runner::{Runner, build_stages, stages_until};
 use super::{Input, Output, RunSummary, check_output, demo_spec, interrupt, open_recorder};
 use crate::artifact::Artifact;
+use crate::log::mirror::Layout;
 use crate::log::reader::RunInfo;
 use crate::log::topics::{RECON_LIGHT, RUN_INFO, StageId, VIDEO_FRAME};
 use crate::progress::Progress;
@@ -134,7 +135,8 @@ pub fn record(input: &Input, scene: &Scene, until: Option<StageId>, out: &Output
     let fps = scene.video.fps;
     let names = stages_until(until, &scene);
     let stages = build_stages(&names, &scene)?;
-    let rec = open_recorder(out, fps)?;
+    let layout = Layout { name: label.clone(), meshes: names.contains(&StageId::Mesh) };
+    let rec = open_recorder(out, fps, &layout)?;
     let listed = names.iter().map(|s| s.name()).collect::<Vec<_>>().join(", ");
     log::info!("recording {label} at {fps} fps through {listed} into {}", out.path.display());
     let mut runner = Runner { rec, keep: out.keep.clone(), stages, frame: 0, round_times: Vec::new() };

@@ -8,6 +8,7 @@ use super::runner::{Runner, build_stages};
 use super::{Output, RunSummary, check_output, open_recorder};
 use crate::artifact::Artifact;
 use crate::log::codec::ChannelKind;
+use crate::log::mirror::Layout;
 use crate::log::reader::LogReader;
 use crate::log::topics::{self, RUN_INFO, StageChannels, StageId, VIDEO_FRAME};
 use crate::progress::Progress;
@@ -106,7 +107,11 @@ pub fn replay(log: &std::path::Path, mode: ReplayMode, scene: Option<&Scene>, ou
             );
         }
     }
-    let rec = open_recorder(out, info.fps)?;
+    let layout = Layout {
+        name: format!("{} (replayed from {first})", info.input),
+        meshes: recorded.contains(&StageId::Mesh.name()),
+    };
+    let rec = open_recorder(out, info.fps, &layout)?;
     let mut runner = Runner { rec, keep: out.keep.clone(), stages, frame: 0, round_times: Vec::new() };
     let frames_rerun = rerun.contains(&StageId::Frames);
     // The frame count from the (CRC-checked) statistics; the rounds are read one at a time.
