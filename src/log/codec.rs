@@ -261,7 +261,7 @@ fn encode_field(f: &Field, timestamp: Option<fm::Timestamp>) -> Result<Grid, Cod
     let cell_stride = 4 * k as u32;
     Ok(Grid {
         timestamp,
-        frame_id: "world".into(),
+        frame_id: crate::log::topics::WORLD_FRAME_ID.into(),
         pose: field_pose(f.height),
         column_count: f.width,
         cell_size: Some(fm::Vector2 { x: 1.0, y: 1.0 }),
@@ -349,7 +349,14 @@ fn encode_particles(p: &ParticleSet, timestamp: Option<fm::Timestamp>) -> Result
             data.push(kind[i] as u8);
         }
     }
-    Ok(PointCloud { timestamp, frame_id: "world".into(), pose: None, point_stride: offset, fields, data: data.into() })
+    Ok(PointCloud {
+        timestamp,
+        frame_id: crate::log::topics::WORLD_FRAME_ID.into(),
+        pose: None,
+        point_stride: offset,
+        fields,
+        data: data.into(),
+    })
 }
 
 fn decode_particles(data: &[u8]) -> Result<ParticleSet, CodecError> {
@@ -488,7 +495,7 @@ fn encode_mesh(mesh: &TriMesh, timestamp: Option<fm::Timestamp>) -> Result<Scene
         deletions: Vec::new(),
         entities: vec![fm::SceneEntity {
             timestamp,
-            frame_id: "world".into(),
+            frame_id: crate::log::topics::WORLD_FRAME_ID.into(),
             id: mesh.name.clone(),
             metadata,
             triangles: vec![triangles],

@@ -25,6 +25,17 @@ pub const MESH_SOLID_PREFIX: &str = "/mesh/solid/";
 pub const RENDER_FRAME: &str = "/render/frame";
 pub const RUN_INFO: &str = "/run/info";
 pub const RUN_TIMING: &str = "/run/timing";
+/// The `world` frame (every cloud's, grid's and solid's frame id) under the root of the viewers'
+/// frame trees, once: without it Rerun's 3D view of the MCAP, rooted at its entity tree
+/// (`tf#/`, Rerun's name for the root's implicit frame), finds no transform path to `world`
+/// and shows nothing until its target frame is changed by hand; Foxglove takes `tf#/` as the
+/// root frame and `world` as its child.
+pub const RUN_FRAME: &str = "/run/frame";
+/// The frame id of everything vsph places in space (clouds, grids, scene entities, the parent
+/// of the solids' transforms).
+pub const WORLD_FRAME_ID: &str = "world";
+/// Rerun's name for its entity tree's root frame, the parent [`RUN_FRAME`] gives `world`.
+pub const VIEWER_ROOT_FRAME_ID: &str = "tf#/";
 pub const RECON_LIGHT: &str = "/recon/light/stats";
 
 /// The solid's name in a per-solid topic `<prefix><name>` (not its `/stats` channel).
@@ -278,10 +289,12 @@ pub const PIPELINE: [StageChannels; 10] = [
     },
 ];
 
-/// The runner's own channels: the run's description, the stages' timings and the light it
-/// estimated before the run (`sfs.light = "estimate"`, [`crate::recon::light`]).
-pub const RUNNER: [Channel; 3] = [
+/// The runner's own channels: the run's description, the `world` frame's place
+/// ([`RUN_FRAME`]), the stages' timings and the light it estimated before the run
+/// (`sfs.light = "estimate"`, [`crate::recon::light`]).
+pub const RUNNER: [Channel; 4] = [
     Channel { topic: Topic::Exact(RUN_INFO), kind: ChannelKind::Json(RUN_INFO_SCHEMA), cadence: Cadence::Once },
+    Channel { topic: Topic::Exact(RUN_FRAME), kind: ChannelKind::Transform, cadence: Cadence::Once },
     Channel { topic: Topic::Exact(RUN_TIMING), kind: ChannelKind::Json(TIMING_SCHEMA), cadence: Cadence::PerStage },
     Channel { topic: Topic::Exact(RECON_LIGHT), kind: ChannelKind::Json(FRAME_STATS_SCHEMA), cadence: Cadence::Once },
 ];

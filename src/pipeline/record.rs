@@ -10,12 +10,22 @@ use super::{Input, Output, RunSummary, check_output, demo_spec, interrupt, open_
 use crate::artifact::Artifact;
 use crate::log::mirror::Layout;
 use crate::log::reader::RunInfo;
-use crate::log::topics::{RECON_LIGHT, RUN_INFO, StageId, VIDEO_FRAME};
+use crate::log::topics::{RECON_LIGHT, RUN_FRAME, RUN_INFO, StageId, VIDEO_FRAME};
 use crate::progress::Progress;
 use crate::recon::light::{self, LightEstimate};
 use crate::scene::{Light, Scene};
 use crate::stages as stage;
 use crate::video::{self, FrameSource, Selected, SynthSource};
+
+/// The `world` frame at the viewers' root, unmoved ([`RUN_FRAME`]).
+fn world_frame() -> crate::artifact::RigidTransform {
+    crate::artifact::RigidTransform {
+        parent: crate::log::topics::VIEWER_ROOT_FRAME_ID.into(),
+        child: crate::log::topics::WORLD_FRAME_ID.into(),
+        translation: [0.0; 3],
+        rotation: [0.0, 0.0, 0.0, 1.0],
+    }
+}
 
 fn open_source(input: &Input, scene: &Scene) -> Result<(Selected, String)> {
     let (src, label): (Box<dyn FrameSource>, String) = match input {
@@ -161,6 +171,7 @@ pub fn record(input: &Input, scene: &Scene, until: Option<StageId>, out: &Output
                 info.width = frame.image.width;
                 info.height = frame.image.height;
                 r.publish(None, RUN_INFO, 0, &Artifact::Json(serde_json::to_value(&info)?))?;
+                r.publish(None, RUN_FRAME, 0, &Artifact::Transform(world_frame()))?;
                 if let Some(estimate) = &light {
                     r.publish(None, RECON_LIGHT, 0, &stage::stats_record(0, &estimate.values()))?;
                 }

@@ -269,7 +269,7 @@ impl CorrectStage {
             CORRECT_ICP,
             frame,
             Artifact::Transform(RigidTransform {
-                parent: "world".into(),
+                parent: crate::log::topics::WORLD_FRAME_ID.into(),
                 child: "video".into(),
                 translation: [t.x, t.y, t.z],
                 rotation: [q.x, q.y, q.z, q.w],

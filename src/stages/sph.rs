@@ -310,7 +310,7 @@ impl SphStage {
                 topic.clone(),
                 frame,
                 Artifact::Transform(RigidTransform {
-                    parent: "world".into(),
+                    parent: crate::log::topics::WORLD_FRAME_ID.into(),
                     child: body.name.clone(),
                     translation: body.position.into(),
                     rotation: [q.x, q.y, q.z, q.w],

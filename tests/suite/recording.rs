@@ -53,13 +53,15 @@ fn inspect_lists_the_demo_channels_and_every_message_decodes() {
             ("/recon/velocity/stats", "vsph.FrameStats", 6),
             ("/recon/volume", "foxglove.PointCloud", 6),
             ("/recon/volume/stats", "vsph.FrameStats", 6),
+            // The world frame placed under the viewers' root, once.
+            ("/run/frame", "foxglove.FrameTransform", 1),
             ("/run/info", "vsph.RunInfo", 1),
             ("/truth/height", "foxglove.Grid", 6),
             ("/truth/velocity", "foxglove.Grid", 6),
             ("/video/frame", "foxglove.RawImage", 6),
         ]
     );
-    assert_eq!(i.decoded, 6 * 14 + 2);
+    assert_eq!(i.decoded, 6 * 14 + 3);
     for c in &i.channels {
         let json = c.info.schema_name.starts_with("vsph.");
         assert_eq!(c.info.message_encoding, if json { "json" } else { "protobuf" }, "{}", c.info.topic);
@@ -324,7 +326,7 @@ fn the_pipeline_matches_the_golden_recording() {
     assert!(o.status.success(), "{}", common::stderr(&o));
     let o = vsph(&dir, &["diff", golden, "now.mcap"]);
     assert!(o.status.success(), "regenerate with tools/regen-golden.sh only on purpose:\n{}", stdout(&o));
-    assert!(stdout(&o).contains("equal within 0 on 24 channels"), "{}", stdout(&o));
+    assert!(stdout(&o).contains("equal within 0 on 25 channels"), "{}", stdout(&o));
     for stage in ["sfs", "clean", "remap", "velocity", "volume", "sph", "correct", "mesh", "render"] {
         let out = format!("from-{stage}.mcap");
         let o = vsph(&dir, &["replay", golden, "--from", stage, "--out", &out]);
