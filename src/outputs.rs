@@ -170,6 +170,7 @@ pub fn own_folder(dir: &Path, kind: &str, ours: impl Fn(&str) -> bool) -> Result
 /// The kinds of folder vsph fills.
 pub mod kind {
     pub const FRAMES: &str = "rendered frames";
+    pub const VIDEO: &str = "video frames";
     pub const MESHES: &str = "meshes";
     pub const REPORT: &str = "report";
     pub const CLIP: &str = "synthetic clip";

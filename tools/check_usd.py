@@ -2,21 +2,50 @@
 """Opens a stage written by `vsph export --usd` with Pixar's own USD library (`pip install
 usd-core`) and checks it: the stage's frame range, rate and units; the fluid mesh's time
 samples (points, topology, normals, extent: indices within the points, the extent the points'
-bounds); each solid's transform samples and its mesh; the camera's field of view and aim. Exits 0 and prints a summary line when
-the stage is sound, 1 naming the first problem.
+bounds); each solid's transform samples and its mesh; the camera's field of view and aim; with
+--textured, the video's material bound to the water, its per-vertex `st` on every frame within
+the frame (a pixel's margin) and its texture file, time-sampled, an existing PNG each frame.
+Exits 0 and prints a summary line when the stage is sound, 1 naming the first problem.
 
     python3 tools/check_usd.py shot.usda --frames N --solids NAME [NAME ...] --metres-per-unit M \
-        --fov DEG --look-at X Y Z
+        --fov DEG --look-at X Y Z [--textured]
 """
 import argparse
 import sys
 
-from pxr import Gf, Usd, UsdGeom
+import os
+
+from pxr import Gf, Usd, UsdGeom, UsdShade
 
 
 def fail(msg):
     print("check_usd: " + msg)
     sys.exit(1)
+
+
+def check_texture(stage, fluid, times):
+    material, _ = UsdShade.MaterialBindingAPI(fluid.GetPrim()).ComputeBoundMaterial()
+    if not material or material.GetPath() != "/World/Looks/Video":
+        fail("the water is not bound to /World/Looks/Video")
+    surface, _, _ = material.ComputeSurfaceSource()
+    if not surface or surface.GetIdAttr().Get() != "UsdPreviewSurface":
+        fail("the video's material has no preview surface")
+    st = UsdGeom.PrimvarsAPI(fluid.GetPrim()).GetPrimvar("st")
+    if not st or st.GetInterpolation() != UsdGeom.Tokens.vertex or st.GetAttr().GetTimeSamples() != times:
+        fail("the water's st is not per vertex on every frame")
+    for t in times:
+        uv = st.Get(t)
+        if len(uv) != len(fluid.GetPointsAttr().Get(t)):
+            fail("frame %s: %d st for %d points" % (t, len(uv), len(fluid.GetPointsAttr().Get(t))))
+        if any(c < -0.1 or c > 1.1 for v in uv for c in v):
+            fail("frame %s: st beyond the video frame" % t)
+    file = UsdShade.Shader.Get(stage, "/World/Looks/Video/Texture").GetInput("file")
+    if file.GetAttr().GetTimeSamples() != times:
+        fail("the texture's file is not sampled on the water's frames")
+    for t in times:
+        path = file.Get(t).resolvedPath
+        if not path or not os.path.isfile(path):
+            fail("frame %s: the texture %s does not resolve to a file" % (t, file.Get(t)))
 
 
 def main():
@@ -28,6 +57,7 @@ def main():
     ap.add_argument("--fps", type=float, default=25.0)
     ap.add_argument("--fov", type=float, required=True, help="the render camera's vertical field of view [deg]")
     ap.add_argument("--look-at", type=float, nargs=3, required=True, help="the point the camera looks at")
+    ap.add_argument("--textured", action="store_true", help="the water carries the video's frames")
     a = ap.parse_args()
     stage = Usd.Stage.Open(a.stage)
     if stage is None:
@@ -74,6 +104,8 @@ def main():
         if any(abs(bounds[0][k] - lo[k]) > 1e-4 or abs(bounds[1][k] - hi[k]) > 1e-4 for k in range(3)):
             fail("frame %s: extent %s %s, points within %s %s" % (t, lo, hi, bounds[0], bounds[1]))
         vertices += len(pts)
+    if a.textured:
+        check_texture(stage, fluid, times)
     for name in a.solids:
         xf = UsdGeom.Xform.Get(stage, "/World/Solids/" + name)
         mesh = UsdGeom.Mesh.Get(stage, "/World/Solids/%s/%s" % (name, name))

@@ -47,11 +47,13 @@ pub fn run(a: ExportArgs) -> Result<ExitCode> {
     if let Some(dir) = &a.frames {
         writes.push(("--frames", dir));
     }
-    if let Some(file) = &a.usd {
+    let video = a.usd.as_deref().map(vsph::surface::usd::video_folder);
+    if let (Some(file), Some(video)) = (&a.usd, &video) {
         if file.extension().is_none_or(|e| e != "usda") {
             anyhow::bail!("--usd {}: the stage is written as text, to a file named .usda", file.display());
         }
         writes.push(("--usd", file));
+        writes.push(("the stage's video frames", video));
     }
     vsph::outputs::check_paths(&[("the recording", &a.file)], &writes)?;
     if let Some(dir) = &a.meshes {
@@ -59,12 +61,16 @@ pub fn run(a: ExportArgs) -> Result<ExitCode> {
         outln!("wrote {} mesh files to {}", files.len(), dir.display());
     }
     if let Some(file) = &a.usd {
-        let stage = vsph::surface::usd::export_usda(&a.file, file)?;
+        let stage = vsph::surface::usd::export_usda(&a.file, file, video.as_deref())?;
         outln!(
-            "wrote {} ({} frames of the fluid surface, {} solids)",
+            "wrote {} ({} frames of the fluid surface, {} solids{})",
             stage.path.display(),
             stage.frames,
-            stage.solids.len()
+            stage.solids.len(),
+            match (&video, stage.textured) {
+                (Some(dir), true) => format!("; the water textured with the video's frames in {}", dir.display()),
+                _ => "; the recording holds no video frames to texture the water with".into(),
+            }
         );
     }
     if let Some(dir) = &a.frames {

@@ -7,6 +7,12 @@
 //!   orient) over one `Mesh` of the same name in the solid's own frame (its first `/mesh/solid/<name>` taken back
 //!   through that frame's pose), so that a solid is not re-meshed per frame; a solid that enters
 //!   later is `invisible` until its first pose;
+//! - `/World/Looks/Video`, with `--usd` beside a recording of the input video: a preview
+//!   surface whose colour is the video frame of each time (`<stage>-video/frame_<k>.png`,
+//!   written beside the stage; the first frame also as the default for importers that take no
+//!   time-sampled texture), bound to the fluid, whose per-vertex `st` places each vertex on
+//!   the frame's pixel under it: the water keeps the look of the clip (the paper's colour
+//!   remapping, §4.2, as a texture the artist's renderer reads);
 //! - `/World/Camera`, the render stage's camera ([`crate::render::camera::Camera::for_video`]:
 //!   `[render]`'s eye, target and vertical field of view for the recording's frame size) as a
 //!   USD camera looking down its −z, its aperture the rendered image's aspect;
@@ -18,8 +24,8 @@
 //! place once complete. Measured 2026-12-21: a 30-frame run of the demo (a 205 MB recording)
 //! exports in 4.5 s to a 220 MB stage with a 50 MB peak resident set; a 48×40 clip with a box,
 //! 50 frames and 500 frames: 17.7 and 18.6 MB peak (1.4 and 13 s, stages of 50 and 490 MB), so
-//! memory stays flat in the run's length. Not written yet: the video as a backplate, the spray
-//! as points, the binary form.
+//! memory stays flat in the run's length. Not written yet: the video as a backplate behind the
+//! camera (it needs the plate's own camera), the spray as points, the binary form.
 //!
 //! The text is written by hand from USDA's documented grammar, which this needs little of; the
 //! pure-Rust `openusd` crate also writes USDA and the binary USDC and is the way to `.usdc`, not
@@ -34,7 +40,7 @@ use crate::artifact::{Artifact, RigidTransform, TriMesh};
 use crate::log::codec::ChannelKind;
 use crate::log::error::LogError;
 use crate::log::reader::LogReader;
-use crate::log::topics::{MESH_FLUID, MESH_SOLID_PREFIX, SPH_SOLID_PREFIX, solid_name};
+use crate::log::topics::{MESH_FLUID, MESH_SOLID_PREFIX, SPH_SOLID_PREFIX, VIDEO_FRAME, solid_name};
 use crate::scene::Scene;
 
 type Result<T, E = LogError> = std::result::Result<T, E>;
@@ -46,6 +52,8 @@ pub struct UsdSummary {
     /// The fluid surface's frames.
     pub frames: usize,
     pub solids: Vec<String>,
+    /// The water carries the video's frames as its texture.
+    pub textured: bool,
 }
 
 /// A name USD takes for a prim: letters, digits and `_`, not starting with a digit.
@@ -57,8 +65,15 @@ pub fn prim_name(name: &str) -> String {
     s
 }
 
-/// Writes the stage of the recording `log` to `out` (see the module doc).
-pub fn export_usda(log: &Path, out: &Path) -> Result<UsdSummary> {
+/// The folder beside a stage `shot.usda` for its video frames: `shot-video`.
+pub fn video_folder(stage: &Path) -> PathBuf {
+    let stem = stage.file_stem().map_or_else(|| "stage".into(), |s| s.to_string_lossy().into_owned());
+    stage.with_file_name(format!("{stem}-video"))
+}
+
+/// Writes the stage of the recording `log` to `out` (see the module doc); with `video`, the
+/// folder (beside `out`) the input video's frames are written to, and the water's texture.
+pub fn export_usda(log: &Path, out: &Path, video: Option<&Path>) -> Result<UsdSummary> {
     let reader = LogReader::open(log)?;
     let info = reader.run_info()?;
     let scene = Scene::from_toml_str(&info.scene_toml).map_err(|e| LogError::RunInfo {
@@ -92,7 +107,15 @@ pub fn export_usda(log: &Path, out: &Path) -> Result<UsdSummary> {
     )
     .map_err(io)?;
     write_camera(&scene, (info.width, info.height), &mut w).map_err(io)?;
-    write_fluid(&reader, &mut w, out).map_err(|e| e.at(&partial))?;
+    let texture = match video {
+        Some(dir) if reader.has_topic(VIDEO_FRAME) => {
+            let files = crate::render::animation::export_video_frames(log, dir)?;
+            write_video_material(dir, &files, &mut w).map_err(io)?;
+            Some((info.width as f32, info.height as f32))
+        }
+        _ => None,
+    };
+    write_fluid(&reader, texture, &mut w, out).map_err(|e| e.at(&partial))?;
     if !solids.is_empty() {
         w.write_all(b"    def Scope \"Solids\"\n    {\n").map_err(io)?;
         let mut written = Vec::new();
@@ -108,7 +131,31 @@ pub fn export_usda(log: &Path, out: &Path) -> Result<UsdSummary> {
     w.flush().map_err(io)?;
     drop(w);
     std::fs::rename(&partial, out).map_err(|source| LogError::Export { path: out.to_path_buf(), source })?;
-    Ok(UsdSummary { path: out.to_path_buf(), frames: frames.len(), solids })
+    Ok(UsdSummary { path: out.to_path_buf(), frames: frames.len(), solids, textured: texture.is_some() })
+}
+
+/// `/World/Looks/Video`: a preview surface whose colour is the input video's frame, time-sampled
+/// over the frame files (paths relative to the stage), read at the mesh's `st`.
+fn write_video_material(dir: &Path, files: &[PathBuf], w: &mut impl Write) -> std::io::Result<()> {
+    let folder = dir.file_name().map_or_else(String::new, |n| n.to_string_lossy().replace('\\', "/"));
+    w.write_all(
+        b"    def Scope \"Looks\"\n    {\n        def Material \"Video\"\n        {\n            token outputs:surface.connect = </World/Looks/Video/Surface.outputs:surface>\n            def Shader \"Surface\"\n            {\n                uniform token info:id = \"UsdPreviewSurface\"\n                color3f inputs:diffuseColor.connect = </World/Looks/Video/Texture.outputs:rgb>\n                float inputs:roughness = 0.1\n                token outputs:surface\n            }\n            def Shader \"Texture\"\n            {\n                uniform token info:id = \"UsdUVTexture\"\n",
+    )?;
+    // The first frame as the default, for readers that take no time-sampled texture (Blender's
+    // importer: without it the water shows its missing-texture magenta).
+    let entry = |path: &PathBuf| path.file_name().map_or_else(String::new, |n| n.to_string_lossy().into_owned());
+    if let Some(first) = files.first() {
+        writeln!(w, "                asset inputs:file = @./{folder}/{}@", entry(first))?;
+    }
+    w.write_all(b"                asset inputs:file.timeSamples = {\n")?;
+    for path in files {
+        let name = entry(path);
+        let frame: u32 = name.trim_start_matches("frame_").trim_end_matches(".png").parse().unwrap_or(0);
+        writeln!(w, "                    {frame}: @./{folder}/{name}@,")?;
+    }
+    w.write_all(
+        b"                }\n                float2 inputs:st.connect = </World/Looks/Video/St.outputs:result>\n                token inputs:wrapS = \"clamp\"\n                token inputs:wrapT = \"clamp\"\n                float3 outputs:rgb\n            }\n            def Shader \"St\"\n            {\n                uniform token info:id = \"UsdPrimvarReader_float2\"\n                string inputs:varname = \"st\"\n                float2 outputs:result\n            }\n        }\n    }\n",
+    )
 }
 
 /// The render camera as a USD camera: its transform takes the camera's −z to the viewing
@@ -167,6 +214,10 @@ enum MeshAttribute {
     Indices,
     Normals,
     Extent,
+    /// Texture coordinates of the video frame `size` px wide and high over the ground plane.
+    St {
+        size: (f32, f32),
+    },
 }
 
 impl MeshAttribute {
@@ -179,6 +230,7 @@ impl MeshAttribute {
             Self::Indices => "int[] faceVertexIndices",
             Self::Normals => "normal3f[] normals",
             Self::Extent => "float3[] extent",
+            Self::St { .. } => "texCoord2f[] primvars:st",
         }
     }
 
@@ -198,6 +250,15 @@ impl MeshAttribute {
                 vec3(&mut s, lo);
                 vec3(&mut s, hi);
             }
+            // Pixel (c, r) lies at x = c, y = height − 1 − r (recon::volume): its centre at
+            // s = (x + ½)/width, t = (y + ½)/height, t up as USD's is.
+            Self::St { size: (width, height) } => {
+                let mut sep = "";
+                for v in &m.vertices {
+                    let _ = write!(s, "{sep}({}, {})", (v[0] + 0.5) / width, (v[1] + 0.5) / height);
+                    sep = ", ";
+                }
+            }
             Self::Counts => s.push_str(&vec!["3"; m.triangles.len()].join(", ")),
             Self::Indices => {
                 let all: Vec<String> = m.triangles.iter().flatten().map(u32::to_string).collect();
@@ -213,11 +274,25 @@ fn display_color(m: &TriMesh) -> String {
     format!("color3f[] primvars:displayColor = [({}, {}, {})]", m.color[0], m.color[1], m.color[2])
 }
 
-/// The fluid's mesh prim, each attribute time-sampled over the frames of `/mesh/fluid`.
-fn write_fluid(reader: &LogReader, w: &mut impl Write, out: &Path) -> Result<(), WriteError> {
-    w.write_all(b"    def Mesh \"Fluid\"\n    {\n        uniform token subdivisionScheme = \"none\"\n")?;
+/// The fluid's mesh prim, each attribute time-sampled over the frames of `/mesh/fluid`; with
+/// `texture` (the video's size), its `st` over the video frame and the video's material bound.
+fn write_fluid(
+    reader: &LogReader,
+    texture: Option<(f32, f32)>,
+    w: &mut impl Write,
+    out: &Path,
+) -> Result<(), WriteError> {
+    let attributes = MeshAttribute::ALL.into_iter().chain(texture.map(|size| MeshAttribute::St { size }));
+    if texture.is_some() {
+        w.write_all(
+            b"    def Mesh \"Fluid\" (\n        prepend apiSchemas = [\"MaterialBindingAPI\"]\n    )\n    {\n        rel material:binding = </World/Looks/Video>\n        texCoord2f[] primvars:st (\n            interpolation = \"vertex\"\n        )\n",
+        )?;
+    } else {
+        w.write_all(b"    def Mesh \"Fluid\"\n    {\n")?;
+    }
+    w.write_all(b"        uniform token subdivisionScheme = \"none\"\n")?;
     let mut colour = None;
-    for attribute in MeshAttribute::ALL {
+    for attribute in attributes {
         writeln!(w, "        {}.timeSamples = {{", attribute.declaration())?;
         for (frame, artifact) in reader.stream_decoded(MESH_FLUID, &ChannelKind::Mesh)? {
             if crate::stop::requested() {

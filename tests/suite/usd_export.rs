@@ -32,6 +32,13 @@ fn the_golden_run_exports_as_a_usd_stage_pxr_opens() {
         assert!(text.contains(needle), "the stage lacks `{needle}`");
     }
     assert!(!dir.join("shot.usda.partial").exists(), "the partial file is moved into place");
+    // The water's texture: the clip's four frames beside the stage, at its size.
+    assert!(common::stdout(&o).contains("textured with the video's frames in shot-video"), "{}", common::stdout(&o));
+    for k in 0..4 {
+        let frame = image::open(dir.join(format!("shot-video/frame_{k:06}.png"))).expect("a video frame");
+        assert_eq!((frame.width(), frame.height()), (48, 40));
+        assert!(text.contains(&format!("{k}: @./shot-video/frame_{k:06}.png@")), "frame {k}'s texture");
+    }
     let pxr = Command::new("python3").args(["-c", "import pxr"]).output().is_ok_and(|o| o.status.success());
     if !pxr {
         eprintln!("skipped: Pixar's USD (`pip install usd-core`) is not installed; the stage was not opened by it");
@@ -40,7 +47,9 @@ fn the_golden_run_exports_as_a_usd_stage_pxr_opens() {
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tools/check_usd.py");
     // The render camera: [render]'s eye and target scaled from 352×288 to the clip's 48×40.
     let camera = ["--fov", "45", "--look-at", "24", "20", "0"];
-    let args = [&["shot.usda", "--frames", "4", "--solids", "box", "--metres-per-unit", "0.01"][..], &camera].concat();
+    let args =
+        [&["shot.usda", "--frames", "4", "--solids", "box", "--metres-per-unit", "0.01", "--textured"][..], &camera]
+            .concat();
     let check = Command::new("python3").arg(&script).args(args).current_dir(&dir).output().unwrap();
     assert!(check.status.success(), "{}{}", common::stdout(&check), common::stderr(&check));
     eprintln!("{}", common::stdout(&check).trim());
@@ -48,6 +57,13 @@ fn the_golden_run_exports_as_a_usd_stage_pxr_opens() {
     let args = [&["shot.usda", "--frames", "5", "--solids", "box", "--metres-per-unit", "0.01"][..], &camera].concat();
     let wrong = Command::new("python3").arg(&script).args(args).current_dir(&dir).output().unwrap();
     assert!(!wrong.status.success(), "the check took 5 frames for 4");
+    // And on a texture whose frame file is gone.
+    std::fs::remove_file(dir.join("shot-video/frame_000002.png")).unwrap();
+    let args =
+        [&["shot.usda", "--frames", "4", "--solids", "box", "--metres-per-unit", "0.01", "--textured"][..], &camera]
+            .concat();
+    let gone = Command::new("python3").arg(&script).args(args).current_dir(&dir).output().unwrap();
+    assert!(!gone.status.success(), "the check took a missing texture frame");
 }
 
 #[test]
