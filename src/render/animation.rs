@@ -32,14 +32,15 @@ pub fn export_frames(log: &Path, dir: &Path, mp4: bool) -> Result<Animation, Log
     crate::outputs::own_folder(dir, crate::outputs::kind::FRAMES, |name| {
         crate::outputs::numbered(name, "frame_", ".png") || name == "animation.mp4"
     })?;
-    let frames = write_pngs(&reader, RENDER_FRAME, dir)?;
+    let frames = write_pngs(&reader, RENDER_FRAME, dir)?.into_iter().map(|(_, path)| path).collect();
     let mp4 = if mp4 { encode_mp4(dir, fps) } else { Err("not asked for".into()) };
     Ok(Animation { frames, mp4 })
 }
 
 /// Writes the input video's frames (`/video/frame`) of `log` into `dir` as
-/// `frame_<frame:06>.png`, the texture of the USD export's water ([`crate::surface::usd`]).
-pub fn export_video_frames(log: &Path, dir: &Path) -> Result<Vec<PathBuf>, LogError> {
+/// `frame_<frame:06>.png`, the texture of the USD export's water ([`crate::surface::usd`]):
+/// each frame's number and file.
+pub fn export_video_frames(log: &Path, dir: &Path) -> Result<Vec<(u32, PathBuf)>, LogError> {
     let reader = LogReader::open(log)?;
     if !reader.has_topic(VIDEO_FRAME) {
         return Err(LogError::Missing { path: log.to_path_buf(), what: VIDEO_FRAME.into(), stage: "frames" });
@@ -50,26 +51,21 @@ pub fn export_video_frames(log: &Path, dir: &Path) -> Result<Vec<PathBuf>, LogEr
     write_pngs(&reader, VIDEO_FRAME, dir)
 }
 
-/// Every image of `topic` as `dir/frame_<frame:06>.png`, one at a time: a long recording's
-/// frames are never held together.
-fn write_pngs(reader: &LogReader, topic: &str, dir: &Path) -> Result<Vec<PathBuf>, LogError> {
+/// Every image of `topic` as `dir/frame_<frame:06>.png`, one at a time (a long recording's
+/// frames are never held together): each frame's number and file.
+fn write_pngs(reader: &LogReader, topic: &str, dir: &Path) -> Result<Vec<(u32, PathBuf)>, LogError> {
     let mut frames = Vec::new();
     for (k, artifact) in reader.stream_decoded(topic, &ChannelKind::Image)? {
         if crate::stop::requested() {
             return Err(LogError::Interrupted { path: dir.to_path_buf(), written: frames.len() });
         }
         let Artifact::Image(img) = artifact? else { unreachable!("the image codec yields images") };
-        let path = dir.join(frame_file(k));
+        let path = dir.join(format!("frame_{k:06}.png"));
         image::save_buffer(&path, &img.data, img.width, img.height, image::ExtendedColorType::Rgb8)
             .map_err(|e| LogError::Export { path: path.clone(), source: std::io::Error::other(e) })?;
-        frames.push(path);
+        frames.push((k, path));
     }
     Ok(frames)
-}
-
-/// The file name of frame `k` in a folder of frames.
-pub fn frame_file(k: u32) -> String {
-    format!("frame_{k:06}.png")
 }
 
 /// `ffmpeg` over `dir/frame_%06d.png`; an error message when ffmpeg is missing or fails.

@@ -136,7 +136,7 @@ pub fn export_usda(log: &Path, out: &Path, video: Option<&Path>) -> Result<UsdSu
 
 /// `/World/Looks/Video`: a preview surface whose colour is the input video's frame, time-sampled
 /// over the frame files (paths relative to the stage), read at the mesh's `st`.
-fn write_video_material(dir: &Path, files: &[PathBuf], w: &mut impl Write) -> std::io::Result<()> {
+fn write_video_material(dir: &Path, files: &[(u32, PathBuf)], w: &mut impl Write) -> std::io::Result<()> {
     let folder = dir.file_name().map_or_else(String::new, |n| n.to_string_lossy().replace('\\', "/"));
     w.write_all(
         b"    def Scope \"Looks\"\n    {\n        def Material \"Video\"\n        {\n            token outputs:surface.connect = </World/Looks/Video/Surface.outputs:surface>\n            def Shader \"Surface\"\n            {\n                uniform token info:id = \"UsdPreviewSurface\"\n                color3f inputs:diffuseColor.connect = </World/Looks/Video/Texture.outputs:rgb>\n                float inputs:roughness = 0.1\n                token outputs:surface\n            }\n            def Shader \"Texture\"\n            {\n                uniform token info:id = \"UsdUVTexture\"\n",
@@ -144,14 +144,12 @@ fn write_video_material(dir: &Path, files: &[PathBuf], w: &mut impl Write) -> st
     // The first frame as the default, for readers that take no time-sampled texture (Blender's
     // importer: without it the water shows its missing-texture magenta).
     let entry = |path: &PathBuf| path.file_name().map_or_else(String::new, |n| n.to_string_lossy().into_owned());
-    if let Some(first) = files.first() {
+    if let Some((_, first)) = files.first() {
         writeln!(w, "                asset inputs:file = @./{folder}/{}@", entry(first))?;
     }
     w.write_all(b"                asset inputs:file.timeSamples = {\n")?;
-    for path in files {
-        let name = entry(path);
-        let frame: u32 = name.trim_start_matches("frame_").trim_end_matches(".png").parse().unwrap_or(0);
-        writeln!(w, "                    {frame}: @./{folder}/{name}@,")?;
+    for (frame, path) in files {
+        writeln!(w, "                    {frame}: @./{folder}/{}@,", entry(path))?;
     }
     w.write_all(
         b"                }\n                float2 inputs:st.connect = </World/Looks/Video/St.outputs:result>\n                token inputs:wrapS = \"clamp\"\n                token inputs:wrapT = \"clamp\"\n                float3 outputs:rgb\n            }\n            def Shader \"St\"\n            {\n                uniform token info:id = \"UsdPrimvarReader_float2\"\n                string inputs:varname = \"st\"\n                float2 outputs:result\n            }\n        }\n    }\n",
