@@ -28,8 +28,9 @@
 //! camera (it needs the plate's own camera), the spray as points, the binary form.
 //!
 //! The text is written by hand from USDA's documented grammar, which this needs little of; the
-//! pure-Rust `openusd` crate also writes USDA and the binary USDC and is the way to `.usdc`, not
-//! yet weighed against the pinned set and the determinism rule. The tests read the result with
+//! pure-Rust `openusd` crate (0.8) writes the binary USDC too, but its writer takes the whole
+//! layer as one in-memory `sdf::Data`, so a `.usdc` through it would hold every frame at once
+//! (this export's memory stays flat); it is not yet weighed against the pinned set. The tests read the result with
 //! Pixar's own `pxr` and with Blender where they are installed.
 
 use std::fmt::Write as _;
