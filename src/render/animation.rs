@@ -37,18 +37,17 @@ pub fn export_frames(log: &Path, dir: &Path, mp4: bool) -> Result<Animation, Log
     Ok(Animation { frames, mp4 })
 }
 
-/// Writes the input video's frames (`/video/frame`) of `log` into `dir` as
+/// Writes the input video's frames (`/video/frame`) of the recording `reader` reads into `dir` as
 /// `frame_<frame:06>.png`, the texture of the USD export's water ([`crate::surface::usd`]):
 /// each frame's number and file.
-pub fn export_video_frames(log: &Path, dir: &Path) -> Result<Vec<(u32, PathBuf)>, LogError> {
-    let reader = LogReader::open(log)?;
+pub fn export_video_frames(reader: &LogReader, dir: &Path) -> Result<Vec<(u32, PathBuf)>, LogError> {
     if !reader.has_topic(VIDEO_FRAME) {
-        return Err(LogError::Missing { path: log.to_path_buf(), what: VIDEO_FRAME.into(), stage: "frames" });
+        return Err(LogError::Missing { path: reader.path().to_path_buf(), what: VIDEO_FRAME.into(), stage: "frames" });
     }
     crate::outputs::own_folder(dir, crate::outputs::kind::VIDEO, |name| {
         crate::outputs::numbered(name, "frame_", ".png")
     })?;
-    write_pngs(&reader, VIDEO_FRAME, dir)
+    write_pngs(reader, VIDEO_FRAME, dir)
 }
 
 /// Every image of `topic` as `dir/frame_<frame:06>.png`, one at a time (a long recording's

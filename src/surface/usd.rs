@@ -110,7 +110,7 @@ pub fn export_usda(log: &Path, out: &Path, video: Option<&Path>) -> Result<UsdSu
     write_camera(&scene, (info.width, info.height), &mut w).map_err(io)?;
     let texture = match video {
         Some(dir) if reader.has_topic(VIDEO_FRAME) => {
-            let files = crate::render::animation::export_video_frames(log, dir)?;
+            let files = crate::render::animation::export_video_frames(&reader, dir)?;
             write_video_material(dir, &files, &mut w).map_err(io)?;
             Some((info.width as f32, info.height as f32))
         }
