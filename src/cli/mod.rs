@@ -17,6 +17,7 @@ mod common;
 mod diff;
 mod export;
 mod inspect;
+mod merge;
 mod record;
 mod recover;
 mod replay;
@@ -49,6 +50,8 @@ enum Command {
     Diff(diff::DiffArgs),
     /// Show what a recording holds: channels, schemas, counts, frames, scene, timings.
     Inspect(inspect::InspectArgs),
+    /// Join shard recordings of one run (`replay --frames`) into the file the whole run writes.
+    Merge(merge::MergeArgs),
     /// Rewrite the complete frames of a recording whose writer was killed (no footer) into a
     /// valid file.
     Recover(recover::RecoverArgs),
@@ -75,6 +78,7 @@ pub fn run(cli: Cli) -> Result<ExitCode> {
         Command::Replay(a) => replay::run(a),
         Command::Diff(a) => diff::run(a),
         Command::Inspect(a) => inspect::run(a),
+        Command::Merge(a) => merge::run(a),
         Command::Recover(a) => recover::run(a),
         Command::Synth(a) => synth::run(a),
         Command::Scene(a) => scene::run(a),

@@ -20,6 +20,10 @@ pub struct ReplayArgs {
     /// Re-run only this stage.
     #[arg(long, value_name = "STAGE")]
     only: Option<String>,
+    /// Write only the rounds of input frames a..b (a shard, for `vsph merge`): the stages after
+    /// the simulation (`--from mesh`) or before the velocity (`--only sfs`, …).
+    #[arg(long, value_name = "A..B", value_parser = vsph::pipeline::shard::parse_range)]
+    frames: Option<std::ops::Range<u32>>,
     /// Scene overriding the recorded one.
     #[arg(long, short)]
     scene: Option<PathBuf>,
@@ -45,8 +49,17 @@ pub fn run(a: ReplayArgs) -> Result<ExitCode> {
         reads.push(("--scene", p));
     }
     pipeline::check_output(&out, &reads, &[])?;
-    let s = pipeline::replay(&a.log, mode, scene.as_ref(), &out)?;
-    eprintln!("replayed {} ({} frames) to {}", s.stages.join(" → "), s.frames, s.path.display());
+    let s = pipeline::replay(&a.log, mode, scene.as_ref(), &out, a.frames.clone())?;
+    match &a.frames {
+        Some(r) => eprintln!(
+            "replayed {} on the rounds of frames {}..{} (a shard: `vsph merge` joins it with the others) to {}",
+            s.stages.join(" → "),
+            r.start,
+            r.end,
+            s.path.display()
+        ),
+        None => eprintln!("replayed {} ({} frames) to {}", s.stages.join(" → "), s.frames, s.path.display()),
+    }
     Ok(ExitCode::SUCCESS)
 }
 

@@ -1,10 +1,11 @@
 //! The log layer: MCAP recording and reading, codecs between artifacts and Foxglove
-//! well-known messages, the Rerun mirror, and the `inspect` and `diff` tools over recordings.
+//! well-known messages, the Rerun mirror, and the `inspect`, `diff` and `merge` tools over recordings.
 
 pub mod codec;
 pub mod diff;
 pub mod error;
 pub mod inspect;
+pub mod merge;
 pub mod mirror;
 pub mod reader;
 pub mod recorder;

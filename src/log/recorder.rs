@@ -62,6 +62,10 @@ pub struct Recorder {
     mirror: Option<Mirror>,
     record_timing: bool,
     frames_committed: u32,
+    /// Rounds passed, committed or skipped ([`Recorder::skip_round`]): the clock of `publish_time`.
+    rounds: u32,
+    /// Extra keys of the status record ([`Recorder::mark`]).
+    marks: BTreeMap<String, String>,
 }
 
 impl Recorder {
@@ -107,6 +111,8 @@ impl Recorder {
             mirror,
             record_timing: false,
             frames_committed: 0,
+            rounds: 0,
+            marks: BTreeMap::new(),
         })
     }
 
@@ -131,7 +137,25 @@ impl Recorder {
 
     /// Video time of the round being recorded.
     fn round_time(&self) -> u64 {
-        frame_time_ns(self.frames_committed, self.fps)
+        frame_time_ns(self.rounds, self.fps)
+    }
+
+    /// Rounds passed so far, committed or skipped.
+    pub fn rounds(&self) -> u32 {
+        self.rounds
+    }
+
+    /// Drops the messages of the current round and moves on to the next: a round a shard of a
+    /// run runs for its stages' sake but does not hold (src/pipeline/shard.rs).
+    pub fn skip_round(&mut self) {
+        self.pending.clear();
+        self.rounds += 1;
+    }
+
+    /// Adds `key = value` to the status record the file closes with (a shard says which rounds
+    /// of which run it holds).
+    pub fn mark(&mut self, key: &str, value: &str) {
+        self.marks.insert(key.to_string(), value.to_string());
     }
 
     fn writer(&mut self) -> Result<&mut mcap::Writer<BufWriter<File>>> {
@@ -216,6 +240,7 @@ impl Recorder {
         }
         w.flush().map_err(&err)?;
         self.frames_committed += 1;
+        self.rounds += 1;
         Ok(())
     }
 
@@ -278,6 +303,7 @@ impl Recorder {
             if !self.left_out.is_empty() {
                 metadata.insert("partial".into(), self.left_out.iter().cloned().collect::<Vec<_>>().join(","));
             }
+            metadata.extend(std::mem::take(&mut self.marks));
             let metadata = mcap::records::Metadata { name: STATUS_METADATA.into(), metadata };
             w.write_metadata(&metadata).map_err(&err)?;
             w.finish().map_err(&err)?;

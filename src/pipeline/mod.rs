@@ -13,6 +13,7 @@ pub mod interrupt;
 mod record;
 mod replay;
 mod runner;
+pub mod shard;
 
 pub use demo::{demo_scene, demo_spec, floating_box};
 pub use record::{LIGHT_FRAMES, record};
@@ -119,7 +120,8 @@ mod tests {
         let rec = Recorder::create(&dir.join("run.mcap"), 25.0, None).unwrap();
         let sfs = topics::StageId::Sfs.channels();
         let stages: Vec<(_, Box<dyn Stage>)> = vec![(sfs, Box::new(Stray))];
-        let mut runner = Runner { rec, keep: Retention::default(), stages, frame: 0, round_times: Vec::new() };
+        let mut runner =
+            Runner { rec, keep: Retention::default(), stages, frame: 0, round_times: Vec::new(), kept: None };
         let image = Artifact::Image(RgbImage { width: 1, height: 1, data: vec![0; 3] });
         let err = runner.round(|r| r.publish(None, VIDEO_FRAME, 0, &image).map(|()| true)).unwrap_err();
         let message = format!("{err:#}");

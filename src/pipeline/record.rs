@@ -149,7 +149,7 @@ pub fn record(input: &Input, scene: &Scene, until: Option<StageId>, out: &Output
     let rec = open_recorder(out, fps, &layout)?;
     let listed = names.iter().map(|s| s.name()).collect::<Vec<_>>().join(", ");
     log::info!("recording {label} at {fps} fps through {listed} into {}", out.path.display());
-    let mut runner = Runner { rec, keep: out.keep.clone(), stages, frame: 0, round_times: Vec::new() };
+    let mut runner = Runner { rec, keep: out.keep.clone(), stages, frame: 0, round_times: Vec::new(), kept: None };
     let progress = Progress::new(out.progress, None, "recording");
     let mut info = RunInfo {
         vsph_version: env!("CARGO_PKG_VERSION").into(),

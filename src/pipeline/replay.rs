@@ -5,9 +5,11 @@ use anyhow::bail;
 use anyhow::{Context, Result};
 
 use super::runner::{Runner, build_stages};
+use super::shard;
 use super::{Output, RunSummary, check_output, open_recorder};
 use crate::artifact::Artifact;
 use crate::log::codec::ChannelKind;
+use crate::log::merge;
 use crate::log::mirror::Layout;
 use crate::log::reader::LogReader;
 use crate::log::topics::{self, RUN_INFO, StageChannels, StageId, VIDEO_FRAME};
@@ -50,9 +52,18 @@ pub enum ReplayMode {
 }
 
 /// `vsph replay`: re-runs stages of the recording `log` on its logged inputs, into `out`.
-/// `scene` overrides the recorded scene when given.
-pub fn replay(log: &std::path::Path, mode: ReplayMode, scene: Option<&Scene>, out: &Output) -> Result<RunSummary> {
+/// `scene` overrides the recorded scene when given. With `frames` (a..b) the file is the shard
+/// of those input frames' rounds ([`super::shard`]).
+pub fn replay(
+    log: &std::path::Path,
+    mode: ReplayMode,
+    scene: Option<&Scene>,
+    out: &Output,
+    frames: Option<std::ops::Range<u32>>,
+) -> Result<RunSummary> {
     check_output(out, &[("the recording", log)], &[])?;
+    let frames_range_text = frames.as_ref().map(|r| format!("{}..{}", r.start, r.end));
+    let frames_range = frames;
     let reader = LogReader::open(log)?;
     let mut info = reader.run_info()?;
     let recorded_scene =
@@ -111,11 +122,18 @@ pub fn replay(log: &std::path::Path, mode: ReplayMode, scene: Option<&Scene>, ou
         name: format!("{} (replayed from {first})", info.input),
         meshes: recorded.contains(&StageId::Mesh.name()),
     };
-    let rec = open_recorder(out, info.fps, &layout)?;
-    let mut runner = Runner { rec, keep: out.keep.clone(), stages, frame: 0, round_times: Vec::new() };
-    let frames_rerun = rerun.contains(&StageId::Frames);
     // The frame count from the (CRC-checked) statistics; the rounds are read one at a time.
     let frames = reader.channels().iter().find(|c| c.topic == VIDEO_FRAME).map_or(0, |c| c.message_count) as u32;
+    let plan = frames_range.map(|range| shard::Plan::new(&range, frames, &rerun)).transpose()?;
+    let mut rec = open_recorder(out, info.fps, &layout)?;
+    if let Some(range) = &frames_range_text {
+        rec.mark(merge::SHARD_FRAMES, range);
+        rec.mark(merge::SHARD_OF, &frames.to_string());
+        rec.mark(merge::SHARD_RUN, &serde_json::to_string(&info)?);
+    }
+    let kept = plan.as_ref().map(|p| p.kept.clone());
+    let mut runner = Runner { rec, keep: out.keep.clone(), stages, frame: 0, round_times: Vec::new(), kept };
+    let frames_rerun = rerun.contains(&StageId::Frames);
     // The recording's last round (after the last input frame) is replayed with the stages' own.
     let finish_time = crate::log::recorder::frame_time_ns(frames, info.fps);
     let mut last = Vec::new();
@@ -174,6 +192,15 @@ pub fn replay(log: &std::path::Path, mode: ReplayMode, scene: Option<&Scene>, ou
             Ok(g) => g,
             Err(e) => return Err(runner.fail(e.into())),
         };
+        // The round the group was published in: a shard passes over those it does not run.
+        let round = round_of(group[0].publish_time, info.fps);
+        while runner.frame < round {
+            runner.skip();
+        }
+        if plan.as_ref().is_some_and(|p| !p.runs(round)) {
+            runner.skip();
+            continue;
+        }
         let result = runner.round(|r| copy_round(r, &group).map(|()| true));
         match result {
             Ok(_) => progress.tick(),
@@ -201,6 +228,11 @@ pub fn replay(log: &std::path::Path, mode: ReplayMode, scene: Option<&Scene>, ou
         .max()
         .unwrap_or(0);
     Ok(RunSummary { path: out.path.clone(), frames: written, stages: rerun.iter().map(|s| s.to_string()).collect() })
+}
+
+/// The round whose video time is `publish_time` (the recorder's clock, [`frame_time_ns`]).
+fn round_of(publish_time: u64, fps: f64) -> u32 {
+    (publish_time as f64 * fps / 1e9).round() as u32
 }
 
 /// Refuses a replay whose re-run stages would read a channel the recording left out (wholly or

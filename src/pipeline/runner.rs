@@ -26,6 +26,9 @@ pub(super) struct Runner {
     pub(super) frame: u32,
     /// Each stage's wall-clock time this round \[ms\] and the messages it handled.
     pub(super) round_times: Vec<(&'static str, f64, u32)>,
+    /// The rounds the file holds (`None`: all); the others run for the stages' sake and are
+    /// dropped (a shard's warm-up, [`super::shard`]).
+    pub(super) kept: Option<std::ops::Range<u32>>,
 }
 
 impl Runner {
@@ -122,9 +125,19 @@ impl Runner {
         for (stage, ms, calls) in std::mem::take(&mut self.round_times) {
             self.rec.log_timing(self.frame, stage, ms, calls)?;
         }
-        self.rec.commit_frame()?;
+        if self.kept.as_ref().is_none_or(|k| k.contains(&self.frame)) {
+            self.rec.commit_frame()?;
+        } else {
+            self.rec.skip_round();
+        }
         self.frame += 1;
         Ok(true)
+    }
+
+    /// Passes over a round without running it (a shard's rounds beyond its range and warm-up).
+    pub(super) fn skip(&mut self) {
+        self.rec.skip_round();
+        self.frame += 1;
     }
 
     /// The last round: `last` (replay's copy of the recorded last round), then each stage in

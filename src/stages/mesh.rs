@@ -1,6 +1,6 @@
 //! The `mesh` pipeline stage (paper §5.4): per frame the fluid surface of the particles that
 //! enter the next frame — `/correct/state` when correction replaces the state (`correct.mode =
-//! "replace"`; and the first `/sph/state`, the simulation's start), else every `/sph/state` (fluid and splash particles, never the
+//! "replace"`; and `/sph/state` of frame 0, the simulation's start), else every `/sph/state` (fluid and splash particles, never the
 //! solids' samples; with `mesh.particles = "band"` only the surface band of them) — as
 //! `/mesh/fluid`, and each solid's own mesh at its pose from
 //! `/sph/solid/<name>` as `/mesh/solid/<name>`. Statistics: `/mesh/fluid/stats` (particles,
@@ -29,7 +29,6 @@ pub struct MeshStage {
     corrected: bool,
     /// Body-frame meshes of the solids, by name.
     bodies: Vec<TriMesh>,
-    first_state_seen: bool,
 }
 
 impl MeshStage {
@@ -38,7 +37,6 @@ impl MeshStage {
             params: surface_params(scene),
             corrected: scene.correct.enabled && scene.correct.mode == crate::scene::CorrectMode::Replace,
             bodies: super::solid_specs(scene)?.iter().map(body_mesh).collect(),
-            first_state_seen: false,
         })
     }
 }
@@ -54,8 +52,9 @@ impl Stage for MeshStage {
             return Ok(());
         }
         let Artifact::Particles(p) = artifact else { return Err(StageError::wrong_kind(topic, "particles")) };
-        let first_state = topic == SPH_STATE && !self.first_state_seen;
-        self.first_state_seen |= topic == SPH_STATE;
+        // The simulation's start is frame 0 of every recording (a shard's stages see later
+        // frames first: src/pipeline/shard.rs).
+        let first_state = topic == SPH_STATE && frame == 0;
         let wanted = topic == CORRECT_STATE || !self.corrected || first_state;
         if !wanted {
             return Ok(());

@@ -464,6 +464,11 @@ impl Stage for VolumeStage {
     fn on_message(&mut self, topic: &str, frame: u32, artifact: &Artifact, out: &mut Outbox) -> Result<()> {
         let f = as_field(artifact, topic)?.clone();
         if topic == RECON_HEIGHT {
+            // The bed lies under the first frame's heights, whichever frame joins its flow first
+            // (a shard's first joined frame is not the run's: src/pipeline/shard.rs).
+            if self.bed.is_none() {
+                self.bed = Some(velocity::bed_level(plane(&f, "h", RECON_HEIGHT, frame)?, self.bed_depth));
+            }
             self.join.left.insert(frame, f);
         } else {
             self.join.right.insert(frame, f);
@@ -482,7 +487,7 @@ impl Stage for VolumeStage {
         let planes: [&[f32]; 6] = planes.try_into().expect("six planes");
         let (w, hh) = (hf.width as usize, hf.height as usize);
         let spacing = 2.0 * self.radius;
-        let bed = *self.bed.get_or_insert_with(|| velocity::bed_level(h, self.bed_depth));
+        let bed = self.bed.expect("set by the first height");
         // Refused before anything is allocated: the columns times their layers.
         let top = h.iter().fold(bed, |m, &v| m.max(f64::from(v)));
         let estimate = (w as f64 / spacing).ceil() * (hh as f64 / spacing).ceil() * ((top - bed) / spacing + 2.0);

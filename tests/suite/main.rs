@@ -21,6 +21,7 @@ mod render_frame;
 mod report;
 mod robustness;
 mod scene_extremes;
+mod shards;
 mod sph_contact;
 mod sph_dam_break;
 mod sph_entry;

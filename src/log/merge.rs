@@ -1,0 +1,176 @@
+//! `vsph merge`: the shards of one run (`vsph replay --frames a..b`, src/pipeline/shard.rs)
+//! joined into the file the whole run writes, byte for byte.
+//!
+//! A shard's status record names the input frames it holds ([`SHARD_FRAMES`]), the run's frame
+//! count ([`SHARD_OF`]) and the run itself (its `/run/info`, [`SHARD_RUN`]). The merge refuses
+//! a file that is not a complete shard, shards of different runs, and shards that leave a frame
+//! out; where two shards hold the same rounds, those rounds must be equal byte for byte, and
+//! are written once. It writes the rounds in order through the same [`Recorder`] a run writes
+//! with (so the channels come in the order a run makes them, one chunk per round, the same
+//! status record), each message copied as it is: its frame, log time and bytes, and the round it
+//! was published in. Shards are read a round at a time; only the rounds two shards share are
+//! held for the comparison.
+
+use std::collections::BTreeMap;
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+
+use super::error::LogError;
+use super::reader::{LogReader, RawMessage, RunInfo};
+use super::recorder::{Recorder, frame_time_ns};
+
+/// Status keys of a shard: the input frames it holds ("a..b"), the run's frame count, and the
+/// run's `/run/info` as JSON.
+pub const SHARD_FRAMES: &str = "shard_frames";
+pub const SHARD_OF: &str = "shard_of";
+pub const SHARD_RUN: &str = "shard_run";
+
+#[derive(Debug, thiserror::Error)]
+pub enum MergeError {
+    #[error(transparent)]
+    Log(#[from] LogError),
+    #[error("{} is not a complete shard of a run (no `{SHARD_FRAMES}` in its status record, or it was cut short): write shards with `vsph replay --frames a..b`", .0.display())]
+    NotAShard(PathBuf),
+    #[error("{} and {} are shards of different runs (their /run/info or frame counts differ)", .0.display(), .1.display())]
+    DifferentRuns(PathBuf, PathBuf),
+    #[error("no shard holds frames {}..{} of the run's {total}", .missing.start, .missing.end)]
+    Gap { missing: Range<u32>, total: u32 },
+    #[error("{} and {} both hold round {} and disagree on it", .0.display(), .1.display(), .2)]
+    Disagree(PathBuf, PathBuf, u32),
+    #[error("{}: a message published at {publish_time} ns is not on the round clock of {fps} fps", .path.display())]
+    OffClock { path: PathBuf, publish_time: u64, fps: f64 },
+    #[error("no shard given")]
+    Empty,
+}
+
+type Result<T, E = MergeError> = std::result::Result<T, E>;
+
+/// What a merge wrote.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Merged {
+    pub path: PathBuf,
+    /// Rounds written (the run's input frames and its last round).
+    pub rounds: u32,
+    pub messages: usize,
+}
+
+struct Shard {
+    path: PathBuf,
+    reader: LogReader,
+    /// The input frames it holds, and the rounds: the last shard holds the last round too.
+    frames: Range<u32>,
+    rounds: Range<u32>,
+}
+
+/// Merges `shards` (in any order) into `out`.
+pub fn merge(shards: &[PathBuf], out: &Path) -> Result<Merged> {
+    let mut opened = Vec::new();
+    let mut run: Option<(PathBuf, String, u32)> = None;
+    let mut left_out = std::collections::BTreeSet::new();
+    for path in shards {
+        let reader = LogReader::open(path)?;
+        let status = reader.status()?.unwrap_or_default();
+        let not_a_shard = || MergeError::NotAShard(path.clone());
+        if status.get("status").map(String::as_str) != Some("complete") {
+            return Err(not_a_shard());
+        }
+        let (Some(frames), Some(of), Some(info)) =
+            (status.get(SHARD_FRAMES), status.get(SHARD_OF), status.get(SHARD_RUN))
+        else {
+            return Err(not_a_shard());
+        };
+        let frames = parse_frames(frames).ok_or_else(not_a_shard)?;
+        let total: u32 = of.parse().map_err(|_| not_a_shard())?;
+        match &run {
+            Some((first, i, t)) if *i != *info || *t != total => {
+                return Err(MergeError::DifferentRuns(first.clone(), path.clone()));
+            }
+            Some(_) => {}
+            None => run = Some((path.clone(), info.clone(), total)),
+        }
+        left_out.extend(reader.partial_channels()?);
+        let rounds = frames.start..if frames.end == total { total + 1 } else { frames.end };
+        opened.push(Shard { path: path.clone(), reader, frames, rounds });
+    }
+    let Some((first, info, total)) = run else { return Err(MergeError::Empty) };
+    opened.sort_by_key(|s| (s.frames.start, s.frames.end));
+    let mut covered = 0;
+    for s in &opened {
+        if s.frames.start > covered {
+            return Err(MergeError::Gap { missing: covered..s.frames.start, total });
+        }
+        covered = covered.max(s.frames.end);
+    }
+    if covered < total {
+        return Err(MergeError::Gap { missing: covered..total, total });
+    }
+    let info: RunInfo = serde_json::from_str(&info).map_err(|_| MergeError::NotAShard(first))?;
+    let mut rec = Recorder::create(out, info.fps, None)?;
+    let mut messages = 0;
+    // Rounds of the shard before that the next one holds too, for the comparison.
+    let mut shared: BTreeMap<u32, (PathBuf, Vec<RawMessage>)> = BTreeMap::new();
+    for (i, shard) in opened.iter().enumerate() {
+        let next_start = opened.get(i + 1).map_or(u32::MAX, |n| n.rounds.start);
+        let mut schemas = BTreeMap::new();
+        for group in shard.reader.stream_rounds()? {
+            let group = group?;
+            let round = round_of(&shard.path, group[0].publish_time, info.fps)?;
+            if !shard.rounds.contains(&round) {
+                continue; // a file a shard holds no round of (its warm-up's channels only)
+            }
+            if let Some((other, theirs)) = shared.remove(&round) {
+                if !same(theirs.as_slice(), group.as_slice()) {
+                    return Err(MergeError::Disagree(other, shard.path.clone(), round));
+                }
+            } else if round >= rec.rounds() {
+                while rec.rounds() < round {
+                    rec.skip_round();
+                }
+                for m in &group {
+                    if !schemas.contains_key(&m.topic) {
+                        let s = shard.reader.channel_schema(&m.topic).expect("a message's channel has a schema");
+                        schemas.insert(m.topic.clone(), s);
+                    }
+                    let (schema, encoding) = &schemas[&m.topic];
+                    rec.log_encoded(&m.topic, schema, encoding, m.frame, m.log_time, &m.data)?;
+                }
+                rec.commit_frame()?;
+                messages += group.len();
+            }
+            if round >= next_start {
+                shared.insert(round, (shard.path.clone(), group));
+            }
+        }
+        shared.retain(|&r, _| r >= next_start);
+    }
+    for topic in &left_out {
+        rec.leave_out(topic);
+    }
+    let rounds = rec.rounds();
+    let path = rec.finish()?;
+    Ok(Merged { path, rounds, messages })
+}
+
+fn parse_frames(text: &str) -> Option<Range<u32>> {
+    let (a, b) = text.split_once("..")?;
+    let (a, b) = (a.parse().ok()?, b.parse().ok()?);
+    (a < b).then_some(a..b)
+}
+
+/// The round whose video time is `publish_time`.
+fn round_of(path: &Path, publish_time: u64, fps: f64) -> Result<u32> {
+    let round = (publish_time as f64 * fps / 1e9).round() as u32;
+    if frame_time_ns(round, fps) != publish_time {
+        return Err(MergeError::OffClock { path: path.to_path_buf(), publish_time, fps });
+    }
+    Ok(round)
+}
+
+fn same(a: &[RawMessage], b: &[RawMessage]) -> bool {
+    a.len() == b.len()
+        && a.iter().zip(b).all(|(x, y)| {
+            (x.topic == y.topic)
+                && (x.frame, x.log_time, x.publish_time) == (y.frame, y.log_time, y.publish_time)
+                && x.data == y.data
+        })
+}

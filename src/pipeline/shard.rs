@@ -1,0 +1,104 @@
+//! Shards of a replay by frame: `vsph replay --frames a..b` writes the rounds of input frames
+//! a to b − 1 (and the last round, after the input, when b is the last frame) of the replay the
+//! whole range would write, byte for byte, so that `vsph merge` joins the shards of a run into
+//! that file (`crate::log::merge`, whose status keys a shard's file carries; docs/scaling.md).
+//!
+//! A round is what the stages published while one input frame was read: frame k's mesh is
+//! published in the round of frame k + 2, after the velocity's and the volume's lag of two
+//! frames (ARCHITECTURE.md, "Recordings on disk"). A shard therefore runs its stages on more
+//! rounds than it keeps: round 0 (the run's once-channels, `/run/info`, and the first frame the
+//! river bed is laid under) and the [`WARM_UP`] rounds before a, whose outputs it drops. A
+//! stage whose output depends on every frame before it cannot shard this way: the simulation
+//! (`sph`) and the correction carry their state from frame to frame, and the velocity's
+//! solver starts each frame from the flow of the frame before (`recon/velocity.rs`), which
+//! makes its result a function of the whole clip to the solver's tolerance. Those are refused.
+
+use std::ops::Range;
+
+use anyhow::{Result, bail};
+
+use crate::log::topics::StageId;
+
+/// Rounds a shard runs before its first: the pipeline's longest lag (two rounds, from an input
+/// frame to its mesh and render) covers every output a kept round holds.
+pub const WARM_UP: u32 = 2;
+
+/// Input frames a..b, parsed from "a..b".
+pub fn parse_range(text: &str) -> Result<Range<u32>, String> {
+    let (a, b) = text.split_once("..").ok_or_else(|| format!("`{text}` is not a range a..b"))?;
+    let number = |s: &str| s.trim().parse::<u32>().map_err(|_| format!("`{s}` in `{text}` is not a frame number"));
+    let (a, b) = (number(a)?, number(b)?);
+    if a >= b {
+        return Err(format!("`{text}` holds no frame (a..b takes frames a to b − 1)"));
+    }
+    Ok(a..b)
+}
+
+/// Whether a stage's output for a frame depends only on the frames within [`WARM_UP`] of it
+/// (and on the first): the stages a shard may re-run.
+pub fn frame_local(stage: StageId) -> bool {
+    !matches!(stage, StageId::Velocity | StageId::Sph | StageId::Correct)
+}
+
+/// What a shard of `range` out of `frames` input frames does with each round.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Plan {
+    /// The rounds the shard's file holds: its frames' rounds, and the last round (the stages'
+    /// end of input) when it holds the last frame.
+    pub kept: Range<u32>,
+    /// The first round it runs (its warm-up's); round 0 also runs.
+    pub start: u32,
+}
+
+impl Plan {
+    /// The plan of the shard of `range` out of `frames`, refused when it holds no frame of the
+    /// run or when a stage in `rerun` cannot shard.
+    pub fn new(range: &Range<u32>, frames: u32, rerun: &[StageId]) -> Result<Self> {
+        if range.end > frames {
+            bail!("--frames {}..{} reaches beyond the recording's {frames} frames", range.start, range.end);
+        }
+        if let Some(s) = rerun.iter().find(|s| !frame_local(**s)) {
+            bail!(
+                "stage {s} carries its state from frame to frame and cannot re-run on a frame range; shard the stages \
+                 after it (replay --from mesh) or before it (replay --only sfs, clean, remap or volume)"
+            );
+        }
+        let end = if range.end == frames { frames + 1 } else { range.end };
+        Ok(Self { kept: range.start..end, start: range.start.saturating_sub(WARM_UP) })
+    }
+
+    /// Whether round `r` runs (kept, warm-up, or round 0).
+    pub fn runs(&self, r: u32) -> bool {
+        r == 0 || r >= self.start
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ranges_parse_and_refuse_what_holds_no_frame() {
+        assert_eq!(parse_range("3..7"), Ok(3..7));
+        assert_eq!(parse_range(" 0 .. 1"), Ok(0..1));
+        for bad in ["7..3", "4..4", "3", "a..4", "-1..2"] {
+            assert!(parse_range(bad).is_err(), "{bad}");
+        }
+    }
+
+    #[test]
+    fn a_shard_keeps_its_rounds_and_warms_up_on_those_before() {
+        let plan = Plan::new(&(5..8), 12, &[StageId::Mesh, StageId::Render]).unwrap();
+        assert_eq!(plan, Plan { kept: 5..8, start: 3 });
+        assert!(plan.runs(0) && !plan.runs(2) && plan.runs(3) && plan.runs(11));
+        // The last shard keeps the last round, the stages' end of input.
+        assert_eq!(Plan::new(&(8..12), 12, &[StageId::Mesh]).unwrap().kept, 8..13);
+        assert_eq!(Plan::new(&(0..4), 12, &[StageId::Sfs]).unwrap().start, 0);
+        let beyond = Plan::new(&(8..13), 12, &[StageId::Mesh]).unwrap_err().to_string();
+        assert!(beyond.contains("12 frames"), "{beyond}");
+        for s in [StageId::Velocity, StageId::Sph, StageId::Correct] {
+            let e = Plan::new(&(0..4), 12, &[StageId::Volume, s]).unwrap_err().to_string();
+            assert!(e.contains(&format!("stage {s} carries")), "{e}");
+        }
+    }
+}
