@@ -26,7 +26,7 @@ pub fn write_stdout(args: std::fmt::Arguments) {
     }
 }
 
-/// The Rerun mirror, timing and keep options of `record` and `replay`.
+/// The Rerun mirror, timing, keep and shard options of `record` and `replay`.
 #[derive(Args)]
 pub struct MirrorArgs {
     /// Leave these channels out of the file (comma-separated topics; `/sph/solid/` or
@@ -49,6 +49,10 @@ pub struct MirrorArgs {
     /// byte-identical run to run).
     #[arg(long)]
     timing: bool,
+    /// Write only the rounds of input frames A..B: a shard of the run, which `vsph merge` joins
+    /// with the others into the file the whole run writes (docs/scaling.md).
+    #[arg(long, value_name = "A..B", value_parser = vsph::pipeline::shard::parse_range)]
+    pub frames: Option<std::ops::Range<u32>>,
 }
 
 impl MirrorArgs {
@@ -61,11 +65,16 @@ impl MirrorArgs {
         let mut chosen = targets.into_iter().flatten();
         let mirror = chosen.next();
         anyhow::ensure!(chosen.next().is_none(), "choose one of --rerun, --rerun-connect, --rerun-spawn");
+        anyhow::ensure!(
+            mirror.is_none() || self.frames.is_none(),
+            "--frames writes a shard, whose warm-up rounds a mirror would show too: mirror the merged recording \
+             instead (`vsph replay merged.mcap --from render --rerun run.rrd`)"
+        );
         let keep = Retention::new(&self.drop, self.heavy_every).map_err(|e| match e {
             RetentionError::ZeroEvery => anyhow::anyhow!("--heavy-every 0: {e}"),
             _ => anyhow::anyhow!("--drop {e}"),
         })?;
-        Ok(Output { path, mirror, timing: self.timing, progress: true, keep })
+        Ok(Output { path, mirror, timing: self.timing, progress: true, keep, shard: self.frames.clone() })
     }
 }
 

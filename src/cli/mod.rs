@@ -18,6 +18,7 @@ mod diff;
 mod export;
 mod inspect;
 mod merge;
+mod plan;
 mod record;
 mod recover;
 mod replay;
@@ -50,8 +51,11 @@ enum Command {
     Diff(diff::DiffArgs),
     /// Show what a recording holds: channels, schemas, counts, frames, scene, timings.
     Inspect(inspect::InspectArgs),
-    /// Join shard recordings of one run (`replay --frames`) into the file the whole run writes.
+    /// Join shard recordings of one run (`--frames`) into the file the whole run writes.
     Merge(merge::MergeArgs),
+    /// Split a run into shards by frame, or a show into its shots: the commands, or a Slurm
+    /// job array with the merge after it (`--slurm DIR`).
+    Plan(plan::PlanArgs),
     /// Rewrite the complete frames of a recording whose writer was killed (no footer) into a
     /// valid file.
     Recover(recover::RecoverArgs),
@@ -79,6 +83,7 @@ pub fn run(cli: Cli) -> Result<ExitCode> {
         Command::Diff(a) => diff::run(a),
         Command::Inspect(a) => inspect::run(a),
         Command::Merge(a) => merge::run(a),
+        Command::Plan(a) => plan::run(a),
         Command::Recover(a) => recover::run(a),
         Command::Synth(a) => synth::run(a),
         Command::Scene(a) => scene::run(a),

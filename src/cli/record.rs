@@ -52,26 +52,48 @@ pub struct RecordArgs {
     mirror: MirrorArgs,
 }
 
+impl RecordArgs {
+    /// The scene the run takes: the file's (or the demo's, or the defaults') under the preset,
+    /// with the frame selection of the command line, validated.
+    pub(super) fn scene(&self) -> Result<Scene> {
+        let preset = match self.budget_ms {
+            Some(budget) => Some(budget_preset(budget, self)?),
+            None => self.preset.clone(),
+        };
+        // A scene file's own keys win over a preset; the demo's and the defaults lie under it.
+        let mut scene = match (&self.input, &self.scene) {
+            (None, None) => pipeline::demo_scene().with_preset(preset.as_deref())?,
+            (_, Some(path)) => Scene::from_file_with_preset(path, preset.as_deref())?,
+            (Some(_), None) => Scene::default().with_preset(preset.as_deref())?,
+        };
+        self.first.inspect(|v| scene.video.first_frame = *v);
+        self.count.inspect(|v| scene.video.frame_count = *v);
+        self.stride.inspect(|v| scene.video.stride = *v);
+        scene.validate()?;
+        Ok(scene)
+    }
+
+    pub(super) fn input(&self) -> Input {
+        match &self.input {
+            Some(p) => Input::Path { path: p.clone(), topic: self.topic.clone() },
+            None => Input::Demo,
+        }
+    }
+
+    /// The recording it writes.
+    pub(super) fn out(&self) -> PathBuf {
+        self.out.clone().unwrap_or_else(|| default_out(&self.input))
+    }
+
+    pub(super) fn shard(&self) -> Option<&std::ops::Range<u32>> {
+        self.mirror.frames.as_ref()
+    }
+}
+
 pub fn run(a: RecordArgs) -> Result<ExitCode> {
-    let preset = match a.budget_ms {
-        Some(budget) => Some(budget_preset(budget, &a)?),
-        None => a.preset.clone(),
-    };
-    // A scene file's own keys win over a preset; the demo's and the defaults lie under it.
-    let mut scene = match (&a.input, &a.scene) {
-        (None, None) => pipeline::demo_scene().with_preset(preset.as_deref())?,
-        (_, Some(path)) => Scene::from_file_with_preset(path, preset.as_deref())?,
-        (Some(_), None) => Scene::default().with_preset(preset.as_deref())?,
-    };
-    a.first.inspect(|v| scene.video.first_frame = *v);
-    a.count.inspect(|v| scene.video.frame_count = *v);
-    a.stride.inspect(|v| scene.video.stride = *v);
-    scene.validate()?;
-    let input = match &a.input {
-        Some(p) => Input::Path { path: p.clone(), topic: a.topic.clone() },
-        None => Input::Demo,
-    };
-    let out = a.mirror.output(a.out.clone().unwrap_or_else(|| default_out(&a.input)))?;
+    let scene = a.scene()?;
+    let input = a.input();
+    let out = a.mirror.output(a.out())?;
     // Where the animation goes, checked before the recording starts (a run that stops before
     // the render stage writes no frames).
     let frames_dir =
@@ -100,7 +122,16 @@ pub fn run(a: RecordArgs) -> Result<ExitCode> {
     }
     let until = a.until.as_deref().map(str::parse::<StageId>).transpose()?;
     let s = pipeline::record(&input, &scene, until, &out)?;
-    eprintln!("recorded {} frames ({}) to {}", s.frames, s.stages.join(" → "), s.path.display());
+    match &out.shard {
+        Some(r) => eprintln!(
+            "recorded {} on the rounds of frames {}..{} (a shard: `vsph merge` joins it with the others) to {}",
+            s.stages.join(" → "),
+            r.start,
+            r.end.min(s.frames),
+            s.path.display()
+        ),
+        None => eprintln!("recorded {} frames ({}) to {}", s.frames, s.stages.join(" → "), s.path.display()),
+    }
     // The animation: PNG frames (and the MP4) next to the recording.
     if s.stages.iter().any(|st| st == "render") {
         let animation = vsph::render::animation::export_frames(&s.path, &frames_dir, scene.render.mp4)?;

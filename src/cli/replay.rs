@@ -20,10 +20,6 @@ pub struct ReplayArgs {
     /// Re-run only this stage.
     #[arg(long, value_name = "STAGE")]
     only: Option<String>,
-    /// Write only the rounds of input frames a..b (a shard, for `vsph merge`): the stages after
-    /// the simulation (`--from mesh`) or before the velocity (`--only sfs`, …).
-    #[arg(long, value_name = "A..B", value_parser = vsph::pipeline::shard::parse_range)]
-    frames: Option<std::ops::Range<u32>>,
     /// Scene overriding the recorded one.
     #[arg(long, short)]
     scene: Option<PathBuf>,
@@ -34,6 +30,27 @@ pub struct ReplayArgs {
     mirror: MirrorArgs,
 }
 
+impl ReplayArgs {
+    /// The recording it replays.
+    pub(super) fn log(&self) -> &std::path::Path {
+        &self.log
+    }
+
+    /// The recording it writes.
+    pub(super) fn out(&self) -> PathBuf {
+        self.out.clone().unwrap_or_else(|| {
+            self.log.with_file_name(format!(
+                "{}-replay.mcap",
+                self.log.file_stem().and_then(|s| s.to_str()).unwrap_or("run")
+            ))
+        })
+    }
+
+    pub(super) fn shard(&self) -> Option<&std::ops::Range<u32>> {
+        self.mirror.frames.as_ref()
+    }
+}
+
 pub fn run(a: ReplayArgs) -> Result<ExitCode> {
     let scene = a.scene.as_deref().map(Scene::from_file).transpose()?;
     let mode = match (&a.from, &a.only) {
@@ -41,16 +58,14 @@ pub fn run(a: ReplayArgs) -> Result<ExitCode> {
         (None, Some(o)) => ReplayMode::Only(o.parse()?),
         (None, None) => unreachable!("clap requires --from or --only"),
     };
-    let default =
-        a.log.with_file_name(format!("{}-replay.mcap", a.log.file_stem().and_then(|s| s.to_str()).unwrap_or("run")));
-    let out = a.mirror.output(a.out.clone().unwrap_or(default))?;
+    let out = a.mirror.output(a.out())?;
     let mut reads: Vec<(&str, &std::path::Path)> = vec![("the recording", &a.log)];
     if let Some(p) = &a.scene {
         reads.push(("--scene", p));
     }
     pipeline::check_output(&out, &reads, &[])?;
-    let s = pipeline::replay(&a.log, mode, scene.as_ref(), &out, a.frames.clone())?;
-    match &a.frames {
+    let s = pipeline::replay(&a.log, mode, scene.as_ref(), &out)?;
+    match &a.mirror.frames {
         Some(r) => eprintln!(
             "replayed {} on the rounds of frames {}..{} (a shard: `vsph merge` joins it with the others) to {}",
             s.stages.join(" → "),

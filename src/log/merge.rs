@@ -1,8 +1,9 @@
 //! `vsph merge`: the shards of one run (`vsph replay --frames a..b`, src/pipeline/shard.rs)
 //! joined into the file the whole run writes, byte for byte.
 //!
-//! A shard's status record names the input frames it holds ([`SHARD_FRAMES`]), the run's frame
-//! count ([`SHARD_OF`]) and the run itself (its `/run/info`, [`SHARD_RUN`]). The merge refuses
+//! A shard's status record names the input frames it holds ([`SHARD_FRAMES`]), whether it
+//! holds the run's last frame and its last round ([`SHARD_ENDS_RUN`]: a shard of a recording
+//! learns so when its input ends) and the run itself (its `/run/info`, [`SHARD_RUN`]). The merge refuses
 //! a file that is not a complete shard, shards of different runs, and shards that leave a frame
 //! out; where two shards hold the same rounds, those rounds must be equal byte for byte, and
 //! are written once. It writes the rounds in order through the same [`Recorder`] a run writes
@@ -19,10 +20,10 @@ use super::error::LogError;
 use super::reader::{LogReader, RawMessage, RunInfo};
 use super::recorder::{Recorder, frame_time_ns};
 
-/// Status keys of a shard: the input frames it holds ("a..b"), the run's frame count, and the
-/// run's `/run/info` as JSON.
+/// Status keys of a shard: the input frames it holds ("a..b"), whether it ends the run ("yes"
+/// or "no"), and the run's `/run/info` as JSON.
 pub const SHARD_FRAMES: &str = "shard_frames";
-pub const SHARD_OF: &str = "shard_of";
+pub const SHARD_ENDS_RUN: &str = "shard_ends_run";
 pub const SHARD_RUN: &str = "shard_run";
 
 #[derive(Debug, thiserror::Error)]
@@ -35,6 +36,8 @@ pub enum MergeError {
     DifferentRuns(PathBuf, PathBuf),
     #[error("no shard holds frames {}..{} of the run's {total}", .missing.start, .missing.end)]
     Gap { missing: Range<u32>, total: u32 },
+    #[error("no shard holds the run's last frame (the shard whose input ends; the last so far ends at frame {0})")]
+    NoEnd(u32),
     #[error("{} and {} both hold round {} and disagree on it", .0.display(), .1.display(), .2)]
     Disagree(PathBuf, PathBuf, u32),
     #[error("{}: a message published at {publish_time} ns is not on the round clock of {fps} fps", .path.display())]
@@ -65,7 +68,8 @@ struct Shard {
 /// Merges `shards` (in any order) into `out`.
 pub fn merge(shards: &[PathBuf], out: &Path) -> Result<Merged> {
     let mut opened = Vec::new();
-    let mut run: Option<(PathBuf, String, u32)> = None;
+    let mut run: Option<(PathBuf, String)> = None;
+    let mut end: Option<(PathBuf, u32)> = None;
     let mut left_out = std::collections::BTreeSet::new();
     for path in shards {
         let reader = LogReader::open(path)?;
@@ -74,35 +78,43 @@ pub fn merge(shards: &[PathBuf], out: &Path) -> Result<Merged> {
         if status.get("status").map(String::as_str) != Some("complete") {
             return Err(not_a_shard());
         }
-        let (Some(frames), Some(of), Some(info)) =
-            (status.get(SHARD_FRAMES), status.get(SHARD_OF), status.get(SHARD_RUN))
+        let (Some(frames), Some(ends), Some(info)) =
+            (status.get(SHARD_FRAMES), status.get(SHARD_ENDS_RUN), status.get(SHARD_RUN))
         else {
             return Err(not_a_shard());
         };
         let frames = parse_frames(frames).ok_or_else(not_a_shard)?;
-        let total: u32 = of.parse().map_err(|_| not_a_shard())?;
         match &run {
-            Some((first, i, t)) if *i != *info || *t != total => {
-                return Err(MergeError::DifferentRuns(first.clone(), path.clone()));
-            }
+            Some((first, i)) if i != info => return Err(MergeError::DifferentRuns(first.clone(), path.clone())),
             Some(_) => {}
-            None => run = Some((path.clone(), info.clone(), total)),
+            None => run = Some((path.clone(), info.clone())),
+        }
+        let ends = ends == "yes";
+        if ends {
+            match &end {
+                Some((other, total)) if *total != frames.end => {
+                    return Err(MergeError::DifferentRuns(other.clone(), path.clone()));
+                }
+                _ => end = Some((path.clone(), frames.end)),
+            }
         }
         left_out.extend(reader.partial_channels()?);
-        let rounds = frames.start..if frames.end == total { total + 1 } else { frames.end };
+        let rounds = frames.start..if ends { frames.end + 1 } else { frames.end };
         opened.push(Shard { path: path.clone(), reader, frames, rounds });
     }
-    let Some((first, info, total)) = run else { return Err(MergeError::Empty) };
+    let Some((first, info)) = run else { return Err(MergeError::Empty) };
     opened.sort_by_key(|s| (s.frames.start, s.frames.end));
+    let reach = opened.iter().map(|s| s.frames.end).max().unwrap_or(0);
+    let Some((_, total)) = end else { return Err(MergeError::NoEnd(reach)) };
     let mut covered = 0;
     for s in &opened {
         if s.frames.start > covered {
             return Err(MergeError::Gap { missing: covered..s.frames.start, total });
         }
+        if s.frames.end > total {
+            return Err(MergeError::DifferentRuns(first.clone(), s.path.clone()));
+        }
         covered = covered.max(s.frames.end);
-    }
-    if covered < total {
-        return Err(MergeError::Gap { missing: covered..total, total });
     }
     let info: RunInfo = serde_json::from_str(&info).map_err(|_| MergeError::NotAShard(first))?;
     let mut rec = Recorder::create(out, info.fps, None)?;

@@ -16,7 +16,7 @@ mod runner;
 pub mod shard;
 
 pub use demo::{demo_scene, demo_spec, floating_box};
-pub use record::{LIGHT_FRAMES, record};
+pub use record::{LIGHT_FRAMES, count_frames, record};
 pub use replay::{ReplayMode, replay};
 
 use std::path::PathBuf;
@@ -51,6 +51,8 @@ pub struct Output {
     pub progress: bool,
     /// The channels and frames written ([`Retention`]; default: all).
     pub keep: Retention,
+    /// Only the rounds of these input frames: a shard of the run ([`shard`]).
+    pub shard: Option<std::ops::Range<u32>>,
 }
 
 /// What a run wrote.

@@ -6,6 +6,7 @@ use std::time::Instant;
 use anyhow::{Result, anyhow, bail};
 
 use super::runner::{Runner, build_stages, stages_until};
+use super::shard;
 use super::{Input, Output, RunSummary, check_output, demo_spec, interrupt, open_recorder};
 use crate::artifact::Artifact;
 use crate::log::mirror::Layout;
@@ -39,6 +40,17 @@ fn open_source(input: &Input, scene: &Scene) -> Result<(Selected, String)> {
     };
     let v = &scene.video;
     Ok((Selected::new(src, v.first_frame, v.frame_count, v.stride), label))
+}
+
+/// The frames a run of `scene` on `input` reads (its selection), counted by reading them: for
+/// a plan of shards (`vsph plan`), which splits them.
+pub fn count_frames(input: &Input, scene: &Scene) -> Result<u32> {
+    let (mut source, _) = open_source(input, scene)?;
+    let mut n = 0;
+    while source.next_frame()?.is_some() {
+        n += 1;
+    }
+    Ok(n)
 }
 
 /// Frames read for `sfs.light = "estimate"`: the first of the clip (after its selection).
@@ -149,7 +161,11 @@ pub fn record(input: &Input, scene: &Scene, until: Option<StageId>, out: &Output
     let rec = open_recorder(out, fps, &layout)?;
     let listed = names.iter().map(|s| s.name()).collect::<Vec<_>>().join(", ");
     log::info!("recording {label} at {fps} fps through {listed} into {}", out.path.display());
-    let mut runner = Runner { rec, keep: out.keep.clone(), stages, frame: 0, round_times: Vec::new(), kept: None };
+    let plan = out.shard.as_ref().map(|range| shard::Plan::new(range, None, &names)).transpose()?;
+    let kept = plan.as_ref().map(|p| p.kept.clone());
+    let mut runner = Runner { rec, keep: out.keep.clone(), stages, frame: 0, round_times: Vec::new(), kept };
+    // A shard's input ends within its frames (it holds the run's last) or goes on beyond them.
+    let mut input_ended = false;
     let progress = Progress::new(out.progress, None, "recording");
     let mut info = RunInfo {
         vsph_version: env!("CARGO_PKG_VERSION").into(),
@@ -161,6 +177,25 @@ pub fn record(input: &Input, scene: &Scene, until: Option<StageId>, out: &Output
         scene_toml: scene.to_toml(),
     };
     loop {
+        if let Some(p) = &plan {
+            let r = runner.frame;
+            // Beyond the shard, one frame more says whether the input ended with it; before
+            // its warm-up, frames are read and passed over.
+            if r >= p.kept.end || !p.runs(r) {
+                match ahead.next(&mut source) {
+                    Ok(Some(_)) if r < p.kept.end => {
+                        runner.skip();
+                        continue;
+                    }
+                    Ok(Some(_)) => break,
+                    Ok(None) => {
+                        input_ended = true;
+                        break;
+                    }
+                    Err(e) => return Err(runner.fail(e.into())),
+                }
+            }
+        }
         let result = runner.round(|r| {
             let start = Instant::now();
             let Some(frame) = ahead.next(&mut source)? else {
@@ -185,11 +220,26 @@ pub fn record(input: &Input, scene: &Scene, until: Option<StageId>, out: &Output
         });
         match result {
             Ok(true) => progress.tick(),
-            Ok(false) => break,
+            Ok(false) => {
+                input_ended = true;
+                break;
+            }
             Err(e) => return Err(runner.fail(e)),
         }
     }
     progress.done();
+    if let Some(range) = &out.shard {
+        let read = runner.frame;
+        if read <= range.start {
+            let e = anyhow!("--frames {}..{}: {} has {read} frames", range.start, range.end, info.input);
+            return Err(runner.fail(e));
+        }
+        // The shard that holds the last frame holds the last round too (the stages' end of input).
+        if input_ended {
+            runner.kept = Some(range.start..read + 1);
+        }
+        shard::mark(&mut runner.rec, &(range.start..read.min(range.end)), input_ended, &info)?;
+    }
     if runner.frame == 0 {
         let e = anyhow!("{} yielded no frames (check video.first_frame / frame_count / stride)", info.input);
         return Err(runner.fail(e));

@@ -9,7 +9,6 @@ use super::shard;
 use super::{Output, RunSummary, check_output, open_recorder};
 use crate::artifact::Artifact;
 use crate::log::codec::ChannelKind;
-use crate::log::merge;
 use crate::log::mirror::Layout;
 use crate::log::reader::LogReader;
 use crate::log::topics::{self, RUN_INFO, StageChannels, StageId, VIDEO_FRAME};
@@ -52,18 +51,11 @@ pub enum ReplayMode {
 }
 
 /// `vsph replay`: re-runs stages of the recording `log` on its logged inputs, into `out`.
-/// `scene` overrides the recorded scene when given. With `frames` (a..b) the file is the shard
-/// of those input frames' rounds ([`super::shard`]).
-pub fn replay(
-    log: &std::path::Path,
-    mode: ReplayMode,
-    scene: Option<&Scene>,
-    out: &Output,
-    frames: Option<std::ops::Range<u32>>,
-) -> Result<RunSummary> {
+/// `scene` overrides the recorded scene when given. With `out.shard` (a..b) the file is the
+/// shard of those input frames' rounds ([`super::shard`]).
+pub fn replay(log: &std::path::Path, mode: ReplayMode, scene: Option<&Scene>, out: &Output) -> Result<RunSummary> {
     check_output(out, &[("the recording", log)], &[])?;
-    let frames_range_text = frames.as_ref().map(|r| format!("{}..{}", r.start, r.end));
-    let frames_range = frames;
+    let frames_range = out.shard.clone();
     let reader = LogReader::open(log)?;
     let mut info = reader.run_info()?;
     let recorded_scene =
@@ -124,12 +116,10 @@ pub fn replay(
     };
     // The frame count from the (CRC-checked) statistics; the rounds are read one at a time.
     let frames = reader.channels().iter().find(|c| c.topic == VIDEO_FRAME).map_or(0, |c| c.message_count) as u32;
-    let plan = frames_range.map(|range| shard::Plan::new(&range, frames, &rerun)).transpose()?;
+    let plan = frames_range.as_ref().map(|range| shard::Plan::new(range, Some(frames), &rerun)).transpose()?;
     let mut rec = open_recorder(out, info.fps, &layout)?;
-    if let Some(range) = &frames_range_text {
-        rec.mark(merge::SHARD_FRAMES, range);
-        rec.mark(merge::SHARD_OF, &frames.to_string());
-        rec.mark(merge::SHARD_RUN, &serde_json::to_string(&info)?);
+    if let Some(range) = &frames_range {
+        shard::mark(&mut rec, range, range.end == frames, &info)?;
     }
     let kept = plan.as_ref().map(|p| p.kept.clone());
     let mut runner = Runner { rec, keep: out.keep.clone(), stages, frame: 0, round_times: Vec::new(), kept };

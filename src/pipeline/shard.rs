@@ -9,19 +9,29 @@
 //! rounds than it keeps: round 0 (the run's once-channels, `/run/info`, and the first frame the
 //! river bed is laid under) and the [`WARM_UP`] rounds before a, whose outputs it drops. A
 //! stage whose output depends on every frame before it cannot shard this way: the simulation
-//! (`sph`) and the correction carry their state from frame to frame, and the velocity's
-//! solver starts each frame from the flow of the frame before (`recon/velocity.rs`), which
-//! makes its result a function of the whole clip to the solver's tolerance. Those are refused.
+//! (`sph`) and the correction carry their state from frame to frame, and are refused.
 
 use std::ops::Range;
 
 use anyhow::{Result, bail};
 
+use crate::log::merge;
+use crate::log::reader::RunInfo;
+use crate::log::recorder::Recorder;
 use crate::log::topics::StageId;
 
-/// Rounds a shard runs before its first: the pipeline's longest lag (two rounds, from an input
-/// frame to its mesh and render) covers every output a kept round holds.
-pub const WARM_UP: u32 = 2;
+/// Rounds a shard runs before its first: a kept round a holds the velocity of frame a − 2 (the
+/// velocity and the volume lag two rounds), which reads the heights of frames a − 3 to a − 1.
+pub const WARM_UP: u32 = 3;
+
+/// Marks the file `rec` writes as the shard of input frames `frames` of the run `info`,
+/// `ends` when it holds the run's last frame (the status keys of [`merge`]).
+pub fn mark(rec: &mut Recorder, frames: &Range<u32>, ends: bool, info: &RunInfo) -> Result<()> {
+    rec.mark(merge::SHARD_FRAMES, &format!("{}..{}", frames.start, frames.end));
+    rec.mark(merge::SHARD_ENDS_RUN, if ends { "yes" } else { "no" });
+    rec.mark(merge::SHARD_RUN, &serde_json::to_string(info)?);
+    Ok(())
+}
 
 /// Input frames a..b, parsed from "a..b".
 pub fn parse_range(text: &str) -> Result<Range<u32>, String> {
@@ -37,7 +47,7 @@ pub fn parse_range(text: &str) -> Result<Range<u32>, String> {
 /// Whether a stage's output for a frame depends only on the frames within [`WARM_UP`] of it
 /// (and on the first): the stages a shard may re-run.
 pub fn frame_local(stage: StageId) -> bool {
-    !matches!(stage, StageId::Velocity | StageId::Sph | StageId::Correct)
+    !matches!(stage, StageId::Sph | StageId::Correct)
 }
 
 /// What a shard of `range` out of `frames` input frames does with each round.
@@ -51,19 +61,20 @@ pub struct Plan {
 }
 
 impl Plan {
-    /// The plan of the shard of `range` out of `frames`, refused when it holds no frame of the
-    /// run or when a stage in `rerun` cannot shard.
-    pub fn new(range: &Range<u32>, frames: u32, rerun: &[StageId]) -> Result<Self> {
-        if range.end > frames {
+    /// The plan of the shard of `range` out of `frames` (`None`: a recording's, whose input's
+    /// length is known when it ends), refused when it reaches beyond the frames or when a stage
+    /// in `stages` cannot shard.
+    pub fn new(range: &Range<u32>, frames: Option<u32>, stages: &[StageId]) -> Result<Self> {
+        if let Some(frames) = frames.filter(|&f| range.end > f) {
             bail!("--frames {}..{} reaches beyond the recording's {frames} frames", range.start, range.end);
         }
-        if let Some(s) = rerun.iter().find(|s| !frame_local(**s)) {
+        if let Some(s) = stages.iter().find(|s| !frame_local(**s)) {
             bail!(
                 "stage {s} carries its state from frame to frame and cannot re-run on a frame range; shard the stages \
-                 after it (replay --from mesh) or before it (replay --only sfs, clean, remap or volume)"
+                 after it (replay --from mesh) or the reconstruction's (record --until volume --frames a..b)"
             );
         }
-        let end = if range.end == frames { frames + 1 } else { range.end };
+        let end = if Some(range.end) == frames { range.end + 1 } else { range.end };
         Ok(Self { kept: range.start..end, start: range.start.saturating_sub(WARM_UP) })
     }
 
@@ -88,16 +99,18 @@ mod tests {
 
     #[test]
     fn a_shard_keeps_its_rounds_and_warms_up_on_those_before() {
-        let plan = Plan::new(&(5..8), 12, &[StageId::Mesh, StageId::Render]).unwrap();
-        assert_eq!(plan, Plan { kept: 5..8, start: 3 });
-        assert!(plan.runs(0) && !plan.runs(2) && plan.runs(3) && plan.runs(11));
+        let plan = Plan::new(&(5..8), Some(12), &[StageId::Mesh, StageId::Render]).unwrap();
+        assert_eq!(plan, Plan { kept: 5..8, start: 2 });
+        assert!(plan.runs(0) && !plan.runs(1) && plan.runs(2) && plan.runs(11));
         // The last shard keeps the last round, the stages' end of input.
-        assert_eq!(Plan::new(&(8..12), 12, &[StageId::Mesh]).unwrap().kept, 8..13);
-        assert_eq!(Plan::new(&(0..4), 12, &[StageId::Sfs]).unwrap().start, 0);
-        let beyond = Plan::new(&(8..13), 12, &[StageId::Mesh]).unwrap_err().to_string();
+        assert_eq!(Plan::new(&(8..12), Some(12), &[StageId::Mesh]).unwrap().kept, 8..13);
+        assert_eq!(Plan::new(&(0..4), Some(12), &[StageId::Sfs]).unwrap().start, 0);
+        // A recording's shard learns whether it ends the run when its input ends.
+        assert_eq!(Plan::new(&(8..12), None, &[StageId::Volume]).unwrap().kept, 8..12);
+        let beyond = Plan::new(&(8..13), Some(12), &[StageId::Mesh]).unwrap_err().to_string();
         assert!(beyond.contains("12 frames"), "{beyond}");
-        for s in [StageId::Velocity, StageId::Sph, StageId::Correct] {
-            let e = Plan::new(&(0..4), 12, &[StageId::Volume, s]).unwrap_err().to_string();
+        for s in [StageId::Sph, StageId::Correct] {
+            let e = Plan::new(&(0..4), Some(12), &[StageId::Volume, s]).unwrap_err().to_string();
             assert!(e.contains(&format!("stage {s} carries")), "{e}");
         }
     }

@@ -6,7 +6,12 @@
 //! r = h_t + D_x u + D_y v + D (u_x + v_y) (central differences, one-sided on the border), and
 //! (u, v) minimises Σ r² + α²(|∇u|² + |∇v|²) (eq. 7): the symmetric positive definite system
 //! (AᵀA + α² GᵀG + γ² I) w = −Aᵀ h_t (γ = `velocity.magnitude_weight`, 0 in the paper), solved matrix-free by Jacobi-preconditioned conjugate gradients
-//! to a relative residual, warm-started from the previous frame. The residual is weighed in
+//! to a relative residual, each frame from rest: the flow of frame k then depends on frames
+//! k − 1 to k + 1 only, and the reconstruction shards by frame (src/pipeline/shard.rs). (The
+//! previous frame's flow as the coarsest grid's start saved 18 % of the CG iterations on
+//! 352×288 eq. 1 waves, 44 against 53 a frame over 12 frames, and 1 % on the filmed-water clip,
+//! 44.3 against 44.8: at most 1.5 % of the reconstruction's time; measured 2026-12-21.) The
+//! residual is weighed in
 //! units of divergence, r/D̄ with D̄ the mean depth, so that α = 1 balances smoothness against
 //! divergence in any unit of depth (pixels here; with r itself a depth of 60 px would make
 //! α = 1 a 3600× weaker prior and the system that much worse conditioned); γ likewise.
@@ -174,10 +179,9 @@ fn solve_level(
 /// divergence-free flow (only through D_x u + D_y v), which leaves CG on the image grid with
 /// very slow modes; so the problem is first solved on a pyramid of 2× coarser grids (block
 /// means of D and h_t), each solution interpolated as the next finer grid's starting point
-/// (a cascadic multigrid). `warm`, the previous frame's flow, starts the coarsest grid.
-/// With `coarsening` = c the c finest levels are not solved (speed for resolution: the
+/// (a cascadic multigrid), the coarsest from rest. With `coarsening` = c the c finest levels are not solved (speed for resolution: the
 /// reported residual is then the last solved level's).
-pub fn solve(depth: &[f64], ht: &[f64], g: Grid2, s: &SolverSettings, warm: Option<(&[f64], &[f64])>) -> Flow {
+pub fn solve(depth: &[f64], ht: &[f64], g: Grid2, s: &SolverSettings) -> Flow {
     let n = g.len();
     // Eq. 4 is weighed in units of the divergence it implies (divided by the mean depth D̄),
     // so α compares smoothness with divergence whatever the depth's unit: α_eff = α·D̄.
@@ -192,18 +196,7 @@ pub fn solve(depth: &[f64], ht: &[f64], g: Grid2, s: &SolverSettings, warm: Opti
         levels.push((cg, dc, hc));
     }
     let (coarsest, _, _) = levels.last().expect("one level");
-    let mut x: Vec<f64> = match warm {
-        Some((u0, v0)) => {
-            let (mut uc, mut vc, mut lg) = (u0.to_vec(), v0.to_vec(), g);
-            while lg.len() > coarsest.len() {
-                let (u1, next) = coarsen(&uc, lg);
-                (vc, _) = coarsen(&vc, lg);
-                (uc, lg) = (u1, next);
-            }
-            [uc, vc].concat()
-        }
-        None => vec![0.0; 2 * coarsest.len()],
-    };
+    let mut x = vec![0.0; 2 * coarsest.len()];
     let mut report = CgReport { iterations: 0, relative_residual: 0.0, converged: true };
     let finest_solved = (s.coarsening as usize).min(levels.len() - 1);
     for li in (0..levels.len()).rev() {

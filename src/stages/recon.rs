@@ -308,11 +308,10 @@ impl VelocityStage {
         earlier.iter().zip(later).map(|(&x, &y)| (f64::from(y) - f64::from(x)) * self.fps).collect()
     }
 
-    /// Solves the flow of frame `k`, warm-started from frame k − 1.
+    /// Solves the flow of frame `k` (between k and k + 1).
     fn solve(&mut self, k: u32, depth: &[f64], ht: &[f64], out: &mut Outbox) {
         let (w, h) = (self.size.0 as usize, self.size.1 as usize);
-        let warm = k.checked_sub(1).and_then(|p| self.flows.get(&p)).map(|s| (s.u.as_slice(), s.v.as_slice()));
-        let f = velocity::solve(depth, ht, Grid2::new(w, h), &self.solver, warm);
+        let f = velocity::solve(depth, ht, Grid2::new(w, h), &self.solver);
         out.push(
             stats_topic(RECON_VELOCITY),
             k,
@@ -381,13 +380,14 @@ impl Stage for VelocityStage {
         }
         self.bed.get_or_insert_with(|| velocity::bed_level(&h, self.bed_depth));
         self.heights.insert(frame, h);
-        if let Some(k) = frame.checked_sub(1) {
+        // A frame without its predecessor (a shard's first after frame 0) starts the pairs.
+        if let Some(k) = frame.checked_sub(1).filter(|k| self.heights.contains_key(k)) {
             let (a, b) = (&self.heights[&k], &self.heights[&frame]);
             let (depth, ht) = (self.depth(a, b), self.ht(a, b));
             self.solve(k, &depth, &ht, out);
             self.heights.retain(|&f, _| f + 1 >= frame);
         }
-        if let Some(k) = frame.checked_sub(2) {
+        if let Some(k) = frame.checked_sub(2).filter(|k| self.flows.contains_key(k)) {
             self.emit(k, out);
         }
         Ok(())
@@ -404,7 +404,9 @@ impl Stage for VelocityStage {
         self.heights.clear();
         self.solve(last, &depth, &ht, out);
         for k in self.next_emit..=last {
-            self.emit(k, out);
+            if self.flows.contains_key(&k) {
+                self.emit(k, out);
+            }
         }
         Ok(())
     }

@@ -152,7 +152,7 @@ fn a_recording_estimates_the_light_once_and_records_it_in_the_scene() {
     assert_eq!(stats.get("tilt_deg"), Some(tilt_deg));
     assert!(stats.get("slant_sd_deg").is_some_and(|s| s > 0.0 && s < 2.0), "{stats:?}");
     let again = Output { path: dir.join("replay.mcap"), ..Default::default() };
-    pipeline::replay(&out.path, ReplayMode::From(vsph::log::topics::StageId::Sfs), Some(&scene), &again, None).unwrap();
+    pipeline::replay(&out.path, ReplayMode::From(vsph::log::topics::StageId::Sfs), Some(&scene), &again).unwrap();
     let height = |path: &std::path::Path| {
         let log = LogReader::open(path).unwrap();
         log.read("/recon/height_raw", &vsph::log::topics::kind_of("/recon/height_raw").unwrap()).unwrap()

@@ -74,7 +74,7 @@ fn velocity_recovers_an_exact_shallow_water_flow() {
     for iterations in [2, 10, 50, 300] {
         let s =
             SolverSettings { alpha: 1.0, magnitude: 0.0, tolerance: 1e-6, max_iterations: iterations, coarsening: 0 };
-        let f = solve(&depth, &ht, Grid2::new(w, h), &s, None);
+        let f = solve(&depth, &ht, Grid2::new(w, h), &s);
         let (mut err, mut norm) = (0.0, 0.0);
         for r in 4..h - 4 {
             for c in 4..w - 4 {
@@ -102,7 +102,7 @@ fn velocity_is_finite_and_converges_at_extreme_alpha() {
     let (depth, ht) = translating(w, h, 5.0, 3.0);
     for alpha in [1e-6, 1e6] {
         let s = SolverSettings { alpha, magnitude: 0.0, tolerance: 1e-4, max_iterations: 2000, coarsening: 0 };
-        let f = solve(&depth, &ht, Grid2::new(w, h), &s, None);
+        let f = solve(&depth, &ht, Grid2::new(w, h), &s);
         eprintln!("alpha {alpha:e}: {:?}, residual RMS {:.4}", f.report, f.residual_rms);
         assert!(f.u.iter().chain(&f.v).chain(&f.w).all(|x| x.is_finite()));
         assert!(f.report.converged, "alpha {alpha}: {:?}", f.report);
@@ -231,7 +231,7 @@ fn velocity_of_travelling_waves_with_and_without_the_magnitude_term() {
     let mut results = Vec::new();
     for (magnitude, coarsening) in [(0.0, 0), (0.01, 0), (0.01, 1), (0.01, 2), (0.01, 3), (0.01, 4)] {
         let s = SolverSettings { alpha: 1.0, magnitude, tolerance: 1e-4, max_iterations: 300, coarsening };
-        let f = solve(&depth, &ht, Grid2::new(w, h), &s, None);
+        let f = solve(&depth, &ht, Grid2::new(w, h), &s);
         let mean = f.u.iter().sum::<f64>() / f.u.len() as f64;
         let centred: Vec<f64> = f.u.iter().map(|x| x - mean).collect();
         let corr = vsph::recon::remap::pearson(&centred, &um.iter().map(|&x| f64::from(x)).collect::<Vec<_>>());

@@ -1,7 +1,8 @@
 //! Shards by frame: `vsph replay --frames a..b` run as separate processes and joined by
 //! `vsph merge` give the file the unsharded replay writes, byte for byte, for the stages after
-//! the simulation (mesh, render) and those of the reconstruction that shard (src/pipeline/shard.rs);
-//! a shard killed outright is run again alone; the merge refuses what does not make one run.
+//! the simulation (mesh, render) and the reconstruction's, as do `record --until volume --frames`
+//! shards (src/pipeline/shard.rs); a shard killed outright is run again alone; the merge refuses
+//! what does not make one run.
 
 use std::path::{Path, PathBuf};
 
@@ -79,29 +80,44 @@ fn mesh_and_render_shards_merge_into_the_unsharded_replay() {
     }
 }
 
+/// The reconstruction shards at the recording: `record --until volume --frames a..b` from the
+/// clip itself, merged, is the unsharded recording (the light, the bed and the velocity's
+/// neighbours come from the frames each shard reads besides its own).
 #[test]
-fn reconstruction_stages_shard_where_each_frame_needs_only_its_neighbours() {
+fn reconstruction_shards_merge_into_the_unsharded_recording() {
     let dir = recorded("shards-recon");
-    for stage in ["clean", "volume"] {
-        let whole = format!("{stage}-whole.mcap");
-        let o = vsph(&dir, &["replay", "run.mcap", "--only", stage, "--out", &whole]);
+    let record = |extra: &[&str], out: &str| {
+        let args =
+            [&["record", "--input", "clip", "--scene", "scene.toml", "--until", "volume"], extra, &["--out", out]];
+        let o = vsph(&dir, &args.concat());
         assert!(o.status.success(), "{}", stderr(&o));
-        let only = ["--only", stage];
-        let (a, b) = (format!("{stage}-a.mcap"), format!("{stage}-b.mcap"));
-        shard(&dir, &only, "0..5", &a);
-        shard(&dir, &only, "5..9", &b);
-        let merged = format!("{stage}-merged.mcap");
-        let o = merge(&dir, &[&b, &a], &merged);
-        assert!(o.status.success(), "{}", stderr(&o));
-        assert!(
-            bytes(&dir, &merged) == bytes(&dir, &whole),
-            "{stage}: the merged shards differ from the unsharded replay"
-        );
+    };
+    record(&[], "recon.mcap");
+    // The last shard's range may reach beyond the clip: it holds what there is.
+    for (range, out) in [("0..4", "r0.mcap"), ("4..7", "r1.mcap"), ("7..100", "r2.mcap")] {
+        record(&["--frames", range], out);
     }
-    // The velocity's solver starts from the frame before's flow: it does not shard, and says so.
-    let o = vsph(&dir, &["replay", "run.mcap", "--only", "velocity", "--frames", "0..4", "--out", "v.mcap"]);
-    assert!(!o.status.success() && stderr(&o).contains("stage velocity carries its state"), "{}", stderr(&o));
-    let o = vsph(&dir, &["replay", "run.mcap", "--from", "mesh", "--frames", "4..12", "--out", "v.mcap"]);
+    let o = merge(&dir, &["r2.mcap", "r0.mcap", "r1.mcap"], "recon-merged.mcap");
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        bytes(&dir, "recon-merged.mcap") == bytes(&dir, "recon.mcap"),
+        "the merged shards differ from the recording"
+    );
+    // Without the shard that reads the clip to its end the run is not whole.
+    let o = merge(&dir, &["r0.mcap", "r1.mcap"], "short.mcap");
+    assert!(stderr(&o).contains("no shard holds the run's last frame"), "{}", stderr(&o));
+    // A replay of one reconstruction stage shards as well.
+    let o = vsph(&dir, &["replay", "run.mcap", "--only", "velocity", "--out", "velocity.mcap"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    shard(&dir, &["--only", "velocity"], "0..5", "v0.mcap");
+    shard(&dir, &["--only", "velocity"], "5..9", "v1.mcap");
+    let o = merge(&dir, &["v0.mcap", "v1.mcap"], "velocity-merged.mcap");
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(bytes(&dir, "velocity-merged.mcap") == bytes(&dir, "velocity.mcap"));
+    // The simulation carries its state from frame to frame: it does not shard, and says so.
+    let o = vsph(&dir, &["replay", "run.mcap", "--from", "sph", "--frames", "0..4", "--out", "s.mcap"]);
+    assert!(!o.status.success() && stderr(&o).contains("stage sph carries its state"), "{}", stderr(&o));
+    let o = vsph(&dir, &["replay", "run.mcap", "--from", "mesh", "--frames", "4..12", "--out", "s.mcap"]);
     assert!(stderr(&o).contains("beyond the recording's 9 frames"), "{}", stderr(&o));
 }
 
@@ -132,4 +148,133 @@ fn a_killed_shard_runs_again_alone() {
     let o = merge(&dir, &["a.mcap", "b.mcap"], "merged.mcap");
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(bytes(&dir, "merged.mcap") == bytes(&dir, "whole.mcap"));
+}
+
+/// A single-node Slurm cluster (munged, slurmctld, slurmd) in a scratch folder, stopped when
+/// dropped; `None` (and why) where Slurm is not installed or cannot start here.
+struct Cluster {
+    dir: PathBuf,
+    conf: PathBuf,
+}
+
+impl Cluster {
+    fn start(dir: &Path) -> Result<Self, String> {
+        let have = |tool: &str| std::process::Command::new("sh").args(["-c", &format!("command -v {tool}")]).output();
+        for tool in ["munged", "slurmctld", "slurmd", "sbatch", "squeue", "sinfo"] {
+            if !have(tool).is_ok_and(|o| o.status.success()) {
+                return Err(format!("{tool} is not installed (Debian: apt-get install slurm-wlm munge)"));
+            }
+        }
+        let uid = std::process::Command::new("id").arg("-u").output().map_err(|e| e.to_string())?;
+        if String::from_utf8_lossy(&uid.stdout).trim() != "0" {
+            return Err("slurmd starts jobs as their user, which takes root".into());
+        }
+        let dir = dir.join("cluster");
+        for sub in ["munge", "state", "spool", "log"] {
+            std::fs::create_dir_all(dir.join(sub)).unwrap();
+        }
+        let cluster = Self { conf: dir.join("slurm.conf"), dir: dir.clone() };
+        let key: Vec<u8> = (0..1024u32).map(|i| (i.wrapping_mul(2_654_435_761) >> 13) as u8).collect();
+        std::fs::write(dir.join("munge/munge.key"), key).unwrap();
+        let run = |cmd: &mut std::process::Command| {
+            let o = cmd.output().map_err(|e| e.to_string())?;
+            if o.status.success() { Ok(()) } else { Err(String::from_utf8_lossy(&o.stderr).into_owned()) }
+        };
+        use std::os::unix::fs::PermissionsExt;
+        std::fs::set_permissions(dir.join("munge/munge.key"), std::fs::Permissions::from_mode(0o600)).unwrap();
+        std::fs::set_permissions(dir.join("munge"), std::fs::Permissions::from_mode(0o700)).unwrap();
+        let d = dir.display();
+        run(std::process::Command::new("munged").args([
+            format!("--key-file={d}/munge/munge.key"),
+            format!("--socket={d}/munge/socket"),
+            format!("--pid-file={d}/munge/munged.pid"),
+            format!("--log-file={d}/munge/munged.log"),
+            format!("--seed-file={d}/munge/munged.seed"),
+            "--force".into(),
+        ]))
+        .map_err(|e| format!("munged: {e}"))?;
+        // Two free ports for the daemons.
+        let free = || std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
+        let (ctld, slurmd) = (free(), free());
+        let host = String::from_utf8_lossy(&std::process::Command::new("hostname").output().unwrap().stdout)
+            .trim()
+            .to_string();
+        let conf = format!(
+            "ClusterName=vsphtest\nSlurmctldHost={host}\nSlurmUser=root\nSlurmdUser=root\nAuthType=auth/munge\n\
+             AuthInfo=socket={d}/munge/socket\nCredType=cred/munge\nSlurmctldPort={ctld}\nSlurmdPort={slurmd}\n\
+             StateSaveLocation={d}/state\nSlurmdSpoolDir={d}/spool\nSlurmctldPidFile={d}/slurmctld.pid\n\
+             SlurmdPidFile={d}/slurmd.pid\nSlurmctldLogFile={d}/log/slurmctld.log\nSlurmdLogFile={d}/log/slurmd.log\n\
+             ProctrackType=proctrack/linuxproc\nTaskPlugin=task/none\nSelectType=select/cons_tres\n\
+             SelectTypeParameters=CR_Core\nReturnToService=2\nMpiDefault=none\nJobAcctGatherType=jobacct_gather/none\n\
+             AccountingStorageType=accounting_storage/none\nNodeName={host} CPUs=2 State=UNKNOWN\n\
+             PartitionName=debug Nodes={host} Default=YES MaxTime=INFINITE State=UP\n"
+        );
+        std::fs::write(&cluster.conf, conf).unwrap();
+        run(std::process::Command::new("slurmctld").arg("-c").env("SLURM_CONF", &cluster.conf))
+            .map_err(|e| format!("slurmctld: {e}"))?;
+        run(std::process::Command::new("slurmd").env("SLURM_CONF", &cluster.conf))
+            .map_err(|e| format!("slurmd: {e}"))?;
+        for _ in 0..200 {
+            let o = cluster.command("sinfo").args(["-h", "-o", "%t"]).output().unwrap();
+            if String::from_utf8_lossy(&o.stdout).trim() == "idle" {
+                return Ok(cluster);
+            }
+            std::thread::sleep(std::time::Duration::from_millis(100));
+        }
+        panic!("the node never came up idle (logs in {})", dir.join("log").display());
+    }
+
+    /// A Slurm client command for this cluster.
+    fn command(&self, tool: &str) -> std::process::Command {
+        let mut c = std::process::Command::new(tool);
+        c.env("SLURM_CONF", &self.conf);
+        c
+    }
+}
+
+impl Drop for Cluster {
+    fn drop(&mut self) {
+        for pid in ["slurmd.pid", "slurmctld.pid", "munge/munged.pid"] {
+            if let Ok(p) = std::fs::read_to_string(self.dir.join(pid)) {
+                let _ = std::process::Command::new("kill").arg(p.trim()).status();
+            }
+        }
+    }
+}
+
+/// `vsph plan --slurm` on a real scheduler: the array of three shards and the merge after
+/// them, submitted to a single-node cluster, give the unsharded replay's file.
+#[test]
+fn a_slurm_array_of_shards_and_its_merge_give_the_unsharded_replay() {
+    let dir = recorded("shards-slurm");
+    let cluster = match Cluster::start(&dir) {
+        Ok(c) => c,
+        Err(why) => {
+            eprintln!("skipped: no Slurm here: {why}");
+            return;
+        }
+    };
+    let o = vsph(&dir, &["replay", "run.mcap", "--from", "mesh", "--out", "whole.mcap"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let plan = ["plan", "--shards", "3", "--cpus-per-task", "1", "--slurm", "plan", "--"];
+    let o = vsph(&dir, &[&plan[..], &["replay", "run.mcap", "--from", "mesh", "--out", "merged.mcap"]].concat());
+    assert!(o.status.success(), "{}", stderr(&o));
+    let submit = cluster.command("sh").arg(dir.join("plan/submit.sh")).output().unwrap();
+    assert!(submit.status.success(), "{}", String::from_utf8_lossy(&submit.stderr));
+    let start = std::time::Instant::now();
+    while !cluster.command("squeue").arg("-h").output().unwrap().stdout.is_empty() {
+        assert!(start.elapsed().as_secs() < 300, "the jobs did not finish within 5 minutes");
+        std::thread::sleep(std::time::Duration::from_millis(200));
+    }
+    let logs: Vec<String> = (0..3)
+        .map(|i| std::fs::read_to_string(dir.join(format!("plan/logs/task-{i}.log"))).unwrap_or_default())
+        .collect();
+    assert!(dir.join("merged.mcap").exists(), "no merged file; the tasks said: {logs:?}");
+    assert!(
+        bytes(&dir, "merged.mcap") == bytes(&dir, "whole.mcap"),
+        "the merged shards differ from the unsharded replay"
+    );
+    for (i, log) in logs.iter().enumerate() {
+        assert!(log.contains("a shard"), "task {i}: {log}");
+    }
 }

@@ -165,7 +165,7 @@ pub fn sweep(
             let recorded = Scene::from_toml_str(&LogReader::open(&out)?.run_info()?.scene_toml)?;
             let finer = recorded.overlaid(&format!("[mesh]\ncell_size = {}", recorded.mesh.cell_size / 2.0))?;
             let output = Output { path: fine.clone(), ..Output::default() };
-            pipeline::replay(&out, ReplayMode::Only(StageId::Mesh), Some(&finer), &output, None)?;
+            pipeline::replay(&out, ReplayMode::Only(StageId::Mesh), Some(&finer), &output)?;
             let tops = mesh_tops_of(&LogReader::open(&fine)?);
             measured.row.errors.mesh_px = tops_rms(&measured.tops, &tops, &timed);
             let _ = std::fs::remove_file(&fine);
