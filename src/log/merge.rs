@@ -18,7 +18,7 @@ use std::path::{Path, PathBuf};
 
 use super::error::LogError;
 use super::reader::{LogReader, RawMessage, RunInfo};
-use super::recorder::{Recorder, frame_time_ns};
+use super::recorder::{self, Recorder};
 
 /// Status keys of a shard: the input frames it holds ("a..b"), whether it ends the run ("yes"
 /// or "no"), and the run's `/run/info` as JSON.
@@ -171,11 +171,11 @@ fn parse_frames(text: &str) -> Option<Range<u32>> {
 
 /// The round whose video time is `publish_time`.
 fn round_of(path: &Path, publish_time: u64, fps: f64) -> Result<u32> {
-    let round = (publish_time as f64 * fps / 1e9).round() as u32;
-    if frame_time_ns(round, fps) != publish_time {
-        return Err(MergeError::OffClock { path: path.to_path_buf(), publish_time, fps });
-    }
-    Ok(round)
+    recorder::round_of(publish_time, fps).ok_or_else(|| MergeError::OffClock {
+        path: path.to_path_buf(),
+        publish_time,
+        fps,
+    })
 }
 
 fn same(a: &[RawMessage], b: &[RawMessage]) -> bool {

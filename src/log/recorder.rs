@@ -48,6 +48,13 @@ pub fn frame_time_ns(frame: u32, fps: f64) -> u64 {
     (f64::from(frame) * 1e9 / fps).round() as u64
 }
 
+/// The round whose video time is `publish_time` at `fps` (the inverse of [`frame_time_ns`]),
+/// `None` for a time off that clock.
+pub fn round_of(publish_time: u64, fps: f64) -> Option<u32> {
+    let round = (publish_time as f64 * fps / 1e9).round() as u32;
+    (frame_time_ns(round, fps) == publish_time).then_some(round)
+}
+
 pub struct Recorder {
     writer: Option<mcap::Writer<BufWriter<File>>>,
     /// Where the finished recording goes.

@@ -183,7 +183,10 @@ pub fn replay(log: &std::path::Path, mode: ReplayMode, scene: Option<&Scene>, ou
             Err(e) => return Err(runner.fail(e.into())),
         };
         // The round the group was published in: a shard passes over those it does not run.
-        let round = round_of(group[0].publish_time, info.fps);
+        let Some(round) = crate::log::recorder::round_of(group[0].publish_time, info.fps) else {
+            let e = anyhow::anyhow!("{}: a round published off the clock of {} fps", log.display(), info.fps);
+            return Err(runner.fail(e));
+        };
         while runner.frame < round {
             runner.skip();
         }
@@ -218,11 +221,6 @@ pub fn replay(log: &std::path::Path, mode: ReplayMode, scene: Option<&Scene>, ou
         .max()
         .unwrap_or(0);
     Ok(RunSummary { path: out.path.clone(), frames: written, stages: rerun.iter().map(|s| s.to_string()).collect() })
-}
-
-/// The round whose video time is `publish_time` (the recorder's clock, [`frame_time_ns`]).
-fn round_of(publish_time: u64, fps: f64) -> u32 {
-    (publish_time as f64 * fps / 1e9).round() as u32
 }
 
 /// Refuses a replay whose re-run stages would read a channel the recording left out (wholly or

@@ -278,3 +278,31 @@ fn a_slurm_array_of_shards_and_its_merge_give_the_unsharded_replay() {
         assert!(log.contains("a shard"), "task {i}: {log}");
     }
 }
+
+/// A show planned by shot: one `record` a shot folder, its clip and scene found in it, and the
+/// printed commands run as they are.
+#[test]
+fn a_show_plans_one_recording_per_shot() {
+    let dir = scratch("shards-show");
+    for shot in ["sh010", "sh020"] {
+        let o = vsph(&dir, &["synth", "--out", &format!("show/{shot}/clip"), "--size", "24x20", "--frames", "2"]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        std::fs::rename(dir.join(format!("show/{shot}/clip/scene.toml")), dir.join(format!("show/{shot}/scene.toml")))
+            .unwrap();
+    }
+    std::fs::create_dir_all(dir.join("show/notes")).unwrap();
+    let o = vsph(&dir, &["plan", "--show", "show", "--", "--until", "sfs"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let lines: Vec<String> = super::common::stdout(&o).lines().map(str::to_string).collect();
+    assert_eq!(lines.len(), 2, "{lines:?}");
+    for (line, shot) in lines.iter().zip(["sh010", "sh020"]) {
+        let args = shlex::split(line).unwrap();
+        assert_eq!(args[0], "vsph");
+        let args: Vec<&str> = args[1..].iter().map(String::as_str).collect();
+        let o = vsph(&dir, &args);
+        assert!(o.status.success(), "{line}: {}", stderr(&o));
+        assert!(dir.join(format!("show/{shot}/run.mcap")).exists(), "{line}");
+    }
+    let empty = vsph(&dir, &["plan", "--show", "show/notes"]);
+    assert!(stderr(&empty).contains("holds no shot"), "{}", stderr(&empty));
+}

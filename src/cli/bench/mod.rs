@@ -9,6 +9,7 @@ use clap::{Args, Subcommand};
 
 mod npy;
 mod pipeline;
+mod shards;
 mod sweep;
 mod timing;
 
@@ -86,6 +87,19 @@ enum Target {
         #[arg(long, short, default_value = "vsph-sweep")]
         out: PathBuf,
     },
+    /// The reconstruction unsharded and in shards run at once (`record --frames`), and their
+    /// merge: wall times, checked byte for byte (docs/scaling.md).
+    Shards {
+        /// Frame size WxH of the synthetic clip.
+        #[arg(long, value_parser = parse_size, default_value = "352x288")]
+        size: (u32, u32),
+        /// Frames of the clip.
+        #[arg(long, default_value_t = 200)]
+        frames: u32,
+        /// The counts of shards timed (the first is the reference; 1 = unsharded).
+        #[arg(long, value_delimiter = ',', default_value = "1,2,4")]
+        shards: Vec<u32>,
+    },
     /// Outlier removal on the peers' data (a directory with sor_cloud.npy and sor_spikes.npy
     /// from the peers' point-cloud generator `gen_data.py`, which is not in this repository).
     Sor {
@@ -135,6 +149,16 @@ pub fn run(a: BenchArgs) -> Result<ExitCode> {
         Some(Target::Sweep { size, frames, warmup, scene, input, shading, knobs, out }) => {
             let clip = (input.as_deref(), shading == SweepShading::Water);
             sweep(&load_scene(scene.as_deref())?, clip, size, (frames.max(1), warmup.max(2)), &knobs, &out)?
+        }
+        Some(Target::Shards { size, frames, shards }) => {
+            anyhow::ensure!(
+                shards.first() == Some(&1),
+                "--shards starts with 1, the unsharded run the others are checked against"
+            );
+            let work = tempfile_dir()?;
+            let report = shards::shards(size, frames.max(1), &shards, &work);
+            let _ = std::fs::remove_dir_all(&work);
+            out!("{}", report?);
         }
         Some(Target::Sor { dir, runs }) => out!("{}", timing::outlier_removal(&dir, runs.max(3))?),
         Some(Target::Icp { dir }) => out!("{}", timing::icp(&dir)?),
