@@ -47,7 +47,7 @@ fn open_source(input: &Input, scene: &Scene) -> Result<(Selected, String)> {
 pub fn count_frames(input: &Input, scene: &Scene) -> Result<u32> {
     let (mut source, _) = open_source(input, scene)?;
     let mut n = 0;
-    while source.next_frame()?.is_some() {
+    while source.skip_frame()? {
         n += 1;
     }
     Ok(n)
@@ -104,6 +104,17 @@ impl ReadAhead {
         match self.error.take() {
             Some(e) => Err(e),
             None => source.next_frame(),
+        }
+    }
+
+    /// Passes over the next frame (a shard's before its own): whether there was one.
+    fn skip(&mut self, source: &mut Selected) -> Result<bool, crate::video::VideoError> {
+        if self.frames.pop_front().is_some() {
+            return Ok(true);
+        }
+        match self.error.take() {
+            Some(e) => Err(e),
+            None => source.skip_frame(),
         }
     }
 }
@@ -182,13 +193,13 @@ pub fn record(input: &Input, scene: &Scene, until: Option<StageId>, out: &Output
             // Beyond the shard, one frame more says whether the input ended with it; before
             // its warm-up, frames are read and passed over.
             if r >= p.kept.end || !p.runs(r) {
-                match ahead.next(&mut source) {
-                    Ok(Some(_)) if r < p.kept.end => {
+                match ahead.skip(&mut source) {
+                    Ok(true) if r < p.kept.end => {
                         runner.skip();
                         continue;
                     }
-                    Ok(Some(_)) => break,
-                    Ok(None) => {
+                    Ok(true) => break,
+                    Ok(false) => {
                         input_ended = true;
                         break;
                     }

@@ -48,6 +48,12 @@ impl FrameSource for DirSource {
         None
     }
 
+    fn skip_frame(&mut self) -> Result<bool> {
+        let there = self.next < self.files.len();
+        self.next += usize::from(there);
+        Ok(there)
+    }
+
     fn next_frame(&mut self) -> Result<Option<SourceFrame>> {
         let Some(path) = self.files.get(self.next) else {
             return Ok(None);

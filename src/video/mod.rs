@@ -39,6 +39,11 @@ pub trait FrameSource {
     fn fps(&self) -> Option<f64>;
     /// The next frame, or `None` at the end.
     fn next_frame(&mut self) -> Result<Option<SourceFrame>>;
+    /// Passes over the next frame; whether there was one. A source that can tell without
+    /// decoding it (an image directory) does so: a shard passes over the frames before its own.
+    fn skip_frame(&mut self) -> Result<bool> {
+        Ok(self.next_frame()?.is_some())
+    }
 }
 
 /// Opens `input` by its kind: a directory, `.y4m`, `.gif`, `.mcap` (image `topic`, by default
@@ -87,38 +92,111 @@ impl Selected {
         self.inner.fps().map(|f| f / f64::from(self.stride))
     }
 
+    /// Passes over the next selected frame without decoding it where the source can (its size
+    /// is then not checked); whether there was one.
+    pub fn skip_frame(&mut self) -> Result<bool> {
+        if self.count != 0 && self.yielded >= self.count {
+            return Ok(false);
+        }
+        let want = self.first + self.yielded * self.stride;
+        while self.next_index <= want {
+            if !self.inner.skip_frame()? {
+                return Ok(false);
+            }
+            self.next_index += 1;
+        }
+        self.yielded += 1;
+        Ok(true)
+    }
+
     pub fn next_frame(&mut self) -> Result<Option<SourceFrame>> {
         if self.count != 0 && self.yielded >= self.count {
             return Ok(None);
         }
         let want = self.first + self.yielded * self.stride;
-        loop {
-            let index = self.next_index;
-            let Some(frame) = self.inner.next_frame()? else {
+        // The frames the selection leaves out, passed over.
+        while self.next_index < want {
+            if !self.inner.skip_frame()? {
                 return Ok(None);
-            };
+            }
             self.next_index += 1;
-            if index < want {
-                continue;
-            }
-            let size = (frame.image.width, frame.image.height);
-            match self.size {
-                None if size.0 == 0 || size.1 == 0 => {
-                    return Err(VideoError::frame(self.describe(), index, format!("is empty ({}x{})", size.0, size.1)));
-                }
-                None => self.size = Some(size),
-                Some(first) if first != size => {
-                    return Err(VideoError::SizeChanged { input: self.describe(), frame: index, size, first });
-                }
-                Some(_) => {}
-            }
-            self.yielded += 1;
-            return Ok(Some(frame));
         }
+        let index = self.next_index;
+        let Some(frame) = self.inner.next_frame()? else {
+            return Ok(None);
+        };
+        self.next_index += 1;
+        let size = (frame.image.width, frame.image.height);
+        match self.size {
+            None if size.0 == 0 || size.1 == 0 => {
+                return Err(VideoError::frame(self.describe(), index, format!("is empty ({}x{})", size.0, size.1)));
+            }
+            None => self.size = Some(size),
+            Some(first) if first != size => {
+                return Err(VideoError::SizeChanged { input: self.describe(), frame: index, size, first });
+            }
+            Some(_) => {}
+        }
+        self.yielded += 1;
+        Ok(Some(frame))
     }
 }
 
 fn rgb_of(img: image::DynamicImage) -> RgbImage {
     let rgb = img.to_rgb8();
     RgbImage { width: rgb.width(), height: rgb.height(), data: rgb.into_raw() }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Frames 0..n of 1×1 px whose red value is their index, counting what it decodes.
+    struct Counting {
+        n: u8,
+        next: u8,
+        decoded: std::rc::Rc<std::cell::RefCell<Vec<u8>>>,
+    }
+
+    impl FrameSource for Counting {
+        fn describe(&self) -> String {
+            "counting".into()
+        }
+        fn fps(&self) -> Option<f64> {
+            None
+        }
+        fn next_frame(&mut self) -> Result<Option<SourceFrame>> {
+            if self.next == self.n {
+                return Ok(None);
+            }
+            self.decoded.borrow_mut().push(self.next);
+            self.next += 1;
+            let image = RgbImage { width: 1, height: 1, data: vec![self.next - 1, 0, 0] };
+            Ok(Some(SourceFrame { image, truth: Vec::new() }))
+        }
+        fn skip_frame(&mut self) -> Result<bool> {
+            let there = self.next < self.n;
+            self.next += u8::from(there);
+            Ok(there)
+        }
+    }
+
+    #[test]
+    fn a_selection_decodes_only_the_frames_it_yields() {
+        let decoded = std::rc::Rc::new(std::cell::RefCell::new(Vec::new()));
+        let source = Counting { n: 12, next: 0, decoded: decoded.clone() };
+        // Frames 2, 5, 8, 11; the second passed over, as a shard passes over the frames before its own.
+        let mut s = Selected::new(Box::new(source), 2, 4, 3);
+        let red = |f: Option<SourceFrame>| f.map(|f| f.image.data[0]);
+        assert_eq!(red(s.next_frame().unwrap()), Some(2));
+        assert!(s.skip_frame().unwrap());
+        assert_eq!(red(s.next_frame().unwrap()), Some(8));
+        assert_eq!(red(s.next_frame().unwrap()), Some(11));
+        assert_eq!(red(s.next_frame().unwrap()), None);
+        assert!(!s.skip_frame().unwrap());
+        assert_eq!(*decoded.borrow(), [2, 8, 11]);
+        // Past the input's end a skip says so.
+        let mut short = Selected::new(Box::new(Counting { n: 3, next: 0, decoded }), 0, 0, 2);
+        assert!(short.skip_frame().unwrap() && short.skip_frame().unwrap() && !short.skip_frame().unwrap());
+    }
 }
