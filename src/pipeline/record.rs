@@ -193,6 +193,9 @@ pub fn record(input: &Input, scene: &Scene, until: Option<StageId>, out: &Output
             // Beyond the shard, one frame more says whether the input ended with it; before
             // its warm-up, frames are read and passed over.
             if r >= p.kept.end || !p.runs(r) {
+                if interrupt::requested() {
+                    return Err(runner.fail(anyhow!("interrupted (Ctrl-C or a stop signal)")));
+                }
                 match ahead.skip(&mut source) {
                     Ok(true) if r < p.kept.end => {
                         runner.skip();
