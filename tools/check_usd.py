@@ -106,6 +106,14 @@ def main():
         vertices += len(pts)
     if a.textured:
         check_texture(stage, fluid, times)
+    spray = UsdGeom.Points.Get(stage, "/World/Spray")
+    if not spray:
+        fail("no /World/Spray points")
+    if spray.GetPointsAttr().GetTimeSamples() != times:
+        fail("the spray is sampled at %s, not on the fluid's frames" % spray.GetPointsAttr().GetTimeSamples())
+    if spray.GetWidthsInterpolation() != UsdGeom.Tokens.constant or len(spray.GetWidthsAttr().Get()) != 1:
+        fail("the spray's widths are not one constant width")
+    drops = sum(len(spray.GetPointsAttr().Get(t)) for t in times)
     for name in a.solids:
         xf = UsdGeom.Xform.Get(stage, "/World/Solids/" + name)
         mesh = UsdGeom.Mesh.Get(stage, "/World/Solids/%s/%s" % (name, name))
@@ -125,8 +133,8 @@ def main():
             translate = xf.GetOrderedXformOps()[0].Get(t)
             if (centre - translate).GetLength() > 0.5 * (Gf.Vec3d(*mesh.GetExtentAttr().Get()[1]) - Gf.Vec3d(*mesh.GetExtentAttr().Get()[0])).GetLength():
                 fail("%s at %s: the mesh's centre %s is far from the translate %s" % (name, t, centre, translate))
-    print("check_usd: %s opens in pxr %s: %d frames (%d fluid vertices in all), solids %s" % (
-        a.stage, ".".join(map(str, Usd.GetVersion())), len(times), vertices, a.solids))
+    print("check_usd: %s opens in pxr %s: %d frames (%d fluid vertices, %d spray points in all), solids %s" % (
+        a.stage, ".".join(map(str, Usd.GetVersion())), len(times), vertices, drops, a.solids))
 
 
 if __name__ == "__main__":

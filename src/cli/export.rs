@@ -63,10 +63,11 @@ pub fn run(a: ExportArgs) -> Result<ExitCode> {
     if let Some(file) = &a.usd {
         let stage = vsph::surface::usd::export_usda(&a.file, file, video.as_deref())?;
         outln!(
-            "wrote {} ({} frames of the fluid surface, {} solids{})",
+            "wrote {} ({} frames of the fluid surface, {} solids{}{})",
             stage.path.display(),
             stage.frames,
             stage.solids.len(),
+            stage.spray.map_or(String::new(), |n| format!(", spray points (at most {n} a frame)")),
             match (&video, stage.textured) {
                 (Some(dir), true) => format!("; the water textured with the video's frames in {}", dir.display()),
                 _ => "; the recording holds no video frames to texture the water with".into(),

@@ -13,6 +13,8 @@
 //!   time-sampled texture), bound to the fluid, whose per-vertex `st` places each vertex on
 //!   the frame's pixel under it: the water keeps the look of the clip (the paper's colour
 //!   remapping, §4.2, as a texture the artist's renderer reads);
+//! - `/World/Spray`, `Points` time-sampled over the frames of `/sph/state`: the particles thrown
+//!   clear of the water ([`super::spray`]), each as wide as a particle (a constant `widths`);
 //! - `/World/Camera`, the render stage's camera ([`crate::render::camera::Camera::for_video`]:
 //!   `[render]`'s eye, target and vertical field of view for the recording's frame size) as a
 //!   USD camera looking down its −z, its aperture the rendered image's aspect;
@@ -25,7 +27,7 @@
 //! exports in 4.5 s to a 220 MB stage with a 50 MB peak resident set; a 48×40 clip with a box,
 //! 50 frames and 500 frames: 17.7 and 18.6 MB peak (1.4 and 13 s, stages of 50 and 490 MB), so
 //! memory stays flat in the run's length. Not written yet: the video as a backplate behind the
-//! camera (it needs the plate's own camera), the spray as points, the binary form.
+//! camera (it needs the plate's own camera), the binary form.
 //!
 //! The text is written by hand from USDA's documented grammar, which this needs little of; the
 //! pure-Rust `openusd` crate (0.8) writes the binary USDC too, but its writer takes the whole
@@ -41,7 +43,7 @@ use crate::artifact::{Artifact, RigidTransform, TriMesh};
 use crate::log::codec::ChannelKind;
 use crate::log::error::LogError;
 use crate::log::reader::LogReader;
-use crate::log::topics::{MESH_FLUID, MESH_SOLID_PREFIX, SPH_SOLID_PREFIX, VIDEO_FRAME, solid_name};
+use crate::log::topics::{MESH_FLUID, MESH_SOLID_PREFIX, SPH_SOLID_PREFIX, SPH_STATE, VIDEO_FRAME, solid_name};
 use crate::scene::Scene;
 
 type Result<T, E = LogError> = std::result::Result<T, E>;
@@ -55,6 +57,8 @@ pub struct UsdSummary {
     pub solids: Vec<String>,
     /// The water carries the video's frames as its texture.
     pub textured: bool,
+    /// The most spray points of a frame (`None`: the recording holds no simulated state).
+    pub spray: Option<usize>,
 }
 
 /// A name USD takes for a prim: letters, digits and `_`, not starting with a digit.
@@ -117,6 +121,11 @@ pub fn export_usda(log: &Path, out: &Path, video: Option<&Path>) -> Result<UsdSu
         _ => None,
     };
     write_fluid(&reader, texture, &mut w, out).map_err(|e| e.at(&partial))?;
+    let spray = if reader.has_topic(SPH_STATE) {
+        Some(write_spray(&reader, 2.0 * scene.volume.radius as f32, &mut w, out).map_err(|e| e.at(&partial))?)
+    } else {
+        None
+    };
     if !solids.is_empty() {
         w.write_all(b"    def Scope \"Solids\"\n    {\n").map_err(io)?;
         let mut written = Vec::new();
@@ -132,7 +141,7 @@ pub fn export_usda(log: &Path, out: &Path, video: Option<&Path>) -> Result<UsdSu
     w.flush().map_err(io)?;
     drop(w);
     std::fs::rename(&partial, out).map_err(|source| LogError::Export { path: out.to_path_buf(), source })?;
-    Ok(UsdSummary { path: out.to_path_buf(), frames: frames.len(), solids, textured: texture.is_some() })
+    Ok(UsdSummary { path: out.to_path_buf(), frames: frames.len(), solids, textured: texture.is_some(), spray })
 }
 
 /// `/World/Looks/Video`: a preview surface whose colour is the input video's frame, time-sampled
@@ -308,6 +317,28 @@ fn write_fluid(
     }
     w.write_all(b"    }\n")?;
     Ok(())
+}
+
+/// `/World/Spray`: the spray of each frame's `/sph/state` ([`super::spray::spray_of`]) as
+/// `Points`, time-sampled, each as wide as a particle (`spacing`); the most points of a frame.
+fn write_spray(reader: &LogReader, spacing: f32, w: &mut impl Write, out: &Path) -> Result<usize, WriteError> {
+    w.write_all(b"    def Points \"Spray\"\n    {\n        point3f[] points.timeSamples = {\n")?;
+    let mut most = 0;
+    for (frame, artifact) in reader.stream_decoded(SPH_STATE, &ChannelKind::Particles)? {
+        if crate::stop::requested() {
+            return Err(LogError::Interrupted { path: out.to_path_buf(), written: 0 }.into());
+        }
+        let Artifact::Particles(p) = artifact? else { unreachable!("the particle codec yields particles") };
+        let spray = super::spray::spray_of(&p, spacing);
+        most = most.max(spray.len());
+        let points: Vec<String> = spray.iter().map(|v| format!("({}, {}, {})", v[0], v[1], v[2])).collect();
+        writeln!(w, "            {frame}: [{}],", points.join(", "))?;
+    }
+    writeln!(
+        w,
+        "        }}\n        float[] widths = [{spacing}] (\n            interpolation = \"constant\"\n        )\n    }}"
+    )?;
+    Ok(most)
 }
 
 /// A solid's prim: its poses as time-sampled transform operations over its mesh in its own
