@@ -83,7 +83,7 @@ pub fn merge(shards: &[PathBuf], out: &Path) -> Result<Merged> {
         else {
             return Err(not_a_shard());
         };
-        let frames = parse_frames(frames).ok_or_else(not_a_shard)?;
+        let frames = parse_range(frames).map_err(|_| not_a_shard())?;
         match &run {
             Some((first, i)) if i != info => return Err(MergeError::DifferentRuns(first.clone(), path.clone())),
             Some(_) => {}
@@ -118,6 +118,25 @@ pub fn merge(shards: &[PathBuf], out: &Path) -> Result<Merged> {
     }
     let info: RunInfo = serde_json::from_str(&info).map_err(|_| MergeError::NotAShard(first))?;
     let mut rec = Recorder::create(out, info.fps, None)?;
+    // A merge refused half way leaves nothing behind (no partial file to block the next).
+    let messages = match write_rounds(&opened, &mut rec, info.fps) {
+        Ok(n) => n,
+        Err(e) => {
+            drop(rec);
+            let _ = std::fs::remove_file(recorder::partial_path(out));
+            return Err(e);
+        }
+    };
+    for topic in &left_out {
+        rec.leave_out(topic);
+    }
+    let rounds = rec.rounds();
+    let path = rec.finish()?;
+    Ok(Merged { path, rounds, messages })
+}
+
+/// Writes the shards' rounds in order into `rec`, each once; the messages written.
+fn write_rounds(opened: &[Shard], rec: &mut Recorder, fps: f64) -> Result<usize> {
     let mut messages = 0;
     // Rounds of the shard before that the next one holds too, for the comparison.
     let mut shared: BTreeMap<u32, (PathBuf, Vec<RawMessage>)> = BTreeMap::new();
@@ -126,9 +145,9 @@ pub fn merge(shards: &[PathBuf], out: &Path) -> Result<Merged> {
         let mut schemas = BTreeMap::new();
         for group in shard.reader.stream_rounds()? {
             let group = group?;
-            let round = round_of(&shard.path, group[0].publish_time, info.fps)?;
+            let round = round_of(&shard.path, group[0].publish_time, fps)?;
             if !shard.rounds.contains(&round) {
-                continue; // a file a shard holds no round of (its warm-up's channels only)
+                continue; // beyond what its status says it holds (vsph writes no such round)
             }
             if let Some((other, theirs)) = shared.remove(&round) {
                 if !same(theirs.as_slice(), group.as_slice()) {
@@ -155,18 +174,18 @@ pub fn merge(shards: &[PathBuf], out: &Path) -> Result<Merged> {
         }
         shared.retain(|&r, _| r >= next_start);
     }
-    for topic in &left_out {
-        rec.leave_out(topic);
-    }
-    let rounds = rec.rounds();
-    let path = rec.finish()?;
-    Ok(Merged { path, rounds, messages })
+    Ok(messages)
 }
 
-fn parse_frames(text: &str) -> Option<Range<u32>> {
-    let (a, b) = text.split_once("..")?;
-    let (a, b) = (a.parse().ok()?, b.parse().ok()?);
-    (a < b).then_some(a..b)
+/// Input frames a..b, parsed from "a..b".
+pub fn parse_range(text: &str) -> Result<Range<u32>, String> {
+    let (a, b) = text.split_once("..").ok_or_else(|| format!("`{text}` is not a range a..b"))?;
+    let number = |s: &str| s.trim().parse::<u32>().map_err(|_| format!("`{s}` in `{text}` is not a frame number"));
+    let (a, b) = (number(a)?, number(b)?);
+    if a >= b {
+        return Err(format!("`{text}` holds no frame (a..b takes frames a to b − 1)"));
+    }
+    Ok(a..b)
 }
 
 /// The round whose video time is `publish_time`.
@@ -185,4 +204,18 @@ fn same(a: &[RawMessage], b: &[RawMessage]) -> bool {
                 && (x.frame, x.log_time, x.publish_time) == (y.frame, y.log_time, y.publish_time)
                 && x.data == y.data
         })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ranges_parse_and_refuse_what_holds_no_frame() {
+        assert_eq!(parse_range("3..7"), Ok(3..7));
+        assert_eq!(parse_range(" 0 .. 1"), Ok(0..1));
+        for bad in ["7..3", "4..4", "3", "a..4", "-1..2"] {
+            assert!(parse_range(bad).is_err(), "{bad}");
+        }
+    }
 }

@@ -16,6 +16,7 @@ use std::ops::Range;
 use anyhow::{Result, bail};
 
 use crate::log::merge;
+pub use crate::log::merge::parse_range;
 use crate::log::reader::RunInfo;
 use crate::log::recorder::Recorder;
 use crate::log::topics::StageId;
@@ -31,17 +32,6 @@ pub fn mark(rec: &mut Recorder, frames: &Range<u32>, ends: bool, info: &RunInfo)
     rec.mark(merge::SHARD_ENDS_RUN, if ends { "yes" } else { "no" });
     rec.mark(merge::SHARD_RUN, &serde_json::to_string(info)?);
     Ok(())
-}
-
-/// Input frames a..b, parsed from "a..b".
-pub fn parse_range(text: &str) -> Result<Range<u32>, String> {
-    let (a, b) = text.split_once("..").ok_or_else(|| format!("`{text}` is not a range a..b"))?;
-    let number = |s: &str| s.trim().parse::<u32>().map_err(|_| format!("`{s}` in `{text}` is not a frame number"));
-    let (a, b) = (number(a)?, number(b)?);
-    if a >= b {
-        return Err(format!("`{text}` holds no frame (a..b takes frames a to b − 1)"));
-    }
-    Ok(a..b)
 }
 
 /// Whether a stage's output for a frame depends only on the frames within [`WARM_UP`] of it
@@ -87,15 +77,6 @@ impl Plan {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn ranges_parse_and_refuse_what_holds_no_frame() {
-        assert_eq!(parse_range("3..7"), Ok(3..7));
-        assert_eq!(parse_range(" 0 .. 1"), Ok(0..1));
-        for bad in ["7..3", "4..4", "3", "a..4", "-1..2"] {
-            assert!(parse_range(bad).is_err(), "{bad}");
-        }
-    }
 
     #[test]
     fn a_shard_keeps_its_rounds_and_warms_up_on_those_before() {
