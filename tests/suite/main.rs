@@ -36,3 +36,4 @@ mod surface_mesh;
 mod trade;
 mod usd_export;
 mod video_sources;
+mod wave_theory;
