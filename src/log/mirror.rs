@@ -6,7 +6,8 @@
 //! transforms transforms, meshes meshes, `vsph.FrameStats` and `vsph.Timing` records scalars,
 //! and a once-per-recording channel (`/run/info`: the scene as text) static data. The recording
 //! is named after its input and carries a blueprint, so that the viewer opens on the shot
-//! rather than on every entity in one 3D view: the video frame above the rendered frame, a 3D
+//! rather than on every entity in one 3D view: the video frame (the plate, under a declared
+//! camera) above the rendered frame, a 3D
 //! view of the fluid mesh and the solids (of the SPH state when the run makes no meshes; the
 //! other point clouds are left out, and the images, which a 3D view cannot place without a
 //! camera), the height field, and each stage's statistics as plots. Built only
@@ -62,6 +63,9 @@ pub struct Layout {
     /// The run writes meshes: the 3D view shows the fluid's and the solids', else the SPH
     /// state's particles.
     pub meshes: bool,
+    /// The run films through a declared plate camera: the video view shows the plate (the
+    /// footage as filmed, which the rendered frame composites over), not the rectified frame.
+    pub plate: bool,
 }
 
 /// Where an `.rrd` for `path` is written until its recording is complete.
@@ -120,7 +124,7 @@ mod imp {
 
     /// The viewer's layout for a run ([`Layout`]; the module doc says what it holds).
     fn blueprint(layout: &Layout) -> rerun::blueprint::Blueprint {
-        use crate::log::topics::{RECON_HEIGHT, RENDER_FRAME, RUN_TIMING, SPH_STATE, VIDEO_FRAME};
+        use crate::log::topics::{RECON_HEIGHT, RENDER_FRAME, RUN_TIMING, SPH_STATE, VIDEO_FRAME, VIDEO_PLATE};
         use rerun::blueprint::{Blueprint, Horizontal, Spatial2DView, Spatial3DView, Tabs, TimeSeriesView, Vertical};
         let image = |name: &str, topic: &str| Spatial2DView::new(name).with_origin(topic).into();
         // The fluid mesh and the solids' meshes (posed in the world), or the state's particles.
@@ -131,7 +135,11 @@ mod imp {
                 .map(|(name, origin)| TimeSeriesView::new(name).with_origin(origin).into()),
         );
         Blueprint::new(Horizontal::new([
-            Vertical::new([image("video", VIDEO_FRAME), image("rendered", RENDER_FRAME)]).into(),
+            Vertical::new([
+                if layout.plate { image("plate", VIDEO_PLATE) } else { image("video", VIDEO_FRAME) },
+                image("rendered", RENDER_FRAME),
+            ])
+            .into(),
             scene.into(),
             // The cleaned heights, not the mask of the ones cleaning replaced (`removed`).
             Vertical::new([image("height field", &format!("{RECON_HEIGHT}/h")), plots.into()]).into(),
@@ -295,7 +303,7 @@ mod tests {
 
     #[test]
     fn without_the_rerun_feature_a_mirror_is_refused_by_name() {
-        let layout = Layout { name: "demo".into(), meshes: true };
+        let layout = Layout { name: "demo".into(), meshes: true, plate: false };
         let err = Mirror::open(&MirrorTarget::Save("x.rrd".into()), &layout).err().expect("refused");
         assert!(err.to_string().contains("without the `rerun` feature"), "{err}");
     }

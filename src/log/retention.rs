@@ -8,10 +8,10 @@
 //! frame in its status record, `partial`).
 
 use super::codec::ChannelKind;
-use super::topics::{self, RUN_INFO, VIDEO_FRAME};
+use super::topics::{self, RUN_INFO, VIDEO_FRAME, VIDEO_PLATE};
 
 /// Channels a recording cannot leave out: replay starts from them.
-const ALWAYS_KEPT: [&str; 2] = [RUN_INFO, VIDEO_FRAME];
+const ALWAYS_KEPT: [&str; 3] = [RUN_INFO, VIDEO_FRAME, VIDEO_PLATE];
 
 /// The channels and frames a recording keeps.
 #[derive(Clone, Debug, PartialEq, Eq)]

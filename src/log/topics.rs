@@ -6,6 +6,8 @@ use super::codec::ChannelKind;
 use super::codec::JsonSchema;
 
 pub const VIDEO_FRAME: &str = "/video/frame";
+/// The plate as filmed, beside its rectified frame (under `[video.camera]`).
+pub const VIDEO_PLATE: &str = "/video/plate";
 pub const TRUTH_HEIGHT: &str = "/truth/height";
 pub const TRUTH_VELOCITY: &str = "/truth/velocity";
 pub const RECON_HEIGHT_RAW: &str = "/recon/height_raw";
@@ -217,6 +219,7 @@ pub const PIPELINE: [StageChannels; 10] = [
         inputs: &[],
         outputs: &[
             per_frame(VIDEO_FRAME, ChannelKind::Image),
+            per_frame(VIDEO_PLATE, ChannelKind::Image),
             per_frame(TRUTH_HEIGHT, ChannelKind::Field),
             per_frame(TRUTH_VELOCITY, ChannelKind::Field),
         ],
@@ -284,7 +287,13 @@ pub const PIPELINE: [StageChannels; 10] = [
     },
     StageChannels {
         stage: StageId::Render,
-        inputs: &[Topic::Exact(RUN_INFO), Topic::Exact(VIDEO_FRAME), Topic::Exact(MESH_FLUID), MESH_SOLID],
+        inputs: &[
+            Topic::Exact(RUN_INFO),
+            Topic::Exact(VIDEO_FRAME),
+            Topic::Exact(VIDEO_PLATE),
+            Topic::Exact(MESH_FLUID),
+            MESH_SOLID,
+        ],
         outputs: &[per_frame(RENDER_FRAME, ChannelKind::Image)],
     },
 ];

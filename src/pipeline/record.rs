@@ -16,6 +16,7 @@ use crate::progress::Progress;
 use crate::recon::light::{self, LightEstimate};
 use crate::scene::{Light, Scene};
 use crate::stages as stage;
+use crate::video::plate::{Plate, Rectified};
 use crate::video::{self, FrameSource, Selected, SynthSource};
 
 /// The `world` frame at the viewers' root, unmoved ([`RUN_FRAME`]).
@@ -28,7 +29,9 @@ fn world_frame() -> crate::artifact::RigidTransform {
     }
 }
 
-fn open_source(input: &Input, scene: &Scene) -> Result<(Selected, String)> {
+/// The run's frames (rectified through `[video.camera]` when it declares one), their label and
+/// the plate camera.
+fn open_source(input: &Input, scene: &Scene) -> Result<(Selected, String, Option<Plate>)> {
     let (src, label): (Box<dyn FrameSource>, String) = match input {
         Input::Demo => (Box::new(SynthSource::new(demo_spec())), "demo".into()),
         Input::Synth(spec) => (Box::new(SynthSource::new(spec.clone())), spec.describe()),
@@ -39,13 +42,21 @@ fn open_source(input: &Input, scene: &Scene) -> Result<(Selected, String)> {
         }
     };
     let v = &scene.video;
-    Ok((Selected::new(src, v.first_frame, v.frame_count, v.stride), label))
+    let (src, plate): (Box<dyn FrameSource>, _) = match &v.camera {
+        Some(camera) => {
+            let rectified = Rectified::open(src, camera)?;
+            let plate = rectified.plate().copied();
+            (Box::new(rectified), plate)
+        }
+        None => (src, None),
+    };
+    Ok((Selected::new(src, v.first_frame, v.frame_count, v.stride), label, plate))
 }
 
 /// The frames a run of `scene` on `input` reads (its selection), counted by reading them: for
 /// a plan of shards (`vsph plan`), which splits them.
 pub fn count_frames(input: &Input, scene: &Scene) -> Result<u32> {
-    let (mut source, _) = open_source(input, scene)?;
+    let (mut source, ..) = open_source(input, scene)?;
     let mut n = 0;
     while source.skip_frame()? {
         n += 1;
@@ -124,10 +135,22 @@ pub fn record(input: &Input, scene: &Scene, until: Option<StageId>, out: &Output
     if let Input::Path { path, .. } = input {
         check_output(out, &[("--input", path)], &[])?;
     }
-    let (mut source, label) = open_source(input, scene)?;
-    // Stages and the recorded scene see the frame rate the frames actually have.
+    let (mut source, label, plate) = open_source(input, scene)?;
+    // Stages and the recorded scene see the frame rate the frames actually have, and the
+    // plate's size its camera draws at.
     let mut scene = scene.clone();
     scene.video.fps = source.fps().unwrap_or(scene.video.fps);
+    if let (Some(camera), Some(plate)) = (&mut scene.video.camera, plate) {
+        camera.plate_size = Some([plate.size.0, plate.size.1]);
+        log::info!(
+            "plate {}x{} seen {:.1}° below the horizon, rectified to {}x{}",
+            plate.size.0,
+            plate.size.1,
+            plate.pitch.to_degrees(),
+            plate.rectified.0,
+            plate.rectified.1
+        );
+    }
     scene.validate()?;
     // `sfs.light = "estimate"`: found from the first frames (read ahead from the run's own
     // source, which may be a stream), then recorded in the scene's place.
@@ -168,7 +191,8 @@ pub fn record(input: &Input, scene: &Scene, until: Option<StageId>, out: &Output
     let fps = scene.video.fps;
     let names = stages_until(until, &scene);
     let stages = build_stages(&names, &scene)?;
-    let layout = Layout { name: label.clone(), meshes: names.contains(&StageId::Mesh) };
+    let layout =
+        Layout { name: label.clone(), meshes: names.contains(&StageId::Mesh), plate: scene.video.camera.is_some() };
     let rec = open_recorder(out, fps, &layout)?;
     let listed = names.iter().map(|s| s.name()).collect::<Vec<_>>().join(", ");
     log::info!("recording {label} at {fps} fps through {listed} into {}", out.path.display());
@@ -226,7 +250,7 @@ pub fn record(input: &Input, scene: &Scene, until: Option<StageId>, out: &Output
                 }
             }
             r.time(StageId::Frames.name(), start);
-            for (topic, artifact) in &frame.truth {
+            for (topic, artifact) in &frame.beside {
                 r.publish(None, topic, k, artifact)?;
             }
             r.publish(None, VIDEO_FRAME, k, &Artifact::Image(frame.image))?;

@@ -113,6 +113,7 @@ pub fn replay(log: &std::path::Path, mode: ReplayMode, scene: Option<&Scene>, ou
     let layout = Layout {
         name: format!("{} (replayed from {first})", info.input),
         meshes: recorded.contains(&StageId::Mesh.name()),
+        plate: recorded_scene.video.camera.is_some(),
     };
     // The frame count from the (CRC-checked) statistics; the rounds are read one at a time.
     let frames = reader.channels().iter().find(|c| c.topic == VIDEO_FRAME).map_or(0, |c| c.message_count) as u32;

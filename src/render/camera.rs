@@ -3,9 +3,13 @@
 //! (x by width/352, y by height/288, z by their mean), as the paper's eye (176, −50, 50)
 //! looking at (176, 144, 0) is. And the video's own viewpoint ([`Camera::video_view`]):
 //! straight down, orthographic, pixel (row r, column c) of the image at world (c, H − 1 − r)
-//! as the volume lays its particles.
+//! as the volume lays its particles. A shot is drawn through [`Shot`]: that camera, or the
+//! plate's own (`crate::video::plate`).
 
 use nalgebra::Vector3;
+
+use crate::scene::Scene;
+use crate::video::plate::{Plate, PlateError};
 
 /// The video size the scene's camera is given for.
 pub const REFERENCE_SIZE: (f64, f64) = (352.0, 288.0);
@@ -97,6 +101,56 @@ impl Camera {
     /// Unit vector from `p` to the eye (against the view direction, orthographic).
     pub fn to_eye(&self, p: &Vector3<f64>) -> Vector3<f64> {
         if self.orthographic { -self.forward } else { (self.eye - p).normalize() }
+    }
+}
+
+/// The camera a shot is drawn and exported through: `[render]`'s view, scaled to the video, or
+/// the plate's own camera when `[video.camera]` declares one (at the plate's size, so that the
+/// render lies over the footage).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Shot {
+    View(View),
+    Plate(Plate),
+}
+
+impl Shot {
+    /// The shot camera of `scene`; a plate camera needs the plate's size, which `vsph record`
+    /// records in the scene.
+    pub fn of(scene: &Scene) -> Result<Self, PlateError> {
+        let r = &scene.render;
+        match &scene.video.camera {
+            None => Ok(Self::View(View { eye: r.eye, target: r.target, fov_deg: r.fov_deg })),
+            Some(camera) => {
+                let [w, h] = camera.plate_size.ok_or(PlateError::Unrecorded)?;
+                Ok(Self::Plate(Plate::new(camera, (w, h))?))
+            }
+        }
+    }
+
+    /// The image size at `scale` × the plate's, or the video's (frames of `video` size).
+    pub fn image_size(&self, scale: f64, video: (u32, u32)) -> (u32, u32) {
+        let base = match self {
+            Self::View(_) => video,
+            Self::Plate(p) => p.size,
+        };
+        let size = |v: u32| ((f64::from(v) * scale).round() as u32).max(1);
+        (size(base.0), size(base.1))
+    }
+
+    /// The camera for an image of `image` size, over video frames of `video` size.
+    pub fn camera(&self, video: (u32, u32), image: (u32, u32)) -> Camera {
+        match self {
+            Self::View(view) => Camera::for_video(view, video, image),
+            Self::Plate(plate) => plate.camera(image),
+        }
+    }
+
+    /// The vertical field of view \[deg\].
+    pub fn fov_deg(&self) -> f64 {
+        match self {
+            Self::View(view) => view.fov_deg,
+            Self::Plate(plate) => plate.fov_deg,
+        }
     }
 }
 

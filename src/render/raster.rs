@@ -19,7 +19,7 @@
 use nalgebra::Vector3;
 use rayon::prelude::*;
 
-use super::camera::{Camera, View};
+use super::camera::{Camera, Shot};
 use crate::artifact::{RgbImage, TriMesh};
 
 /// Samples per pixel along each axis.
@@ -77,9 +77,20 @@ impl Projection {
     /// The frame's colour at world (x, y), pixel (r, c) being at (c, H − 1 − r): bilinear,
     /// clamped at the border.
     fn at(&self, x: f32, y: f32) -> [f32; 3] {
+        self.at_pixel(x, (self.height - 1) as f32 - y)
+    }
+
+    /// The frame stretched over an image: its colour at (u, v) ∈ [0, 1]² of the image's width
+    /// and height.
+    fn stretched(&self, u: f32, v: f32) -> [f32; 3] {
+        self.at_pixel(u * self.width as f32 - 0.5, v * self.height as f32 - 0.5)
+    }
+
+    /// The frame's colour at pixel coordinates (column, row), bilinear, clamped at the border.
+    fn at_pixel(&self, col: f32, row: f32) -> [f32; 3] {
         let (w, h) = (self.width, self.height);
-        let col = x.clamp(0.0, (w - 1) as f32);
-        let row = ((h - 1) as f32 - y).clamp(0.0, (h - 1) as f32);
+        let col = col.clamp(0.0, (w - 1) as f32);
+        let row = row.clamp(0.0, (h - 1) as f32);
         let (c0, r0) = (col.floor() as usize, row.floor() as usize);
         let (c1, r1) = ((c0 + 1).min(w - 1), (r0 + 1).min(h - 1));
         let (fc, fr) = (col - c0 as f32, row - r0 as f32);
@@ -117,18 +128,22 @@ pub struct RenderError {
     pub y: usize,
 }
 
-/// Renders `objects` seen from `view` (scaled to a video of `video` size) into an image of
-/// `size`, fog at half strength twice as far as the camera's target; `projection` colours the
-/// projected materials.
+/// Renders `objects` seen through `shot` (over a video of `video` size) into an image of
+/// `size`; `projection` colours the projected materials, and `backdrop` (an image stretched over
+/// the frame: the plate as filmed) stands where nothing is drawn, else the sky and a fog at half
+/// strength twice as far as the camera's target.
 pub fn render_scene(
     objects: &[(&TriMesh, Material)],
     projection: Option<&Projection>,
-    view: &View,
+    backdrop: Option<&Projection>,
+    shot: &Shot,
     video: (u32, u32),
     size: (u32, u32),
 ) -> Result<RgbImage, RenderError> {
-    let camera = Camera::for_video(view, video, (size.0 * SUPERSAMPLING, size.1 * SUPERSAMPLING));
-    render(objects, projection, &camera, size.0, size.1, 2.0 * camera.focus_distance as f32)
+    let camera = shot.camera(video, (size.0 * SUPERSAMPLING, size.1 * SUPERSAMPLING));
+    // Over footage, no fog: the plate holds its own air.
+    let fog = if backdrop.is_some() { f32::INFINITY } else { 2.0 * camera.focus_distance as f32 };
+    render(objects, projection, backdrop, &camera, size.0, size.1, fog)
 }
 
 /// Renders `objects` from the video's own viewpoint (straight down, orthographic, the video's
@@ -139,16 +154,17 @@ pub fn render_video_view(
     video: (u32, u32),
 ) -> Result<RgbImage, RenderError> {
     let camera = Camera::video_view(video, SUPERSAMPLING);
-    render(objects, projection, &camera, video.0, video.1, f32::INFINITY)
+    render(objects, projection, None, &camera, video.0, video.1, f32::INFINITY)
 }
 
 /// Renders `objects` (mesh, material) seen by `camera` (made for the supersampled size,
-/// `width`·SUPERSAMPLING × `height`·SUPERSAMPLING) into a `width`×`height` image. Fog reaches
-/// half strength at `fog_distance` \[px\]. Projected materials without a `projection` take their
-/// mesh's colour.
+/// `width`·SUPERSAMPLING × `height`·SUPERSAMPLING) into a `width`×`height` image, over
+/// `backdrop` (stretched over the image) or the sky. Fog reaches half strength at
+/// `fog_distance` \[px\]. Projected materials without a `projection` take their mesh's colour.
 pub fn render(
     objects: &[(&TriMesh, Material)],
     projection: Option<&Projection>,
+    backdrop: Option<&Projection>,
     camera: &Camera,
     width: u32,
     height: u32,
@@ -180,7 +196,13 @@ pub fn render(
                 Some(hit) => {
                     shade(&triangles[hit.triangle as usize], hit, objects, projection, camera, light, fog_distance)
                 }
-                None => sky((y0 + k / w) as f32 / h as f32),
+                None => match backdrop {
+                    Some(plate) => {
+                        let (x, y) = ((k % w) as f32 + 0.5, (y0 + k / w) as f32 + 0.5);
+                        plate.stretched(x / w as f32, y / h as f32)
+                    }
+                    None => sky((y0 + k / w) as f32 / h as f32),
+                },
             };
         }
     });

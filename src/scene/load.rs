@@ -11,7 +11,7 @@ const REPLACED_WHOLE: &[&str] = &["sfs.light"];
 
 /// Lays `user` over `base`, refusing keys `base` does not have and values of another type.
 /// Keys a scene may give that the defaults leave out (unset: `None`).
-const OPTIONAL_KEYS: &[&str] = &["sfs.view_azimuth_deg"];
+const OPTIONAL_KEYS: &[&str] = &["sfs.view_azimuth_deg", "video.camera"];
 
 fn merge(base: &mut toml::Table, user: toml::Table, prefix: &str) -> Result<()> {
     for (key, value) in user {

@@ -108,6 +108,29 @@ pub struct Video {
     pub frame_count: u32,
     /// Use every stride-th frame.
     pub stride: u32,
+    /// The plate's camera (`[video.camera]`); absent, the clip looks straight down, a pixel a
+    /// column (`crate::video::plate`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub camera: Option<PlateCamera>,
+}
+
+/// How the clip was filmed (`[video.camera]`): a pinhole camera pitched `tilt_deg` below the
+/// horizon, or with the horizon at `horizon_row`, and a vertical field of view `fov_deg`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlateCamera {
+    /// The view's angle below the horizon \[deg\] (90: straight down).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tilt_deg: Option<f64>,
+    /// The horizon's row from the frame's top edge \[px\], in place of `tilt_deg`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub horizon_row: Option<f64>,
+    /// Vertical field of view \[deg\].
+    pub fov_deg: f64,
+    /// The plate's size (width, height) \[px\]: recorded from the clip's frames by `vsph record`
+    /// for the stages that draw through the plate's camera.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub plate_size: Option<[u32; 2]>,
 }
 
 /// Shape-from-shading method of `[sfs]`.

@@ -13,6 +13,17 @@ impl Scene {
         c.positive("video.fps", v.fps);
         c.positive("video.metres_per_pixel", v.metres_per_pixel);
         c.at_least("video.stride", v.stride.into(), 1.0);
+        if let Some(cam) = &v.camera {
+            c.range("video.camera.fov_deg", cam.fov_deg, 1.0, 170.0);
+            match (cam.tilt_deg, cam.horizon_row) {
+                (Some(tilt), None) => c.range("video.camera.tilt_deg", tilt, 1.0, 90.0),
+                (None, Some(row)) => c.finite("video.camera.horizon_row", row),
+                _ => c.inconsistent("video.camera", "give one of tilt_deg and horizon_row"),
+            }
+            if let Some(size) = cam.plate_size {
+                c.at_least("video.camera.plate_size", f64::from(size[0].min(size[1])), 1.0);
+            }
+        }
         let s = &self.sfs;
         if let Some((ps, qs)) = s.light.gradient() {
             c.finite("sfs.light (P_s)", ps);

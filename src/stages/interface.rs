@@ -56,6 +56,8 @@ pub enum StageError {
     Surface(#[from] crate::surface::fluid::SurfaceError),
     #[error(transparent)]
     Render(#[from] crate::render::raster::RenderError),
+    #[error(transparent)]
+    Plate(#[from] crate::video::plate::PlateError),
 }
 
 impl StageError {

@@ -51,7 +51,7 @@ pub fn build(stage: StageId, scene: &Scene) -> Result<Option<Box<dyn Stage>>, St
         StageId::Sph => Box::new(sph::SphStage::new(scene)),
         StageId::Correct => Box::new(correct::CorrectStage::new(scene)),
         StageId::Mesh => Box::new(mesh::MeshStage::new(scene)?),
-        StageId::Render => Box::new(render::RenderStage::new(scene)),
+        StageId::Render => Box::new(render::RenderStage::new(scene)?),
     }))
 }
 

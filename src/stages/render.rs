@@ -1,22 +1,24 @@
 //! The `render` pipeline stage: once a frame's fluid mesh and the mesh of every solid present
 //! then (a solid with `enter_time` is absent before its frame, as the sph stage has it) have arrived,
 //! the frame is rendered at `render.scale` × the video size from the scene's camera (scaled to
-//! the video, see `camera`), water shiny and solids matte, and logged as `/render/frame`. With
+//! the video), or × the plate's size through the plate's camera when `[video.camera]` declares
+//! one (see `camera::Shot`), water shiny and solids matte, and logged as `/render/frame`. With
 //! `render.water = "video"` (the default) the water wears that frame's `/video/frame`
-//! projected straight down ([`Projection`]).
+//! projected straight down ([`Projection`]); through a plate's camera the frame is drawn over
+//! the plate as filmed (`/video/plate`), which stands wherever no water or solid is drawn.
 
 use std::collections::BTreeMap;
 
 use super::interface::{Outbox, Result, Stage, StageError};
 use crate::artifact::{Artifact, TriMesh};
 use crate::log::reader::RunInfo;
-use crate::log::topics::{MESH_FLUID, RENDER_FRAME, RUN_INFO, VIDEO_FRAME};
-use crate::render::camera::View;
+use crate::log::topics::{MESH_FLUID, RENDER_FRAME, RUN_INFO, VIDEO_FRAME, VIDEO_PLATE};
+use crate::render::camera::Shot;
 use crate::render::raster::{MATTE, Projection, VIDEO_WATER, WATER, render_scene};
 use crate::scene::{RenderWater, Scene};
 
 pub struct RenderStage {
-    view: View,
+    shot: Shot,
     /// Output size over the video's (`render.scale`).
     scale: f64,
     /// When each solid enters \[s\], and the frame rate that turns frames into time.
@@ -33,28 +35,29 @@ pub struct RenderStage {
 #[derive(Default)]
 struct Pending {
     frame: Option<Projection>,
+    /// The plate as filmed, under a plate camera: the backdrop.
+    plate: Option<Projection>,
     fluid: Option<TriMesh>,
     solids: Vec<TriMesh>,
 }
 
 impl RenderStage {
-    pub fn new(scene: &Scene) -> Self {
+    pub fn new(scene: &Scene) -> Result<Self> {
         let r = &scene.render;
-        Self {
-            view: View { eye: r.eye, target: r.target, fov_deg: r.fov_deg },
+        Ok(Self {
+            shot: Shot::of(scene)?,
             scale: r.scale,
             enter_times: scene.solids.iter().map(|s| s.enter_time).collect(),
             fps: scene.video.fps,
             video: None,
             projected: r.water == RenderWater::Video,
             pending: BTreeMap::new(),
-        }
+        })
     }
 
-    /// Output image size for a video of `video` size at `scale` times it.
-    pub fn image_size(scale: f64, video: (u32, u32)) -> (u32, u32) {
-        let size = |v: u32| ((f64::from(v) * scale).round() as u32).max(1);
-        (size(video.0), size(video.1))
+    /// Output image size for a video of `video` size.
+    pub fn image_size(&self, video: (u32, u32)) -> (u32, u32) {
+        self.shot.image_size(self.scale, video)
     }
 
     /// The solids present at `frame`: those whose time has come by the frame's (the sph stage's
@@ -64,9 +67,14 @@ impl RenderStage {
         self.enter_times.iter().filter(|&&t| crate::sim::entry::present(t, time)).count()
     }
 
-    /// The scene's camera, `[render]` eye, target and field of view.
-    pub fn view(&self) -> &View {
-        &self.view
+    /// Whether the frames are drawn over the plate as filmed (through the plate's camera).
+    fn over_plate(&self) -> bool {
+        matches!(self.shot, Shot::Plate(_))
+    }
+
+    /// The camera the frames are drawn through.
+    pub fn shot(&self) -> &Shot {
+        &self.shot
     }
 
     fn draw(&self, frame: u32, p: &Pending) -> Result<crate::artifact::RgbImage> {
@@ -76,7 +84,7 @@ impl RenderStage {
         let fluid = p.fluid.as_ref().expect("drawn once the fluid mesh is in");
         let mut objects = vec![(fluid, if self.projected { VIDEO_WATER } else { WATER })];
         objects.extend(p.solids.iter().map(|s| (s, MATTE)));
-        Ok(render_scene(&objects, p.frame.as_ref(), &self.view, video, Self::image_size(self.scale, video))?)
+        Ok(render_scene(&objects, p.frame.as_ref(), p.plate.as_ref(), &self.shot, video, self.image_size(video))?)
     }
 }
 
@@ -89,12 +97,15 @@ impl Stage for RenderStage {
             self.video = Some((info.width, info.height));
             return Ok(());
         }
-        if topic == VIDEO_FRAME {
+        if topic == VIDEO_FRAME || topic == VIDEO_PLATE {
             let Artifact::Image(image) = artifact else { return Err(StageError::wrong_kind(topic, "an image")) };
-            if !self.projected {
+            let wanted = if topic == VIDEO_FRAME { self.projected } else { self.over_plate() };
+            if !wanted {
                 return Ok(());
             }
-            self.pending.entry(frame).or_default().frame = Some(Projection::new(image));
+            let entry = self.pending.entry(frame).or_default();
+            let slot = if topic == VIDEO_FRAME { &mut entry.frame } else { &mut entry.plate };
+            *slot = Some(Projection::new(image));
         } else {
             let Artifact::Mesh(m) = artifact else { return Err(StageError::wrong_kind(topic, "a mesh")) };
             let entry = self.pending.entry(frame).or_default();
@@ -110,7 +121,7 @@ impl Stage for RenderStage {
         // Drawn once all of it is in, whichever piece came last.
         let entry = &self.pending[&frame];
         let complete = entry.fluid.is_some() && entry.solids.len() == self.solids_at(frame);
-        if complete && (entry.frame.is_some() || !self.projected) {
+        if complete && (entry.frame.is_some() || !self.projected) && (entry.plate.is_some() || !self.over_plate()) {
             let mut p = self.pending.remove(&frame).expect("present");
             p.solids.sort_by(|a, b| a.name.cmp(&b.name));
             let image = self.draw(frame, &p)?;
@@ -148,7 +159,7 @@ mod tests {
     fn a_frame_is_drawn_when_its_last_piece_arrives() {
         let frame = Artifact::Image(crate::artifact::RgbImage::from_grey(16, 12, &[90; 192]));
         for video_first in [true, false] {
-            let mut stage = RenderStage::new(&Scene::default());
+            let mut stage = RenderStage::new(&Scene::default()).unwrap();
             let mut out = Outbox::default();
             stage.on_message(RUN_INFO, 0, &run_info(), &mut out).unwrap();
             let pieces = [(VIDEO_FRAME, frame.clone()), (MESH_FLUID, Artifact::Mesh(plane()))];

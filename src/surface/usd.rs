@@ -15,9 +15,10 @@
 //!   remapping, §4.2, as a texture the artist's renderer reads);
 //! - `/World/Spray`, `Points` time-sampled over the frames of `/sph/state`: the particles thrown
 //!   clear of the water ([`super::spray`]), each as wide as a particle (a constant `widths`);
-//! - `/World/Camera`, the render stage's camera ([`crate::render::camera::Camera::for_video`]:
-//!   `[render]`'s eye, target and vertical field of view for the recording's frame size) as a
-//!   USD camera looking down its −z, its aperture the rendered image's aspect;
+//! - `/World/Camera`, the render stage's camera ([`crate::render::camera::Shot`]: `[render]`'s
+//!   eye, target and vertical field of view for the recording's frame size, or the plate's own
+//!   camera under `[video.camera]`) as a USD camera looking down its −z, its aperture the
+//!   rendered image's aspect;
 //! - the frame range, `timeCodesPerSecond` and `framesPerSecond` from the recording's frame rate,
 //!   `metersPerUnit` from `video.metres_per_pixel` (one unit is a pixel), `upAxis` Z.
 //!
@@ -44,6 +45,7 @@ use crate::log::codec::ChannelKind;
 use crate::log::error::LogError;
 use crate::log::reader::LogReader;
 use crate::log::topics::{MESH_FLUID, MESH_SOLID_PREFIX, SPH_SOLID_PREFIX, SPH_STATE, VIDEO_FRAME, solid_name};
+use crate::render::camera::Shot;
 use crate::scene::Scene;
 
 type Result<T, E = LogError> = std::result::Result<T, E>;
@@ -86,6 +88,11 @@ pub fn export_usda(log: &Path, out: &Path, video: Option<&Path>) -> Result<UsdSu
         topic: crate::log::topics::RUN_INFO,
         detail: format!("its scene does not read back: {e}"),
     })?;
+    let shot = Shot::of(&scene).map_err(|e| LogError::RunInfo {
+        path: log.to_path_buf(),
+        topic: crate::log::topics::RUN_INFO,
+        detail: format!("its scene's camera: {e}"),
+    })?;
     let topics: Vec<String> = reader.channels().into_iter().map(|c| c.topic).collect();
     if !topics.iter().any(|t| t == MESH_FLUID) {
         return Err(LogError::Missing { path: log.to_path_buf(), what: "meshes".into(), stage: "mesh" });
@@ -111,7 +118,7 @@ pub fn export_usda(log: &Path, out: &Path, video: Option<&Path>) -> Result<UsdSu
         scene.video.metres_per_pixel
     )
     .map_err(io)?;
-    write_camera(&scene, (info.width, info.height), &mut w).map_err(io)?;
+    write_camera(&shot, scene.render.scale, (info.width, info.height), &mut w).map_err(io)?;
     let texture = match video {
         Some(dir) if reader.has_topic(VIDEO_FRAME) => {
             let files = crate::render::animation::export_video_frames(&reader, dir)?;
@@ -169,17 +176,14 @@ fn write_video_material(dir: &Path, files: &[(u32, PathBuf)], w: &mut impl Write
 /// The render camera as a USD camera: its transform takes the camera's −z to the viewing
 /// direction and +y to the image's up, at the eye; focal length 50 and the vertical aperture
 /// that gives the field of view, the horizontal one the rendered image's aspect.
-fn write_camera(scene: &Scene, video: (u32, u32), w: &mut impl Write) -> std::io::Result<()> {
-    use crate::render::camera::{Camera, View};
-    let r = &scene.render;
-    let image = [video.0, video.1].map(|n| ((f64::from(n) * r.scale).round() as u32).max(1));
-    let camera =
-        Camera::for_video(&View { eye: r.eye, target: r.target, fov_deg: r.fov_deg }, video, (image[0], image[1]));
+fn write_camera(shot: &Shot, scale: f64, video: (u32, u32), w: &mut impl Write) -> std::io::Result<()> {
+    let image = shot.image_size(scale, video);
+    let camera = shot.camera(video, image);
     let [right, up, forward] = camera.axes();
     let (e, b) = (camera.eye, -forward);
     let focal = 50.0;
-    let vertical = 2.0 * focal * (r.fov_deg.to_radians() / 2.0).tan();
-    let horizontal = vertical * f64::from(image[0]) / f64::from(image[1]);
+    let vertical = 2.0 * focal * (shot.fov_deg().to_radians() / 2.0).tan();
+    let horizontal = vertical * f64::from(image.0) / f64::from(image.1);
     writeln!(
         w,
         "    def Camera \"Camera\"\n    {{\n        matrix4d xformOp:transform = ( ({}, {}, {}, 0), ({}, {}, {}, 0), ({}, {}, {}, 0), ({}, {}, {}, 1) )\n        uniform token[] xformOpOrder = [\"xformOp:transform\"]\n        float focalLength = {focal}\n        float verticalAperture = {vertical}\n        float horizontalAperture = {horizontal}\n        float2 clippingRange = (0.1, 100000)\n        float focusDistance = {}\n    }}",

@@ -76,6 +76,6 @@ impl FrameSource for DirSource {
         }
         let image = rgb_of(image::open(path).map_err(decode)?);
         self.first_size.get_or_insert((width, height, path.clone()));
-        Ok(Some(SourceFrame { image, truth: Vec::new() }))
+        Ok(Some(SourceFrame { image, beside: Vec::new() }))
     }
 }

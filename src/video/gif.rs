@@ -53,7 +53,10 @@ impl FrameSource for GifSource {
         let frame =
             frame.map_err(|e| VideoError::frame(self.describe(), self.index, format!("cannot be decoded: {e}")))?;
         self.index += 1;
-        Ok(Some(SourceFrame { image: rgb_of(image::DynamicImage::ImageRgba8(frame.into_buffer())), truth: Vec::new() }))
+        Ok(Some(SourceFrame {
+            image: rgb_of(image::DynamicImage::ImageRgba8(frame.into_buffer())),
+            beside: Vec::new(),
+        }))
     }
 }
 

@@ -79,7 +79,7 @@ impl FrameSource for McapSource {
             recording(LogError::Decode { path, topic: message.topic.clone(), frame: message.frame, source })
         })?;
         match decoded {
-            Artifact::Image(image) => Ok(Some(SourceFrame { image, truth: Vec::new() })),
+            Artifact::Image(image) => Ok(Some(SourceFrame { image, beside: Vec::new() })),
             _ => unreachable!("the image codec yields images"),
         }
     }

@@ -13,6 +13,7 @@ mod error;
 mod ffmpeg;
 mod gif;
 mod mcap_topic;
+pub mod plate;
 mod synth;
 mod y4m;
 
@@ -25,10 +26,11 @@ pub use synth::SynthSource;
 
 pub type Result<T, E = VideoError> = std::result::Result<T, E>;
 
-/// One input frame, with the truth channels of synthetic input.
+/// One input frame, with the channels published beside it: a synthetic clip's truth, an
+/// oblique clip's plate as filmed.
 pub struct SourceFrame {
     pub image: RgbImage,
-    pub truth: Vec<(&'static str, Artifact)>,
+    pub beside: Vec<(&'static str, Artifact)>,
 }
 
 /// A stream of frames of one size.
@@ -172,7 +174,7 @@ mod tests {
             self.decoded.borrow_mut().push(self.next);
             self.next += 1;
             let image = RgbImage { width: 1, height: 1, data: vec![self.next - 1, 0, 0] };
-            Ok(Some(SourceFrame { image, truth: Vec::new() }))
+            Ok(Some(SourceFrame { image, beside: Vec::new() }))
         }
         fn skip_frame(&mut self) -> Result<bool> {
             let there = self.next < self.n;

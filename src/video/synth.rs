@@ -31,10 +31,10 @@ impl FrameSource for SynthSource {
         }
         let f = self.spec.render(self.next);
         self.next += 1;
-        let mut truth = vec![(TRUTH_HEIGHT, Artifact::Field(f.height))];
+        let mut beside = vec![(TRUTH_HEIGHT, Artifact::Field(f.height))];
         if let Some(v) = f.velocity {
-            truth.push((TRUTH_VELOCITY, Artifact::Field(v)));
+            beside.push((TRUTH_VELOCITY, Artifact::Field(v)));
         }
-        Ok(Some(SourceFrame { image: f.image, truth }))
+        Ok(Some(SourceFrame { image: f.image, beside }))
     }
 }

@@ -162,7 +162,7 @@ impl FrameSource for Y4mSource {
         let (u, v) = rest.split_at(chroma_len);
         let data = self.to_rgb(y, u, v);
         self.index += 1;
-        Ok(Some(SourceFrame { image: RgbImage { width: self.width, height: self.height, data }, truth: Vec::new() }))
+        Ok(Some(SourceFrame { image: RgbImage { width: self.width, height: self.height, data }, beside: Vec::new() }))
     }
 }
 

@@ -3,7 +3,6 @@
 
 use nalgebra::Vector3;
 use vsph::artifact::{RigidTransform, TriMesh};
-use vsph::render::camera::Camera;
 use vsph::render::raster::{MATTE, WATER, render_scene};
 use vsph::scene::Scene;
 use vsph::sim::solid::{Shape, SolidSpec};
@@ -56,9 +55,9 @@ fn hull_area(mut p: Vec<[f64; 2]>) -> f64 {
 
 #[test]
 fn a_water_plane_and_a_box_render_with_their_silhouettes() {
-    let r = RenderStage::new(&Scene::default()).view().to_owned();
+    let r = *RenderStage::new(&Scene::default()).unwrap().shot();
     let (water, solid) = (plane(), boxed([176.0, 144.0, 20.0], [60.0, 40.0, 20.0]));
-    let img = render_scene(&[(&water, WATER), (&solid, MATTE)], None, &r, (W, H), (W, H)).unwrap();
+    let img = render_scene(&[(&water, WATER), (&solid, MATTE)], None, None, &r, (W, H), (W, H)).unwrap();
     assert_eq!((img.width, img.height), (W, H));
     let px = |x: u32, y: u32| {
         let i = 3 * (y * W + x) as usize;
@@ -69,7 +68,7 @@ fn a_water_plane_and_a_box_render_with_their_silhouettes() {
     let is_water = |c: [i32; 3]| c[2] > c[0] + 40 && c[0] < 160;
     let is_sky = |c: [i32; 3]| c.iter().all(|&v| v > 180);
     // Where the camera at the output size puts things.
-    let view = Camera::for_video(&r, (W, H), (W, H));
+    let view = r.camera((W, H), (W, H));
     let at = |p: [f64; 3]| view.project(&Vector3::from(p)).unwrap();
     let corners: Vec<[f64; 2]> = (0..8)
         .map(|i| {
@@ -103,9 +102,9 @@ fn a_water_plane_and_a_box_render_with_their_silhouettes() {
 
 #[test]
 fn rendering_is_the_same_at_any_thread_count() {
-    let r = RenderStage::new(&Scene::default()).view().to_owned();
+    let r = *RenderStage::new(&Scene::default()).unwrap().shot();
     let (water, solid) = (plane(), boxed([100.0, 200.0, 15.0], [30.0, 30.0, 12.0]));
-    let draw = || render_scene(&[(&water, WATER), (&solid, MATTE)], None, &r, (W, H), (W, H)).unwrap();
+    let draw = || render_scene(&[(&water, WATER), (&solid, MATTE)], None, None, &r, (W, H), (W, H)).unwrap();
     let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap().install(draw);
     let two = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap().install(draw);
     assert!(one == two);

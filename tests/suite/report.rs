@@ -30,7 +30,7 @@ fn a_report_of_the_golden_recording_holds_its_charts_and_contact_sheet() {
         &vsph::log::reader::LogReader::open(Path::new(GOLDEN)).unwrap().run_info().unwrap().scene_toml,
     )
     .unwrap();
-    let (rw, rh) = vsph::stages::render::RenderStage::image_size(scene.render.scale, (48, 40));
+    let (rw, rh) = vsph::stages::render::RenderStage::new(&scene).unwrap().image_size((48, 40));
     let vw = (48.0 * f64::from(rh) / 40.0).round() as u32;
     assert_eq!((sheet.width(), sheet.height()), (vw + 4 + rw, 4 * (rh + 4)));
 }

@@ -94,3 +94,63 @@ fn synth_writes_png_frames_with_truth() {
     let r = LogReader::open(&dir.join("s.mcap")).unwrap().run_info().unwrap();
     assert_eq!((r.width, r.height), (128, 128));
 }
+
+#[test]
+fn an_oblique_clip_is_rectified_and_rendered_through_its_camera() {
+    use vsph::scene::PlateCamera;
+    use vsph::video::plate::Plate;
+    let dir = scratch("plate");
+    std::fs::create_dir(dir.join("clip")).unwrap();
+    let camera = PlateCamera { tilt_deg: Some(35.0), horizon_row: None, fov_deg: 50.0, plate_size: None };
+    let plate = Plate::new(&camera, (64, 48)).unwrap();
+    // Waves on the plane, filmed through the camera (sky above the horizon).
+    let film = |k: u32| {
+        image::RgbImage::from_fn(64, 48, |x, y| {
+            let g = plate
+                .ground(f64::from(x) + 0.5, f64::from(y) + 0.5)
+                .map_or(250.0, |g| 120.0 + 60.0 * ((g[0] + 2.0 * f64::from(k)) / 7.0).sin() * (g[1] / 11.0).cos());
+            image::Rgb([(g * 0.4) as u8, (g * 0.8) as u8, g as u8])
+        })
+    };
+    for k in 0..3 {
+        film(k).save(dir.join(format!("clip/f_{k}.png"))).unwrap();
+    }
+    let scene = "[video.camera]\ntilt_deg = 35.0\nfov_deg = 50.0\n\n[render]\nscale = 1.0\nmp4 = false\n\n[sfs]\nlight = { slant_deg = 40.0, tilt_deg = 0.0 }\n";
+    std::fs::write(dir.join("scene.toml"), scene).unwrap();
+    let o = vsph(&dir, &["record", "--input", "clip", "--scene", "scene.toml", "--out", "run.mcap"]);
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    // The frames are the plate's rectified, and the recorded scene carries the plate's size.
+    let frames = frames_of(&dir.join("run.mcap"));
+    assert_eq!(frames.len(), 3);
+    let first = film(0);
+    let first = vsph::artifact::RgbImage { width: 64, height: 48, data: first.into_raw() };
+    assert_eq!(frames[0].1, plate.rectify(&first));
+    let log = LogReader::open(&dir.join("run.mcap")).unwrap();
+    let info = log.run_info().unwrap();
+    assert_eq!((info.width, info.height), plate.rectified);
+    let recorded = vsph::scene::Scene::from_toml_str(&info.scene_toml).unwrap();
+    assert_eq!(recorded.video.camera.and_then(|c| c.plate_size), Some([64, 48]));
+    // The render looks through the plate's camera at the plate's size.
+    let topic = vsph::log::topics::RENDER_FRAME;
+    let rendered = log.read(topic, &kind_of(topic).unwrap()).unwrap();
+    assert_eq!(rendered.len(), 3);
+    let Artifact::Image(render) = &rendered[0].1 else { unreachable!() };
+    assert_eq!((render.width, render.height), (64, 48));
+    // Beyond the rectified rectangle (the plate's top corners) the render is the plate as filmed.
+    let plate_frame = film(0);
+    let far_edge = plate.centre_distance() + f64::from(plate.rectified.1) / 2.0;
+    assert!(plate.ground(0.5, 0.5).unwrap()[1] > far_edge, "the plate's top row lies in the rectangle");
+    for x in [0u32, 63] {
+        let (got, filmed) = (&render.data[(x * 3) as usize..(x * 3 + 3) as usize], plate_frame.get_pixel(x, 0).0);
+        assert!(
+            got.iter().zip(filmed).all(|(&a, b)| a.abs_diff(b) <= 3),
+            "corner ({x}, 0): {got:?} against {filmed:?}"
+        );
+    }
+    // A horizon at or under the frame's middle is refused by name, before anything is written.
+    let low = scene.replace("tilt_deg = 35.0\nfov", "horizon_row = 30.0\nfov");
+    std::fs::write(dir.join("low.toml"), low).unwrap();
+    let o = vsph(&dir, &["record", "--input", "clip", "--scene", "low.toml", "--out", "low.mcap"]);
+    assert!(!o.status.success() && common::stderr(&o).contains("video.camera.horizon_row"), "{}", common::stderr(&o));
+    assert!(!dir.join("low.mcap").exists());
+}

@@ -364,13 +364,13 @@ pub fn surface(dir: &std::path::Path, repeats: u32) -> anyhow::Result<SurfaceBen
         meshes.push((cell, band, best, triangles));
     }
     let mesh = coarse.expect("meshed");
-    let stage = vsph::stages::render::RenderStage::new(&scene);
+    let stage = vsph::stages::render::RenderStage::new(&scene)?;
     let video = (352, 288);
-    let size = vsph::stages::render::RenderStage::image_size(scene.render.scale, video);
+    let size = stage.image_size(video);
     let mut render_ms = f64::INFINITY;
     for _ in 0..repeats.max(1) {
         let start = Instant::now();
-        render_scene(&[(&mesh, WATER)], None, stage.view(), video, size)?;
+        render_scene(&[(&mesh, WATER)], None, None, stage.shot(), video, size)?;
         render_ms = render_ms.min(start.elapsed().as_secs_f64() * 1e3);
     }
     Ok(SurfaceBench { particles: points.len(), meshes, render_ms, render_size: size })
