@@ -4,18 +4,19 @@ usd-core`) and checks it: the stage's frame range, rate and units; the fluid mes
 samples (points, topology, normals, extent: indices within the points, the extent the points'
 bounds); each solid's transform samples and its mesh; the camera's field of view and aim; with
 --textured, the video's material bound to the water, its per-vertex `st` on every frame within
-the frame (a pixel's margin) and its texture file, time-sampled, an existing PNG each frame.
+the frame (a pixel's margin) and its texture file, time-sampled, an existing PNG each frame;
+with --sun PS QS, the distant light shining from eq. 1's light (P_s, Q_s); with --backplate,
+the plate's card filling the camera's view behind all the water, emitting the plate's frames.
 Exits 0 and prints a summary line when the stage is sound, 1 naming the first problem.
 
     python3 tools/check_usd.py shot.usda --frames N --solids NAME [NAME ...] --metres-per-unit M \
-        --fov DEG --look-at X Y Z [--textured]
+        --fov DEG --look-at X Y Z [--textured] [--sun PS QS] [--backplate]
 """
 import argparse
+import os
 import sys
 
-import os
-
-from pxr import Gf, Usd, UsdGeom, UsdShade
+from pxr import Gf, Usd, UsdGeom, UsdLux, UsdShade
 
 
 def fail(msg):
@@ -23,13 +24,72 @@ def fail(msg):
     sys.exit(1)
 
 
-def check_texture(stage, fluid, times):
-    material, _ = UsdShade.MaterialBindingAPI(fluid.GetPrim()).ComputeBoundMaterial()
-    if not material or material.GetPath() != "/World/Looks/Video":
-        fail("the water is not bound to /World/Looks/Video")
-    surface, _, _ = material.ComputeSurfaceSource()
+def check_frames(stage, material, times):
+    """The texture of `material` is time-sampled on `times`, each file an existing one."""
+    file = UsdShade.Shader.Get(stage, material + "/Texture").GetInput("file")
+    if not file or file.GetAttr().GetTimeSamples() != times:
+        fail("the texture of %s is not sampled on the water's frames" % material)
+    for t in times:
+        path = file.Get(t).resolvedPath
+        if not path or not os.path.isfile(path):
+            fail("frame %s: the texture %s does not resolve to a file" % (t, file.Get(t)))
+
+
+def bound_surface(prim, material):
+    """The preview surface of `material`, which `prim` is bound to."""
+    bound, _ = UsdShade.MaterialBindingAPI(prim).ComputeBoundMaterial()
+    if not bound or bound.GetPath() != material:
+        fail("%s is not bound to %s" % (prim.GetPath(), material))
+    surface, _, _ = bound.ComputeSurfaceSource()
     if not surface or surface.GetIdAttr().Get() != "UsdPreviewSurface":
-        fail("the video's material has no preview surface")
+        fail("%s has no preview surface" % material)
+    return surface
+
+
+def check_sun(stage, ps, qs):
+    sun = UsdLux.DistantLight.Get(stage, "/World/Sun")
+    if not sun:
+        fail("no /World/Sun distant light")
+    # A distant light shines along its −z; eq. 1's light lies along (−P_s, Q_s, 1) in the world.
+    shines = UsdGeom.Xformable(sun.GetPrim()).ComputeLocalToWorldTransform(0).TransformDir(Gf.Vec3d(0, 0, -1))
+    toward = Gf.Vec3d(-ps, qs, 1).GetNormalized()
+    if Gf.Dot(shines.GetNormalized(), -toward) < 1 - 1e-6:
+        fail("the sun shines along %s, not from %s" % (shines, toward))
+
+
+def check_backplate(stage, gf, fluid, times):
+    card = UsdGeom.Mesh.Get(stage, "/World/Backplate")
+    if not card:
+        fail("no /World/Backplate")
+    corners = card.GetPointsAttr().Get()
+    if len(corners) != 4 or list(card.GetFaceVertexCountsAttr().Get()) != [4]:
+        fail("the backplate is not one quad")
+    view, projection = gf.frustum.ComputeViewMatrix(), gf.frustum.ComputeProjectionMatrix()
+    expected = [(-1, -1), (1, -1), (1, 1), (-1, 1)]
+    st = list(UsdGeom.PrimvarsAPI(card.GetPrim()).GetPrimvar("st").Get())
+    for p, (x, y), uv in zip(corners, expected, st):
+        ndc = projection.Transform(view.Transform(Gf.Vec3d(p)))
+        if abs(ndc[0] - x) > 1e-4 or abs(ndc[1] - y) > 1e-4:
+            fail("the backplate's corner %s is seen at %s, not at the view's corner %s" % (p, ndc, (x, y)))
+        if (uv[0], uv[1]) != ((x + 1) / 2, (y + 1) / 2):
+            fail("the backplate's corner %s has st %s" % (p, uv))
+    # Every point of the water is nearer the camera than the card.
+    forward = gf.frustum.ComputeViewDirection()
+    eye = gf.frustum.GetPosition()
+    card_depth = Gf.Dot(Gf.Vec3d(corners[0]) - eye, forward)
+    water_depth = max(Gf.Dot(Gf.Vec3d(p) - eye, forward) for t in times for p in fluid.GetPointsAttr().Get(t))
+    if water_depth >= card_depth:
+        fail("the water reaches %s along the view, behind the backplate at %s" % (water_depth, card_depth))
+    if gf.clippingRange.max <= card_depth:
+        fail("the camera clips at %s, before the backplate" % gf.clippingRange.max)
+    surface = bound_surface(card.GetPrim(), "/World/Looks/Plate")
+    if not surface.GetInput("emissiveColor").HasConnectedSource():
+        fail("the backplate's surface does not emit its texture")
+    check_frames(stage, "/World/Looks/Plate", times)
+
+
+def check_texture(stage, fluid, times):
+    bound_surface(fluid.GetPrim(), "/World/Looks/Video")
     st = UsdGeom.PrimvarsAPI(fluid.GetPrim()).GetPrimvar("st")
     if not st or st.GetInterpolation() != UsdGeom.Tokens.vertex or st.GetAttr().GetTimeSamples() != times:
         fail("the water's st is not per vertex on every frame")
@@ -39,13 +99,7 @@ def check_texture(stage, fluid, times):
             fail("frame %s: %d st for %d points" % (t, len(uv), len(fluid.GetPointsAttr().Get(t))))
         if any(c < -0.1 or c > 1.1 for v in uv for c in v):
             fail("frame %s: st beyond the video frame" % t)
-    file = UsdShade.Shader.Get(stage, "/World/Looks/Video/Texture").GetInput("file")
-    if file.GetAttr().GetTimeSamples() != times:
-        fail("the texture's file is not sampled on the water's frames")
-    for t in times:
-        path = file.Get(t).resolvedPath
-        if not path or not os.path.isfile(path):
-            fail("frame %s: the texture %s does not resolve to a file" % (t, file.Get(t)))
+    check_frames(stage, "/World/Looks/Video", times)
 
 
 def main():
@@ -58,6 +112,8 @@ def main():
     ap.add_argument("--fov", type=float, required=True, help="the render camera's vertical field of view [deg]")
     ap.add_argument("--look-at", type=float, nargs=3, required=True, help="the point the camera looks at")
     ap.add_argument("--textured", action="store_true", help="the water carries the video's frames")
+    ap.add_argument("--sun", type=float, nargs=2, metavar=("PS", "QS"), help="the light of eq. 1 the sun shines from")
+    ap.add_argument("--backplate", action="store_true", help="the plate's frames stand behind the water")
     a = ap.parse_args()
     stage = Usd.Stage.Open(a.stage)
     if stage is None:
@@ -106,6 +162,10 @@ def main():
         vertices += len(pts)
     if a.textured:
         check_texture(stage, fluid, times)
+    if a.sun:
+        check_sun(stage, *a.sun)
+    if a.backplate:
+        check_backplate(stage, gf, fluid, times)
     spray = UsdGeom.Points.Get(stage, "/World/Spray")
     if not spray:
         fail("no /World/Spray points")

@@ -18,7 +18,9 @@ pub struct ExportArgs {
     #[arg(long, value_name = "DIR", required_unless_present_any = ["frames", "usd"])]
     meshes: Option<PathBuf>,
     /// One USD stage (text, `.usda`): the fluid surface time-sampled, each solid's mesh under its
-    /// time-sampled transform, the frame rate and metres per unit.
+    /// time-sampled transform, the spray, the camera and the sun, the frame rate and metres per
+    /// unit; the video's frames beside it as the water's texture (and the plate's as the
+    /// backplate, under a plate camera).
     #[arg(long, value_name = "FILE")]
     usd: Option<PathBuf>,
     /// Directory for the rendered frames as PNG files and animation.mp4.
@@ -68,8 +70,13 @@ pub fn run(a: ExportArgs) -> Result<ExitCode> {
             stage.frames,
             stage.solids.len(),
             stage.spray.map_or(String::new(), |n| format!(", spray points (at most {n} a frame)")),
-            match (&video, stage.textured) {
-                (Some(dir), true) => format!("; the water textured with the video's frames in {}", dir.display()),
+            match (&video, stage.textured, stage.backplate) {
+                (Some(dir), true, false) =>
+                    format!("; the water textured with the video's frames in {}", dir.display()),
+                (Some(dir), true, true) => format!(
+                    "; the water textured with the video's frames and the backplate with the plate's, in {}",
+                    dir.display()
+                ),
                 _ => "; the recording holds no video frames to texture the water with".into(),
             }
         );

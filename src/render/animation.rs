@@ -12,7 +12,7 @@ use crate::artifact::Artifact;
 use crate::log::codec::ChannelKind;
 use crate::log::error::LogError;
 use crate::log::reader::LogReader;
-use crate::log::topics::{RENDER_FRAME, VIDEO_FRAME};
+use crate::log::topics::{RENDER_FRAME, VIDEO_FRAME, VIDEO_PLATE};
 
 /// What [`export_frames`] wrote.
 #[derive(Clone, Debug, PartialEq)]
@@ -32,34 +32,47 @@ pub fn export_frames(log: &Path, dir: &Path, mp4: bool) -> Result<Animation, Log
     crate::outputs::own_folder(dir, crate::outputs::kind::FRAMES, |name| {
         crate::outputs::numbered(name, "frame_", ".png") || name == "animation.mp4"
     })?;
-    let frames = write_pngs(&reader, RENDER_FRAME, dir)?.into_iter().map(|(_, path)| path).collect();
+    let frames = write_pngs(&reader, RENDER_FRAME, dir, "frame_")?.into_iter().map(|(_, path)| path).collect();
     let mp4 = if mp4 { encode_mp4(dir, fps) } else { Err("not asked for".into()) };
     Ok(Animation { frames, mp4 })
 }
 
-/// Writes the input video's frames (`/video/frame`) of the recording `reader` reads into `dir` as
-/// `frame_<frame:06>.png`, the texture of the USD export's water ([`crate::surface::usd`]):
-/// each frame's number and file.
-pub fn export_video_frames(reader: &LogReader, dir: &Path) -> Result<Vec<(u32, PathBuf)>, LogError> {
+/// The input video's frames an export wrote ([`export_video_frames`]): each frame's number and
+/// file.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct VideoFiles {
+    /// `/video/frame`, as `frame_<frame:06>.png`.
+    pub frames: Vec<(u32, PathBuf)>,
+    /// `/video/plate` (a recording through a plate camera), as `plate_<frame:06>.png`.
+    pub plates: Vec<(u32, PathBuf)>,
+}
+
+/// Writes the input video's frames of the recording `reader` reads into `dir`, the USD export's
+/// textures ([`crate::surface::usd`]): `/video/frame`, the water's, and `/video/plate` where
+/// recorded, the backplate's.
+pub fn export_video_frames(reader: &LogReader, dir: &Path) -> Result<VideoFiles, LogError> {
     if !reader.has_topic(VIDEO_FRAME) {
         return Err(LogError::Missing { path: reader.path().to_path_buf(), what: VIDEO_FRAME.into(), stage: "frames" });
     }
     crate::outputs::own_folder(dir, crate::outputs::kind::VIDEO, |name| {
-        crate::outputs::numbered(name, "frame_", ".png")
+        crate::outputs::numbered(name, "frame_", ".png") || crate::outputs::numbered(name, "plate_", ".png")
     })?;
-    write_pngs(reader, VIDEO_FRAME, dir)
+    let frames = write_pngs(reader, VIDEO_FRAME, dir, "frame_")?;
+    let plates =
+        if reader.has_topic(VIDEO_PLATE) { write_pngs(reader, VIDEO_PLATE, dir, "plate_")? } else { Vec::new() };
+    Ok(VideoFiles { frames, plates })
 }
 
-/// Every image of `topic` as `dir/frame_<frame:06>.png`, one at a time (a long recording's
+/// Every image of `topic` as `dir/<prefix><frame:06>.png`, one at a time (a long recording's
 /// frames are never held together): each frame's number and file.
-fn write_pngs(reader: &LogReader, topic: &str, dir: &Path) -> Result<Vec<(u32, PathBuf)>, LogError> {
+fn write_pngs(reader: &LogReader, topic: &str, dir: &Path, prefix: &str) -> Result<Vec<(u32, PathBuf)>, LogError> {
     let mut frames = Vec::new();
     for (k, artifact) in reader.stream_decoded(topic, &ChannelKind::Image)? {
         if crate::stop::requested() {
             return Err(LogError::Interrupted { path: dir.to_path_buf(), written: frames.len() });
         }
         let Artifact::Image(img) = artifact? else { unreachable!("the image codec yields images") };
-        let path = dir.join(format!("frame_{k:06}.png"));
+        let path = dir.join(format!("{prefix}{k:06}.png"));
         image::save_buffer(&path, &img.data, img.width, img.height, image::ExtendedColorType::Rgb8)
             .map_err(|e| LogError::Export { path: path.clone(), source: std::io::Error::other(e) })?;
         frames.push((k, path));

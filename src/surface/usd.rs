@@ -19,6 +19,14 @@
 //!   eye, target and vertical field of view for the recording's frame size, or the plate's own
 //!   camera under `[video.camera]`) as a USD camera looking down its −z, its aperture the
 //!   rendered image's aspect;
+//! - `/World/Backplate`, under a plate camera: a card filling the camera's view
+//!   [`BACKPLATE_DISTANCE`] focus distances away (beyond the water it looks at), its `st` over
+//!   the whole plate, bound to `/World/Looks/Plate`, a preview surface emitting the plate as
+//!   filmed (`<stage>-video/plate_<k>.png`, time-sampled): a renderer draws the water and the
+//!   solids over the footage, as the render stage does;
+//! - `/World/Sun`, a `DistantLight` shining from the light the reconstruction used
+//!   (`[sfs] light`, estimated or given: the surface normal (−p, −q, 1) of eq. 1 in image axes is
+//!   (−p, q, 1) in the world, whose y runs up the frame, so the light lies along (−P_s, Q_s, 1));
 //! - the frame range, `timeCodesPerSecond` and `framesPerSecond` from the recording's frame rate,
 //!   `metersPerUnit` from `video.metres_per_pixel` (one unit is a pixel), `upAxis` Z.
 //!
@@ -27,8 +35,7 @@
 //! place once complete. Measured 2026-12-21: a 30-frame run of the demo (a 205 MB recording)
 //! exports in 4.5 s to a 220 MB stage with a 50 MB peak resident set; a 48×40 clip with a box,
 //! 50 frames and 500 frames: 17.7 and 18.6 MB peak (1.4 and 13 s, stages of 50 and 490 MB), so
-//! memory stays flat in the run's length. Not written yet: the video as a backplate behind the
-//! camera (it needs the plate's own camera), the binary form.
+//! memory stays flat in the run's length. Not written: the binary form.
 //!
 //! The text is written by hand from USDA's documented grammar, which this needs little of; the
 //! pure-Rust `openusd` crate (0.8) writes the binary USDC too, but its writer takes the whole
@@ -45,7 +52,7 @@ use crate::log::codec::ChannelKind;
 use crate::log::error::LogError;
 use crate::log::reader::LogReader;
 use crate::log::topics::{MESH_FLUID, MESH_SOLID_PREFIX, SPH_SOLID_PREFIX, SPH_STATE, VIDEO_FRAME, solid_name};
-use crate::render::camera::Shot;
+use crate::render::camera::{Camera, Shot};
 use crate::scene::Scene;
 
 type Result<T, E = LogError> = std::result::Result<T, E>;
@@ -59,6 +66,8 @@ pub struct UsdSummary {
     pub solids: Vec<String>,
     /// The water carries the video's frames as its texture.
     pub textured: bool,
+    /// The plate's frames stand behind the water on `/World/Backplate`.
+    pub backplate: bool,
     /// The most spray points of a frame (`None`: the recording holds no simulated state).
     pub spray: Option<usize>,
 }
@@ -118,14 +127,29 @@ pub fn export_usda(log: &Path, out: &Path, video: Option<&Path>) -> Result<UsdSu
         scene.video.metres_per_pixel
     )
     .map_err(io)?;
-    write_camera(&shot, scene.render.scale, (info.width, info.height), &mut w).map_err(io)?;
-    let texture = match video {
+    let video_size = (info.width, info.height);
+    let image = shot.image_size(scene.render.scale, video_size);
+    let camera = shot.camera(video_size, image);
+    write_camera(&camera, shot.fov_deg(), image, &mut w).map_err(io)?;
+    if let Some(gradient) = scene.sfs.light.gradient() {
+        write_sun(gradient, &mut w).map_err(io)?;
+    }
+    let (texture, backplate) = match video {
         Some(dir) if reader.has_topic(VIDEO_FRAME) => {
             let files = crate::render::animation::export_video_frames(&reader, dir)?;
-            write_video_material(dir, &files, &mut w).map_err(io)?;
-            Some((info.width as f32, info.height as f32))
+            let plates = matches!(shot, Shot::Plate(_)).then_some(files.plates).filter(|p| !p.is_empty());
+            w.write_all(b"    def Scope \"Looks\"\n    {\n").map_err(io)?;
+            write_texture_material(dir, Texture::Colour, &files.frames, &mut w).map_err(io)?;
+            if let Some(plates) = &plates {
+                write_texture_material(dir, Texture::Emission, plates, &mut w).map_err(io)?;
+            }
+            w.write_all(b"    }\n").map_err(io)?;
+            if plates.is_some() {
+                write_backplate(&camera, shot.fov_deg(), image, &mut w).map_err(io)?;
+            }
+            (Some((info.width as f32, info.height as f32)), plates.is_some())
         }
-        _ => None,
+        _ => (None, false),
     };
     write_fluid(&reader, texture, &mut w, out).map_err(|e| e.at(&partial))?;
     let spray = if reader.has_topic(SPH_STATE) {
@@ -148,15 +172,47 @@ pub fn export_usda(log: &Path, out: &Path, video: Option<&Path>) -> Result<UsdSu
     w.flush().map_err(io)?;
     drop(w);
     std::fs::rename(&partial, out).map_err(|source| LogError::Export { path: out.to_path_buf(), source })?;
-    Ok(UsdSummary { path: out.to_path_buf(), frames: frames.len(), solids, textured: texture.is_some(), spray })
+    Ok(UsdSummary {
+        path: out.to_path_buf(),
+        frames: frames.len(),
+        solids,
+        textured: texture.is_some(),
+        backplate,
+        spray,
+    })
 }
 
-/// `/World/Looks/Video`: a preview surface whose colour is the input video's frame, time-sampled
-/// over the frame files (paths relative to the stage), read at the mesh's `st`.
-fn write_video_material(dir: &Path, files: &[(u32, PathBuf)], w: &mut impl Write) -> std::io::Result<()> {
+/// How a texture shows on its material's preview surface.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Texture {
+    /// `/World/Looks/Video`: the water's colour, lit by the renderer.
+    Colour,
+    /// `/World/Looks/Plate`: the plate, emitted as filmed (black under any light).
+    Emission,
+}
+
+/// A material of `Looks` (see [`Texture`]) whose texture is time-sampled over the frame files
+/// (paths relative to the stage), read at the mesh's `st`.
+fn write_texture_material(
+    dir: &Path,
+    role: Texture,
+    files: &[(u32, PathBuf)],
+    w: &mut impl Write,
+) -> std::io::Result<()> {
     let folder = dir.file_name().map_or_else(String::new, |n| n.to_string_lossy().replace('\\', "/"));
-    w.write_all(
-        b"    def Scope \"Looks\"\n    {\n        def Material \"Video\"\n        {\n            token outputs:surface.connect = </World/Looks/Video/Surface.outputs:surface>\n            def Shader \"Surface\"\n            {\n                uniform token info:id = \"UsdPreviewSurface\"\n                color3f inputs:diffuseColor.connect = </World/Looks/Video/Texture.outputs:rgb>\n                float inputs:roughness = 0.1\n                token outputs:surface\n            }\n            def Shader \"Texture\"\n            {\n                uniform token info:id = \"UsdUVTexture\"\n",
+    let (name, surface) = match role {
+        Texture::Colour => (
+            "Video",
+            "color3f inputs:diffuseColor.connect = </World/Looks/Video/Texture.outputs:rgb>\n                float inputs:roughness = 0.1",
+        ),
+        Texture::Emission => (
+            "Plate",
+            "color3f inputs:emissiveColor.connect = </World/Looks/Plate/Texture.outputs:rgb>\n                color3f inputs:diffuseColor = (0, 0, 0)\n                float inputs:specular = 0\n                float inputs:roughness = 1",
+        ),
+    };
+    writeln!(
+        w,
+        "        def Material \"{name}\"\n        {{\n            token outputs:surface.connect = </World/Looks/{name}/Surface.outputs:surface>\n            def Shader \"Surface\"\n            {{\n                uniform token info:id = \"UsdPreviewSurface\"\n                {surface}\n                token outputs:surface\n            }}\n            def Shader \"Texture\"\n            {{\n                uniform token info:id = \"UsdUVTexture\""
     )?;
     // The first frame as the default, for readers that take no time-sampled texture (Blender's
     // importer: without it the water shows its missing-texture magenta).
@@ -168,26 +224,89 @@ fn write_video_material(dir: &Path, files: &[(u32, PathBuf)], w: &mut impl Write
     for (frame, path) in files {
         writeln!(w, "                    {frame}: @./{folder}/{}@,", entry(path))?;
     }
-    w.write_all(
-        b"                }\n                float2 inputs:st.connect = </World/Looks/Video/St.outputs:result>\n                token inputs:wrapS = \"clamp\"\n                token inputs:wrapT = \"clamp\"\n                float3 outputs:rgb\n            }\n            def Shader \"St\"\n            {\n                uniform token info:id = \"UsdPrimvarReader_float2\"\n                string inputs:varname = \"st\"\n                float2 outputs:result\n            }\n        }\n    }\n",
+    writeln!(
+        w,
+        "                }}\n                float2 inputs:st.connect = </World/Looks/{name}/St.outputs:result>\n                token inputs:wrapS = \"clamp\"\n                token inputs:wrapT = \"clamp\"\n                float3 outputs:rgb\n            }}\n            def Shader \"St\"\n            {{\n                uniform token info:id = \"UsdPrimvarReader_float2\"\n                string inputs:varname = \"st\"\n                float2 outputs:result\n            }}\n        }}"
     )
 }
 
-/// The render camera as a USD camera: its transform takes the camera's −z to the viewing
-/// direction and +y to the image's up, at the eye; focal length 50 and the vertical aperture
-/// that gives the field of view, the horizontal one the rendered image's aspect.
-fn write_camera(shot: &Shot, scale: f64, video: (u32, u32), w: &mut impl Write) -> std::io::Result<()> {
-    let image = shot.image_size(scale, video);
-    let camera = shot.camera(video, image);
+/// How far the backplate stands, in the camera's focus distances (the distance to the point it
+/// aims at): the plate camera's rectangle of water lies within 3 of them (its far edge at most
+/// twice as far ahead of the camera's foot as that point, `video::plate`).
+pub const BACKPLATE_DISTANCE: f64 = 10.0;
+
+/// The far end of the camera's clipping range: beyond the backplate.
+fn clipping_far(camera: &Camera) -> f64 {
+    (2.0 * BACKPLATE_DISTANCE * camera.focus_distance).max(1e5)
+}
+
+/// `/World/Backplate` (module doc): a card filling the view of `camera` (vertical field of view
+/// `fov_deg`, an image of `image` size), facing it, its corners' `st` the plate's corners.
+fn write_backplate(camera: &Camera, fov_deg: f64, image: (u32, u32), w: &mut impl Write) -> std::io::Result<()> {
+    let [right, up, forward] = camera.axes();
+    let distance = BACKPLATE_DISTANCE * camera.focus_distance;
+    let half_height = distance * (fov_deg.to_radians() / 2.0).tan();
+    let half_width = half_height * f64::from(image.0) / f64::from(image.1);
+    let centre = camera.eye + distance * forward;
+    // Counter-clockwise as the camera sees them, from the bottom left (st (0, 0)).
+    let corners = [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)]
+        .map(|(sx, sy)| centre + sx * half_width * right + sy * half_height * up);
+    let points: Vec<String> = corners.iter().map(|p| format!("({}, {}, {})", p.x, p.y, p.z)).collect();
+    let (lo, hi) = corners.iter().fold(([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]), |(lo, hi), p| {
+        (std::array::from_fn(|k| lo[k].min(p[k])), std::array::from_fn(|k| hi[k].max(p[k])))
+    });
+    writeln!(
+        w,
+        "    def Mesh \"Backplate\" (\n        prepend apiSchemas = [\"MaterialBindingAPI\"]\n    )\n    {{\n        rel material:binding = </World/Looks/Plate>\n        uniform token subdivisionScheme = \"none\"\n        uniform bool doubleSided = 1\n        point3f[] points = [{}]\n        int[] faceVertexCounts = [4]\n        int[] faceVertexIndices = [0, 1, 2, 3]\n        float3[] extent = [({}, {}, {}), ({}, {}, {})]\n        texCoord2f[] primvars:st = [(0, 0), (1, 0), (1, 1), (0, 1)] (\n            interpolation = \"vertex\"\n        )\n    }}",
+        points.join(", "),
+        lo[0],
+        lo[1],
+        lo[2],
+        hi[0],
+        hi[1],
+        hi[2]
+    )
+}
+
+/// `/World/Sun` (module doc): a distant light shining along −(−P_s, Q_s, 1), its −z.
+fn write_sun(light: (f64, f64), w: &mut impl Write) -> std::io::Result<()> {
+    let toward = nalgebra::Vector3::new(-light.0, light.1, 1.0).normalize();
+    let right = nalgebra::Vector3::z().cross(&toward).try_normalize(1e-9).unwrap_or_else(nalgebra::Vector3::x);
+    let up = toward.cross(&right);
+    writeln!(
+        w,
+        "    def DistantLight \"Sun\"\n    {{\n        float inputs:angle = 0.53\n        float inputs:intensity = 1\n        matrix4d xformOp:transform = ( ({}, {}, {}, 0), ({}, {}, {}, 0), ({}, {}, {}, 0), (0, 0, 0, 1) )\n        uniform token[] xformOpOrder = [\"xformOp:transform\"]\n    }}",
+        right.x, right.y, right.z, up.x, up.y, up.z, toward.x, toward.y, toward.z
+    )
+}
+
+/// The render camera (of an image of `image` size, vertical field of view `fov_deg`) as a USD
+/// camera: its transform takes the camera's −z to the viewing direction and +y to the image's
+/// up, at the eye; focal length 50 and the vertical aperture that gives the field of view, the
+/// horizontal one the rendered image's aspect.
+fn write_camera(camera: &Camera, fov_deg: f64, image: (u32, u32), w: &mut impl Write) -> std::io::Result<()> {
     let [right, up, forward] = camera.axes();
     let (e, b) = (camera.eye, -forward);
     let focal = 50.0;
-    let vertical = 2.0 * focal * (shot.fov_deg().to_radians() / 2.0).tan();
+    let vertical = 2.0 * focal * (fov_deg.to_radians() / 2.0).tan();
     let horizontal = vertical * f64::from(image.0) / f64::from(image.1);
     writeln!(
         w,
-        "    def Camera \"Camera\"\n    {{\n        matrix4d xformOp:transform = ( ({}, {}, {}, 0), ({}, {}, {}, 0), ({}, {}, {}, 0), ({}, {}, {}, 1) )\n        uniform token[] xformOpOrder = [\"xformOp:transform\"]\n        float focalLength = {focal}\n        float verticalAperture = {vertical}\n        float horizontalAperture = {horizontal}\n        float2 clippingRange = (0.1, 100000)\n        float focusDistance = {}\n    }}",
-        right.x, right.y, right.z, up.x, up.y, up.z, b.x, b.y, b.z, e.x, e.y, e.z, camera.focus_distance
+        "    def Camera \"Camera\"\n    {{\n        matrix4d xformOp:transform = ( ({}, {}, {}, 0), ({}, {}, {}, 0), ({}, {}, {}, 0), ({}, {}, {}, 1) )\n        uniform token[] xformOpOrder = [\"xformOp:transform\"]\n        float focalLength = {focal}\n        float verticalAperture = {vertical}\n        float horizontalAperture = {horizontal}\n        float2 clippingRange = (0.1, {})\n        float focusDistance = {}\n    }}",
+        right.x,
+        right.y,
+        right.z,
+        up.x,
+        up.y,
+        up.z,
+        b.x,
+        b.y,
+        b.z,
+        e.x,
+        e.y,
+        e.z,
+        clipping_far(camera),
+        camera.focus_distance
     )
 }
 

@@ -25,6 +25,7 @@ fn the_golden_run_exports_as_a_usd_stage_pxr_opens() {
         "def Mesh \"Fluid\"",
         "def Xform \"box\"",
         "def Camera \"Camera\"",
+        "def DistantLight \"Sun\"",
         "metersPerUnit = 0.01",
         "framesPerSecond = 25",
         "endTimeCode = 3",
@@ -47,12 +48,24 @@ fn the_golden_run_exports_as_a_usd_stage_pxr_opens() {
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tools/check_usd.py");
     // The render camera: [render]'s eye and target scaled from 352×288 to the clip's 48×40.
     let camera = ["--fov", "45", "--look-at", "24", "20", "0"];
-    let args =
-        [&["shot.usda", "--frames", "4", "--solids", "box", "--metres-per-unit", "0.01", "--textured"][..], &camera]
-            .concat();
-    let check = Command::new("python3").arg(&script).args(args).current_dir(&dir).output().unwrap();
+    // The sun: the light the recording's reconstruction used.
+    let info = vsph::log::reader::LogReader::open(&golden()).unwrap().run_info().unwrap();
+    let (ps, qs) = vsph::scene::Scene::from_toml_str(&info.scene_toml).unwrap().sfs.light.gradient().unwrap();
+    let (ps, qs) = (ps.to_string(), qs.to_string());
+    let args = [
+        &["shot.usda", "--frames", "4", "--solids", "box", "--metres-per-unit", "0.01", "--textured"][..],
+        &camera,
+        &["--sun", &ps, &qs],
+    ]
+    .concat();
+    let check = Command::new("python3").arg(&script).args(&args).current_dir(&dir).output().unwrap();
     assert!(check.status.success(), "{}{}", common::stdout(&check), common::stderr(&check));
     eprintln!("{}", common::stdout(&check).trim());
+    // The check fails on a sun from elsewhere (the light mirrored across the frame's columns).
+    let mirrored = (-qs.parse::<f64>().unwrap()).to_string();
+    let sun = args.iter().map(|a| if *a == qs { mirrored.as_str() } else { a }).collect::<Vec<_>>();
+    let wrong = Command::new("python3").arg(&script).args(&sun).current_dir(&dir).output().unwrap();
+    assert!(!wrong.status.success(), "the check took a sun from (P_s, −Q_s)");
     // The check fails on what does not hold: a frame count the stage does not have.
     let args = [&["shot.usda", "--frames", "5", "--solids", "box", "--metres-per-unit", "0.01"][..], &camera].concat();
     let wrong = Command::new("python3").arg(&script).args(args).current_dir(&dir).output().unwrap();

@@ -1,5 +1,6 @@
 //! Frame sources: image directories in name order, animated GIF, an MCAP image topic, Y4M, and
-//! the frame range and stride options.
+//! the frame range and stride options; an oblique plate rectified through its declared camera,
+//! rendered and exported through it.
 
 use crate::common;
 
@@ -96,7 +97,7 @@ fn synth_writes_png_frames_with_truth() {
 }
 
 #[test]
-fn an_oblique_clip_is_rectified_and_rendered_through_its_camera() {
+fn an_oblique_clip_is_rectified_rendered_and_exported_through_its_camera() {
     use vsph::scene::PlateCamera;
     use vsph::video::plate::Plate;
     let dir = scratch("plate");
@@ -145,6 +146,55 @@ fn an_oblique_clip_is_rectified_and_rendered_through_its_camera() {
         assert!(
             got.iter().zip(filmed).all(|(&a, b)| a.abs_diff(b) <= 3),
             "corner ({x}, 0): {got:?} against {filmed:?}"
+        );
+    }
+    // The USD stage looks through the plate's camera and stands the plate behind the water.
+    let o = vsph(&dir, &["export", "run.mcap", "--usd", "shot.usda"]);
+    assert!(
+        o.status.success() && common::stdout(&o).contains("the backplate with the plate's"),
+        "{}",
+        common::stdout(&o)
+    );
+    let backplate = image::open(dir.join("shot-video/plate_000000.png")).unwrap().to_rgb8();
+    assert_eq!(backplate, film(0), "the backplate's first frame is the plate as filmed");
+    let text = std::fs::read_to_string(dir.join("shot.usda")).unwrap();
+    assert!(text.contains("def Mesh \"Backplate\"") && text.contains("0: @./shot-video/plate_000000.png@"));
+    let pxr =
+        std::process::Command::new("python3").args(["-c", "import pxr"]).output().is_ok_and(|o| o.status.success());
+    if pxr {
+        let script = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tools/check_usd.py");
+        // The plate's camera aims at the rectified rectangle's middle.
+        let (w, h) = plate.rectified;
+        let (x, y) = ((f64::from(w) / 2.0 - 0.5).to_string(), (f64::from(h) / 2.0 - 0.5).to_string());
+        let args = ["shot.usda", "--frames", "3", "--metres-per-unit", "0.01", "--fov", "50", "--look-at", &x, &y, "0"];
+        let check = std::process::Command::new("python3")
+            .arg(&script)
+            .args(args)
+            .args(["--textured", "--backplate"])
+            .current_dir(&dir)
+            .output()
+            .unwrap();
+        assert!(check.status.success(), "{}{}", common::stdout(&check), common::stderr(&check));
+        // The golden run, straight down, has no plate: the check refuses it a backplate.
+        let golden = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/pipeline-48x40.mcap");
+        assert!(vsph(&dir, &["export", golden.to_str().unwrap(), "--usd", "flat.usda"]).status.success());
+        let flat =
+            ["flat.usda", "--frames", "4", "--metres-per-unit", "0.01", "--fov", "45", "--look-at", "24", "20", "0"];
+        let check = std::process::Command::new("python3")
+            .arg(&script)
+            .args(flat)
+            .arg("--backplate")
+            .current_dir(&dir)
+            .output()
+            .unwrap();
+        assert!(
+            !check.status.success() && common::stdout(&check).contains("no /World/Backplate"),
+            "{}",
+            common::stdout(&check)
+        );
+    } else {
+        eprintln!(
+            "skipped: Pixar's USD (`pip install usd-core`) is not installed; the plate's stage was not opened by it"
         );
     }
     // A horizon at or under the frame's middle is refused by name, before anything is written.
