@@ -34,6 +34,28 @@ pub fn stdout(o: &Output) -> String {
     String::from_utf8_lossy(&o.stdout).into_owned()
 }
 
+/// Whether `program args…` runs and exits 0.
+pub fn runs(program: &str, args: &[&str]) -> bool {
+    Command::new(program).args(args).output().is_ok_and(|o| o.status.success())
+}
+
+/// The command that runs the Blender script `script` (then its arguments) with a Blender built
+/// with USD: the `bpy` module under `python3`, or a `blender` binary; `None` without one.
+pub fn blender_with_usd(script: &Path) -> Option<Command> {
+    let usd_build = "import bpy, sys; sys.exit(0 if bpy.app.build_options.usd else 1)";
+    if runs("python3", &["-c", usd_build]) {
+        let mut c = Command::new("python3");
+        c.arg(script);
+        Some(c)
+    } else if runs("blender", &["-b", "--factory-startup", "--python-exit-code", "1", "--python-expr", usd_build]) {
+        let mut c = Command::new("blender");
+        c.args(["-b", "--factory-startup", "--python-exit-code", "1", "--python"]).arg(script).arg("--");
+        Some(c)
+    } else {
+        None
+    }
+}
+
 /// Asserts a failed run with a one-line error containing `needle` and no panic.
 pub fn assert_clean_error(o: &Output, needle: &str) {
     let err = stderr(o);

@@ -40,7 +40,7 @@ fn the_golden_run_exports_as_a_usd_stage_pxr_opens() {
         assert_eq!((frame.width(), frame.height()), (48, 40));
         assert!(text.contains(&format!("{k}: @./shot-video/frame_{k:06}.png@")), "frame {k}'s texture");
     }
-    let pxr = Command::new("python3").args(["-c", "import pxr"]).output().is_ok_and(|o| o.status.success());
+    let pxr = common::runs("python3", &["-c", "import pxr"]);
     if !pxr {
         eprintln!("skipped: Pixar's USD (`pip install usd-core`) is not installed; the stage was not opened by it");
         return;
@@ -92,21 +92,10 @@ fn a_usd_export_without_meshes_or_to_another_format_is_refused() {
     assert!(!o.status.success(), "the recording itself is not overwritten");
 }
 
-/// Whether `program args…` runs and exits 0.
-fn runs(program: &str, args: &[&str]) -> bool {
-    Command::new(program).args(args).output().is_ok_and(|o| o.status.success())
-}
-
 #[test]
 fn the_golden_run_s_stage_imports_into_blender() {
-    let usd_build = "import bpy, sys; sys.exit(0 if bpy.app.build_options.usd else 1)";
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tools/blender/check_import.py");
-    let script = script.to_str().unwrap();
-    let command: Vec<&str> = if runs("python3", &["-c", usd_build]) {
-        vec!["python3", script]
-    } else if runs("blender", &["-b", "--factory-startup", "--python-exit-code", "1", "--python-expr", usd_build]) {
-        vec!["blender", "-b", "--factory-startup", "--python-exit-code", "1", "--python", script, "--"]
-    } else {
+    let Some(mut command) = common::blender_with_usd(&script) else {
         eprintln!(
             "skipped: no Blender built with USD (`pip install bpy`, or a blender.org build); the stage was not imported"
         );
@@ -115,12 +104,7 @@ fn the_golden_run_s_stage_imports_into_blender() {
     let dir = scratch("usd_blender");
     let o = common::vsph(&dir, &["export", golden().to_str().unwrap(), "--usd", "shot.usda"]);
     assert!(o.status.success(), "{}", common::stderr(&o));
-    let check = Command::new(command[0])
-        .args(&command[1..])
-        .args(["shot.usda", "4", "box"])
-        .current_dir(&dir)
-        .output()
-        .unwrap();
+    let check = command.args(["shot.usda", "4", "box"]).current_dir(&dir).output().unwrap();
     let said = common::stdout(&check);
     assert!(check.status.success() && said.contains("check_import: Blender"), "{said}{}", common::stderr(&check));
     eprintln!("{}", said.lines().find(|l| l.starts_with("check_import")).unwrap_or_default());

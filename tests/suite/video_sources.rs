@@ -159,8 +159,7 @@ fn an_oblique_clip_is_rectified_rendered_and_exported_through_its_camera() {
     assert_eq!(backplate, film(0), "the backplate's first frame is the plate as filmed");
     let text = std::fs::read_to_string(dir.join("shot.usda")).unwrap();
     assert!(text.contains("def Mesh \"Backplate\"") && text.contains("0: @./shot-video/plate_000000.png@"));
-    let pxr =
-        std::process::Command::new("python3").args(["-c", "import pxr"]).output().is_ok_and(|o| o.status.success());
+    let pxr = common::runs("python3", &["-c", "import pxr"]);
     if pxr {
         let script = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tools/check_usd.py");
         // The plate's camera aims at the rectified rectangle's middle.
@@ -196,6 +195,19 @@ fn an_oblique_clip_is_rectified_rendered_and_exported_through_its_camera() {
         eprintln!(
             "skipped: Pixar's USD (`pip install usd-core`) is not installed; the plate's stage was not opened by it"
         );
+    }
+    let script = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tools/blender/check_import.py");
+    match common::blender_with_usd(&script) {
+        Some(mut blender) => {
+            let check = blender.args(["shot.usda", "3", "--backplate"]).current_dir(&dir).output().unwrap();
+            let said = common::stdout(&check);
+            assert!(
+                check.status.success() && said.contains("check_import: Blender"),
+                "{said}{}",
+                common::stderr(&check)
+            );
+        }
+        None => eprintln!("skipped: no Blender built with USD (`pip install bpy`); the plate's stage was not imported"),
     }
     // A horizon at or under the frame's middle is refused by name, before anything is written.
     let low = scene.replace("tilt_deg = 35.0\nfov", "horizon_row = 30.0\nfov");
