@@ -1,13 +1,15 @@
 """Renders a stage written by `vsph export --usd` with Blender's Cycles through the stage's
 camera: the water as a clear refracting material (transmission, IOR 1.33) whose colour, absorbed
 with depth, is the clip's own (the mean colour of the frame's video texture beside the stage),
-each solid in its recorded colour, the spray as foam-white drops, the stage's sun (`/World/Sun`,
+or, with `--water-look video`, the water wearing the clip's frame at its `st` (emitted as
+filmed under a clear Fresnel coat, as the preview's), each solid in its recorded colour, the spray as foam-white drops, the stage's sun (`/World/Sun`,
 the light the reconstruction found) and a sky, and, under a plate camera, the clip's plate on
 the stage's backplate card (`/World/Backplate`), seen by the camera and through the water but
 casting no shadow, so that the frame composites over the footage. Runs in Blender's Python:
 
     blender -b --factory-startup --python tools/blender/render.py -- shot.usda OUT_DIR \
-        [--frame N] [--size W H] [--samples S] [--water R G B] [--sun-slant DEG --sun-tilt DEG]
+        [--frame N] [--size W H] [--samples S] [--water R G B] [--water-look clear|video]
+        [--sun-slant DEG --sun-tilt DEG]
 
 or with Blender as a Python module (`pip install bpy`): python3 tools/blender/render.py shot.usda
 OUT_DIR … Writes OUT_DIR/cycles_<frame:06>.png.
@@ -64,6 +66,39 @@ def water_material(colour):
     return m
 
 
+def video_water_material(path, colour):
+    """The water wearing the clip (`--water-look video`): the frame's own colours emitted as they
+    are, so that the water keeps the clip's look as the preview's does, plus a glossy coat
+    weighted by Fresnel's reflectance that sees the sun and the solids only (the clip already
+    holds the sky's reflection; `main` hides the sky and the backplate from glossy rays)."""
+    m = material("VideoWater")
+    nodes, links = m.node_tree.nodes, m.node_tree.links
+    nodes.remove(nodes["Principled BSDF"])
+    texture = nodes.new("ShaderNodeTexImage")
+    texture.image = bpy.data.images.load(path)
+    texture.extension = "EXTEND"
+    uv = nodes.new("ShaderNodeUVMap")
+    uv.uv_map = "st"
+    links.new(uv.outputs["UV"], texture.inputs["Vector"])
+    emit = nodes.new("ShaderNodeEmission")
+    links.new(texture.outputs["Color"], emit.inputs["Color"])
+    gloss = nodes.new("ShaderNodeBsdfGlossy")
+    gloss.inputs["Roughness"].default_value = 0.05
+    fresnel = nodes.new("ShaderNodeFresnel")
+    fresnel.inputs["IOR"].default_value = 1.33
+    black = nodes.new("ShaderNodeEmission")
+    black.inputs["Strength"].default_value = 0.0
+    coat = nodes.new("ShaderNodeMixShader")
+    links.new(fresnel.outputs["Fac"], coat.inputs["Fac"])
+    links.new(black.outputs["Emission"], coat.inputs[1])
+    links.new(gloss.outputs["BSDF"], coat.inputs[2])
+    add = nodes.new("ShaderNodeAddShader")
+    links.new(emit.outputs["Emission"], add.inputs[0])
+    links.new(coat.outputs["Shader"], add.inputs[1])
+    links.new(add.outputs["Shader"], nodes["Material Output"].inputs["Surface"])
+    return m
+
+
 def plate_material(path):
     """The plate as it was filmed: its pixels emitted as they are (no light changes them)."""
     m = material("Plate")
@@ -91,6 +126,8 @@ def main():
     ap.add_argument("--sun-tilt", type=float, default=250.0, help="with --sun-slant: its azimuth in the x-y plane [deg]")
     ap.add_argument("--water", type=float, nargs=3, default=None,
                     help="the water's colour (linear RGB); default the clip's mean colour at the frame")
+    ap.add_argument("--water-look", choices=["clear", "video"], default="clear",
+                    help="clear refracting water, or the water wearing the clip's frame (as the preview's)")
     a = ap.parse_args(argv)
     bpy.ops.wm.read_factory_settings(use_empty=True)
     if bpy.ops.wm.usd_import(filepath=os.path.abspath(a.stage)) != {"FINISHED"}:
@@ -113,7 +150,12 @@ def main():
 
     video = frame_file(a.stage, "frame", frame)
     colour = a.water or (mean_colour(video) if video else [0.55, 0.75, 0.78])
-    water = water_material(colour)
+    if a.water_look == "video":
+        if video is None:
+            sys.exit("render.py: --water-look video needs the stage's video frames beside it (%s)" % a.stage)
+        water = video_water_material(video, colour)
+    else:
+        water = water_material(colour)
     plate = frame_file(a.stage, "plate", frame)
     depsgraph = bpy.context.evaluated_depsgraph_get()
     for o in list(bpy.data.objects):
@@ -139,9 +181,11 @@ def main():
                 bpy.data.objects.remove(o)
                 continue
             o.data.materials.append(plate_material(plate))
-            # Seen by the camera, in the water's reflections and through it; no shadow on it.
+            # Seen by the camera, through the water and (clear water) in its reflections; no
+            # shadow on it.
             o.visible_shadow = False
             o.visible_diffuse = False
+            o.visible_glossy = a.water_look == "clear"
         else:
             # A solid: its recorded display colour.
             colour_attr = o.data.attributes.get("displayColor")
@@ -160,6 +204,8 @@ def main():
     world.node_tree.nodes["Background"].inputs["Color"].default_value = (0.55, 0.7, 0.9, 1.0)
     world.node_tree.nodes["Background"].inputs["Strength"].default_value = 1.0
     scene.world = world
+    if a.water_look == "video":
+        world.cycles_visibility.glossy = False
     suns = [o for o in bpy.data.objects if o.type == "LIGHT" and o.data.type == "SUN"]
     if a.sun_slant is not None or not suns:
         for o in suns:
