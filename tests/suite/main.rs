@@ -11,6 +11,7 @@ mod fuzz;
 mod icp;
 mod ownership;
 mod recon_light;
+mod recon_plate;
 mod recon_sfs;
 mod recon_stages;
 mod recon_water;
