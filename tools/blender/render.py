@@ -66,22 +66,31 @@ def water_material(colour):
     return m
 
 
-def video_water_material(path, colour):
-    """The water wearing the clip (`--water-look video`): the frame's own colours emitted as they
-    are, so that the water keeps the clip's look as the preview's does, plus a glossy coat
-    weighted by Fresnel's reflectance that sees the sun and the solids only (the clip already
-    holds the sky's reflection; `main` hides the sky and the backplate from glossy rays)."""
-    m = material("VideoWater")
+def emitted_image(name, path, uv_map=None):
+    """A material (without a surface yet) and its Emission node showing the image file `path`
+    as it is (no light changes it), read at the mesh's `uv_map` (default: its first)."""
+    m = material(name)
     nodes, links = m.node_tree.nodes, m.node_tree.links
     nodes.remove(nodes["Principled BSDF"])
     texture = nodes.new("ShaderNodeTexImage")
     texture.image = bpy.data.images.load(path)
     texture.extension = "EXTEND"
-    uv = nodes.new("ShaderNodeUVMap")
-    uv.uv_map = "st"
-    links.new(uv.outputs["UV"], texture.inputs["Vector"])
+    if uv_map is not None:
+        uv = nodes.new("ShaderNodeUVMap")
+        uv.uv_map = uv_map
+        links.new(uv.outputs["UV"], texture.inputs["Vector"])
     emit = nodes.new("ShaderNodeEmission")
     links.new(texture.outputs["Color"], emit.inputs["Color"])
+    return m, emit
+
+
+def video_water_material(path):
+    """The water wearing the clip (`--water-look video`): the frame's own colours emitted as they
+    are, so that the water keeps the clip's look as the preview's does, plus a glossy coat
+    weighted by Fresnel's reflectance that sees the sun and the solids only (the clip already
+    holds the sky's reflection; `main` hides the sky and the backplate from glossy rays)."""
+    m, emit = emitted_image("VideoWater", path, uv_map="st")
+    nodes, links = m.node_tree.nodes, m.node_tree.links
     gloss = nodes.new("ShaderNodeBsdfGlossy")
     gloss.inputs["Roughness"].default_value = 0.05
     fresnel = nodes.new("ShaderNodeFresnel")
@@ -100,16 +109,9 @@ def video_water_material(path, colour):
 
 
 def plate_material(path):
-    """The plate as it was filmed: its pixels emitted as they are (no light changes them)."""
-    m = material("Plate")
-    nodes, links = m.node_tree.nodes, m.node_tree.links
-    nodes.remove(nodes["Principled BSDF"])
-    texture = nodes.new("ShaderNodeTexImage")
-    texture.image = bpy.data.images.load(path)
-    texture.extension = "EXTEND"
-    emit = nodes.new("ShaderNodeEmission")
-    links.new(texture.outputs["Color"], emit.inputs["Color"])
-    links.new(emit.outputs["Emission"], nodes["Material Output"].inputs["Surface"])
+    """The plate as it was filmed."""
+    m, emit = emitted_image("Plate", path)
+    m.node_tree.links.new(emit.outputs["Emission"], m.node_tree.nodes["Material Output"].inputs["Surface"])
     return m
 
 
@@ -153,7 +155,7 @@ def main():
     if a.water_look == "video":
         if video is None:
             sys.exit("render.py: --water-look video needs the stage's video frames beside it (%s)" % a.stage)
-        water = video_water_material(video, colour)
+        water = video_water_material(video)
     else:
         water = water_material(colour)
     plate = frame_file(a.stage, "plate", frame)
