@@ -90,24 +90,37 @@ pub fn water(rest_density: f32, speed_of_sound: f32, viscosity: f32) -> vsph::si
 /// above the bed, laid in hydrostatic equilibrium under the default scene's water with a kernel
 /// support of `support` spacings, in a tank as wide as the water; and its column lattice.
 pub fn still_tank(n: usize, depth: f64, support: f32) -> (vsph::sim::fluid::Fluid, vsph::sim::columns::ColumnLattice) {
+    let water = vsph::stages::sph::water(&vsph::scene::Scene::default().sph);
+    still_channel([n, n], depth, support, water)
+}
+
+/// Still water of `water` over `columns[0]` × `columns[1]` columns 3 px apart, its top layer
+/// `depth` px above the bed, laid in hydrostatic equilibrium under the default scene's gravity
+/// with a kernel support of `support` spacings, in a tank as large as the water; and its column
+/// lattice.
+pub fn still_channel(
+    columns: [usize; 2],
+    depth: f64,
+    support: f32,
+    water: vsph::sim::fluid::Water,
+) -> (vsph::sim::fluid::Fluid, vsph::sim::columns::ColumnLattice) {
     use vsph::recon::volume::{ColumnTop, Layering, fill};
     use vsph::sim::fluid::{Fluid, FluidParams, FluidState};
     const S: f64 = 3.0;
-    let scene = vsph::scene::Scene::default();
-    let water = vsph::stages::sph::water(&scene.sph);
-    let g = scene.gravity_px();
+    let [nx, ny] = columns;
+    let g = vsph::scene::Scene::default().gravity_px();
     let eos = vsph::sim::compression::Compression::new(g, f64::from(water.speed_of_sound), 7.0, S, 2.0);
-    let tops: Vec<ColumnTop> = (0..n * n)
+    let tops: Vec<ColumnTop> = (0..nx * ny)
         .map(|c| ColumnTop {
-            x: S / 2.0 + S * (c % n) as f64,
-            y: S / 2.0 + S * (c / n) as f64,
+            x: S / 2.0 + S * (c % nx) as f64,
+            y: S / 2.0 + S * (c / nx) as f64,
             z: depth,
             ..Default::default()
         })
         .collect();
-    let p = fill(&tops, n, 0.0, S / 2.0, 0.0, Layering::Hydrostatic(eos));
-    let side = (n as f64 * S) as f32;
-    let domain = ([0.0, 0.0, -S as f32 / 2.0], [side, side, 400.0]);
+    let p = fill(&tops, nx, 0.0, S / 2.0, 0.0, Layering::Hydrostatic(eos));
+    let (sx, sy) = ((nx as f64 * S) as f32, (ny as f64 * S) as f32);
+    let domain = ([0.0, 0.0, -S as f32 / 2.0], [sx, sy, 400.0]);
     let params = FluidParams::new(S as f32, support, water, [0.0, 0.0, -g as f32], domain, (2e5, 200.0));
     let lattice = vsph::sim::columns::ColumnLattice::of(&p.position, S as f32).expect("water");
     (Fluid::new(params, FluidState::new(p.position, p.velocity)), lattice)

@@ -33,6 +33,7 @@ mod sph_rings;
 mod sph_scripted;
 mod sph_solids;
 mod sph_splash;
+mod sph_wake;
 mod surface_mesh;
 mod trade;
 mod usd_export;

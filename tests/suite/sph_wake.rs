@@ -1,0 +1,261 @@
+//! Wakes against Kelvin's (Kelvin 1887; Lamb 1932 §256). A disturbance crossing still water at
+//! constant speed U leaves waves that stand in its frame: their phase speed along its track is
+//! U, so on the track their wavelength is the one Airy's c² = (g/k)·tanh(k·d) gives for c = U
+//! (2πU²/g in deep water), and in deep water they lie inside a wedge of half-angle asin(1/3) =
+//! 19.47°, because the group velocity is half the phase speed; Rabaud & Moisy (2013) measure that
+//! angle behind ships for Froude numbers on the length below about 0.5. The level is averaged in
+//! the disturbance's frame ([`WakeMean`]), its large scale (the water set down and pushed ahead)
+//! taken off by a box mean of [`LARGE`] px.
+//!
+//! A moving surface pressure's train holds Airy's wavelength (a CI test). A scripted box's
+//! wedge is the full-scale measurement (about 16 minutes on 2 cores), not met at 3 px spacing:
+//! the box drags its top water along and the SPH damps these waves well beyond Lamb's rate
+//! (docs/limitations.md has the figures).
+
+use crate::common::still_channel;
+use nalgebra::{UnitQuaternion, Vector3};
+use vsph::sim::columns::ColumnLattice;
+use vsph::sim::fluid::Fluid;
+use vsph::sim::forcing::ColumnForcing;
+use vsph::sim::script::{Key, Script};
+use vsph::sim::solid::{RigidBody, Shape, SolidSpec};
+
+const S: f64 = 3.0;
+/// Kelvin's half-angle, asin(1/3).
+const KELVIN_DEG: f64 = 19.47;
+/// The width of the box mean taken off the level [px].
+const LARGE: f64 = 93.0;
+
+/// The box-frame mean of the level over `bins` (ξ behind the box's centre, |η| off its track),
+/// 3 px bins, the rise over the still level.
+struct WakeMean {
+    bins: [usize; 2],
+    sum: Vec<f64>,
+    count: Vec<u32>,
+}
+
+impl WakeMean {
+    fn new(bins: [usize; 2]) -> Self {
+        Self { bins, sum: vec![0.0; bins[0] * bins[1]], count: vec![0; bins[0] * bins[1]] }
+    }
+
+    fn add(&mut self, lattice: &ColumnLattice, fluid: &Fluid, box_xy: [f64; 2], still: f64) {
+        for (c, level) in lattice.level_of(&fluid.state.position, 0.0).into_iter().enumerate() {
+            let a = lattice.axis(c);
+            let (xi, eta) = (box_xy[0] - f64::from(a[0]), (f64::from(a[1]) - box_xy[1]).abs());
+            let (i, j) = ((xi / S).floor(), (eta / S) as usize);
+            if let (true, Some(level)) = (i >= 0.0 && (i as usize) < self.bins[0] && j < self.bins[1], level) {
+                let b = i as usize * self.bins[1] + j;
+                self.sum[b] += f64::from(level) - still;
+                self.count[b] += 1;
+            }
+        }
+    }
+
+    /// The mean, both sides of the track laid out (rows ξ, columns η from −|η|max to +|η|max),
+    /// less its box mean of [`LARGE`] px.
+    fn waves(&self) -> Vec<Vec<f64>> {
+        let [ni, nj] = self.bins;
+        let mean = |i: usize, j: usize| {
+            let b = i * nj + j;
+            if self.count[b] > 0 { self.sum[b] / f64::from(self.count[b]) } else { 0.0 }
+        };
+        let full: Vec<Vec<f64>> =
+            (0..ni).map(|i| (0..2 * nj).map(|c| mean(i, if c < nj { nj - 1 - c } else { c - nj })).collect()).collect();
+        let half = (LARGE / S / 2.0) as isize;
+        let blur = |rows: &Vec<Vec<f64>>, along_i: bool| -> Vec<Vec<f64>> {
+            let (ri, rj) = (rows.len() as isize, rows[0].len() as isize);
+            (0..ri)
+                .map(|i| {
+                    (0..rj)
+                        .map(|j| {
+                            let s: f64 = (-half..=half)
+                                .map(|o| {
+                                    let (a, b) = if along_i {
+                                        ((i + o).clamp(0, ri - 1), j)
+                                    } else {
+                                        (i, (j + o).clamp(0, rj - 1))
+                                    };
+                                    rows[a as usize][b as usize]
+                                })
+                                .sum();
+                            s / (2 * half + 1) as f64
+                        })
+                        .collect()
+                })
+                .collect()
+        };
+        let large = blur(&blur(&full, true), false);
+        full.iter().zip(&large).map(|(f, l)| f.iter().zip(l).map(|(a, b)| a - b).collect()).collect()
+    }
+}
+
+/// The RMS of `waves` along the ray from (`xi0`, 0) at `deg` off the track, over `r` from `r1`
+/// to `r2` px, both sides.
+fn ray_rms(waves: &[Vec<f64>], xi0: f64, deg: f64, r1: f64, r2: f64) -> f64 {
+    let nj = waves[0].len() / 2;
+    let (mut e, mut n) = (0.0, 0usize);
+    let mut r = r1;
+    while r <= r2 {
+        let (xi, eta) = (xi0 + r * deg.to_radians().cos(), r * deg.to_radians().sin());
+        let (i, j) = ((xi / S) as usize, (eta / S) as usize);
+        if i < waves.len() && j < nj {
+            e += waves[i][nj + j].powi(2) + waves[i][nj - 1 - j].powi(2);
+            n += 2;
+        }
+        r += 1.0;
+    }
+    if n > 0 { (e / n as f64).sqrt() } else { 0.0 }
+}
+
+/// A box 72 × 36 px drawing 15 px, started smoothly over its first second and then crossing
+/// water 36 px deep at Froude number 0.4 on its length (U = 106 px/s, Fr 0.57 on the depth;
+/// transverse wavelength 72 px, the cusp's 48 px, 16 spacings) at ν = 5 px²/s, in a tank
+/// 840 × 420 px (510,198 particles), the level averaged over frames 110–160 (0.04 s each).
+/// Measured (2026-12-21, this analysis of the same run's mean): the RMS peaks 25.5° off the
+/// track seen from the bow, on a broad rise (0.025 px at 7°, 0.080 at 25.5°, 0.061 at 35°).
+/// Asserted: the wedge's half-angle within 2° of Kelvin's.
+#[test]
+#[ignore = "the full-scale wake, about 16 minutes on 2 cores; not met at 3 px spacing (docs/limitations.md)"]
+fn a_scripted_box_leaves_kelvins_wedge() {
+    let (length, beam, draft, depth) = (72.0, 36.0, 15.0, 36.0);
+    let mut water = vsph::stages::sph::water(&vsph::scene::Scene::default().sph);
+    water.viscosity = 5.0;
+    let (tank, lattice) = still_channel([280, 140], depth, 2.0, water);
+    let lattice = lattice.smoothed(2.0);
+    let g = vsph::scene::Scene::default().gravity_px();
+    let levels = lattice.level_of(&tank.state.position, 0.0);
+    let still = levels.iter().map(|l| f64::from(l.expect("water in every column"))).sum::<f64>() / levels.len() as f64;
+    let speed = 0.4 * (g * length).sqrt();
+    let transverse = 2.0 * std::f64::consts::PI * speed * speed / g;
+    let (x0, yc) = (length, 420.0 / 2.0);
+    let half = [length / 2.0 + S / 2.0, beam / 2.0 + S / 2.0, draft + S / 2.0];
+    let keep: Vec<bool> = tank
+        .state
+        .position
+        .iter()
+        .map(|p| (0..3).any(|k| (f64::from(p[k]) - [x0, yc, still][k]).abs() >= half[k]))
+        .collect();
+    let mut state = tank.state.clone();
+    state.retain(&keep);
+    let mut fluid = Fluid::new(tank.params.clone(), state);
+    let mut solid = SolidSpec::at_rest(Shape::Box { size: [length, beam, 2.0 * draft] }, 1.0, [x0, yc, still]);
+    // Keys every 0.5 s on the line x0 + U (t − 1/4): the first segment starts from rest.
+    let key =
+        |time: f64, x: f64| Key { time, position: Vector3::new(x, yc, still), orientation: UnitQuaternion::identity() };
+    let path = std::iter::once(key(0.0, x0))
+        .chain((1..16).map(|k| 0.5 * f64::from(k)).map(|t| key(t, x0 + speed * (t - 0.25))));
+    solid.script = Some(Script::Keys(path.collect()));
+    let mass = fluid.params.mass;
+    fluid.bodies.push(RigidBody::sample(&solid, S, 1000.0, mass));
+    let mut mean = WakeMean::new([170, 70]);
+    for frame in 1..=160 {
+        for _ in 0..40 {
+            fluid.step(0.001);
+        }
+        if frame >= 110 {
+            let body = fluid.bodies[0].position;
+            mean.add(&lattice, &fluid, [body.x, body.y], still);
+        }
+    }
+    let waves = mean.waves();
+    let bow = -length / 2.0;
+    let (r1, r2) = (2.0 * transverse, 6.0 * transverse);
+    let rms: Vec<(f64, f64)> =
+        (0..=120).map(|k| 5.0 + 0.25 * f64::from(k)).map(|deg| (deg, ray_rms(&waves, bow, deg, r1, r2))).collect();
+    let (peak, _) = rms.iter().copied().max_by(|a, b| a.1.total_cmp(&b.1)).expect("rays");
+    let table: Vec<String> = rms.iter().step_by(8).map(|(d, e)| format!("{d:.0}°: {e:.3}")).collect();
+    assert!(
+        (peak - KELVIN_DEG).abs() <= 2.0,
+        "the waves' RMS peaks {peak:.1}° off the track seen from the bow (Kelvin 19.47°); RMS px by ray: {}",
+        table.join(", ")
+    );
+}
+
+/// A Gaussian surface pressure of head `head` px and e-folding radius `sigma` px centred at
+/// `centre` on `lattice`'s columns, as the column forcing that carries it: the horizontal
+/// acceleration −∇(p/ρ) = g·head·(2r/σ²)·e^(−r²/σ²), the same at every depth, as a surface
+/// pressure is for waves long against the depth; for deeper waves it also pushes the water
+/// their motion leaves still, which changes the train's height and not its wavelength.
+fn pressure_patch(lattice: ColumnLattice, centre: [f64; 2], sigma: f64, head: f64, g: f64) -> ColumnForcing {
+    let n = lattice.len();
+    let (mut ax, mut ay) = (vec![0.0f32; n], vec![0.0f32; n]);
+    for c in 0..n {
+        let a = lattice.axis(c);
+        let (dx, dy) = (f64::from(a[0]) - centre[0], f64::from(a[1]) - centre[1]);
+        let push = g * head * 2.0 / (sigma * sigma) * (-(dx * dx + dy * dy) / (sigma * sigma)).exp();
+        ax[c] = (push * dx) as f32;
+        ay[c] = (push * dy) as f32;
+    }
+    ColumnForcing { lattice, ax, ay, ux: vec![0.0; n], uy: vec![0.0; n], div: vec![0.0; n], floor: 0.0 }
+}
+
+/// The deep-ish water wavenumber whose phase speed (g/k·tanh(k·d))^½ is `speed`.
+fn steady_wavenumber(speed: f64, depth: f64, g: f64) -> f64 {
+    let mut k = g / (speed * speed);
+    for _ in 0..100 {
+        k = g * (k * depth).tanh() / (speed * speed);
+    }
+    k
+}
+
+/// Kelvin's transverse waves from a moving pressure patch: a patch crossing still water at U
+/// leaves on its track a train of waves standing in its frame, whose phase speed is therefore
+/// U: their wavelength is the one Airy's dispersion relation c² = (g/k)·tanh(k·d) gives for
+/// c = U (Lamb 1932 §256), 2πU²/g in deep water. A patch of head 3 px and radius 12 px is
+/// started smoothly over 0.5 s and carried at 90 px/s across water about 25.5 px deep by volume
+/// (Fr 0.57 on the depth; a steady wavelength of 51.9 px, 17 spacings) in a tank 420 × 120 px at
+/// ν = 5 px²/s; the level on the track (|η| < 6 px) averaged in the patch's frame over its last
+/// second. Measured (2026-12-21): crossings at 43.7, 66.3, 94.3, 121.0 and 151.4 px behind the
+/// patch, half a wavelength of 26.9 px against Airy's 26.0 (1.03 ×); the crests +2.7, +0.39
+/// and +0.08 px at 27, 81 and 135 px. Asserted: at least four crossings (two wavelengths),
+/// their mean spacing within 10 % of Airy's half wavelength.
+#[test]
+fn a_moving_pressure_patch_leaves_airys_steady_transverse_waves() {
+    let (speed, sigma, head, ramp) = (90.0, 12.0, 3.0, 0.5);
+    let mut water = vsph::stages::sph::water(&vsph::scene::Scene::default().sph);
+    water.viscosity = 5.0;
+    let (mut fluid, lattice) = still_channel([140, 40], 22.5, 2.0, water);
+    let g = vsph::scene::Scene::default().gravity_px();
+    let levels = lattice.level_of(&fluid.state.position, 0.0);
+    let still = levels.iter().map(|l| f64::from(l.expect("water in every column"))).sum::<f64>() / levels.len() as f64;
+    let (x0, yc) = (40.0, 60.0);
+    // x0 + U·t²/(2T) over the ramp T, then x0 + U·(t − T/2): the patch starts from rest.
+    let at = |t: f64| if t < ramp { x0 + speed * t * t / (2.0 * ramp) } else { x0 + speed * (t - ramp / 2.0) };
+    let (dt, steps, frames) = (0.001, 40, 100);
+    let mut mean = WakeMean::new([80, 2]);
+    for frame in 0..frames {
+        for step in 0..steps {
+            let t = dt * f64::from(frame * steps + step);
+            fluid.forcing = Some(pressure_patch(lattice, [at(t + dt / 2.0), yc], sigma, head, g));
+            fluid.step(dt as f32);
+        }
+        if frame >= frames - 25 {
+            mean.add(&lattice, &fluid, [at(dt * f64::from((frame + 1) * steps)), yc], still);
+        }
+    }
+    let track: Vec<f64> = (0..80)
+        .map(|i| mean.sum[2 * i..2 * i + 2].iter().sum::<f64>() / f64::from(mean.count[2 * i] + mean.count[2 * i + 1]))
+        .collect();
+    // Zero crossings of the track's level 40–160 px behind the patch (its own dip and the first
+    // crest left out; beyond, the train is under 0.1 px, the box-frame mean's own noise),
+    // interpolated linearly between bin centres.
+    let crossings: Vec<f64> = (0..79)
+        .filter(|&i| (i as f64 + 0.5) * S >= 40.0 && (i as f64 + 1.5) * S <= 160.0 && track[i] * track[i + 1] < 0.0)
+        .map(|i| (i as f64 + 0.5 + track[i] / (track[i] - track[i + 1])) * S)
+        .collect();
+    let depth = still + S / 2.0;
+    let airy = std::f64::consts::PI / steady_wavenumber(speed, depth, g);
+    let profile: Vec<String> = track.iter().step_by(3).map(|v| format!("{v:+.2}")).collect();
+    assert!(
+        crossings.len() >= 4,
+        "crossings at {crossings:.0?} px; the track's level every 9 px: {}",
+        profile.join(" ")
+    );
+    let half = (crossings[crossings.len() - 1] - crossings[0]) / (crossings.len() - 1) as f64;
+    eprintln!("crossings at {crossings:.1?} px: half a wavelength {half:.1} px, Airy's {airy:.1} px");
+    assert!(
+        (half / airy - 1.0).abs() <= 0.1,
+        "half a wavelength of {half:.1} px against Airy's {airy:.1} px; crossings at {crossings:.0?}"
+    );
+}
