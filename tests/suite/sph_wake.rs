@@ -26,8 +26,8 @@ const KELVIN_DEG: f64 = 19.47;
 /// The width of the box mean taken off the level [px].
 const LARGE: f64 = 93.0;
 
-/// The box-frame mean of the level over `bins` (ξ behind the box's centre, |η| off its track),
-/// 3 px bins, the rise over the still level.
+/// The mean level in a moving disturbance's frame over `bins` of 3 px (ξ behind its centre, |η|
+/// off its track), the rise over the still level.
 struct WakeMean {
     bins: [usize; 2],
     sum: Vec<f64>,
@@ -190,7 +190,7 @@ fn pressure_patch(lattice: ColumnLattice, centre: [f64; 2], sigma: f64, head: f6
     ColumnForcing { lattice, ax, ay, ux: vec![0.0; n], uy: vec![0.0; n], div: vec![0.0; n], floor: 0.0 }
 }
 
-/// The deep-ish water wavenumber whose phase speed (g/k·tanh(k·d))^½ is `speed`.
+/// The wavenumber whose phase speed (g/k·tanh(k·d))^½ in water `depth` px deep is `speed`.
 fn steady_wavenumber(speed: f64, depth: f64, g: f64) -> f64 {
     let mut k = g / (speed * speed);
     for _ in 0..100 {
