@@ -217,13 +217,14 @@ fn still_water_neither_sinks_nor_stirs() {
 /// 1.2 and 4.8 px/s). Asserted: the period
 /// within 10 % of Airy's, the first trough at least 0.35 of the start.
 /// A standing wave of one wavelength across a tank of `nx` × `ny` columns, `depth` px deep and
-/// `height` px high, released at rest under the default scene's water with a kernel support of
-/// `support` spacings and run for `frames` frames: its amplitude (the cos(kx) component of the
+/// `height` px high, released at rest under the default scene's water (its viscosity replaced by
+/// `viscosity` if given) with a kernel support of `support` spacings and run for `frames` frames: its amplitude (the cos(kx) component of the
 /// columns' level by volume) `samples` times a frame, Airy's period in frames, and the water's
 /// depth by volume (a spacing more than `depth`, the top layer's height over the bed).
 fn standing_wave(
     (nx, ny, depth, height): (usize, usize, f64, f64),
     support: f32,
+    viscosity: Option<f32>,
     frames: usize,
     samples: usize,
 ) -> (Vec<f64>, f64, f64) {
@@ -233,7 +234,8 @@ fn standing_wave(
     use vsph::sim::compression::Compression;
     let s = 3.0f64;
     let scene = Scene::default();
-    let water = vsph::stages::sph::water(&scene.sph);
+    let mut water = vsph::stages::sph::water(&scene.sph);
+    water.viscosity = viscosity.unwrap_or(water.viscosity);
     let g = scene.gravity_px();
     let length = nx as f64 * s;
     let k = std::f64::consts::TAU / length;
@@ -286,9 +288,54 @@ fn extremes(a: &[f64]) -> Vec<f64> {
         .collect()
 }
 
+/// The decay rate [1/s] of a standing wave sampled `samples` times a frame at the video's rate
+/// with Airy's period `airy` frames: the log of its largest |amplitude| in each half period
+/// after the release (windows of half a period centred on Airy's extremes) fitted by least
+/// squares against the windows' centres.
+fn decay_rate(a: &[f64], airy: f64, samples: usize, fps: f64) -> f64 {
+    let half = airy * samples as f64 / 2.0;
+    let points: Vec<(f64, f64)> = (1..)
+        .map(|n| f64::from(n) * half)
+        .take_while(|centre| centre + half / 2.0 < a.len() as f64)
+        .map(|centre| {
+            let window = &a[(centre - half / 2.0) as usize..(centre + half / 2.0) as usize];
+            (centre / (samples as f64 * fps), window.iter().fold(0.0f64, |m, v| m.max(v.abs())).ln())
+        })
+        .collect();
+    let n = points.len() as f64;
+    let (mt, my) = (points.iter().map(|p| p.0).sum::<f64>() / n, points.iter().map(|p| p.1).sum::<f64>() / n);
+    let slope = points.iter().map(|p| (p.0 - mt) * (p.1 - my)).sum::<f64>()
+        / points.iter().map(|p| (p.0 - mt).powi(2)).sum::<f64>();
+    -slope
+}
+
+/// Free waves are damped by the scheme itself, and the viscosity adds Lamb's decay on top
+/// (Lamb 1932 §348: a standing wave's amplitude falls as e^(−2νk²t)). A standing wave of
+/// λ = 54 px, 1.5 px high, over about 27 px of water (a tank 54 × 24 px), its largest amplitude
+/// in each of ten half periods fitted over 3 s. Measured (2026-12-21): 0.60 /s with no
+/// viscosity, as a viscosity of 22 px²/s would damp it by Lamb's rate (not the side walls: by
+/// hand, fitting the extremes, 0.58 /s in a tank four times as wide against 0.65 in this one),
+/// and 0.95 /s at ν = 20, the viscosity adding
+/// 0.35 /s where Lamb's rate is 0.54. Asserted: the scheme's own rate under 0.8 /s, so that a
+/// change that damps more shows, and ν = 20 adding at least half of Lamb's rate.
+#[test]
+fn the_viscosity_adds_lambs_decay_to_the_schemes_own() {
+    let fps = vsph::scene::Scene::default().video.fps;
+    let k = std::f64::consts::TAU / 54.0;
+    let rate = |nu: f32| {
+        let (a, airy, _) = standing_wave((18, 8, 24.0, 1.5), 2.0, Some(nu), 80, 4);
+        decay_rate(&a, airy, 4, fps)
+    };
+    let (own, viscous) = (rate(0.0), rate(20.0));
+    let lamb = 2.0 * 20.0 * k * k;
+    eprintln!("decay {own:.2} /s with no viscosity, {viscous:.2} /s at ν = 20 (Lamb's rate {lamb:.2} /s)");
+    assert!(own < 0.8, "the scheme alone damps the wave at {own:.2} /s");
+    assert!(viscous - own >= 0.5 * lamb, "ν = 20 adds {:.2} /s to {own:.2}; Lamb's rate is {lamb:.2}", viscous - own);
+}
+
 #[test]
 fn a_standing_wave_keeps_airys_period() {
-    let (a, airy, _) = standing_wave((40, 16, 60.0, 6.0), 2.0, 18, 1);
+    let (a, airy, _) = standing_wave((40, 16, 60.0, 6.0), 2.0, None, 18, 1);
     eprintln!("amplitude by frame [px]: {:?}", a.iter().map(|v| (v * 100.0).round() / 100.0).collect::<Vec<_>>());
     // The first trough, at the vertex of the parabola through the lowest frame and its two
     // neighbours, is half a period after the release.
@@ -312,7 +359,7 @@ fn a_standing_wave_keeps_airys_period() {
 fn shallow_standing_waves_run_fast_by_a_measured_margin() {
     for (depth, lowest) in [(60.0, 0.9), (16.5, 0.82)] {
         let samples = 4;
-        let (a, airy, water) = standing_wave((26, 8, depth, 1.5), 2.0, 34, samples);
+        let (a, airy, water) = standing_wave((26, 8, depth, 1.5), 2.0, None, 34, samples);
         let t = extremes(&a);
         let periods: Vec<f64> = t.windows(3).map(|w| (w[2] - w[0]) / samples as f64).collect();
         eprintln!("{water:.1} px deep: periods {periods:.2?} frames, Airy {airy:.2}");
@@ -337,7 +384,7 @@ fn shallow_standing_waves_run_fast_by_a_measured_margin() {
 fn slow_a_wider_kernel_keeps_airys_period_over_shallow_and_deep_water() {
     let samples = 4;
     for (nx, depth) in [(26, 16.5), (40, 16.5), (26, 60.0), (40, 60.0)] {
-        let (a, airy, water) = standing_wave((nx, 8, depth, 1.5), 2.5, 44, samples);
+        let (a, airy, water) = standing_wave((nx, 8, depth, 1.5), 2.5, None, 44, samples);
         let t = extremes(&a);
         let periods: Vec<f64> = t.windows(3).map(|w| (w[2] - w[0]) / samples as f64).collect();
         eprintln!("λ = {} px, {water:.1} px deep: periods {periods:.2?} frames, Airy {airy:.2}", nx * 3);
