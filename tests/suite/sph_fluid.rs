@@ -218,9 +218,9 @@ fn still_water_neither_sinks_nor_stirs() {
 /// within 10 % of Airy's, the first trough at least 0.35 of the start.
 /// A standing wave of one wavelength across a tank of `nx` × `ny` columns, `depth` px deep and
 /// `height` px high, released at rest under the default scene's water (its viscosity replaced by
-/// `viscosity` if given) with a kernel support of `support` spacings and run for `frames` frames: its amplitude (the cos(kx) component of the
-/// columns' level by volume) `samples` times a frame, Airy's period in frames, and the water's
-/// depth by volume (a spacing more than `depth`, the top layer's height over the bed).
+/// `viscosity` if given) with a kernel support of `support` spacings and run for `frames`
+/// frames: its amplitude (the cos(kx) component of the columns' level by volume) `samples` times
+/// a frame, Airy's period in frames, and the water's depth by volume (a spacing more than `depth`, the top layer's height over the bed).
 fn standing_wave(
     (nx, ny, depth, height): (usize, usize, f64, f64),
     support: f32,
@@ -315,8 +315,7 @@ fn decay_rate(a: &[f64], airy: f64, samples: usize, fps: f64) -> f64 {
 /// in each of ten half periods fitted over 3 s. Measured (2026-12-21): 0.60 /s with no
 /// viscosity, as a viscosity of 22 px²/s would damp it by Lamb's rate (not the side walls: by
 /// hand, fitting the extremes, 0.58 /s in a tank four times as wide against 0.65 in this one),
-/// and 0.95 /s at ν = 20, the viscosity adding
-/// 0.35 /s where Lamb's rate is 0.54. Asserted: the scheme's own rate under 0.8 /s, so that a
+/// and 0.95 /s at ν = 20, the viscosity adding 0.35 /s where Lamb's rate is 0.54. Asserted: the scheme's own rate under 0.8 /s, so that a
 /// change that damps more shows, and ν = 20 adding at least half of Lamb's rate.
 #[test]
 fn the_viscosity_adds_lambs_decay_to_the_schemes_own() {

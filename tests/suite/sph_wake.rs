@@ -91,7 +91,7 @@ impl WakeMean {
 }
 
 /// The RMS of `waves` along the ray from (`xi0`, 0) at `deg` off the track, over `r` from `r1`
-/// to `r2` px, both sides.
+/// to `r2` px, both sides (where the ray lies behind the centre, within the bins).
 fn ray_rms(waves: &[Vec<f64>], xi0: f64, deg: f64, r1: f64, r2: f64) -> f64 {
     let nj = waves[0].len() / 2;
     let (mut e, mut n) = (0.0, 0usize);
@@ -99,7 +99,7 @@ fn ray_rms(waves: &[Vec<f64>], xi0: f64, deg: f64, r1: f64, r2: f64) -> f64 {
     while r <= r2 {
         let (xi, eta) = (xi0 + r * deg.to_radians().cos(), r * deg.to_radians().sin());
         let (i, j) = ((xi / S) as usize, (eta / S) as usize);
-        if i < waves.len() && j < nj {
+        if xi >= 0.0 && i < waves.len() && j < nj {
             e += waves[i][nj + j].powi(2) + waves[i][nj - 1 - j].powi(2);
             n += 2;
         }
