@@ -7,10 +7,12 @@
 //! the disturbance's frame ([`WakeMean`]), its large scale (the water set down and pushed ahead)
 //! taken off by a box mean of [`LARGE`] px.
 //!
-//! A moving surface pressure's train holds Airy's wavelength (a CI test). A scripted box's
-//! wedge is the full-scale measurement (about 16 minutes on 2 cores), not met at 3 px spacing:
-//! the box drags its top water along and the SPH damps these waves well beyond Lamb's rate
-//! (docs/limitations.md has the figures).
+//! A moving surface pressure's train holds Airy's wavelength, and a shallow scripted box
+//! leaves a train whose wavelength is Airy's for a speed between its own and its own relative
+//! to the water its wake carries forward (CI tests). A scripted box's wedge is the full-scale
+//! measurement (about 16 minutes on 2 cores), not met at 3 px spacing: a deep box drags its top
+//! water along in place of a train, a shallow one's train dies within about three wavelengths,
+//! and the SPH damps these waves well beyond Lamb's rate (docs/limitations.md has the figures).
 
 use crate::common::still_channel;
 use nalgebra::{UnitQuaternion, Vector3};
@@ -124,30 +126,9 @@ fn a_scripted_box_leaves_kelvins_wedge() {
     let (tank, lattice) = still_channel([280, 140], depth, 2.0, water);
     let lattice = lattice.smoothed(2.0);
     let g = vsph::scene::Scene::default().gravity_px();
-    let levels = lattice.level_of(&tank.state.position, 0.0);
-    let still = levels.iter().map(|l| f64::from(l.expect("water in every column"))).sum::<f64>() / levels.len() as f64;
     let speed = 0.4 * (g * length).sqrt();
     let transverse = 2.0 * std::f64::consts::PI * speed * speed / g;
-    let (x0, yc) = (length, 420.0 / 2.0);
-    let half = [length / 2.0 + S / 2.0, beam / 2.0 + S / 2.0, draft + S / 2.0];
-    let keep: Vec<bool> = tank
-        .state
-        .position
-        .iter()
-        .map(|p| (0..3).any(|k| (f64::from(p[k]) - [x0, yc, still][k]).abs() >= half[k]))
-        .collect();
-    let mut state = tank.state.clone();
-    state.retain(&keep);
-    let mut fluid = Fluid::new(tank.params.clone(), state);
-    let mut solid = SolidSpec::at_rest(Shape::Box { size: [length, beam, 2.0 * draft] }, 1.0, [x0, yc, still]);
-    // Keys every 0.5 s on the line x0 + U (t − 1/4): the first segment starts from rest.
-    let key =
-        |time: f64, x: f64| Key { time, position: Vector3::new(x, yc, still), orientation: UnitQuaternion::identity() };
-    let path = std::iter::once(key(0.0, x0))
-        .chain((1..16).map(|k| 0.5 * f64::from(k)).map(|t| key(t, x0 + speed * (t - 0.25))));
-    solid.script = Some(Script::Keys(path.collect()));
-    let mass = fluid.params.mass;
-    fluid.bodies.push(RigidBody::sample(&solid, S, 1000.0, mass));
+    let (mut fluid, still) = scripted_box(&tank, &lattice, [length, beam, draft], speed, 420.0 / 2.0);
     let mut mean = WakeMean::new([170, 70]);
     for frame in 1..=160 {
         for _ in 0..40 {
@@ -170,6 +151,132 @@ fn a_scripted_box_leaves_kelvins_wedge() {
         "the waves' RMS peaks {peak:.1}° off the track seen from the bow (Kelvin 19.47°); RMS px by ray: {}",
         table.join(", ")
     );
+}
+
+/// A shallow box's transverse train on its track (Lamb 1932 §256). A box 54 × 24 px drawing
+/// 3 px is started from rest over its first half second and carried at Froude number 0.4 on its
+/// length (U = 92 px/s) across water 22.5 px deep (tank 420 × 120 px, ν = 5 px²/s); the level
+/// on its track (|η| < 6 px) is averaged in its frame over frames 66–90 (0.04 s each). The
+/// waves stand in the box's frame. The water behind the box moves forward (its wake), fastest
+/// at the top, so their speed relative to the water they cross lies between U (still water)
+/// and U − ū, ū the current that a wave of wavenumber k feels on a sheared flow,
+/// 2k∫u(z)e^(2kz)dz (Stewart & Joy 1974; u measured on the track over the train, by 3 px
+/// layer); their wavelength then lies between Airy's, c² = (g/k)·tanh(k·d), for those two
+/// speeds. Measured (2026-12-21): extremes +1.43, −0.70, +0.19, −0.22 px at 40.9, 60.9, 84.3
+/// and 112.3 px behind the centre (the stern at 27), half a wavelength of 23.8 px; the layers
+/// move forward at 16.1, 9.2, 4.6, 1.8 and 0.5 px/s from the top, ū = 12.5 px/s; Airy's half
+/// wavelength 20.3 px for U − ū and 27.3 px for U (the train's is 0.87 of still water's). The
+/// same box drawing 9 px leaves no train (no swing of 0.1 px on the track beyond its stern,
+/// measured): its wake takes the waves' place. Asserted: four alternating extremes behind the
+/// stern (two wavelengths), each swinging 0.1 px or more from the last, their mean spacing
+/// between Airy's half wavelengths for U − ū and for U.
+#[test]
+fn a_shallow_scripted_box_leaves_a_train_at_airys_speed_through_its_wake() {
+    let (length, beam, draft) = (54.0, 24.0, 3.0);
+    let mut water = vsph::stages::sph::water(&vsph::scene::Scene::default().sph);
+    water.viscosity = 5.0;
+    let (tank, lattice) = still_channel([140, 40], 22.5, 2.0, water);
+    let lattice = lattice.smoothed(2.0);
+    let g = vsph::scene::Scene::default().gravity_px();
+    let (speed, yc, bins) = (0.4 * (g * length).sqrt(), 60.0, 60);
+    let (mut fluid, still) = scripted_box(&tank, &lattice, [length, beam, draft], speed, yc);
+    let stern = length / 2.0;
+    let mut mean = WakeMean::new([bins, 2]);
+    // The water's forward speed on the track over the train, by 3 px layer under the still level.
+    let (mut drift, mut drifting) = ([0.0f64; 8], [0u32; 8]);
+    for frame in 1..=90 {
+        for _ in 0..40 {
+            fluid.step(0.001);
+        }
+        if frame > 65 {
+            let body = fluid.bodies[0].position;
+            mean.add(&lattice, &fluid, [body.x, body.y], still);
+            for (x, v) in fluid.state.position.iter().zip(&fluid.state.velocity) {
+                let (xi, eta) = (body.x - f64::from(x[0]), (f64::from(x[1]) - yc).abs());
+                let layer = ((still - f64::from(x[2])) / S).max(0.0) as usize;
+                if eta < 6.0 && layer < 8 && (stern..stern + 100.0).contains(&xi) {
+                    drift[layer] += f64::from(v[0]);
+                    drifting[layer] += 1;
+                }
+            }
+        }
+    }
+    let layers: Vec<f64> = drift.iter().zip(&drifting).map(|(u, &n)| u / f64::from(n.max(1))).collect();
+    // The current a wave of wavenumber k feels, 2k ∫ u(z) e^(2kz) dz (Stewart & Joy 1974),
+    // and the wavenumber that stands in the box's frame on it, found together.
+    let depth = still + S / 2.0;
+    let mut k = steady_wavenumber(speed, depth, g);
+    let mut drift = 0.0;
+    for _ in 0..20 {
+        let weights: Vec<f64> = (0..8).map(|m| (-2.0 * k * S * (m as f64 + 0.5)).exp()).collect();
+        drift = layers.iter().zip(&weights).map(|(u, w)| u * w).sum::<f64>() / weights.iter().sum::<f64>();
+        k = steady_wavenumber(speed - drift, depth, g);
+    }
+    let track: Vec<f64> = (0..bins)
+        .map(|i| mean.sum[2 * i..2 * i + 2].iter().sum::<f64>() / f64::from(mean.count[2 * i] + mean.count[2 * i + 1]))
+        .collect();
+    // Alternating extremes behind the stern, each at the vertex of the parabola through its bin
+    // and their neighbours; one that swings less than 0.1 px from the last is a wiggle.
+    let mut extremes: Vec<(f64, f64, bool)> = Vec::new();
+    for i in 1..bins - 1 {
+        let (a, b, c) = (track[i - 1], track[i], track[i + 1]);
+        if (i as f64 + 0.5) * S <= stern || (b - a) * (c - b) >= 0.0 {
+            continue;
+        }
+        let at = (i as f64 + 0.5 + 0.5 * (a - c) / (a - 2.0 * b + c)) * S;
+        let crest = b > a;
+        match extremes.last_mut() {
+            None => extremes.push((at, b, crest)),
+            // The same kind as the last and beyond it: the better extreme.
+            Some(last) if last.2 == crest && (b > last.1) == crest => *last = (at, b, crest),
+            Some(last) if last.2 != crest && (b - last.1).abs() >= 0.1 => extremes.push((at, b, crest)),
+            _ => {}
+        }
+    }
+    let airy = std::f64::consts::PI / k;
+    let still_water = std::f64::consts::PI / steady_wavenumber(speed, depth, g);
+    let profile: Vec<String> = track.iter().step_by(2).map(|v| format!("{v:+.2}")).collect();
+    assert!(
+        extremes.len() >= 4,
+        "extremes (px behind the centre, px) {extremes:.2?}; the track every 6 px: {}",
+        profile.join(" ")
+    );
+    let half = (extremes[3].0 - extremes[0].0) / 3.0;
+    assert!(
+        (airy..=still_water).contains(&half),
+        "half a wavelength of {half:.1} px, outside Airy's {airy:.1} px for U − ū (ū = {drift:.1} px/s, layers by 3 px \
+         {layers:.1?}) to {still_water:.1} px for U; extremes {extremes:.2?}"
+    );
+}
+
+/// `tank` with a box of `size` = [length, beam, draft] px (as high above the still level as it
+/// draws) at (length, `yc`), the water it displaces taken out, scripted along the track at
+/// `speed` from rest: keys every 0.5 s on the line x0 + U·(t − 1/4), the first at x0, so that
+/// the path's first segment accelerates it. Returns the fluid and the still level by volume.
+fn scripted_box(tank: &Fluid, lattice: &ColumnLattice, size: [f64; 3], speed: f64, yc: f64) -> (Fluid, f64) {
+    let [length, beam, draft] = size;
+    let levels = lattice.level_of(&tank.state.position, 0.0);
+    let still = levels.iter().map(|l| f64::from(l.expect("water in every column"))).sum::<f64>() / levels.len() as f64;
+    let x0 = length;
+    let half = [length / 2.0 + S / 2.0, beam / 2.0 + S / 2.0, draft + S / 2.0];
+    let keep: Vec<bool> = tank
+        .state
+        .position
+        .iter()
+        .map(|p| (0..3).any(|k| (f64::from(p[k]) - [x0, yc, still][k]).abs() >= half[k]))
+        .collect();
+    let mut state = tank.state.clone();
+    state.retain(&keep);
+    let mut fluid = Fluid::new(tank.params.clone(), state);
+    let mut solid = SolidSpec::at_rest(Shape::Box { size: [length, beam, 2.0 * draft] }, 1.0, [x0, yc, still]);
+    let key =
+        |time: f64, x: f64| Key { time, position: Vector3::new(x, yc, still), orientation: UnitQuaternion::identity() };
+    let path = std::iter::once(key(0.0, x0))
+        .chain((1..16).map(|k| 0.5 * f64::from(k)).map(|t| key(t, x0 + speed * (t - 0.25))));
+    solid.script = Some(Script::Keys(path.collect()));
+    let mass = fluid.params.mass;
+    fluid.bodies.push(RigidBody::sample(&solid, S, 1000.0, mass));
+    (fluid, still)
 }
 
 /// A Gaussian surface pressure of head `head` px and e-folding radius `sigma` px centred at
