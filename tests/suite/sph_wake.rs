@@ -15,6 +15,7 @@
 //! and the SPH damps these waves well beyond Lamb's rate (docs/limitations.md has the figures).
 
 use crate::common::still_channel;
+use crate::wave_theory::{ForcedWaves, TankModes};
 use nalgebra::{UnitQuaternion, Vector3};
 use vsph::sim::columns::ColumnLattice;
 use vsph::sim::fluid::Fluid;
@@ -42,16 +43,33 @@ impl WakeMean {
     }
 
     fn add(&mut self, lattice: &ColumnLattice, fluid: &Fluid, box_xy: [f64; 2], still: f64) {
-        for (c, level) in lattice.level_of(&fluid.state.position, 0.0).into_iter().enumerate() {
-            let a = lattice.axis(c);
-            let (xi, eta) = (box_xy[0] - f64::from(a[0]), (f64::from(a[1]) - box_xy[1]).abs());
+        let levels = lattice.level_of(&fluid.state.position, 0.0);
+        let axes = (0..lattice.len()).map(|c| lattice.axis(c).map(f64::from));
+        self.add_levels(axes.zip(levels.into_iter().map(|l| l.map(|l| f64::from(l) - still))), box_xy);
+    }
+
+    /// Adds one instant's rise over the still level, per cell at its axis (none: no water).
+    fn add_levels(&mut self, cells: impl Iterator<Item = ([f64; 2], Option<f64>)>, box_xy: [f64; 2]) {
+        for (a, rise) in cells {
+            let (xi, eta) = (box_xy[0] - a[0], (a[1] - box_xy[1]).abs());
             let (i, j) = ((xi / S).floor(), (eta / S) as usize);
-            if let (true, Some(level)) = (i >= 0.0 && (i as usize) < self.bins[0] && j < self.bins[1], level) {
+            if let (true, Some(rise)) = (i >= 0.0 && (i as usize) < self.bins[0] && j < self.bins[1], rise) {
                 let b = i as usize * self.bins[1] + j;
-                self.sum[b] += f64::from(level) - still;
+                self.sum[b] += rise;
                 self.count[b] += 1;
             }
         }
+    }
+
+    /// The mean over the bins within 6 px of the track (the first two across), by ξ.
+    fn track(&self) -> Vec<f64> {
+        let nj = self.bins[1];
+        (0..self.bins[0])
+            .map(|i| {
+                self.sum[nj * i..nj * i + 2].iter().sum::<f64>()
+                    / f64::from(self.count[nj * i] + self.count[nj * i + 1])
+            })
+            .collect()
     }
 
     /// The mean, both sides of the track laid out (rows ξ, columns η from −|η|max to +|η|max),
@@ -212,27 +230,8 @@ fn a_shallow_scripted_box_leaves_a_train_at_airys_speed_through_its_wake() {
         drift = layers.iter().zip(&weights).map(|(u, w)| u * w).sum::<f64>() / weights.iter().sum::<f64>();
         k = steady_wavenumber(speed - drift, depth, g);
     }
-    let track: Vec<f64> = (0..bins)
-        .map(|i| mean.sum[2 * i..2 * i + 2].iter().sum::<f64>() / f64::from(mean.count[2 * i] + mean.count[2 * i + 1]))
-        .collect();
-    // Alternating extremes behind the stern, each at the vertex of the parabola through its bin
-    // and their neighbours; one that swings less than 0.1 px from the last is a wiggle.
-    let mut extremes: Vec<(f64, f64, bool)> = Vec::new();
-    for i in 1..bins - 1 {
-        let (a, b, c) = (track[i - 1], track[i], track[i + 1]);
-        if (i as f64 + 0.5) * S <= stern || (b - a) * (c - b) >= 0.0 {
-            continue;
-        }
-        let at = (i as f64 + 0.5 + 0.5 * (a - c) / (a - 2.0 * b + c)) * S;
-        let crest = b > a;
-        match extremes.last_mut() {
-            None => extremes.push((at, b, crest)),
-            // The same kind as the last and beyond it: the better extreme.
-            Some(last) if last.2 == crest && (b > last.1) == crest => *last = (at, b, crest),
-            Some(last) if last.2 != crest && (b - last.1).abs() >= 0.1 => extremes.push((at, b, crest)),
-            _ => {}
-        }
-    }
+    let track = mean.track();
+    let extremes = alternating_extremes(&track, stern, 0.1);
     let airy = std::f64::consts::PI / k;
     let still_water = std::f64::consts::PI / steady_wavenumber(speed, depth, g);
     let profile: Vec<String> = track.iter().step_by(2).map(|v| format!("{v:+.2}")).collect();
@@ -247,6 +246,29 @@ fn a_shallow_scripted_box_leaves_a_train_at_airys_speed_through_its_wake() {
         "half a wavelength of {half:.1} px, outside Airy's {airy:.1} px for U − ū (ū = {drift:.1} px/s, layers by 3 px \
          {layers:.1?}) to {still_water:.1} px for U; extremes {extremes:.2?}"
     );
+}
+
+/// The alternating crests and troughs (ξ px, level px, whether a crest) of a track of 3 px bins
+/// beyond `from` px, each at the vertex of the parabola through its bin and their neighbours;
+/// one that swings less than `swing` px from the last is a wiggle and left out.
+fn alternating_extremes(track: &[f64], from: f64, swing: f64) -> Vec<(f64, f64, bool)> {
+    let mut extremes: Vec<(f64, f64, bool)> = Vec::new();
+    for i in 1..track.len() - 1 {
+        let (a, b, c) = (track[i - 1], track[i], track[i + 1]);
+        if (i as f64 + 0.5) * S <= from || (b - a) * (c - b) >= 0.0 {
+            continue;
+        }
+        let at = (i as f64 + 0.5 + 0.5 * (a - c) / (a - 2.0 * b + c)) * S;
+        let crest = b > a;
+        match extremes.last_mut() {
+            None => extremes.push((at, b, crest)),
+            // The same kind as the last and beyond it: the better extreme.
+            Some(last) if last.2 == crest && (b > last.1) == crest => *last = (at, b, crest),
+            Some(last) if last.2 != crest && (b - last.1).abs() >= swing => extremes.push((at, b, crest)),
+            _ => {}
+        }
+    }
+    extremes
 }
 
 /// `tank` with a box of `size` = [length, beam, draft] px (as high above the still level as it
@@ -281,9 +303,10 @@ fn scripted_box(tank: &Fluid, lattice: &ColumnLattice, size: [f64; 3], speed: f6
 
 /// A Gaussian surface pressure of head `head` px and e-folding radius `sigma` px centred at
 /// `centre` on `lattice`'s columns, as the column forcing that carries it: the horizontal
-/// acceleration −∇(p/ρ) = g·head·(2r/σ²)·e^(−r²/σ²), the same at every depth, as a surface
-/// pressure is for waves long against the depth; for deeper waves it also pushes the water
-/// their motion leaves still, which changes the train's height and not its wavelength.
+/// acceleration −∇Φ, Φ = g·head·e^(−r²/σ²), the same at every depth. In water that is the
+/// surface pressure ρΦ exactly: p + ρΦ obeys the equations the pressure obeys under that
+/// surface pressure and no push, so where the waves do not reach the water's pressure takes the
+/// push up (linear theory's twin in the test below is forced so).
 fn pressure_patch(lattice: ColumnLattice, centre: [f64; 2], sigma: f64, head: f64, g: f64) -> ColumnForcing {
     let n = lattice.len();
     let (mut ax, mut ay) = (vec![0.0f32; n], vec![0.0f32; n]);
@@ -313,10 +336,16 @@ fn steady_wavenumber(speed: f64, depth: f64, g: f64) -> f64 {
 /// started smoothly over 0.5 s and carried at 90 px/s across water about 25.5 px deep by volume
 /// (Fr 0.57 on the depth; a steady wavelength of 51.9 px, 17 spacings) in a tank 420 × 120 px at
 /// ν = 5 px²/s; the level on the track (|η| < 6 px) averaged in the patch's frame over its last
-/// second. Measured (2026-12-21): crossings at 43.7, 66.3, 94.3, 121.0 and 151.4 px behind the
-/// patch, half a wavelength of 26.9 px against Airy's 26.0 (1.03 ×); the crests +2.7, +0.39
-/// and +0.08 px at 27, 81 and 135 px. Asserted: at least four crossings (two wavelengths),
-/// their mean spacing within 10 % of Airy's half wavelength.
+/// second. Linear theory's twin is the same closed tank's modes under the same pressure on the
+/// same path, damped at Lamb's rate for the same ν ([`ForcedWaves`]), read in the same frames
+/// and bins. Measured (2026-12-21): crossings at 43.7, 66.3, 94.3, 121.0 and 151.4 px behind
+/// the patch, half a wavelength of 26.9 px against Airy's 26.0 (1.03 ×); the train's crests and
+/// troughs +2.68, −0.68, +0.46 and −0.11 px at 30, 53, 78 and 106 px behind, linear theory's
+/// +4.91, −3.35, +2.42 and −1.56 px at 34, 58, 84 and 110 px: the SPH carries 0.55, 0.20, 0.19
+/// and 0.07 of it, losing about 1 /s beyond Lamb's rate (each extreme was made 2ξ/U before it
+/// is read). Asserted: at least four crossings (two wavelengths), their mean spacing within
+/// 10 % of Airy's half wavelength, and the SPH's first four extremes, of the kinds linear
+/// theory's have, no higher than theirs (its viscosity can only add to Lamb's damping).
 #[test]
 fn a_moving_pressure_patch_leaves_airys_steady_transverse_waves() {
     let (speed, sigma, head, ramp) = (90.0, 12.0, 3.0, 0.5);
@@ -341,9 +370,46 @@ fn a_moving_pressure_patch_leaves_airys_steady_transverse_waves() {
             mean.add(&lattice, &fluid, [at(dt * f64::from((frame + 1) * steps)), yc], still);
         }
     }
-    let track: Vec<f64> = (0..80)
-        .map(|i| mean.sum[2 * i..2 * i + 2].iter().sum::<f64>() / f64::from(mean.count[2 * i] + mean.count[2 * i + 1]))
+    let track = mean.track();
+    // Linear theory's twin: the closed tank's modes under the same pressure on the same path,
+    // read in the same frames and bins.
+    let depth = still + S / 2.0;
+    let modes = TankModes::new([140, 40], S, depth, g);
+    let mut linear = ForcedWaves::still(&modes, 5.0);
+    let mut theory = WakeMean::new([80, 2]);
+    let gauss =
+        |n: usize, c: f64| (0..n).map(move |i| head * (-((i as f64 + 0.5) * S - c).powi(2) / (sigma * sigma)).exp());
+    let ys: Vec<f64> = gauss(40, yc).map(|v| v / head).collect();
+    for frame in 0..frames {
+        for step in 0..steps {
+            let t = dt * f64::from(frame * steps + step);
+            let xs: Vec<f64> = gauss(140, at(t + dt / 2.0)).collect();
+            linear.step(&modes.separable_amplitudes(&xs, &ys), dt);
+        }
+        if frame >= frames - 25 {
+            let level = modes.field(&linear.amplitude);
+            let cells = (0..level.len())
+                .map(|c| ([((c % 140) as f64 + 0.5) * S, ((c / 140) as f64 + 0.5) * S], Some(level[c])));
+            theory.add_levels(cells, [at(dt * f64::from((frame + 1) * steps)), yc]);
+        }
+    }
+    let theory = theory.track();
+    // The train beyond the patch's own dip: crests and troughs of both, in order.
+    let (ours, theirs) = (alternating_extremes(&track, sigma, 0.05), alternating_extremes(&theory, sigma, 0.05));
+    let pairs: Vec<String> = ours
+        .iter()
+        .zip(&theirs)
+        .take(4)
+        .map(|(o, t)| format!("{:+.2} at {:.0} / {:+.2} at {:.0}", o.1, o.0, t.1, t.0))
         .collect();
+    eprintln!("the train's crests and troughs, SPH / linear theory (px, at px behind): {}", pairs.join(", "));
+    assert!(
+        ours.len() >= 4
+            && theirs.len() >= 4
+            && ours.iter().zip(&theirs).take(4).all(|(o, t)| o.2 == t.2 && o.1.abs() <= t.1.abs()),
+        "the SPH's train against linear theory's at the same viscosity (px, at px behind): {}",
+        pairs.join(", ")
+    );
     // Zero crossings of the track's level 40–160 px behind the patch (its own dip and the first
     // crest left out; beyond, the train is under 0.1 px, the box-frame mean's own noise),
     // interpolated linearly between bin centres.
@@ -351,7 +417,6 @@ fn a_moving_pressure_patch_leaves_airys_steady_transverse_waves() {
         .filter(|&i| (i as f64 + 0.5) * S >= 40.0 && (i as f64 + 1.5) * S <= 160.0 && track[i] * track[i + 1] < 0.0)
         .map(|i| (i as f64 + 0.5 + track[i] / (track[i] - track[i + 1])) * S)
         .collect();
-    let depth = still + S / 2.0;
     let airy = std::f64::consts::PI / steady_wavenumber(speed, depth, g);
     let profile: Vec<String> = track.iter().step_by(3).map(|v| format!("{v:+.2}")).collect();
     assert!(

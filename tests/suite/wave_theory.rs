@@ -5,7 +5,9 @@
 //! wave of Airy's frequency ω² = g·k·tanh(k·d) (Lamb 1932, §257) whose amplitude decays as
 //! exp(−2νk²t) under a viscosity ν (Lamb §348–349). Sampled at the cells' centres (the column
 //! lattice's axes, (i + ½)·spacing from the wall), the modes are the 2-D DCT-II, computed here
-//! by its matrices (the tanks are tens of columns wide). Linear theory ignores what is not a
+//! by its matrices (the tanks are tens of columns wide). Under a surface pressure each mode is a
+//! forced oscillator ([`ForcedWaves`]), which gives a moving pressure's wake in the same tank.
+//! Linear theory ignores what is not a
 //! small wave on uniform water (a solid resting on the bed, a jet): the tests read it where
 //! their scenes are that.
 
@@ -82,6 +84,24 @@ impl TankModes {
         out
     }
 
+    /// The modes' amplitudes of the field fx(i)·fy(j) (`fx` one value per column along x, `fy`
+    /// along y): the product of the two axes' transforms, nx·ny + nx² + ny² operations where
+    /// [`Self::amplitudes`] takes nx·ny·(nx + ny).
+    pub fn separable_amplitudes(&self, fx: &[f64], fy: &[f64]) -> Vec<f64> {
+        let along = |axis: usize, f: &[f64]| -> Vec<f64> {
+            let n = self.dims[axis];
+            assert_eq!(f.len(), n, "one value per cell along the axis");
+            (0..n)
+                .map(|m| {
+                    let norm = if m == 0 { 1.0 / n as f64 } else { 2.0 / n as f64 };
+                    norm * (0..n).map(|i| self.basis[axis][m * n + i] * f[i]).sum::<f64>()
+                })
+                .collect()
+        };
+        let (ax, ay) = (along(0, fx), along(1, fy));
+        (0..self.len()).map(|q| ax[q % self.dims[0]] * ay[q / self.dims[0]]).collect()
+    }
+
     /// The tank's mean square of mode `q` at unit amplitude (1, ½ or ¼).
     pub fn mean_square(&self, q: usize) -> f64 {
         let half = |m: usize| if m == 0 { 1.0 } else { 0.5 };
@@ -136,6 +156,40 @@ impl<'a> FreeWaves<'a> {
                 (self.cos[q] * w.cos() + self.sin[q] * w.sin()) * (-2.0 * self.viscosity * k * k * t).exp()
             })
             .collect()
+    }
+}
+
+/// The tank's waves under a surface pressure, from still water: per mode
+///
+///   η̈ + 2γη̇ + ω²η = −ω²·h(t),
+///
+/// h the mode's amplitude of the pressure head p/(ρg) (linearised Bernoulli at the surface with
+/// the kinematic condition, ∂φ/∂z = k·tanh(kd)·φ there: a head held still sets the surface down
+/// by itself, Lamb 1932 §242), γ = 2νk² Lamb's decay of a free mode's amplitude. Stepped by
+/// semi-implicit Euler, which keeps a mode's energy while ω·dt ≪ 1 (0.04 for the 3 px modes at
+/// dt = 1 ms).
+pub struct ForcedWaves<'a> {
+    modes: &'a TankModes,
+    viscosity: f64,
+    /// The modes' amplitudes and their rates.
+    pub amplitude: Vec<f64>,
+    rate: Vec<f64>,
+}
+
+impl<'a> ForcedWaves<'a> {
+    pub fn still(modes: &'a TankModes, viscosity: f64) -> Self {
+        Self { modes, viscosity, amplitude: vec![0.0; modes.len()], rate: vec![0.0; modes.len()] }
+    }
+
+    /// One step of `dt` under the head's modal amplitudes `head`.
+    pub fn step(&mut self, head: &[f64], dt: f64) {
+        assert_eq!(head.len(), self.modes.len(), "one head amplitude a mode");
+        let modes = self.modes.frequency.iter().zip(&self.modes.wavenumber).zip(head);
+        for ((a, r), ((&w, &k), &h)) in self.amplitude.iter_mut().zip(&mut self.rate).zip(modes) {
+            let damping = 2.0 * (2.0 * self.viscosity * k * k);
+            *r += dt * (-w * w * (*a + h) - damping * *r);
+            *a += dt * *r;
+        }
     }
 }
 
@@ -222,4 +276,30 @@ fn the_band_fit_finds_how_fast_synthetic_waves_run() {
         .collect();
     let (ratio, misfit) = speed_ratio_in_band(&modes, &series, 5, dt, nu, (20.0, 60.0));
     assert!((ratio - 1.12).abs() < 0.005 && misfit < 1e-6, "fitted {ratio} (misfit {misfit})");
+}
+
+#[test]
+fn a_held_pressure_sets_the_surface_down_by_its_head() {
+    let (dims, s) = ([16, 10], 3.0);
+    let modes = TankModes::new(dims, s, 20.0, 981.0);
+    let gauss = |n: usize, c: f64| -> Vec<f64> {
+        (0..n).map(|i| (-((i as f64 + 0.5) * s - c).powi(2) / 64.0).exp()).collect::<Vec<f64>>()
+    };
+    let (fx, fy) = (gauss(dims[0], 20.0), gauss(dims[1], 14.0));
+    // The separable transform is the full one of the product field.
+    let product: Vec<f64> = (0..modes.len()).map(|c| fx[c % dims[0]] * fy[c / dims[0]]).collect();
+    let (fast, full) = (modes.separable_amplitudes(&fx, &fy), modes.amplitudes(&product));
+    assert!(fast.iter().zip(&full).all(|(a, b)| (a - b).abs() < 1e-12), "separable against full transform");
+    // Held on under a viscosity, the waves it starts die and the surface rests at −head; the
+    // mean (k = 0) does not move: the pressure pushes water aside, it removes none.
+    let head: Vec<f64> = fast.iter().map(|a| 2.0 * a).collect();
+    let mut waves = ForcedWaves::still(&modes, 200.0);
+    for _ in 0..20_000 {
+        waves.step(&head, 0.001);
+    }
+    let level = modes.field(&waves.amplitude);
+    let mean = product.iter().sum::<f64>() / product.len() as f64;
+    for (c, (l, p)) in level.iter().zip(&product).enumerate() {
+        assert!((l + 2.0 * (p - mean)).abs() < 1e-3, "cell {c}: level {l} under head {}", 2.0 * p);
+    }
 }
