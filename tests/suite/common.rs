@@ -109,7 +109,13 @@ pub fn still_channel(
     const S: f64 = 3.0;
     let [nx, ny] = columns;
     let g = vsph::scene::Scene::default().gravity_px();
-    let eos = vsph::sim::compression::Compression::new(g, f64::from(water.speed_of_sound), 7.0, S, 2.0);
+    let eos = vsph::sim::compression::Compression::new(
+        g,
+        f64::from(water.speed_of_sound),
+        f64::from(water.gamma),
+        S,
+        f64::from(support),
+    );
     let tops: Vec<ColumnTop> = (0..nx * ny)
         .map(|c| ColumnTop {
             x: S / 2.0 + S * (c % nx) as f64,

@@ -7,9 +7,10 @@
 //! the disturbance's frame ([`WakeMean`]), its large scale (the water set down and pushed ahead)
 //! taken off by a box mean of [`LARGE`] px.
 //!
-//! A moving surface pressure's train holds Airy's wavelength, and a shallow scripted box
-//! leaves a train whose wavelength is Airy's for a speed between its own and its own relative
-//! to the water its wake carries forward (CI tests). A scripted box's wedge is the full-scale
+//! A moving surface pressure's train holds Airy's wavelength and, where a wavelength spans 34
+//! spacings, linear theory's height over two wavelengths (at 17 it fades); a shallow scripted
+//! box leaves a train whose wavelength is Airy's for a speed between its own and its own
+//! relative to the water its wake carries forward (CI tests). A scripted box's wedge is the full-scale
 //! measurement (about 16 minutes on 2 cores), not met at 3 px spacing: a deep box drags its top
 //! water along in place of a train, a shallow one's train dies within about three wavelengths,
 //! and the SPH damps these waves well beyond Lamb's rate (docs/limitations.md has the figures).
@@ -329,6 +330,80 @@ fn steady_wavenumber(speed: f64, depth: f64, g: f64) -> f64 {
     k
 }
 
+/// A moving patch's level on its track (|η| < 6 px) in the SPH and in linear theory's twin.
+struct PatchWake {
+    track: Vec<f64>,
+    theory: Vec<f64>,
+    /// The water's depth by volume [px] and gravity [px/s²].
+    depth: f64,
+    g: f64,
+}
+
+/// A pressure patch of head 3 px and radius `sigma` started smoothly over 0.5 s and carried at
+/// `speed` along the middle of a tank of `columns` (3 px) over water `depth` px deep at ν = 5
+/// px²/s, 100 frames of 0.04 s; its level averaged in its frame over the last 25 in 3 px bins
+/// behind it, and linear theory's twin (the same closed tank's modes under the same pressure on
+/// the same path, damped at Lamb's rate for the same ν: [`ForcedWaves`]) read in the same
+/// frames and bins.
+fn patch_wake(speed: f64, sigma: f64, columns: [usize; 2], depth: f64) -> PatchWake {
+    let (head, ramp, viscosity) = (3.0, 0.5, 5.0);
+    let mut water = vsph::stages::sph::water(&vsph::scene::Scene::default().sph);
+    water.viscosity = viscosity as f32;
+    let (mut fluid, lattice) = still_channel(columns, depth, 2.0, water);
+    let g = vsph::scene::Scene::default().gravity_px();
+    let levels = lattice.level_of(&fluid.state.position, 0.0);
+    let still = levels.iter().map(|l| f64::from(l.expect("water in every column"))).sum::<f64>() / levels.len() as f64;
+    let [nx, ny] = columns;
+    let (x0, yc) = (40.0, ny as f64 * S / 2.0);
+    // x0 + U·t²/(2T) over the ramp T, then x0 + U·(t − T/2): the patch starts from rest.
+    let at = |t: f64| if t < ramp { x0 + speed * t * t / (2.0 * ramp) } else { x0 + speed * (t - ramp / 2.0) };
+    let (dt, steps, frames) = (0.001, 40, 100);
+    let (bins, window) = ([nx * 4 / 7, 2], frames - 25);
+    let mut mean = WakeMean::new(bins);
+    for frame in 0..frames {
+        for step in 0..steps {
+            let t = dt * f64::from(frame * steps + step);
+            fluid.forcing = Some(pressure_patch(lattice, [at(t + dt / 2.0), yc], sigma, head, g));
+            fluid.step(dt as f32);
+        }
+        if frame >= window {
+            mean.add(&lattice, &fluid, [at(dt * f64::from((frame + 1) * steps)), yc], still);
+        }
+    }
+    let depth = still + S / 2.0;
+    let modes = TankModes::new(columns, S, depth, g);
+    let mut linear = ForcedWaves::still(&modes, viscosity);
+    let mut theory = WakeMean::new(bins);
+    let gauss =
+        |n: usize, c: f64| (0..n).map(move |i| head * (-((i as f64 + 0.5) * S - c).powi(2) / (sigma * sigma)).exp());
+    let ys: Vec<f64> = gauss(ny, yc).map(|v| v / head).collect();
+    for frame in 0..frames {
+        for step in 0..steps {
+            let t = dt * f64::from(frame * steps + step);
+            let xs: Vec<f64> = gauss(nx, at(t + dt / 2.0)).collect();
+            linear.step(&modes.separable_amplitudes(&xs, &ys), dt);
+        }
+        if frame >= window {
+            let level = modes.field(&linear.amplitude);
+            let cells =
+                (0..level.len()).map(|c| ([((c % nx) as f64 + 0.5) * S, ((c / nx) as f64 + 0.5) * S], Some(level[c])));
+            theory.add_levels(cells, [at(dt * f64::from((frame + 1) * steps)), yc]);
+        }
+    }
+    PatchWake { track: mean.track(), theory: theory.track(), depth, g }
+}
+
+/// The first four extremes of two tracks side by side, "ours at ξ / theirs at ξ".
+fn extreme_pairs(ours: &[(f64, f64, bool)], theirs: &[(f64, f64, bool)]) -> String {
+    let pairs: Vec<String> = ours
+        .iter()
+        .zip(theirs)
+        .take(4)
+        .map(|(o, t)| format!("{:+.2} at {:.0} / {:+.2} at {:.0}", o.1, o.0, t.1, t.0))
+        .collect();
+    pairs.join(", ")
+}
+
 /// Kelvin's transverse waves from a moving pressure patch: a patch crossing still water at U
 /// leaves on its track a train of waves standing in its frame, whose phase speed is therefore
 /// U: their wavelength is the one Airy's dispersion relation c² = (g/k)·tanh(k·d) gives for
@@ -348,72 +423,23 @@ fn steady_wavenumber(speed: f64, depth: f64, g: f64) -> f64 {
 /// theory's have, no higher than theirs (its viscosity can only add to Lamb's damping).
 #[test]
 fn a_moving_pressure_patch_leaves_airys_steady_transverse_waves() {
-    let (speed, sigma, head, ramp) = (90.0, 12.0, 3.0, 0.5);
-    let mut water = vsph::stages::sph::water(&vsph::scene::Scene::default().sph);
-    water.viscosity = 5.0;
-    let (mut fluid, lattice) = still_channel([140, 40], 22.5, 2.0, water);
-    let g = vsph::scene::Scene::default().gravity_px();
-    let levels = lattice.level_of(&fluid.state.position, 0.0);
-    let still = levels.iter().map(|l| f64::from(l.expect("water in every column"))).sum::<f64>() / levels.len() as f64;
-    let (x0, yc) = (40.0, 60.0);
-    // x0 + U·t²/(2T) over the ramp T, then x0 + U·(t − T/2): the patch starts from rest.
-    let at = |t: f64| if t < ramp { x0 + speed * t * t / (2.0 * ramp) } else { x0 + speed * (t - ramp / 2.0) };
-    let (dt, steps, frames) = (0.001, 40, 100);
-    let mut mean = WakeMean::new([80, 2]);
-    for frame in 0..frames {
-        for step in 0..steps {
-            let t = dt * f64::from(frame * steps + step);
-            fluid.forcing = Some(pressure_patch(lattice, [at(t + dt / 2.0), yc], sigma, head, g));
-            fluid.step(dt as f32);
-        }
-        if frame >= frames - 25 {
-            mean.add(&lattice, &fluid, [at(dt * f64::from((frame + 1) * steps)), yc], still);
-        }
-    }
-    let track = mean.track();
-    // Linear theory's twin: the closed tank's modes under the same pressure on the same path,
-    // read in the same frames and bins.
-    let depth = still + S / 2.0;
-    let modes = TankModes::new([140, 40], S, depth, g);
-    let mut linear = ForcedWaves::still(&modes, 5.0);
-    let mut theory = WakeMean::new([80, 2]);
-    let gauss =
-        |n: usize, c: f64| (0..n).map(move |i| head * (-((i as f64 + 0.5) * S - c).powi(2) / (sigma * sigma)).exp());
-    let ys: Vec<f64> = gauss(40, yc).map(|v| v / head).collect();
-    for frame in 0..frames {
-        for step in 0..steps {
-            let t = dt * f64::from(frame * steps + step);
-            let xs: Vec<f64> = gauss(140, at(t + dt / 2.0)).collect();
-            linear.step(&modes.separable_amplitudes(&xs, &ys), dt);
-        }
-        if frame >= frames - 25 {
-            let level = modes.field(&linear.amplitude);
-            let cells = (0..level.len())
-                .map(|c| ([((c % 140) as f64 + 0.5) * S, ((c / 140) as f64 + 0.5) * S], Some(level[c])));
-            theory.add_levels(cells, [at(dt * f64::from((frame + 1) * steps)), yc]);
-        }
-    }
-    let theory = theory.track();
-    // The train beyond the patch's own dip: crests and troughs of both, in order.
-    let (ours, theirs) = (alternating_extremes(&track, sigma, 0.05), alternating_extremes(&theory, sigma, 0.05));
-    let pairs: Vec<String> = ours
-        .iter()
-        .zip(&theirs)
-        .take(4)
-        .map(|(o, t)| format!("{:+.2} at {:.0} / {:+.2} at {:.0}", o.1, o.0, t.1, t.0))
-        .collect();
-    eprintln!("the train's crests and troughs, SPH / linear theory (px, at px behind): {}", pairs.join(", "));
+    let (speed, sigma) = (90.0, 12.0);
+    let PatchWake { track, theory, depth, g } = patch_wake(speed, sigma, [140, 40], 22.5);
+    // The train beyond the patch's own dip (two radii): crests and troughs of both, in order.
+    let (ours, theirs) =
+        (alternating_extremes(&track, 2.0 * sigma, 0.05), alternating_extremes(&theory, 2.0 * sigma, 0.05));
+    let pairs = extreme_pairs(&ours, &theirs);
+    eprintln!("the train's crests and troughs, SPH / linear theory (px, at px behind): {pairs}");
     assert!(
         ours.len() >= 4
             && theirs.len() >= 4
             && ours.iter().zip(&theirs).take(4).all(|(o, t)| o.2 == t.2 && o.1.abs() <= t.1.abs()),
-        "the SPH's train against linear theory's at the same viscosity (px, at px behind): {}",
-        pairs.join(", ")
+        "the SPH's train against linear theory's at the same viscosity (px, at px behind): {pairs}"
     );
     // Zero crossings of the track's level 40–160 px behind the patch (its own dip and the first
     // crest left out; beyond, the train is under 0.1 px, the box-frame mean's own noise),
     // interpolated linearly between bin centres.
-    let crossings: Vec<f64> = (0..79)
+    let crossings: Vec<f64> = (0..track.len() - 1)
         .filter(|&i| (i as f64 + 0.5) * S >= 40.0 && (i as f64 + 1.5) * S <= 160.0 && track[i] * track[i + 1] < 0.0)
         .map(|i| (i as f64 + 0.5 + track[i] / (track[i] - track[i + 1])) * S)
         .collect();
@@ -429,5 +455,30 @@ fn a_moving_pressure_patch_leaves_airys_steady_transverse_waves() {
     assert!(
         (half / airy - 1.0).abs() <= 0.1,
         "half a wavelength of {half:.1} px against Airy's {airy:.1} px; crossings at {crossings:.0?}"
+    );
+}
+
+/// The same patch twice as fast, over water 45 px deep (Fr 0.6 on the depth) in a tank 840 ×
+/// 120 px: its steady waves are 103 px long, 34 spacings, twice the test above's 17. Measured
+/// (2026-12-21): the SPH's train beyond the patch's dip +2.74, −1.32 and +0.51 px at 51, 94 and
+/// 141 px behind, linear theory's +2.83, −1.03 and +0.68 at 56, 111 and 161 (0.97, 1.28 and
+/// 0.75 of it), where at 17 spacings a wave the SPH keeps 0.55, 0.20 and 0.19 (the test above).
+/// The SPH's crests come 5–20 px early: its half wavelength is 45 px against linear theory's
+/// 52.5, its long waves running about 8 % fast (docs/limitations.md). Asserted: the SPH's
+/// first three extremes beyond the dip, of the kinds linear theory's have, each at least half
+/// of theirs: the train keeps water's height over two wavelengths.
+#[test]
+fn a_train_34_spacings_long_keeps_waters_height() {
+    let sigma = 12.0;
+    let PatchWake { track, theory, .. } = patch_wake(127.0, sigma, [280, 40], 45.0);
+    let (ours, theirs) =
+        (alternating_extremes(&track, 2.0 * sigma, 0.05), alternating_extremes(&theory, 2.0 * sigma, 0.05));
+    let pairs = extreme_pairs(&ours, &theirs);
+    eprintln!("the train's crests and troughs, SPH / linear theory (px, at px behind): {pairs}");
+    assert!(
+        ours.len() >= 3
+            && theirs.len() >= 3
+            && ours.iter().zip(&theirs).take(3).all(|(o, t)| o.2 == t.2 && o.1.abs() >= 0.5 * t.1.abs()),
+        "the SPH's train against linear theory's at the same viscosity (px, at px behind): {pairs}"
     );
 }
