@@ -249,11 +249,14 @@ fn a_shallow_scripted_box_leaves_a_train_at_airys_speed_through_its_wake() {
     );
 }
 
+/// Crests and troughs along a track, in order: (ξ px, level px, whether a crest).
+type Extremes = Vec<(f64, f64, bool)>;
+
 /// The alternating crests and troughs (ξ px, level px, whether a crest) of a track of 3 px bins
 /// beyond `from` px, each at the vertex of the parabola through its bin and their neighbours;
 /// one that swings less than `swing` px from the last is a wiggle and left out.
-fn alternating_extremes(track: &[f64], from: f64, swing: f64) -> Vec<(f64, f64, bool)> {
-    let mut extremes: Vec<(f64, f64, bool)> = Vec::new();
+fn alternating_extremes(track: &[f64], from: f64, swing: f64) -> Extremes {
+    let mut extremes = Extremes::new();
     for i in 1..track.len() - 1 {
         let (a, b, c) = (track[i - 1], track[i], track[i + 1]);
         if (i as f64 + 0.5) * S <= from || (b - a) * (c - b) >= 0.0 {
@@ -393,15 +396,23 @@ fn patch_wake(speed: f64, sigma: f64, columns: [usize; 2], depth: f64) -> PatchW
     PatchWake { track: mean.track(), theory: theory.track(), depth, g }
 }
 
-/// The first four extremes of two tracks side by side, "ours at ξ / theirs at ξ".
-fn extreme_pairs(ours: &[(f64, f64, bool)], theirs: &[(f64, f64, bool)]) -> String {
-    let pairs: Vec<String> = ours
-        .iter()
-        .zip(theirs)
-        .take(4)
-        .map(|(o, t)| format!("{:+.2} at {:.0} / {:+.2} at {:.0}", o.1, o.0, t.1, t.0))
-        .collect();
-    pairs.join(", ")
+impl PatchWake {
+    /// The train beyond the patch's own dip (two radii, `sigma` its radius): the SPH's crests
+    /// and troughs and linear theory's, in order, and their first four side by side ("ours at
+    /// ξ / theirs at ξ", printed).
+    fn extremes(&self, sigma: f64) -> (Extremes, Extremes, String) {
+        let ours = alternating_extremes(&self.track, 2.0 * sigma, 0.05);
+        let theirs = alternating_extremes(&self.theory, 2.0 * sigma, 0.05);
+        let pairs: Vec<String> = ours
+            .iter()
+            .zip(&theirs)
+            .take(4)
+            .map(|(o, t)| format!("{:+.2} at {:.0} / {:+.2} at {:.0}", o.1, o.0, t.1, t.0))
+            .collect();
+        let pairs = pairs.join(", ");
+        eprintln!("the train's crests and troughs, SPH / linear theory (px, at px behind): {pairs}");
+        (ours, theirs, pairs)
+    }
 }
 
 /// Kelvin's transverse waves from a moving pressure patch: a patch crossing still water at U
@@ -424,12 +435,9 @@ fn extreme_pairs(ours: &[(f64, f64, bool)], theirs: &[(f64, f64, bool)]) -> Stri
 #[test]
 fn a_moving_pressure_patch_leaves_airys_steady_transverse_waves() {
     let (speed, sigma) = (90.0, 12.0);
-    let PatchWake { track, theory, depth, g } = patch_wake(speed, sigma, [140, 40], 22.5);
-    // The train beyond the patch's own dip (two radii): crests and troughs of both, in order.
-    let (ours, theirs) =
-        (alternating_extremes(&track, 2.0 * sigma, 0.05), alternating_extremes(&theory, 2.0 * sigma, 0.05));
-    let pairs = extreme_pairs(&ours, &theirs);
-    eprintln!("the train's crests and troughs, SPH / linear theory (px, at px behind): {pairs}");
+    let wake = patch_wake(speed, sigma, [140, 40], 22.5);
+    let (ours, theirs, pairs) = wake.extremes(sigma);
+    let PatchWake { track, depth, g, .. } = wake;
     assert!(
         ours.len() >= 4
             && theirs.len() >= 4
@@ -470,11 +478,7 @@ fn a_moving_pressure_patch_leaves_airys_steady_transverse_waves() {
 #[test]
 fn a_train_34_spacings_long_keeps_waters_height() {
     let sigma = 12.0;
-    let PatchWake { track, theory, .. } = patch_wake(127.0, sigma, [280, 40], 45.0);
-    let (ours, theirs) =
-        (alternating_extremes(&track, 2.0 * sigma, 0.05), alternating_extremes(&theory, 2.0 * sigma, 0.05));
-    let pairs = extreme_pairs(&ours, &theirs);
-    eprintln!("the train's crests and troughs, SPH / linear theory (px, at px behind): {pairs}");
+    let (ours, theirs, pairs) = patch_wake(127.0, sigma, [280, 40], 45.0).extremes(sigma);
     assert!(
         ours.len() >= 3
             && theirs.len() >= 3
