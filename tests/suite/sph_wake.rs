@@ -10,10 +10,11 @@
 //! A moving surface pressure's train holds Airy's wavelength and, where a wavelength spans 34
 //! spacings, linear theory's height over two wavelengths (at 17 it fades); a shallow scripted
 //! box leaves a train whose wavelength is Airy's for a speed between its own and its own
-//! relative to the water its wake carries forward (CI tests). A scripted box's wedge is the full-scale
-//! measurement (about 16 minutes on 2 cores), not met at 3 px spacing: a deep box drags its top
-//! water along in place of a train, a shallow one's train dies within about three wavelengths,
-//! and the SPH damps these waves well beyond Lamb's rate (docs/limitations.md has the figures).
+//! relative to the water its wake carries forward (CI tests). A scripted box's wedge is the
+//! full-scale measurement (23 minutes on 2 cores, ignored), read beside linear theory's twin in
+//! the same tank, whose rays peak at Kelvin's angle there; it is not met: the SPH's divergent
+//! waves, under 23 spacings long, fall to a sixth of the twin's (behind the box and behind its
+//! footprint as a pressure alike), and its rays peak on the track (docs/limitations.md).
 
 use crate::common::still_channel;
 use crate::wave_theory::{ForcedWaves, TankModes};
@@ -129,46 +130,92 @@ fn ray_rms(waves: &[Vec<f64>], xi0: f64, deg: f64, r1: f64, r2: f64) -> f64 {
     if n > 0 { (e / n as f64).sqrt() } else { 0.0 }
 }
 
-/// A box 72 × 36 px drawing 15 px, started smoothly over its first second and then crossing
-/// water 36 px deep at Froude number 0.4 on its length (U = 106 px/s, Fr 0.57 on the depth;
-/// transverse wavelength 72 px, the cusp's 48 px, 16 spacings) at ν = 5 px²/s, in a tank
-/// 840 × 420 px (510,198 particles), the level averaged over frames 110–160 (0.04 s each).
-/// Measured (2026-12-21, this analysis of the same run's mean): the RMS peaks 25.5° off the
-/// track seen from the bow, on a broad rise (0.025 px at 7°, 0.080 at 25.5°, 0.061 at 35°).
-/// Asserted: the wedge's half-angle within 2° of Kelvin's.
+/// A box 102 × 51 px drawing 3 px, started from rest over its first half second and then
+/// crossing water 36 px deep at Froude number 0.4 on its length (U = 126 px/s, Fr 0.67 on the
+/// depth, where Havelock's finite-depth angle is still Kelvin's; transverse wavelength λ_T =
+/// 102 px, 34 spacings, the cusp's 68 px) at ν = 5 px²/s, in a tank 1260 × 420 px; the level
+/// averaged in its frame over frames 176–200 (0.04 s each), its RMS read along rays from the
+/// bow over 1.5–3.5 λ_T. Linear theory's twin (the same closed tank's modes under the box's
+/// footprint as a pressure head of its draft, on the same path, damped at Lamb's rate for the
+/// same ν: [`ForcedWaves`]) read the same way checks that this tank, window and reading show
+/// Kelvin's angle at all: nearer the body, sooner after the start or over shallower water they
+/// do not (linear theory, by hand). Measured (2026-12-22, 23 minutes on 2 cores): linear theory
+/// peaks at 19.75° (1.28 px at 19°, 0.93 at 5°); the SPH at 5° (0.49 px), 0.21 px at 19°: its
+/// transverse crests curve back to the wedge's lines (looked at) but its waves fall to a sixth
+/// of water's off the track and halve every half wavelength on it. The footprint as a pressure
+/// in place of the solid (by hand) leaves the same wedge, 0.19 px at 19°: the SPH damps the
+/// divergent waves, 68 px and shorter (docs/limitations.md).
+/// Asserted: linear theory's peak within 1° of Kelvin's, the SPH's within 2°.
 #[test]
-#[ignore = "the full-scale wake, about 16 minutes on 2 cores; not met at 3 px spacing (docs/limitations.md)"]
+#[ignore = "the full-scale wake, 23 minutes on 2 cores; not met: the SPH damps the wedge's waves (docs/limitations.md)"]
 fn a_scripted_box_leaves_kelvins_wedge() {
-    let (length, beam, draft, depth) = (72.0, 36.0, 15.0, 36.0);
+    let (length, beam, draft, depth) = (102.0, 51.0, 3.0, 36.0);
+    let (columns, frames, from) = ([420, 140], 200, 176);
+    let viscosity = 5.0;
     let mut water = vsph::stages::sph::water(&vsph::scene::Scene::default().sph);
-    water.viscosity = 5.0;
-    let (tank, lattice) = still_channel([280, 140], depth, 2.0, water);
+    water.viscosity = viscosity as f32;
+    let (tank, lattice) = still_channel(columns, depth, 2.0, water);
     let lattice = lattice.smoothed(2.0);
     let g = vsph::scene::Scene::default().gravity_px();
     let speed = 0.4 * (g * length).sqrt();
     let transverse = 2.0 * std::f64::consts::PI * speed * speed / g;
-    let (mut fluid, still) = scripted_box(&tank, &lattice, [length, beam, draft], speed, 420.0 / 2.0);
-    let mut mean = WakeMean::new([170, 70]);
-    for frame in 1..=160 {
-        for _ in 0..40 {
-            fluid.step(0.001);
+    let yc = columns[1] as f64 * S / 2.0;
+    let (mut fluid, still) = scripted_box(&tank, &lattice, [length, beam, draft], speed, yc);
+    let path = fluid.bodies[0].script.clone().expect("a scripted box");
+    let bins = [200, columns[1] / 2 + 1];
+    let (mut ours, mut theirs) = (WakeMean::new(bins), WakeMean::new(bins));
+    let modes = TankModes::new(columns, S, still + S / 2.0, g);
+    let mut linear = ForcedWaves::still(&modes, viscosity);
+    // The share of each 3 px cell that [centre − half, centre + half] covers.
+    let cover = |n: usize, centre: f64, half: f64| -> Vec<f64> {
+        (0..n)
+            .map(|i| {
+                let x = (i as f64 + 0.5) * S;
+                ((x + S / 2.0).min(centre + half) - (x - S / 2.0).max(centre - half)).max(0.0) / S
+            })
+            .collect()
+    };
+    let across: Vec<f64> = cover(columns[1], yc, beam / 2.0).iter().map(|c| c * draft).collect();
+    let dt = 0.001;
+    for frame in 1..=frames {
+        for step in 0..40 {
+            let t = dt * f64::from((frame - 1) * 40 + step);
+            linear.step(
+                &modes.separable_amplitudes(
+                    &cover(columns[0], path.pose(t + dt / 2.0).position.x, length / 2.0),
+                    &across,
+                ),
+                dt,
+            );
+            fluid.step(dt as f32);
         }
-        if frame >= 110 {
+        if frame >= from {
             let body = fluid.bodies[0].position;
-            mean.add(&lattice, &fluid, [body.x, body.y], still);
+            ours.add(&lattice, &fluid, [body.x, body.y], still);
+            let level = modes.field(&linear.amplitude);
+            let nx = columns[0];
+            let cells =
+                (0..level.len()).map(|c| ([((c % nx) as f64 + 0.5) * S, ((c / nx) as f64 + 0.5) * S], Some(level[c])));
+            theirs.add_levels(cells, [path.pose(dt * f64::from(frame * 40)).position.x, yc]);
         }
     }
-    let waves = mean.waves();
-    let bow = -length / 2.0;
-    let (r1, r2) = (2.0 * transverse, 6.0 * transverse);
-    let rms: Vec<(f64, f64)> =
-        (0..=120).map(|k| 5.0 + 0.25 * f64::from(k)).map(|deg| (deg, ray_rms(&waves, bow, deg, r1, r2))).collect();
-    let (peak, _) = rms.iter().copied().max_by(|a, b| a.1.total_cmp(&b.1)).expect("rays");
-    let table: Vec<String> = rms.iter().step_by(8).map(|(d, e)| format!("{d:.0}°: {e:.3}")).collect();
+    let (r1, r2) = (1.5 * transverse, 3.5 * transverse);
+    let peak_of = |mean: &WakeMean, who: &str| -> f64 {
+        let waves = mean.waves();
+        let rms: Vec<(f64, f64)> = (0..=120)
+            .map(|k| 5.0 + 0.25 * f64::from(k))
+            .map(|deg| (deg, ray_rms(&waves, -length / 2.0, deg, r1, r2)))
+            .collect();
+        let (peak, _) = rms.iter().copied().max_by(|a, b| a.1.total_cmp(&b.1)).expect("rays");
+        let table: Vec<String> = rms.iter().step_by(8).map(|(d, e)| format!("{d:.0}°: {e:.3}")).collect();
+        eprintln!("{who}: the RMS peaks {peak:.2}° off the track from the bow; px by ray: {}", table.join(", "));
+        peak
+    };
+    let (sph, theory) = (peak_of(&ours, "SPH"), peak_of(&theirs, "linear theory"));
+    assert!((theory - KELVIN_DEG).abs() <= 1.0, "linear theory's twin peaks at {theory:.2}° (Kelvin 19.47°)");
     assert!(
-        (peak - KELVIN_DEG).abs() <= 2.0,
-        "the waves' RMS peaks {peak:.1}° off the track seen from the bow (Kelvin 19.47°); RMS px by ray: {}",
-        table.join(", ")
+        (sph - KELVIN_DEG).abs() <= 2.0,
+        "the SPH's waves peak at {sph:.2}° (Kelvin 19.47°; linear theory {theory:.2}°)"
     );
 }
 
@@ -298,7 +345,7 @@ fn scripted_box(tank: &Fluid, lattice: &ColumnLattice, size: [f64; 3], speed: f6
     let key =
         |time: f64, x: f64| Key { time, position: Vector3::new(x, yc, still), orientation: UnitQuaternion::identity() };
     let path = std::iter::once(key(0.0, x0))
-        .chain((1..16).map(|k| 0.5 * f64::from(k)).map(|t| key(t, x0 + speed * (t - 0.25))));
+        .chain((1..24).map(|k| 0.5 * f64::from(k)).map(|t| key(t, x0 + speed * (t - 0.25))));
     solid.script = Some(Script::Keys(path.collect()));
     let mass = fluid.params.mass;
     fluid.bodies.push(RigidBody::sample(&solid, S, 1000.0, mass));
