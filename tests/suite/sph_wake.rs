@@ -63,6 +63,16 @@ impl WakeMean {
         }
     }
 
+    /// Adds one instant's rise of a field over a tank's cells of 3 px, `nx` along x (linear
+    /// theory's surface, [`TankModes::field`]).
+    fn add_field(&mut self, rise: &[f64], nx: usize, box_xy: [f64; 2]) {
+        let cells = rise
+            .iter()
+            .enumerate()
+            .map(|(c, &r)| ([((c % nx) as f64 + 0.5) * S, ((c / nx) as f64 + 0.5) * S], Some(r)));
+        self.add_levels(cells, box_xy);
+    }
+
     /// The mean over the bins within 6 px of the track (the first two across), by ξ.
     fn track(&self) -> Vec<f64> {
         let nj = self.bins[1];
@@ -192,11 +202,11 @@ fn a_scripted_box_leaves_kelvins_wedge() {
         if frame >= from {
             let body = fluid.bodies[0].position;
             ours.add(&lattice, &fluid, [body.x, body.y], still);
-            let level = modes.field(&linear.amplitude);
-            let nx = columns[0];
-            let cells =
-                (0..level.len()).map(|c| ([((c % nx) as f64 + 0.5) * S, ((c / nx) as f64 + 0.5) * S], Some(level[c])));
-            theirs.add_levels(cells, [path.pose(dt * f64::from(frame * 40)).position.x, yc]);
+            theirs.add_field(
+                &modes.field(&linear.amplitude),
+                columns[0],
+                [path.pose(dt * f64::from(frame * 40)).position.x, yc],
+            );
         }
     }
     let (r1, r2) = (1.5 * transverse, 3.5 * transverse);
@@ -434,10 +444,7 @@ fn patch_wake(speed: f64, sigma: f64, columns: [usize; 2], depth: f64) -> PatchW
             linear.step(&modes.separable_amplitudes(&xs, &ys), dt);
         }
         if frame >= window {
-            let level = modes.field(&linear.amplitude);
-            let cells =
-                (0..level.len()).map(|c| ([((c % nx) as f64 + 0.5) * S, ((c / nx) as f64 + 0.5) * S], Some(level[c])));
-            theory.add_levels(cells, [at(dt * f64::from((frame + 1) * steps)), yc]);
+            theory.add_field(&modes.field(&linear.amplitude), nx, [at(dt * f64::from((frame + 1) * steps)), yc]);
         }
     }
     PatchWake { track: mean.track(), theory: theory.track(), depth, g }
